@@ -36,6 +36,7 @@ __all__ = [
     "check_no_imaginary_axis_modes",
     "check_disjoint_spectra",
     "relative_residual",
+    "square_root_factor",
     "format_complex",
 ]
 
@@ -459,6 +460,17 @@ def check_disjoint_spectra(
             f"{format_complex(first[i])} and {format_complex(second[j])} "
             f"(distance {distance[i, j]:.2e}, expected > {rtol * scale:.1e})"
         )
+
+
+def square_root_factor(M: np.ndarray) -> np.ndarray:
+    """A factor ``C`` with ``C^T C = M`` for symmetric positive semidefinite ``M``.
+
+    Only the rows of numerically nonzero eigenvalues are kept, so ``C`` is (rank, n); the
+    structural tests above then see exactly the directions that ``M`` weights.
+    """
+    eigenvalues, vectors = np.linalg.eigh(M)
+    keep = eigenvalues > _eig_tolerance(M)
+    return np.sqrt(eigenvalues[keep])[:, None] * vectors[:, keep].T
 
 
 def relative_residual(residual: np.ndarray, *terms: np.ndarray) -> float:

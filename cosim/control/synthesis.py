@@ -49,6 +49,7 @@ from cosim.control.checks import (
     check_stabilisable,
     format_complex,
     relative_residual,
+    square_root_factor,
 )
 from cosim.errors import SynthesisError
 
@@ -182,13 +183,6 @@ def _check_alpha(alpha: Any) -> float:
     return value
 
 
-def _square_root_factor(Q: np.ndarray) -> np.ndarray:
-    """A factor C_q with C_q^T C_q = Q (rows only for the numerically nonzero eigenvalues)."""
-    eigenvalues, vectors = np.linalg.eigh(Q)
-    keep = eigenvalues > 10.0 * Q.shape[0] * np.finfo(float).eps * max(eigenvalues[-1], 1.0)
-    return np.sqrt(eigenvalues[keep])[:, None] * vectors[:, keep].T
-
-
 # --- equations ----------------------------------------------------------------------------
 
 
@@ -213,7 +207,7 @@ def _solve_riccati(
         )
     check_no_imaginary_axis_modes(
         A_a,
-        _square_root_factor(Q),
+        square_root_factor(Q),
         names=("A + alpha I", "Q^(1/2)"),
         reason=" (the Riccati equation has no stabilising solution; weight those states in Q "
         "or change alpha)",
