@@ -1,0 +1,143 @@
+"""The controller and the disturbance observer as co-simulation components.
+
+They have the same step interface as an FMU slave (:class:`cosim.master.Component`), so the
+master treats them alike. Both precompute their matrices so a step is one matrix-vector
+product into a preallocated buffer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+
+class StateFeedbackController:
+    """Sampled state feedback with feedforward, ``u_k = -K x_k - K_xi xi_k``, optionally saturated.
+
+    ``xi_k`` is the observer's estimate (ODRC), the true exosystem state (ideal feedforward) or
+    absent (LQR). The output is computed from the inputs at t_k (direct feedthrough) and held
+    over the step by the plant.
+
+    Parameters
+    ----------
+    K
+        State gain, shape (m, n).
+    K_xi
+        Feedforward gain, shape (m, nxi); nxi may be 0.
+    state_inputs, feedforward_inputs
+        Port names of x and xi, in gain column order.
+    output
+        Port name of the control.
+    limit
+        Saturation |u| <= limit applied in the controller (None: no saturation).
+    """
+
+    feedthrough = True
+
+    def __init__(
+        self,
+        K: np.ndarray,
+        K_xi: np.ndarray,
+        *,
+        state_inputs: Sequence[str],
+        feedforward_inputs: Sequence[str] = (),
+        output: str = "delta_s",
+        limit: float | None = None,
+        name: str = "controller",
+    ) -> None:
+        K = np.atleast_2d(np.asarray(K, dtype=float))
+        K_xi = np.asarray(K_xi, dtype=float).reshape(K.shape[0], -1)
+        if K.shape[0] != 1:
+            raise ValueError(f"StateFeedbackController: expected one control (K of shape (1, n)) but K is {K.shape}")
+        if K.shape[1] != len(state_inputs) or K_xi.shape[1] != len(feedforward_inputs):
+            raise ValueError(
+                f"StateFeedbackController: gains of shapes {K.shape}, {K_xi.shape} do not match "
+                f"{len(state_inputs)} state and {len(feedforward_inputs)} feedforward inputs"
+            )
+        self.name = name
+        self.input_names = tuple(state_inputs) + tuple(feedforward_inputs)
+        self.output_names = (output,)
+        # One product with the sign folded in: u = [-K, -K_xi] [x; xi].
+        self._gain = -np.hstack([K, K_xi])
+        self.limit = limit
+
+    def setup(self, start_time: float, stop_time: float | None) -> None:
+        pass
+
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+        self._inputs, self._outputs = inputs, outputs
+
+    def read(self, time: float) -> None:
+        np.dot(self._gain, self._inputs, out=self._outputs)
+        if self.limit is not None:
+            np.clip(self._outputs, -self.limit, self.limit, out=self._outputs)
+
+    def step(self, time: float, step_size: float) -> None:
+        pass
+
+    def terminate(self) -> None:
+        pass
+
+
+class DiscreteObserverBlock:
+    """Discrete disturbance observer ``xi_hat[k+1] = Phi xi_hat[k] + L (F[k] - H xi_hat[k])``.
+
+    The estimate at t_k depends only on the observer state (no feedthrough); the step uses the
+    measured disturbance F[k]. Written as one product ``xi_hat[k+1] = [Phi - L H, L] [xi_hat; F]``.
+
+    Parameters
+    ----------
+    Phi, L, H
+        Discrete exosystem matrix (nxi x nxi), observer gain (nxi x p) and output matrix (p x nxi).
+    inputs, outputs
+        Port names of F (p) and of the estimate (nxi).
+    initial
+        xi_hat[0] (default zeros).
+    """
+
+    feedthrough = False
+
+    def __init__(
+        self,
+        Phi: np.ndarray,
+        L: np.ndarray,
+        H: np.ndarray,
+        *,
+        inputs: Sequence[str],
+        outputs: Sequence[str],
+        initial: np.ndarray | None = None,
+        name: str = "observer",
+    ) -> None:
+        Phi, L, H = (np.asarray(a, dtype=float) for a in (Phi, L, H))
+        n = Phi.shape[0]
+        if Phi.shape != (n, n) or L.shape != (n, len(inputs)) or H.shape != (len(inputs), n) or len(outputs) != n:
+            raise ValueError(
+                f"DiscreteObserverBlock: Phi {Phi.shape}, L {L.shape}, H {H.shape} do not match "
+                f"{len(inputs)} inputs and {len(outputs)} outputs"
+            )
+        self.name = name
+        self.input_names = tuple(inputs)
+        self.output_names = tuple(outputs)
+        self._matrix = np.hstack([Phi - L @ H, L])
+        self._n = n
+        self._initial = np.zeros(n) if initial is None else np.asarray(initial, dtype=float).copy()
+        self._stacked = np.zeros(n + len(inputs))
+
+    def setup(self, start_time: float, stop_time: float | None) -> None:
+        self._state = self._initial.copy()
+
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+        self._inputs, self._outputs = inputs, outputs
+
+    def read(self, time: float) -> None:
+        self._outputs[:] = self._state
+
+    def step(self, time: float, step_size: float) -> None:
+        stacked = self._stacked
+        stacked[: self._n] = self._state
+        stacked[self._n :] = self._inputs
+        np.dot(self._matrix, stacked, out=self._state)
+
+    def terminate(self) -> None:
+        pass

@@ -1,0 +1,276 @@
+"""A thin co-simulation slave over FMPy's FMI 2.0 bindings.
+
+:class:`FmuSlave` resolves variable names to value references once, drives the standard
+lifecycle (instantiate, setupExperiment, start values, enter/exit initialisation, doStep...,
+terminate, freeInstance), captures the FMU's log messages, and checks every fmi2 status in
+one place (:meth:`FmuSlave._check`). The per-step calls go straight to FMPy's ctypes function
+pointers with preallocated arrays bound to the master's signal buffers, so a step costs three
+foreign calls and no allocation.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+from cosim.errors import FMUError
+
+logger = logging.getLogger(__name__)
+
+STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
+_LOG_LEVELS = {0: logging.DEBUG, 1: logging.WARNING, 2: logging.WARNING, 3: logging.ERROR, 4: logging.CRITICAL}
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_libc.free.argtypes = [ctypes.c_void_p]
+
+
+@dataclass(frozen=True)
+class LogMessage:
+    """One message an FMU passed to the logger callback."""
+
+    instance: str
+    status: str
+    category: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"[{self.status}] {self.instance}: {self.message}"
+
+
+def load_model_description(path: Path) -> ModelDescription:
+    """Read and check an FMU's model description, with an error naming the file."""
+    try:
+        description = read_model_description(str(path), validate=False)
+    except Exception as error:  # FMPy raises bare exceptions for unreadable archives
+        raise FMUError(f"{path}: not a readable FMU ({error})") from error
+    if description.fmiVersion != "2.0":
+        raise FMUError(f"{path}: expected an FMI 2.0 FMU but found FMI {description.fmiVersion}")
+    if description.coSimulation is None:
+        raise FMUError(f"{path}: expected a Co-Simulation FMU but it supports only Model Exchange")
+    return description
+
+
+class FmuSlave:
+    """One FMU instance as a co-simulation component with named real inputs and outputs.
+
+    Parameters
+    ----------
+    path
+        The ``.fmu`` file.
+    name
+        Instance name, also used in messages.
+    inputs, outputs
+        The FMU's own variable names of the real inputs that the master sets and the real
+        outputs it reads, in the order of the master's buffers.
+    start_values
+        Values set before initialisation, by the FMU's variable name.
+    """
+
+    feedthrough = False  # outputs at t_k depend on the state only (no direct feedthrough)
+
+    def __init__(
+        self,
+        path: Path | str,
+        *,
+        name: str,
+        inputs: Sequence[str] = (),
+        outputs: Sequence[str] = (),
+        start_values: Mapping[str, Any] | None = None,
+        description: ModelDescription | None = None,
+    ) -> None:
+        self.path = Path(path)
+        self.name = name
+        self.description = description or load_model_description(self.path)
+        self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.description.modelVariables}
+        self.input_names = tuple(inputs)
+        self.output_names = tuple(outputs)
+        self.start_values = dict(start_values or {})
+        self.messages: deque[LogMessage] = deque(maxlen=1000)
+        for label, names in (("input", self.input_names), ("output", self.output_names)):
+            for variable_name in names:
+                self._real_variable(variable_name, label)
+        self._fmu: FMU2Slave | None = None
+        self._instantiated = False
+        self._unzipdir: str | None = None
+        self._callbacks = self._make_callbacks()
+
+    # ------------------------------------------------------------------ variables
+
+    def _real_variable(self, name: str, role: str) -> ScalarVariable:
+        variable = self.variables.get(name)
+        if variable is None:
+            raise FMUError(f"{self.path.name}: no variable named {name!r}")
+        if variable.type != "Real":
+            raise FMUError(f"{self.path.name}: {role} {name!r} must be Real but is {variable.type}")
+        return variable
+
+    def value_reference(self, name: str) -> int:
+        """The value reference of a variable, by name."""
+        if name not in self.variables:
+            raise FMUError(f"{self.path.name}: no variable named {name!r}")
+        return self.variables[name].valueReference
+
+    # ------------------------------------------------------------------ logging and statuses
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        from fmpy.logging import addLoggerProxy
+
+        def on_message(environment, instance_name, status, category, message) -> None:
+            entry = LogMessage(
+                instance=(instance_name or b"").decode("utf-8", "replace"),
+                status=STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status),
+                category=(category or b"").decode("utf-8", "replace"),
+                message=(message or b"").decode("utf-8", "replace"),
+            )
+            self.messages.append(entry)
+            logger.log(_LOG_LEVELS.get(status, logging.ERROR), "%s", entry)
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(on_message)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        # FMPy's C proxy formats the variadic message before it reaches Python.
+        addLoggerProxy(ctypes.byref(callbacks))
+        return callbacks
+
+    def _failure(self, function: str, status: int | str) -> FMUError:
+        label = STATUS_NAMES[status] if isinstance(status, int) and 0 <= status < len(STATUS_NAMES) else str(status)
+        recent = [m.message for m in self.messages if m.status in ("fmi2Error", "fmi2Fatal", "fmi2Discard", "fmi2Warning")]
+        detail = f": {recent[-1]}" if recent else ""
+        error = FMUError(f"{self.name} ({self.path.name}): {function} returned {label}{detail}")
+        error.status = label  # type: ignore[attr-defined]
+        return error
+
+    def _check(self, function: str, status: int) -> None:
+        """The one place where a status is judged: Error, Fatal and Discard stop the run."""
+        if status > 1:
+            raise self._failure(function, status)
+
+    def _lifecycle(self, function: str, call: Any, *args: Any) -> Any:
+        # FMPy's high-level calls raise on a failing status; convert in one place.
+        try:
+            return call(*args)
+        except FMICallException as error:
+            raise self._failure(function, error.status) from None
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def setup(self, start_time: float, stop_time: float | None = None) -> None:
+        """Instantiate, set up the experiment, set start values and initialise."""
+        self._unzipdir = extract(str(self.path))
+        self._fmu = FMU2Slave(
+            guid=self.description.guid,
+            unzipDirectory=self._unzipdir,
+            modelIdentifier=self.description.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
+        try:
+            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+        except Exception as error:
+            raise FMUError(f"{self.name} ({self.path.name}): fmi2Instantiate failed{self._last_message()}") from error
+        self._instantiated = True
+        fmu = self._fmu
+        self._lifecycle("fmi2SetupExperiment", fmu.setupExperiment, None, start_time, stop_time)
+        for name, value in self.start_values.items():
+            self.set_start_value(name, value)
+        self._lifecycle("fmi2EnterInitializationMode", fmu.enterInitializationMode)
+        self._lifecycle("fmi2ExitInitializationMode", fmu.exitInitializationMode)
+        functions = fmu._functions
+        self._get_real = functions["fmi2GetReal"]
+        self._set_real = functions["fmi2SetReal"]
+        self._do_step = functions["fmi2DoStep"]
+        self._component = fmu.component
+        self._input_vrs = (fmi2ValueReference * max(1, len(self.input_names)))(
+            *[self.value_reference(n) for n in self.input_names]
+        )
+        self._output_vrs = (fmi2ValueReference * max(1, len(self.output_names)))(
+            *[self.value_reference(n) for n in self.output_names]
+        )
+
+    def _last_message(self) -> str:
+        return f": {self.messages[-1].message}" if self.messages else ""
+
+    def set_start_value(self, name: str, value: Any) -> None:
+        """Set one start value by name, converting it to the variable's type."""
+        assert self._fmu is not None
+        variable = self.variables.get(name)
+        if variable is None:
+            raise FMUError(f"{self.path.name}: no variable named {name!r}")
+        vr = [variable.valueReference]
+        setters = {
+            "Real": (self._fmu.setReal, float),
+            "Integer": (self._fmu.setInteger, int),
+            "Enumeration": (self._fmu.setInteger, int),
+            "Boolean": (self._fmu.setBoolean, bool),
+            "String": (self._fmu.setString, str),
+        }
+        setter, convert = setters[variable.type]
+        self._lifecycle(f"fmi2Set{variable.type} of {name!r}", setter, vr, [convert(value)])
+
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+        """Bind the master's buffers: inputs are read from, outputs written to, at every step."""
+        if inputs.dtype != np.float64 or outputs.dtype != np.float64:
+            raise TypeError("the buffers must be float64 arrays")
+        if not (inputs.flags.c_contiguous and outputs.flags.c_contiguous):
+            raise TypeError("the buffers must be contiguous")
+        self._inputs = inputs
+        self._outputs = outputs
+        self._inputs_pointer = inputs.ctypes.data_as(ctypes.POINTER(fmi2Real))
+        self._outputs_pointer = outputs.ctypes.data_as(ctypes.POINTER(fmi2Real))
+
+    def read(self, time: float) -> None:
+        """Read the outputs at the current communication point into the bound buffer."""
+        if self.output_names:
+            self._check("fmi2GetReal", self._get_real(self._component, self._output_vrs, len(self.output_names), self._outputs_pointer))
+
+    def step(self, time: float, step_size: float) -> None:
+        """Set the bound inputs and advance over [time, time + step_size]."""
+        component = self._component
+        if self.input_names:
+            self._check("fmi2SetReal", self._set_real(component, self._input_vrs, len(self.input_names), self._inputs_pointer))
+        self._check("fmi2DoStep", self._do_step(component, time, step_size, 1))
+
+    def get_real(self, names: Sequence[str]) -> list[float]:
+        """Values of real variables by name (outside the hot path)."""
+        assert self._fmu is not None
+        return list(self._lifecycle("fmi2GetReal", self._fmu.getReal, [self.value_reference(n) for n in names]))
+
+    def terminate(self) -> None:
+        """Terminate and free the instance; safe to call after a failure."""
+        fmu, self._fmu = self._fmu, None
+        if fmu is None:
+            return
+        try:
+            if self._instantiated:
+                try:
+                    fmu.terminate()
+                except FMICallException:
+                    pass  # an instance in the error state may refuse; it is freed all the same
+                fmu.freeInstance()
+        finally:
+            self._instantiated = False
+            if self._unzipdir:
+                import shutil
+
+                shutil.rmtree(self._unzipdir, ignore_errors=True)
+                self._unzipdir = None

@@ -1,0 +1,276 @@
+"""The fixed-step co-simulation master: components, connections and the step loop.
+
+The master knows components (FMUs and Python blocks with the same step interface) and
+connections between their real ports, nothing about vehicles. Sampled-data semantics: at
+t_k = t_0 + k h (computed from the integer k) it reads every component's outputs, evaluates
+the direct-feedthrough blocks (a controller) in connection order, sets every input, records
+row k, then steps every component over [t_k, t_k + h] (Jacobi), or steps them one after
+another with the outputs of those already stepped (Gauss-Seidel).
+
+All signals live in one preallocated vector: each component's outputs are a slice of it and
+its inputs are gathered from it through an index array resolved once, so a step allocates
+nothing. Rows are recorded into a preallocated array.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Literal, Protocol
+
+import numpy as np
+
+from cosim.errors import CosimError, SimulationError
+
+Algorithm = Literal["jacobi", "gauss-seidel"]
+
+
+class Component(Protocol):
+    """What the master needs of a component (an FMU slave or a Python block)."""
+
+    name: str
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    feedthrough: bool  # outputs at t_k depend on inputs at t_k (a controller), not only on state
+
+    def setup(self, start_time: float, stop_time: float | None) -> None: ...
+
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None: ...
+
+    def read(self, time: float) -> None: ...
+
+    def step(self, time: float, step_size: float) -> None: ...
+
+    def terminate(self) -> None: ...
+
+
+@dataclass(frozen=True)
+class Connection:
+    """Output ``source`` ("component.port") drives input ``target`` ("component.port")."""
+
+    source: str
+    target: str
+
+
+@dataclass
+class RunResult:
+    """The recorded rows of a run and how it ended."""
+
+    columns: list[str]  # "component.port" for every recorded signal, after "time"
+    data: np.ndarray  # rows x (1 + len(columns)), first column time
+    status: Literal["complete", "incomplete"]
+    reason: str | None = None
+    steps: int = 0  # communication steps completed
+    warnings: list[str] = field(default_factory=list)
+
+    def column(self, name: str) -> np.ndarray:
+        return self.data[:, 1 + self.columns.index(name)]
+
+
+def step_count(start: float, stop: float, step: float) -> int:
+    """The number of steps n with t_0 + n h = t_stop, refusing a stop time off the grid."""
+    if not (step > 0 and math.isfinite(step)):
+        raise CosimError(f"time.step: expected a finite number > 0 but found {step}")
+    ratio = (stop - start) / step
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+        raise CosimError(
+            f"time: expected stop - start to be a positive multiple of step, but (stop - start) / step = {ratio!r}"
+        )
+    return n
+
+
+class Master:
+    """Fixed-step master over components and connections.
+
+    Parameters
+    ----------
+    components
+        The components; their order is the Gauss-Seidel order.
+    connections
+        Output-to-input connections; inputs left unconnected keep the values of
+        ``input_values`` (default 0).
+    start, stop, step
+        Experiment times; t_k = start + k step.
+    algorithm
+        ``"jacobi"`` (all components step from the values at t_k) or ``"gauss-seidel"``.
+    record_every
+        Record every m-th communication point (the last one always).
+    divergence_limit
+        A recorded signal beyond this magnitude, or not finite, stops the run.
+    """
+
+    def __init__(
+        self,
+        components: Sequence[Component],
+        connections: Sequence[Connection],
+        *,
+        start: float,
+        stop: float,
+        step: float,
+        algorithm: Algorithm = "jacobi",
+        record_every: int = 1,
+        divergence_limit: float = 1e6,
+        input_values: Mapping[str, float] | None = None,
+    ) -> None:
+        if algorithm not in ("jacobi", "gauss-seidel"):
+            raise CosimError(f"algorithm: expected 'jacobi' or 'gauss-seidel' but found {algorithm!r}")
+        if record_every < 1:
+            raise CosimError(f"record_every: expected an integer >= 1 but found {record_every}")
+        self.components = list(components)
+        self.connections = list(connections)
+        self.start, self.stop, self.step_size = float(start), float(stop), float(step)
+        self.steps = step_count(self.start, self.stop, self.step_size)
+        self.algorithm = algorithm
+        self.record_every = int(record_every)
+        self.divergence_limit = float(divergence_limit)
+        self.warnings: list[str] = []
+        self._resolve(dict(input_values or {}))
+
+    # ------------------------------------------------------------------ wiring
+
+    def _resolve(self, input_values: dict[str, float]) -> None:
+        names = [c.name for c in self.components]
+        if len(set(names)) != len(names):
+            raise CosimError(f"component names must be unique, found {names}")
+        offsets: dict[str, int] = {}
+        self.columns: list[str] = []
+        for component in self.components:
+            for port in component.output_names:
+                offsets[f"{component.name}.{port}"] = len(self.columns)
+                self.columns.append(f"{component.name}.{port}")
+        self.signals = np.zeros(len(self.columns))
+        by_target: dict[str, str] = {}
+        inputs = {f"{c.name}.{p}" for c in self.components for p in c.input_names}
+        for connection in self.connections:
+            if connection.source not in offsets:
+                raise CosimError(f"connection {connection.source} -> {connection.target}: no output {connection.source!r}")
+            if connection.target not in inputs:
+                raise CosimError(f"connection {connection.source} -> {connection.target}: no input {connection.target!r}")
+            if connection.target in by_target:
+                raise CosimError(f"input {connection.target!r} is connected twice")
+            by_target[connection.target] = connection.source
+        for target in input_values:
+            if target not in inputs or target in by_target:
+                raise CosimError(f"input_values: {target!r} is not an unconnected input")
+        # Unconnected inputs read constants kept at the end of the signal vector.
+        constants: list[float] = []
+        self._wiring: list[tuple[Component, np.ndarray, np.ndarray]] = []
+        for component in self.components:
+            index = []
+            for port in component.input_names:
+                target = f"{component.name}.{port}"
+                if target in by_target:
+                    index.append(offsets[by_target[target]])
+                else:
+                    index.append(len(self.columns) + len(constants))
+                    constants.append(float(input_values.get(target, 0.0)))
+                    if target not in input_values:
+                        self.warnings.append(f"input {target} is not connected; it stays 0")
+            self._wiring.append((component, np.array(index, dtype=np.intp), np.zeros(len(index))))
+        self._offsets = offsets
+        self._vector = np.concatenate([self.signals, np.array(constants)])
+        self.signals = self._vector[: len(self.columns)]
+        self._feedthrough_order()
+
+    def _feedthrough_order(self) -> None:
+        """Order the feedthrough blocks so each is evaluated after the blocks that feed it."""
+        feedthrough = [w for w in self._wiring if w[0].feedthrough]
+        producers = {}
+        for component, _, _ in feedthrough:
+            for port in component.output_names:
+                producers[self._offsets[f"{component.name}.{port}"]] = component.name
+        ordered: list[tuple[Component, np.ndarray, np.ndarray]] = []
+        done: set[str] = set()
+        pending = list(feedthrough)
+        while pending:
+            ready = [w for w in pending if all(producers.get(i, w[0].name) in done | {w[0].name} for i in w[1])]
+            if not ready:
+                raise CosimError(f"algebraic loop among feedthrough blocks {[w[0].name for w in pending]}")
+            for w in ready:
+                ordered.append(w)
+                done.add(w[0].name)
+                pending.remove(w)
+        self._feedthrough = ordered
+        self._stateful = [w for w in self._wiring if not w[0].feedthrough]
+
+    # ------------------------------------------------------------------ running
+
+    def run(self) -> RunResult:
+        """Set up every component, run to the stop time and terminate, whatever happens."""
+        rows = self.steps // self.record_every + 1 + (1 if self.steps % self.record_every else 0)
+        data = np.empty((rows, 1 + len(self.columns)))
+        started: list[Component] = []
+        status: Literal["complete", "incomplete"] = "incomplete"
+        reason: str | None = None
+        row = 0
+        k = 0
+        try:
+            for component, _, _ in self._wiring:
+                component.setup(self.start, self.stop)
+                started.append(component)
+            for component, _, buffer in self._wiring:
+                offset = self._offsets[f"{component.name}.{component.output_names[0]}"] if component.output_names else 0
+                component.bind(inputs=buffer, outputs=self.signals[offset : offset + len(component.output_names)])
+            row, k = self._loop(data)
+            status = "complete"
+        except (CosimError, FloatingPointError) as error:
+            reason = str(error)
+            row, k = self._progress
+        finally:
+            for component in reversed(started):
+                try:
+                    component.terminate()
+                except CosimError as error:
+                    reason = reason or f"terminate failed: {error}"
+        return RunResult(self.columns, data[:row], status, reason, k, list(self.warnings))
+
+    def _loop(self, data: np.ndarray) -> tuple[int, int]:
+        vector, signals = self._vector, self.signals
+        stateful, feedthrough = self._stateful, self._feedthrough
+        start, h, n, every = self.start, self.step_size, self.steps, self.record_every
+        gauss_seidel = self.algorithm == "gauss-seidel"
+        take = np.take
+        row = 0
+        last_checked = 0
+        self._progress = (0, 0)
+        for k in range(n + 1):
+            t = start + k * h
+            for component, _, _ in stateful:
+                component.read(t)
+            for component, index, buffer in feedthrough:
+                take(vector, index, out=buffer)
+                component.read(t)
+            if k % every == 0 or k == n:
+                data[row, 0] = t
+                data[row, 1:] = signals
+                row += 1
+                self._progress = (row, k)
+                if row - last_checked >= 64 or k == n:
+                    self._check_divergence(data[last_checked:row])
+                    last_checked = row
+            if k == n:
+                break
+            for component, index, buffer in stateful:
+                take(vector, index, out=buffer)
+                component.step(t, h)
+                if gauss_seidel:
+                    component.read(t + h)
+            self._progress = (row, k + 1)
+        return row, n
+
+    def _check_divergence(self, rows: np.ndarray) -> None:
+        values = rows[:, 1:]
+        if not np.isfinite(values).all():
+            bad_row, bad_column = np.argwhere(~np.isfinite(values))[0]
+            raise SimulationError(
+                f"diverged: {self.columns[bad_column]} is not finite at t = {rows[bad_row, 0]!r}"
+            )
+        magnitude = np.abs(values)
+        if (magnitude > self.divergence_limit).any():
+            bad_row, bad_column = np.argwhere(magnitude > self.divergence_limit)[0]
+            raise SimulationError(
+                f"diverged: |{self.columns[bad_column]}| = {magnitude[bad_row, bad_column]:.6g} exceeds "
+                f"the divergence limit {self.divergence_limit:.6g} at t = {rows[bad_row, 0]!r}"
+            )
