@@ -109,7 +109,7 @@ def test_duplicate_run_names_are_told_apart_by_path(tmp_path):
 
 
 #: The metric columns of the fabricated summaries; a few, since every figure costs ~0.15 s here.
-BATCH_METRICS = ("iae_z", "rms_z", "cost_average", "settling_time_z")
+BATCH_METRICS = ("iae_z", "cost_average", "settling_time_z")
 
 
 def fabricated_batch(batch_dir: Path) -> pd.DataFrame:
@@ -194,7 +194,7 @@ def test_write_report(tmp_path):
     written = {p.relative_to(batch).as_posix() for p in (batch / "plots").glob("*.png")}
     assert written == set(referenced)
     # Default metrics: those of REPORT_METRICS in the summary (settling_time_z is not one).
-    assert set(referenced) == {f"plots/{m}-vs-{p}.png" for m in ("iae_z", "rms_z", "cost_average")
+    assert set(referenced) == {f"plots/{m}-vs-{p}.png" for m in ("iae_z", "cost_average")
                                for p in ("controller.type", "controller.alpha")} | {"plots/time-histories.png"}
     # A proper pipe table: header, alignment row, one line per run.
     lines = md.splitlines()
@@ -213,9 +213,10 @@ def test_write_report(tmp_path):
 def test_write_report_elsewhere_links_back(tmp_path):
     batch = tmp_path / "batch"
     fabricated_batch(batch)
-    md = write_report(batch, out_dir=tmp_path / "out", metrics=["rms_z"], max_overlay=2).read_text()
+    md = write_report(batch, out_dir=tmp_path / "out", metrics=["cost_average"], max_overlay=2).read_text()
     refs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
-    assert sorted(refs) == ["plots/rms_z-vs-controller.alpha.png", "plots/rms_z-vs-controller.type.png"]
+    assert sorted(refs) == ["plots/cost_average-vs-controller.alpha.png",
+                            "plots/cost_average-vs-controller.type.png"]
     assert "4 complete runs, more than 2" in md
     assert all((tmp_path / "out" / r).is_file() for r in refs)
     assert "(../batch/run-000.csv)" in md
