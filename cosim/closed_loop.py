@@ -210,7 +210,7 @@ def build_components(prepared: Prepared) -> tuple[list, list[Connection], dict[s
             outputs=list(DISTURBANCES) + xi_names,
             start_values=_wave_parameters(prepared.G, prepared.H, prepared.xi0),
         )
-        components.append(waves)
+        components.insert(0, waves)  # before the plant: with Gauss-Seidel the plant sees F at t_k+1
         connections += [Connection(f"waves.{d}", f"plant.{name(d)}") for d in DISTURBANCES]
         columns.update({f"waves.{d}": d for d in DISTURBANCES})
         columns.update({f"waves.{x}": x for x in xi_names})

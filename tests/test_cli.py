@@ -1,0 +1,126 @@
+"""The cosim command: runs, results on disk, and one clear message for every bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from cosim.cli import EXIT_BAD_INPUT, EXIT_RUN_FAILED, main
+
+SCENARIO = {
+    "name": "cli-case1",
+    "time": {"start": 0.0, "stop": 2.0, "step": 0.01},
+    "plant": {"fmu": "AuvLinear", "parameters": {"theta0": 5.0}},
+    "disturbance": {"G": [[0, 1], [-1, 0]], "H": [[1.1, 0], [0.8, 0], [1.3, 0], [1.5, 0]], "xi0": [1, 0]},
+    "controller": {"type": "odrc", "alpha": 0.5, "observer": {"poles": [-2, -3]}},
+    "output": {"csv": "out/cli-case1.csv"},
+}
+
+
+def write(tmp_path: Path, data, name: str = "scenario.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(data if isinstance(data, str) else yaml.safe_dump(data))
+    return path
+
+
+def test_run_writes_csv_and_metadata(tmp_path, capsys):
+    path = write(tmp_path, SCENARIO)
+    assert main(["run", str(path)]) == 0
+    printed = capsys.readouterr().out
+    csv = tmp_path / "out" / "cli-case1.csv"
+    assert str(csv) in printed and "rms_z" in printed
+    frame = pd.read_csv(csv)
+    assert list(frame.columns[:6]) == ["time", "w", "q", "theta", "z", "delta_s"]
+    assert "xi_hat[2]" in frame.columns and len(frame) == 201
+    assert frame["theta"].iloc[0] == 5.0
+    meta = json.loads(csv.with_suffix(".json").read_text())
+    assert meta["status"] == "complete"
+    assert np.allclose(meta["design"]["K"], [[-6.149321, -8.18931, -19.630701, 4.302381]], atol=1e-6)
+    assert len(meta["fmus"]["plant"]["sha256"]) == 64
+    assert meta["scenario"]["controller"]["Q"] == np.eye(4).tolist()  # resolved defaults are recorded
+    # Row k's fin angle is the control computed from row k's measurements.
+    K, K_xi = np.array(meta["design"]["K"]), np.array(meta["design"]["K_xi"])
+    x = frame[["w", "q", "theta", "z"]].to_numpy()
+    xi_hat = frame[["xi_hat[1]", "xi_hat[2]"]].to_numpy()
+    assert np.allclose(frame["delta_s"], -(x @ K.T + xi_hat @ K_xi.T).ravel(), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: d["controller"].update(alpah=0.5), r"controller\.alpah: unknown key \(did you mean 'alpha'\?\)"),
+        (lambda d: d["controller"].update(type="odrcc"), r"controller\.type: expected one of odrc, lqr"),
+        (lambda d: d["controller"].update(Q=[[1, 0, 0], [0, 1, 0], [0, 0, 1]]), r"controller\.Q: expected a 4 x 4 matrix but found 3 x 3"),
+        (lambda d: d["disturbance"].update(H=[[1.1, 0], [0.8, 0]]), r"disturbance\.H: expected a 4 x 2 matrix but found 2 x 2"),
+        (lambda d: d["plant"].update(fmu="missing.fmu"), r"plant\.fmu: FMU file not found"),
+        (lambda d: d["plant"].update(fmu="AuvLinar"), r"plant\.fmu: expected a built-in FMU"),
+        (lambda d: d["time"].update(step=-0.01), r"time\.step"),
+        (lambda d: d["time"].update(stop=2.005), r"time: expected stop - start to be a positive multiple of step"),
+        (lambda d: d["controller"].update(observer={"poles": [-2]}), r"controller\.observer\.poles: expected 2 poles"),
+        (lambda d: d["controller"].update(design_model={"A": np.zeros((4, 4)).tolist(), "B": [[0], [0], [0], [1]]}),
+         r"controller: .*controllab"),
+        (lambda d: d["plant"].update(map={"z": "depth"}), r"plant\.map\.z: the FMU AuvLinear\.fmu has no variable 'depth'"),
+    ],
+)
+def test_bad_input_gives_one_clear_message_and_exit_code_2(tmp_path, capsys, change, message):
+    data = json.loads(json.dumps(SCENARIO))
+    change(data)
+    path = write(tmp_path, data)
+    assert main(["run", str(path)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert str(path) in err
+    assert __import__("re").search(message, err), err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out").exists()  # nothing written
+
+
+def test_all_problems_are_reported_at_once(tmp_path, capsys):
+    data = json.loads(json.dumps(SCENARIO))
+    data["controller"]["alpah"] = 1
+    data["time"]["stpo"] = 1
+    data["controller"]["R"] = [[1, 0]]
+    assert main(["validate", str(write(tmp_path, data))]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "controller.alpah" in err and "time.stpo" in err and "controller.R" in err
+
+
+def test_yaml_syntax_error_names_the_line(tmp_path, capsys):
+    path = write(tmp_path, "name: x\ntime: {stop: 1, step: 0.1\nplant: {fmu: AuvLinear}\n")
+    assert main(["validate", str(path)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert str(path) in err and "line" in err and "invalid YAML" in err
+
+
+def test_divergence_writes_incomplete_rows_and_keeps_earlier_results(tmp_path, capsys):
+    path = write(tmp_path, SCENARIO)
+    assert main(["run", str(path)]) == 0
+    good = (tmp_path / "out" / "cli-case1.csv").read_bytes()
+    data = json.loads(json.dumps(SCENARIO))
+    data["controller"]["type"] = "none"
+    data["controller"].pop("observer")
+    data["controller"].pop("alpha")
+    data["plant"]["parameters"]["theta0"] = 5.0
+    data["master"] = {"divergence_limit": 20.0}
+    data["time"]["stop"] = 30.0
+    assert main(["run", str(write(tmp_path, data))]) == EXIT_RUN_FAILED
+    err = capsys.readouterr().err
+    assert "INCOMPLETE" in err and "divergence limit" in err
+    assert (tmp_path / "out" / "cli-case1.csv").read_bytes() == good
+    partial = pd.read_csv(tmp_path / "out" / "cli-case1.incomplete.csv")
+    meta = json.loads((tmp_path / "out" / "cli-case1.incomplete.json").read_text())
+    assert meta["status"] == "incomplete" and "diverged" in meta["reason"]
+    assert 1 < len(partial) < 3001
+
+
+def test_console_script_has_no_traceback_on_error(tmp_path):
+    path = write(tmp_path, "name: [unclosed\n")
+    done = subprocess.run([sys.executable, "-m", "cosim.cli", "validate", str(path)], capture_output=True, text=True)
+    assert done.returncode == EXIT_BAD_INPUT
+    assert "Traceback" not in done.stderr and str(path) in done.stderr
