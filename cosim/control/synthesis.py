@@ -546,8 +546,12 @@ def design_regulator(
 
     Parameters
     ----------
-    A, B, Q, R, alpha, G, H
-        As in :func:`design_odrc`.
+    A, B, Q, R, alpha
+        As in :func:`design_lqr`.
+    G, H
+        Exosystem (nxi, nxi) and disturbance input (n, nxi). Observability of (G, H) is not
+        required here (the ideal feedforward uses the true xi); the observer constructors
+        check it.
     C
         Regulated output (p, n), p <= m.
     require_controllable, residual_tol
