@@ -237,18 +237,41 @@ class FmuSlave:
         self._outputs = outputs
         self._inputs_pointer = inputs.ctypes.data_as(ctypes.POINTER(fmi2Real))
         self._outputs_pointer = outputs.ctypes.data_as(ctypes.POINTER(fmi2Real))
+        self._make_hot_path()
 
     def read(self, time: float) -> None:
         """Read the outputs at the current communication point into the bound buffer."""
-        if self.output_names:
-            self._check("fmi2GetReal", self._get_real(self._component, self._output_vrs, len(self.output_names), self._outputs_pointer))
+        self._read(time)
 
     def step(self, time: float, step_size: float) -> None:
         """Set the bound inputs and advance over [time, time + step_size]."""
-        component = self._component
-        if self.input_names:
-            self._check("fmi2SetReal", self._set_real(component, self._input_vrs, len(self.input_names), self._inputs_pointer))
-        self._check("fmi2DoStep", self._do_step(component, time, step_size, 1))
+        self._step(time, step_size)
+
+    def _make_hot_path(self) -> None:
+        # The per-step calls as closures over local names: attribute look-ups cost as much as
+        # the foreign calls themselves at this scale.
+        component, check = self._component, self._check
+        get_real, set_real, do_step = self._get_real, self._set_real, self._do_step
+        output_vrs, n_out, outputs = self._output_vrs, len(self.output_names), self._outputs_pointer
+        input_vrs, n_in, inputs = self._input_vrs, len(self.input_names), self._inputs_pointer
+
+        def read(time: float) -> None:
+            if n_out:
+                status = get_real(component, output_vrs, n_out, outputs)
+                if status > 1:
+                    check("fmi2GetReal", status)
+
+        def step(time: float, step_size: float) -> None:
+            if n_in:
+                status = set_real(component, input_vrs, n_in, inputs)
+                if status > 1:
+                    check("fmi2SetReal", status)
+            status = do_step(component, time, step_size, 1)
+            if status > 1:
+                check("fmi2DoStep", status)
+
+        self._read, self._step = read, step
+        self.read, self.step = read, step  # type: ignore[method-assign]
 
     def get_real(self, names: Sequence[str]) -> list[float]:
         """Values of real variables by name (outside the hot path)."""

@@ -228,20 +228,22 @@ class Master:
 
     def _loop(self, data: np.ndarray) -> tuple[int, int]:
         vector, signals = self._vector, self.signals
-        stateful, feedthrough = self._stateful, self._feedthrough
+        take = vector.take  # mode="wrap" skips the bounds-check buffering of take(out=...)
+        reads = [c.read for c, _, _ in self._stateful]
+        feedthrough = [(c.read, index, buffer) for c, index, buffer in self._feedthrough]
+        steps = [(c.step, c.read, index, buffer) for c, index, buffer in self._stateful]
         start, h, n, every = self.start, self.step_size, self.steps, self.record_every
         gauss_seidel = self.algorithm == "gauss-seidel"
-        take = np.take
         row = 0
         last_checked = 0
         self._progress = (0, 0)
         for k in range(n + 1):
             t = start + k * h
-            for component, _, _ in stateful:
-                component.read(t)
-            for component, index, buffer in feedthrough:
-                take(vector, index, out=buffer)
-                component.read(t)
+            for read in reads:
+                read(t)
+            for read, index, buffer in feedthrough:
+                take(index, out=buffer, mode="wrap")
+                read(t)
             if k % every == 0 or k == n:
                 data[row, 0] = t
                 data[row, 1:] = signals
@@ -252,11 +254,11 @@ class Master:
                     last_checked = row
             if k == n:
                 break
-            for component, index, buffer in stateful:
-                take(vector, index, out=buffer)
-                component.step(t, h)
+            for step, read, index, buffer in steps:
+                take(index, out=buffer, mode="wrap")
+                step(t, h)
                 if gauss_seidel:
-                    component.read(t + h)
+                    read(t + h)
             self._progress = (row, k + 1)
         return row, n
 

@@ -71,7 +71,11 @@ class StateFeedbackController:
     def read(self, time: float) -> None:
         np.dot(self._gain, self._inputs, out=self._outputs)
         if self.limit is not None:
-            np.clip(self._outputs, -self.limit, self.limit, out=self._outputs)
+            value = self._outputs[0]
+            if value > self.limit:
+                self._outputs[0] = self.limit
+            elif value < -self.limit:
+                self._outputs[0] = -self.limit
 
     def step(self, time: float, step_size: float) -> None:
         pass
