@@ -8,6 +8,7 @@ not complete (its rows are still written, marked incomplete).
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import sys
 from collections.abc import Sequence
@@ -17,6 +18,8 @@ from cosim.errors import CosimError, ResultError, ScenarioError
 
 EXIT_RUN_FAILED = 1
 EXIT_BAD_INPUT = 2
+# Modules with a register(subparsers) function adding their own subcommands.
+EXTRA_COMMANDS = ("cosim.batch_cli",)
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
@@ -98,6 +101,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml")
     run.add_argument("-o", "--output", metavar="PATH", help="CSV path (one scenario) or directory (several)")
     run.set_defaults(handler=_cmd_run)
+
+    # Commands whose argument handling lives beside their implementation.
+    for module in EXTRA_COMMANDS:
+        try:
+            register = importlib.import_module(module).register
+        except ModuleNotFoundError as error:
+            if error.name != module:
+                raise
+            continue
+        register(commands)
     return parser
 
 
