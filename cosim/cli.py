@@ -19,7 +19,7 @@ from cosim.errors import CosimError, ResultError, ScenarioError
 EXIT_RUN_FAILED = 1
 EXIT_BAD_INPUT = 2
 # Modules with a register(subparsers) function adding their own subcommands.
-EXTRA_COMMANDS = ("cosim.batch_cli",)
+EXTRA_COMMANDS = ("cosim.batch_cli", "cosim.fmu_cli", "cosim.post_cli")
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
