@@ -271,13 +271,31 @@ static int check_arrays(Instance *inst, const char *function, size_t nvr, const 
     return 1;
 }
 
+/* In Initialization Mode the outputs are initial unknowns (initial = "calculated", FMI 2.0 section 4.2.4):
+ * a master may read them before fmi2ExitInitializationMode, so compute them from the start values set
+ * so far, as fmi2ExitInitializationMode will. */
+static int initial_outputs(Instance *inst, const char *function, const fmi2ValueReference vr[], size_t nvr) {
+    if (inst->s.mode != MODE_INITIALIZATION) return 1;
+    int wanted = 0;
+    for (size_t i = 0; i < nvr; i++)
+        if (vr[i] < N_VARS && VARS[vr[i]].causality == CAUSALITY_OUTPUT) wanted = 1;
+    if (!wanted) return 1;
+    inst->message[0] = '\0';
+    if (model_initialize(inst) != 0) {
+        log_error(inst, "%s: the outputs cannot be computed from the start values: %s", function, inst->message);
+        return 0;
+    }
+    update_outputs(inst);
+    return 1;
+}
+
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     Instance *inst = (Instance *)c;
     if (!allowed(inst, "fmi2GetReal", GET_MODES) || !check_arrays(inst, "fmi2GetReal", nvr, vr, value)) return fmi2Error;
-    for (size_t i = 0; i < nvr; i++) {
+    for (size_t i = 0; i < nvr; i++)
         if (!variable(inst, "fmi2GetReal", vr[i], TYPE_REAL)) return fmi2Error;
-        value[i] = inst->s.real[vr[i]];
-    }
+    if (!initial_outputs(inst, "fmi2GetReal", vr, nvr)) return fmi2Error;
+    for (size_t i = 0; i < nvr; i++) value[i] = inst->s.real[vr[i]];
     return fmi2OK;
 }
 
