@@ -22,11 +22,10 @@ from cosim.control.synthesis import Design, design_lqr, design_odrc, design_regu
 from cosim.errors import CosimError, FMUError, ScenarioError, SynthesisError
 from cosim.fmu import FmuSlave, load_model_description
 from cosim.fmu_build import ensure_fmu, model_names
+from cosim.gain import MatrixGain
 from cosim.master import Connection, Master, RunResult
+from cosim.plant_map import DISTURBANCES, FIN, STATES, PlantMapping, resolve_plant_map
 
-STATES = ("w", "q", "theta", "z")
-DISTURBANCES = ("F_w", "F_q", "F_theta", "F_z")
-FIN = "delta_s"
 DEPTH_OUTPUT = np.array([[0.0, 0.0, 0.0, 1.0]])
 UNITS = {
     "time": "s", "w": "m/s", "q": "rad/s", "theta": "rad", "z": "m", "delta_s": "rad",
@@ -42,7 +41,7 @@ class Prepared:
     source: str
     plant_fmu: Path
     wave_fmu: Path | None
-    plant_map: dict[str, str]
+    plant_map: PlantMapping
     G: np.ndarray | None
     H: np.ndarray | None
     xi0: np.ndarray | None
@@ -131,22 +130,6 @@ def _observer(controller: dict[str, Any], G, H, h: float) -> DiscreteObserver | 
     return discrete_observer_from_poles(G, H, poles, h=h)
 
 
-def _check_plant_variables(path: Path, plant_map: dict[str, str], source: str) -> None:
-    description = load_model_description(path)
-    variables = {v.name: v for v in description.modelVariables}
-    problems = []
-    for contract, causality in [(n, "output") for n in STATES] + [(n, "input") for n in (FIN,) + DISTURBANCES]:
-        name = plant_map.get(contract, contract)
-        variable = variables.get(name)
-        if variable is None:
-            available = sorted(v.name for v in variables.values() if v.causality == causality)
-            problems.append(f"{source}: plant.map.{contract}: the FMU {path.name} has no variable {name!r}; its {causality}s are {available}")
-        elif variable.causality != causality or variable.type != "Real":
-            problems.append(f"{source}: plant.map.{contract}: {name!r} must be a Real {causality} but is a {variable.type} {variable.causality}")
-    if problems:
-        raise ScenarioError(problems)
-
-
 def prepare(scenario: dict[str, Any], *, source: str) -> Prepared:
     """Design the controller and observer and locate the FMUs; no FMU is instantiated."""
     controller = scenario["controller"]
@@ -162,8 +145,9 @@ def prepare(scenario: dict[str, Any], *, source: str) -> Prepared:
     except SynthesisError as error:
         raise ScenarioError(f"{source}: controller: {error}") from None
     plant_fmu = _fmu_path(scenario["plant"]["fmu"], "plant.fmu", source)
-    plant_map = {str(k): str(v) for k, v in scenario["plant"].get("map", {}).items()}
-    _check_plant_variables(plant_fmu, plant_map, source)
+    plant_map = resolve_plant_map(
+        load_model_description(plant_fmu), plant_fmu, scenario["plant"], source=source, with_disturbance=G is not None
+    )
     wave_fmu = _fmu_path(scenario["disturbance"]["fmu"], "disturbance.fmu", source) if G is not None else None
     return Prepared(scenario, source, plant_fmu, wave_fmu, plant_map, G, H, xi0, design, model_info, observer, wave_info)
 
@@ -188,18 +172,20 @@ def _wave_parameters(G: np.ndarray, H: np.ndarray, xi0: np.ndarray) -> dict[str,
 def build_components(prepared: Prepared) -> tuple[list, list[Connection], dict[str, str]]:
     """The components, their connections, and the CSV column name of each recorded signal."""
     scenario = prepared.scenario
-    plant_map = prepared.plant_map
-    name = lambda contract: plant_map.get(contract, contract)  # noqa: E731
+    mapping = prepared.plant_map
+    state_names = [m.name for m in mapping.states]
+    plant_inputs = [mapping.fin.name] + [m.name for m in mapping.disturbances] + list(mapping.disturbance_matrix)
     plant = FmuSlave(
         prepared.plant_fmu,
         name="plant",
-        inputs=[name(n) for n in (FIN,) + DISTURBANCES],
-        outputs=[name(n) for n in STATES],
+        inputs=plant_inputs,
+        outputs=state_names,
         start_values=scenario["plant"]["parameters"],
+        scales=mapping.scales(),
     )
     components: list = [plant]
     connections: list[Connection] = []
-    columns = {f"plant.{name(n)}": n for n in STATES}
+    columns = {f"plant.{m.name}": m.contract for m in mapping.states}
     columns["controller.delta_s"] = FIN
     nxi = 0 if prepared.G is None else prepared.G.shape[0]
     xi_names = [f"xi[{i + 1}]" for i in range(nxi)]
@@ -211,7 +197,13 @@ def build_components(prepared: Prepared) -> tuple[list, list[Connection], dict[s
             start_values=_wave_parameters(prepared.G, prepared.H, prepared.xi0),
         )
         components.insert(0, waves)  # before the plant: with Gauss-Seidel the plant sees F at t_k+1
-        connections += [Connection(f"waves.{d}", f"plant.{name(d)}") for d in DISTURBANCES]
+        connections += [Connection(f"waves.{m.contract}", f"plant.{m.name}") for m in mapping.disturbances]
+        if mapping.disturbance_matrix:
+            targets = list(mapping.disturbance_matrix)
+            gain = MatrixGain(np.array(list(mapping.disturbance_matrix.values())), inputs=DISTURBANCES, outputs=targets, name="wave_map")
+            components.append(gain)
+            connections += [Connection(f"waves.{d}", f"wave_map.{d}") for d in DISTURBANCES]
+            connections += [Connection(f"wave_map.{t}", f"plant.{t}") for t in targets]
         columns.update({f"waves.{d}": d for d in DISTURBANCES})
         columns.update({f"waves.{x}": x for x in xi_names})
     design = prepared.design
@@ -223,8 +215,8 @@ def build_components(prepared: Prepared) -> tuple[list, list[Connection], dict[s
             design.K, gain_ff, state_inputs=STATES, feedforward_inputs=feedforward, limit=controller.get("fin_limit")
         )
         components.append(block)
-        connections += [Connection(f"plant.{name(s)}", f"controller.{s}") for s in STATES]
-        connections.append(Connection("controller.delta_s", f"plant.{name(FIN)}"))
+        connections += [Connection(f"plant.{m.name}", f"controller.{m.contract}") for m in mapping.states]
+        connections.append(Connection("controller.delta_s", f"plant.{mapping.fin.name}"))
         if feedforward and prepared.observer is not None:
             hat_names = [f"xi_hat[{i + 1}]" for i in range(nxi)]
             observer_spec = controller["observer"]
@@ -332,7 +324,13 @@ def metadata(prepared: Prepared, result: RunResult, elapsed: float) -> dict[str,
         "units": {c: UNITS.get(c, "1") for c in ["time"] + list(result.columns)},
         "fmus": fmus,
         "master": {"algorithm": scenario["master"]["algorithm"], "step": scenario["time"]["step"]},
-        "warnings": result.warnings,
+        "warnings": prepared.plant_map.warnings + result.warnings,
+        "plant_map": {
+            "fin": vars(prepared.plant_map.fin),
+            "states": [vars(m) for m in prepared.plant_map.states],
+            "disturbances": [vars(m) for m in prepared.plant_map.disturbances],
+            "disturbance_inputs": prepared.plant_map.disturbance_matrix,
+        },
         "wave": prepared.wave_info,
         "versions": {
             "cosim": cosim.__version__, "fmpy": fmpy.__version__, "numpy": np.__version__,

@@ -84,6 +84,10 @@ class FmuSlave:
         outputs it reads, in the order of the master's buffers.
     start_values
         Values set before initialisation, by the FMU's variable name.
+    scales
+        Unit conversions by FMU variable name: FMU value = scale * master value (e.g. 180/pi
+        for a pitch the FMU gives in degrees). Inputs are scaled before they are set, outputs
+        divided after they are read.
     """
 
     feedthrough = False  # outputs at t_k depend on the state only (no direct feedthrough)
@@ -96,6 +100,7 @@ class FmuSlave:
         inputs: Sequence[str] = (),
         outputs: Sequence[str] = (),
         start_values: Mapping[str, Any] | None = None,
+        scales: Mapping[str, float] | None = None,
         description: ModelDescription | None = None,
     ) -> None:
         self.path = Path(path)
@@ -105,6 +110,12 @@ class FmuSlave:
         self.input_names = tuple(inputs)
         self.output_names = tuple(outputs)
         self.start_values = dict(start_values or {})
+        scales = dict(scales or {})
+        unknown = set(scales) - set(self.input_names) - set(self.output_names)
+        if unknown:
+            raise FMUError(f"{self.path.name}: scales given for {sorted(unknown)}, which are not inputs or outputs here")
+        self._input_scale = np.array([scales.get(n, 1.0) for n in self.input_names])
+        self._output_scale = np.array([1.0 / scales.get(n, 1.0) for n in self.output_names])
         self.messages: deque[LogMessage] = deque(maxlen=1000)
         for label, names in (("input", self.input_names), ("output", self.output_names)):
             for variable_name in names:
@@ -254,15 +265,28 @@ class FmuSlave:
         get_real, set_real, do_step = self._get_real, self._set_real, self._do_step
         output_vrs, n_out, outputs = self._output_vrs, len(self.output_names), self._outputs_pointer
         input_vrs, n_in, inputs = self._input_vrs, len(self.input_names), self._inputs_pointer
+        output_buffer, output_scale = self._outputs, self._output_scale
+        scale_outputs = bool((output_scale != 1.0).any())
+        input_buffer, input_scale = self._inputs, self._input_scale
+        scale_inputs = bool((input_scale != 1.0).any())
+        if scale_inputs:  # the FMU reads a scaled copy; the master's buffer keeps master units
+            scaled_inputs = np.zeros_like(input_buffer)
+            inputs = scaled_inputs.ctypes.data_as(ctypes.POINTER(fmi2Real))
+            self._scaled_inputs = scaled_inputs  # keep the memory alive
+        multiply = np.multiply
 
         def read(time: float) -> None:
             if n_out:
                 status = get_real(component, output_vrs, n_out, outputs)
                 if status > 1:
                     check("fmi2GetReal", status)
+                if scale_outputs:
+                    multiply(output_buffer, output_scale, out=output_buffer)
 
         def step(time: float, step_size: float) -> None:
             if n_in:
+                if scale_inputs:
+                    multiply(input_buffer, input_scale, out=scaled_inputs)
                 status = set_real(component, input_vrs, n_in, inputs)
                 if status > 1:
                     check("fmi2SetReal", status)

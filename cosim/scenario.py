@@ -53,7 +53,22 @@ SCHEMA: dict[str, Any] = {
             "properties": {
                 "fmu": {"type": "string", "minLength": 1},
                 "parameters": {"type": "object", "additionalProperties": {"type": ["number", "boolean", "string"]}},
-                "map": {"type": "object"},
+                "map": {
+                    "type": "object",
+                    "additionalProperties": {
+                        "anyOf": [
+                            {"type": "string", "minLength": 1},
+                            {"type": "null"},
+                            {
+                                "type": "object",
+                                "additionalProperties": False,
+                                "required": ["name"],
+                                "properties": {"name": {"type": "string"}, "unit": {"type": "string"}, "scale": NUMBER},
+                            },
+                        ]
+                    },
+                },
+                "disturbance_inputs": {"type": "object", "additionalProperties": {"type": "array", "items": NUMBER, "minItems": 4, "maxItems": 4}},
             },
         },
         "disturbance": {

@@ -1,0 +1,45 @@
+"""A static matrix gain as a co-simulation component: y = M u, evaluated at t_k."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+
+class MatrixGain:
+    """Direct-feedthrough block ``y = M u``, e.g. wave channels onto a foreign plant's force inputs.
+
+    Parameters
+    ----------
+    matrix
+        Shape (len(outputs), len(inputs)).
+    inputs, outputs
+        Port names.
+    """
+
+    feedthrough = True
+
+    def __init__(self, matrix: np.ndarray, *, inputs: Sequence[str], outputs: Sequence[str], name: str) -> None:
+        matrix = np.asarray(matrix, dtype=float)
+        if matrix.shape != (len(outputs), len(inputs)):
+            raise ValueError(f"MatrixGain {name}: matrix of shape {matrix.shape} does not map {len(inputs)} inputs to {len(outputs)} outputs")
+        self.name = name
+        self.input_names = tuple(inputs)
+        self.output_names = tuple(outputs)
+        self._matrix = matrix
+
+    def setup(self, start_time: float, stop_time: float | None) -> None:
+        pass
+
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+        self._inputs, self._outputs = inputs, outputs
+
+    def read(self, time: float) -> None:
+        np.dot(self._matrix, self._inputs, out=self._outputs)
+
+    def step(self, time: float, step_size: float) -> None:
+        pass
+
+    def terminate(self) -> None:
+        pass
