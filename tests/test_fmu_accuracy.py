@@ -282,20 +282,25 @@ def test_auv_nonlinear_defaults_are_the_coefficient_file(open_slave, coefficient
     assert plant.get(["u"]).tolist() == [2.0]  # the paper's forward speed (eq. 31), not the thesis' 1.54
 
 
-def _nonlinear_rhs(c: dict[str, float], u: float, delta: float, force: np.ndarray):
-    """Seed paper eq. (1) with x_G = x_B = z_B = 0, written out from the model's documentation."""
+def _nonlinear_rhs(c: dict[str, float], u: float, delta, force):
+    """Seed paper eq. (1) with x_G = x_B = z_B = 0, written out from the model's documentation.
+
+    delta (the commanded fin angle) and force (F) are constants or functions of t.
+    """
     m, zg, W, B = c["m"], c["z_G"], c["W"], c["B"]
     mass = np.array([[m - c["Z_wdot"], -c["Z_qdot"]], [-c["M_wdot"], c["Iyy"] - c["M_qdot"]]])
-    d = np.clip(delta, -c["delta_max"], c["delta_max"])
+    command = delta if callable(delta) else (lambda t: delta)
+    disturbance = force if callable(force) else (lambda t: force)
 
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         w, q, theta, _ = x
+        d = np.clip(command(t), -c["delta_max"], c["delta_max"])
         heave = (m * u * q + m * zg * q ** 2 + c["Z_uq"] * u * q + c["Z_uw"] * u * w + c["Z_ww"] * w * abs(w)
                  + c["Z_qq"] * q * abs(q) + (W - B) * np.cos(theta) + c["Z_uu_delta"] * u ** 2 * d)
         pitch = (-m * zg * w * q + c["M_uq"] * u * q + c["M_uw"] * u * w + c["M_ww"] * w * abs(w)
                  + c["M_qq"] * q * abs(q) - zg * W * np.sin(theta) + c["M_uu_delta"] * u ** 2 * d)
         wdot, qdot = np.linalg.solve(mass, [heave, pitch])
-        return np.array([wdot, qdot, q, w * np.cos(theta) - u * np.sin(theta)]) + force
+        return np.array([wdot, qdot, q, w * np.cos(theta) - u * np.sin(theta)]) + disturbance(t)
 
     return rhs
 
@@ -336,6 +341,27 @@ def test_auv_nonlinear_matches_solve_ivp(open_slave, coefficients: dict[str, flo
     assert np.array_equal(applied, np.clip(commands, -0.2374, 0.2374))
     assert np.sum(np.abs(commands) > 0.2374) > 300  # the manoeuvre is saturated a good part of the time
     assert np.max(np.abs(found[:, 0])) > 0.1  # heave fast enough that the w|w| drag matters
+
+
+def test_auv_nonlinear_ramp_inputs_through_input_derivatives(open_slave, coefficients: dict[str, float]) -> None:
+    """RK4 evaluates the interpolated inputs inside each step: delta_s = d0 + dd t, F_w = f0 + df t."""
+    h, steps = 0.01, 1000
+    d0, dd, f0, df = -0.1, 0.03, 0.02, -0.01
+    x0 = np.array([0.05, 0.0, 0.1, 0.0])
+    plant = open_slave("AuvNonlinear").initialize(dict(zip(["w0", "q0", "theta0", "z0"], x0)))
+    vrs = [plant.vr["delta_s"], plant.vr["F_w"]]
+    found = [plant.get(STATES)]
+    for k in range(steps):
+        t = k * h
+        plant.set({"delta_s": d0 + dd * t, "F_w": f0 + df * t})
+        plant.fmu.setRealInputDerivatives(vrs, [1, 1], [dd, df])
+        plant.fmu.doStep(t, h)
+        found.append(plant.get(STATES))
+    times = np.arange(steps + 1) * h
+    rhs = _nonlinear_rhs(coefficients, 2.0, lambda t: d0 + dd * t, lambda t: np.array([f0 + df * t, 0, 0, 0]))
+    sol = solve_ivp(rhs, (0.0, times[-1]), x0, method="DOP853", rtol=1e-11, atol=1e-13, t_eval=times)
+    assert np.max(np.abs(np.array(found) - sol.y.T)) < 1e-6
+    assert d0 + dd * times[-1] < coefficients["delta_max"]  # the ramp stays inside the fin limit
 
 
 def _coefficient_model(c: dict[str, float], u: float) -> tuple[np.ndarray, np.ndarray]:
