@@ -63,8 +63,8 @@ def _fmu_path(reference: str, key: str, source: str) -> Path:
     return ensure_fmu(reference)
 
 
-def _disturbance(scenario: dict[str, Any], source: str) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, dict]:
-    disturbance = scenario.get("disturbance")
+def _disturbance(disturbance: dict[str, Any] | None, source: str, key: str = "disturbance") -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, dict]:
+    """G, H, xi0 of a disturbance block, explicit or built from a sea state."""
     if not disturbance:
         return None, None, None, {}
     if "spectrum" in disturbance:
@@ -76,7 +76,7 @@ def _disturbance(scenario: dict[str, Any], source: str) -> tuple[np.ndarray | No
                 depth=disturbance.get("depth"),
                 speed=disturbance.get("speed"),
                 heading=disturbance.get("heading"),
-                where="disturbance.spectrum",
+                where=f"{key}.spectrum",
             )
         except ScenarioError as error:
             raise ScenarioError([f"{source}: {p}" for p in error.problems]) from None
@@ -133,15 +133,21 @@ def _observer(controller: dict[str, Any], G, H, h: float) -> DiscreteObserver | 
 def prepare(scenario: dict[str, Any], *, source: str) -> Prepared:
     """Design the controller and observer and locate the FMUs; no FMU is instantiated."""
     controller = scenario["controller"]
-    G, H, xi0, wave_info = _disturbance(scenario, source)
+    G, H, xi0, wave_info = _disturbance(scenario.get("disturbance"), source)
+    # The controller may be designed for another sea than the one it meets (a mismatch study).
+    G_design, H_design = G, H
+    if "design_disturbance" in controller:
+        G_design, H_design, _, design_info = _disturbance(controller["design_disturbance"], source, "controller.design_disturbance")
+        wave_info["design_exosystem"] = design_info.get("exosystem") or (
+            None if G_design is None else {"G": G_design.tolist(), "H": H_design.tolist()})
     try:
         if controller["type"] != "none":
             A, B, model_info = _design_model(controller, scenario["plant"])
         else:
             A = B = None
             model_info = {}
-        design = _synthesise(controller, A, B, G, H)
-        observer = _observer(controller, G, H, float(scenario["time"]["step"]))
+        design = _synthesise(controller, A, B, G_design, H_design)
+        observer = _observer(controller, G_design, H_design, float(scenario["time"]["step"]))
     except SynthesisError as error:
         raise ScenarioError(f"{source}: controller: {error}") from None
     plant_fmu = _fmu_path(scenario["plant"]["fmu"], "plant.fmu", source)
@@ -209,7 +215,8 @@ def build_components(prepared: Prepared) -> tuple[list, list[Connection], dict[s
     design = prepared.design
     if design is not None:
         controller = scenario["controller"]
-        feedforward = xi_names if controller["type"] != "lqr" else []
+        n_design = design.K_xi.shape[1] if controller["type"] != "lqr" else 0
+        feedforward = [f"xi[{i + 1}]" for i in range(n_design)]
         gain_ff = design.K_xi if feedforward else np.zeros((1, 0))
         block = StateFeedbackController(
             design.K, gain_ff, state_inputs=STATES, feedforward_inputs=feedforward, limit=controller.get("fin_limit")
@@ -218,7 +225,7 @@ def build_components(prepared: Prepared) -> tuple[list, list[Connection], dict[s
         connections += [Connection(f"plant.{m.name}", f"controller.{m.contract}") for m in mapping.states]
         connections.append(Connection("controller.delta_s", f"plant.{mapping.fin.name}"))
         if feedforward and prepared.observer is not None:
-            hat_names = [f"xi_hat[{i + 1}]" for i in range(nxi)]
+            hat_names = [f"xi_hat[{i + 1}]" for i in range(n_design)]
             observer_spec = controller["observer"]
             initial = observer_spec.get("xi0") if isinstance(observer_spec, dict) else None
             observer = DiscreteObserverBlock(
@@ -227,7 +234,7 @@ def build_components(prepared: Prepared) -> tuple[list, list[Connection], dict[s
             )
             components.append(observer)
             connections += [Connection(f"waves.{d}", f"observer.{d}") for d in DISTURBANCES]
-            connections += [Connection(f"observer.{h}", f"controller.{x}") for h, x in zip(hat_names, xi_names)]
+            connections += [Connection(f"observer.{h}", f"controller.{x}") for h, x in zip(hat_names, feedforward)]
             columns.update({f"observer.{h}": h for h in hat_names})
         elif feedforward:  # ideal feedforward: the true exosystem state
             connections += [Connection(f"waves.{x}", f"controller.{x}") for x in xi_names]

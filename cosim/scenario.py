@@ -28,6 +28,20 @@ COMPLEX_LIST = {
     "items": {"anyOf": [NUMBER, {"type": "array", "items": NUMBER, "minItems": 2, "maxItems": 2}]},
 }
 CONTROLLER_TYPES = ("odrc", "lqr", "regulator", "none")
+DISTURBANCE = {
+    "type": ["object", "null"],
+    "additionalProperties": False,
+    "properties": {
+        "fmu": {"type": "string", "minLength": 1},
+        "G": MATRIX,
+        "H": MATRIX,
+        "xi0": VECTOR,
+        "spectrum": {"type": "object"},
+        "depth": {"type": "number", "minimum": 0},
+        "speed": NUMBER,
+        "heading": NUMBER,
+    },
+}
 
 SCHEMA: dict[str, Any] = {
     "type": "object",
@@ -71,20 +85,7 @@ SCHEMA: dict[str, Any] = {
                 "disturbance_inputs": {"type": "object", "additionalProperties": {"type": "array", "items": NUMBER, "minItems": 4, "maxItems": 4}},
             },
         },
-        "disturbance": {
-            "type": ["object", "null"],
-            "additionalProperties": False,
-            "properties": {
-                "fmu": {"type": "string", "minLength": 1},
-                "G": MATRIX,
-                "H": MATRIX,
-                "xi0": VECTOR,
-                "spectrum": {"type": "object"},
-                "depth": {"type": "number", "minimum": 0},
-                "speed": NUMBER,
-                "heading": NUMBER,
-            },
-        },
+        "disturbance": DISTURBANCE,
         "controller": {
             "type": "object",
             "additionalProperties": False,
@@ -125,6 +126,9 @@ SCHEMA: dict[str, Any] = {
                     ]
                 },
                 "fin_limit": {"type": ["number", "null"], "exclusiveMinimum": 0},
+                # The sea the controller is designed for, when it differs from the one it meets
+                # (null: designed for no disturbance, i.e. no feedforward).
+                "design_disturbance": DISTURBANCE,
             },
         },
         "master": {
@@ -254,30 +258,7 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
         if ratio < 1 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
             problems.append(f"time: expected stop - start to be a positive multiple of step, found (stop - start) / step = {ratio:.12g}")
     disturbance = data.get("disturbance")
-    nxi = None
-    if isinstance(disturbance, dict):
-        has_matrices = any(k in disturbance for k in ("G", "H", "xi0"))
-        if has_matrices and "spectrum" in disturbance:
-            problems.append("disturbance: expected either G, H, xi0 or spectrum, not both")
-        elif has_matrices:
-            for key in ("G", "H", "xi0"):
-                if key not in disturbance:
-                    problems.append(f"disturbance.{key}: required with G, H, xi0")
-            G_shape = _shape(disturbance.get("G"))
-            if G_shape and len(G_shape) == 2:
-                nxi = G_shape[0]
-                _expect_shape(problems, "disturbance.G", disturbance["G"], (nxi, nxi))
-                if "H" in disturbance:
-                    _expect_shape(problems, "disturbance.H", disturbance["H"], (4, nxi))
-                if "xi0" in disturbance:
-                    _expect_shape(problems, "disturbance.xi0", disturbance["xi0"], (nxi,))
-                if nxi > 32:
-                    problems.append(f"disturbance.G: the WaveExosystem FMU holds at most 32 states, found {nxi}")
-        elif "spectrum" not in disturbance:
-            problems.append("disturbance: expected G, H, xi0 or spectrum")
-        for key in ("depth", "speed", "heading"):
-            if key in disturbance and "spectrum" not in disturbance:
-                problems.append(f"disturbance.{key}: only used with spectrum")
+    nxi = _disturbance_problems(problems, disturbance, "disturbance")
     controller = data.get("controller")
     if isinstance(controller, dict):
         kind = controller.get("type")
@@ -299,6 +280,15 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
         if "R" in controller:
             _expect_shape(problems, "controller.R", controller["R"], (1, 1))
         observer = controller.get("observer")
+        if "design_disturbance" in controller:
+            if not isinstance(disturbance, dict):
+                problems.append("controller.design_disturbance: needs a disturbance section to run in")
+            designed = controller["design_disturbance"]
+            nxi = _disturbance_problems(problems, designed, "controller.design_disturbance") if designed else None
+            if designed is None and kind in ("odrc", "regulator"):
+                problems.append(f"controller.design_disturbance: null (no feedforward) contradicts controller.type {kind}; use lqr")
+            if designed is not None and observer == "ideal":
+                problems.append("controller.observer: 'ideal' feeds the true sea's state, which a design for another sea cannot use; give poles or kalman")
         if kind in ("odrc", "regulator"):
             if not isinstance(disturbance, dict):
                 problems.append(f"controller.type: {kind} needs a disturbance section (its feedforward acts on xi)")
@@ -314,6 +304,40 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
             if nxi is not None and "xi0" in observer and len(observer["xi0"]) != nxi:
                 problems.append(f"controller.observer.xi0: expected {nxi} values but found {len(observer['xi0'])}")
     return problems
+
+
+def _disturbance_problems(problems: list[str], disturbance: Any, key: str) -> int | None:
+    """Shape problems of a disturbance block; returns its number of states when known."""
+    nxi = None
+    if not isinstance(disturbance, dict):
+        return None
+    has_matrices = any(k in disturbance for k in ("G", "H", "xi0"))
+    if has_matrices and "spectrum" in disturbance:
+        problems.append(f"{key}: expected either G, H, xi0 or spectrum, not both")
+    elif has_matrices:
+        for name in ("G", "H", "xi0"):
+            if name not in disturbance:
+                problems.append(f"{key}.{name}: required with G, H, xi0")
+        G_shape = _shape(disturbance.get("G"))
+        if G_shape and len(G_shape) == 2:
+            nxi = G_shape[0]
+            _expect_shape(problems, f"{key}.G", disturbance["G"], (nxi, nxi))
+            if "H" in disturbance:
+                _expect_shape(problems, f"{key}.H", disturbance["H"], (4, nxi))
+            if "xi0" in disturbance:
+                _expect_shape(problems, f"{key}.xi0", disturbance["xi0"], (nxi,))
+            if nxi > 32:
+                problems.append(f"{key}.G: the WaveExosystem FMU holds at most 32 states, found {nxi}")
+    elif "spectrum" not in disturbance:
+        problems.append(f"{key}: expected G, H, xi0 or spectrum")
+    else:
+        spectrum = disturbance["spectrum"]
+        if isinstance(spectrum, dict) and isinstance(spectrum.get("components"), int):
+            nxi = 2 * spectrum["components"]
+    for name in ("depth", "speed", "heading"):
+        if name in disturbance and "spectrum" not in disturbance:
+            problems.append(f"{key}.{name}: only used with spectrum")
+    return nxi
 
 
 def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
