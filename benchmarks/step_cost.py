@@ -90,25 +90,50 @@ def master_loop(prepared, steps: int) -> float:
     return elapsed
 
 
-def libcosim_loop(prepared, steps: int) -> float | None:
-    try:
-        sys.path.insert(0, str(ROOT / "tests"))
-        from libcosim_support import run_closed_loop_libcosim  # type: ignore
-    except ImportError:
-        return None
+def libcosim_loop(prepared, steps: int) -> float:
+    """Seconds for `steps` steps in libcosim with the same control law in Python (set-up included)."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from libcosim_support import LibcosimSystem  # the tests' libcosim driver
+
+    from cosim.closed_loop import _wave_parameters
+
+    system = LibcosimSystem(H)
+    system.add("waves", prepared.wave_fmu)
+    system.add("plant", prepared.plant_fmu)
+    system.initial_values("waves", _wave_parameters(prepared.G, prepared.H, prepared.xi0))
+    system.initial_values("plant", {"theta0": 5.0})
+    system.connect_same_names("waves", "plant", ["F_w", "F_q", "F_theta", "F_z"])
+    # The lowest-overhead path libcosimpy offers: resolved indices and references, one observer
+    # read per slave and one override per step.
+    execution, observer, manipulator = system._execution, system._observer, system._manipulator
+    plant, waves = system.index("plant"), system.index("waves")
+    plant_refs = system.references("plant", ["w", "q", "theta", "z"])
+    wave_refs = system.references("waves", ["F_w", "F_q", "F_theta", "F_z"])
+    fin_ref = system.references("plant", ["delta_s"])
+    gain = -np.hstack([prepared.design.K, prepared.design.K_xi]).ravel()
+    Phi_e, L = prepared.observer.Phi_e, prepared.observer.L
+    x = np.array([0.0, 0.0, 5.0, 0.0])  # libcosim initialises inside the first step (tests/libcosim_support.py)
+    F = prepared.H @ prepared.xi0
+    xi_hat = np.zeros(2)
     began = time.perf_counter()
-    run_closed_loop_libcosim(prepared, steps=steps, step=H)
-    return time.perf_counter() - began
+    for _ in range(steps):
+        delta = float(gain[:4] @ x + gain[4:] @ xi_hat)
+        xi_hat = Phi_e @ xi_hat + L @ F
+        manipulator.slave_real_values(plant, fin_ref, [delta])
+        execution.step(1)
+        x = np.array(observer.last_real_values(plant, plant_refs))
+        F = np.array(observer.last_real_values(waves, wave_refs))
+    elapsed = time.perf_counter() - began
+    system.close()
+    return elapsed
 
 
-def per_step(loop, prepared, short: int, long: int, repeat: int) -> float | None:
+def per_step(loop, prepared, short: int, long: int, repeat: int) -> float:
     """Median over `repeat` of (T(long) - T(short)) / (long - short), in seconds."""
     samples = []
     for _ in range(repeat):
         a = loop(prepared, short)
         b = loop(prepared, long)
-        if a is None or b is None:
-            return None
         samples.append((b - a) / (long - short))
     return statistics.median(samples)
 
@@ -130,13 +155,9 @@ def main() -> None:
           f" median of {args.repeat}")
     print(f"{'loop':<48} {'us/step':>10} {'x floor':>9}")
     for name, cost in costs.items():
-        if cost is None:
-            print(f"{name:<48} {'n/a':>10} {'':>9}")
-        else:
-            print(f"{name:<48} {cost * 1e6:>10.2f} {cost / floor:>9.2f}")
+        print(f"{name:<48} {cost * 1e6:>10.2f} {cost / floor:>9.2f}")
     master, libcosim = costs["cosim master"], costs["libcosimpy + override manipulator"]
-    if libcosim is not None:
-        print(f"libcosimpy / master: {libcosim / master:.2f}x")
+    print(f"master / floor: {master / floor:.2f}x (target <= 1.5x); libcosimpy / master: {libcosim / master:.2f}x (target >= 5x)")
 
 
 if __name__ == "__main__":

@@ -275,25 +275,44 @@ class FmuSlave:
             self._scaled_inputs = scaled_inputs  # keep the memory alive
         multiply = np.multiply
 
+        # Specialised closures, so that the common case (no scaling) tests no flag per step.
         def read(time: float) -> None:
-            if n_out:
-                status = get_real(component, output_vrs, n_out, outputs)
-                if status > 1:
-                    check("fmi2GetReal", status)
-                if scale_outputs:
-                    multiply(output_buffer, output_scale, out=output_buffer)
+            status = get_real(component, output_vrs, n_out, outputs)
+            if status > 1:
+                check("fmi2GetReal", status)
+
+        def read_scaled(time: float) -> None:
+            read(time)
+            multiply(output_buffer, output_scale, out=output_buffer)
+
+        def read_nothing(time: float) -> None:
+            pass
 
         def step(time: float, step_size: float) -> None:
-            if n_in:
-                if scale_inputs:
-                    multiply(input_buffer, input_scale, out=scaled_inputs)
-                status = set_real(component, input_vrs, n_in, inputs)
-                if status > 1:
-                    check("fmi2SetReal", status)
+            status = set_real(component, input_vrs, n_in, inputs)
+            if status > 1:
+                check("fmi2SetReal", status)
             status = do_step(component, time, step_size, 1)
             if status > 1:
                 check("fmi2DoStep", status)
 
+        def step_scaled(time: float, step_size: float) -> None:
+            multiply(input_buffer, input_scale, out=scaled_inputs)
+            step(time, step_size)
+
+        def step_without_inputs(time: float, step_size: float) -> None:
+            status = do_step(component, time, step_size, 1)
+            if status > 1:
+                check("fmi2DoStep", status)
+
+        if not n_out:
+            read = read_nothing
+        elif scale_outputs:
+            read = read_scaled
+        if not n_in:
+            step = step_without_inputs
+        elif scale_inputs:
+            step = step_scaled
         self._read, self._step = read, step
         self.read, self.step = read, step  # type: ignore[method-assign]
 

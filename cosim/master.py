@@ -36,11 +36,18 @@ class Component(Protocol):
 
     def setup(self, start_time: float, stop_time: float | None) -> None: ...
 
-    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None: ...
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+        """Receive the buffers the component reads its inputs from and writes its outputs to."""
 
-    def read(self, time: float) -> None: ...
+    def read(self, time: float) -> None:
+        """Make the outputs at ``time`` available in the output buffer."""
 
-    def step(self, time: float, step_size: float) -> None: ...
+    def step(self, time: float, step_size: float) -> None:
+        """Advance over [time, time + step_size] with the inputs in the input buffer.
+
+        All inputs of a step are gathered before any component steps, so a component may
+        update its output buffer here; the master reads it again before using it.
+        """
 
     def terminate(self) -> None: ...
 
@@ -154,24 +161,41 @@ class Master:
         for target in input_values:
             if target not in inputs or target in by_target:
                 raise CosimError(f"input_values: {target!r} is not an unconnected input")
-        # Unconnected inputs read constants kept at the end of the signal vector.
+        # The signal vector is [t, outputs..., constants...]: slot 0 is the time column's place so
+        # that a row is recorded with one copy, and unconnected inputs read constants at the end.
         constants: list[float] = []
-        self._wiring: list[tuple[Component, np.ndarray, np.ndarray]] = []
+        indices: list[list[int]] = []
         for component in self.components:
             index = []
             for port in component.input_names:
                 target = f"{component.name}.{port}"
                 if target in by_target:
-                    index.append(offsets[by_target[target]])
+                    index.append(1 + offsets[by_target[target]])
                 else:
-                    index.append(len(self.columns) + len(constants))
+                    index.append(1 + len(self.columns) + len(constants))
                     constants.append(float(input_values.get(target, 0.0)))
                     if target not in input_values:
                         self.warnings.append(f"input {target} is not connected; it stays 0")
-            self._wiring.append((component, np.array(index, dtype=np.intp), np.zeros(len(index))))
+            indices.append(index)
+        # All input buffers are views of one array, so that the inputs of every stateful
+        # component are gathered with one take per step (Jacobi).
+        stateful = [not c.feedthrough for c in self.components]
+        order = [i for i, s in enumerate(stateful) if s] + [i for i, s in enumerate(stateful) if not s]
+        self._all_inputs = np.zeros(sum(len(i) for i in indices))
+        self._stateful_index = np.array([j for i in order if stateful[i] for j in indices[i]], dtype=np.intp)
+        buffers: dict[int, np.ndarray] = {}
+        position = 0
+        for i in order:
+            buffers[i] = self._all_inputs[position : position + len(indices[i])]
+            position += len(indices[i])
+        self._stateful_inputs = self._all_inputs[: len(self._stateful_index)]
+        self._wiring: list[tuple[Component, np.ndarray, np.ndarray]] = [
+            (c, np.array(indices[i], dtype=np.intp), buffers[i]) for i, c in enumerate(self.components)
+        ]
         self._offsets = offsets
-        self._vector = np.concatenate([self.signals, np.array(constants)])
-        self.signals = self._vector[: len(self.columns)]
+        self._vector = np.concatenate([[self.start], np.zeros(len(self.columns)), constants])
+        self._row = self._vector[: 1 + len(self.columns)]
+        self.signals = self._vector[1 : 1 + len(self.columns)]
         self._feedthrough_order()
 
     def _feedthrough_order(self) -> None:
@@ -185,7 +209,7 @@ class Master:
         done: set[str] = set()
         pending = list(feedthrough)
         while pending:
-            ready = [w for w in pending if all(producers.get(i, w[0].name) in done | {w[0].name} for i in w[1])]
+            ready = [w for w in pending if all(producers.get(i - 1, w[0].name) in done | {w[0].name} for i in w[1])]
             if not ready:
                 raise CosimError(f"algebraic loop among feedthrough blocks {[w[0].name for w in pending]}")
             for w in ready:
@@ -227,52 +251,76 @@ class Master:
         return RunResult(self.columns, data[:row], status, reason, k, list(self.warnings))
 
     def _loop(self, data: np.ndarray) -> tuple[int, int]:
-        vector, signals = self._vector, self.signals
+        vector, row_values = self._vector, self._row
         take = vector.take  # mode="wrap" skips the bounds-check buffering of take(out=...)
         reads = [c.read for c, _, _ in self._stateful]
         feedthrough = [(c.read, index, buffer) for c, index, buffer in self._feedthrough]
-        steps = [(c.step, c.read, index, buffer) for c, index, buffer in self._stateful]
+        steps = [(c.step, c.read, index if len(index) else None, buffer) for c, index, buffer in self._stateful]
+        step_calls = [c.step for c, _, _ in self._stateful]
+        stateful_index, stateful_inputs = self._stateful_index, self._stateful_inputs
         start, h, n, every = self.start, self.step_size, self.steps, self.record_every
         gauss_seidel = self.algorithm == "gauss-seidel"
-        row = 0
+        row = k = recorded_k = 0
         last_checked = 0
-        self._progress = (0, 0)
-        for k in range(n + 1):
-            t = start + k * h
-            for read in reads:
-                read(t)
-            for read, index, buffer in feedthrough:
-                take(index, out=buffer, mode="wrap")
-                read(t)
-            if k % every == 0 or k == n:
-                data[row, 0] = t
-                data[row, 1:] = signals
-                row += 1
-                self._progress = (row, k)
-                if row - last_checked >= 64 or k == n:
-                    self._check_divergence(data[last_checked:row])
-                    last_checked = row
-            if k == n:
-                break
-            for step, read, index, buffer in steps:
-                take(index, out=buffer, mode="wrap")
-                step(t, h)
+        try:
+            for k in range(n + 1):
+                t = start + k * h
+                for read in reads:
+                    read(t)
+                for read, index, buffer in feedthrough:
+                    take(index, out=buffer, mode="wrap")
+                    read(t)
+                if every == 1 or k % every == 0 or k == n:
+                    data[row] = row_values
+                    row += 1
+                    recorded_k = k
+                    if row - last_checked >= 64 or k == n:
+                        self._fill_times(data, last_checked, row, recorded_k)
+                        self._check_divergence(data[last_checked:row])
+                        last_checked = row
+                if k == n:
+                    break
                 if gauss_seidel:
-                    read(t + h)
-            self._progress = (row, k + 1)
+                    # Each component steps with the outputs of those stepped before it at t_k+1.
+                    for step, read, index, buffer in steps:
+                        if index is not None:
+                            take(index, out=buffer, mode="wrap")
+                        step(t, h)
+                        read(t + h)
+                else:
+                    # Jacobi: every stateful component's inputs at t_k in one gather, then the steps.
+                    take(stateful_index, out=stateful_inputs, mode="wrap")
+                    for step in step_calls:
+                        step(t, h)
+        finally:
+            # Rows recorded so far and steps completed, for a run that stops early.
+            self._progress = (row, k)
+            self._fill_times(data, 0, row, recorded_k)
         return row, n
+
+    def _fill_times(self, data: np.ndarray, first: int, last: int, last_step: int) -> None:
+        """Write t = start + k h into recorded rows [first, last), the last taken at step last_step.
+
+        The loop leaves the time column alone (nothing reads the time from the signal vector)
+        and fills it in blocks from the integer step index of each row: row r is step
+        r * record_every, except the final row, which is the last step.
+        """
+        steps = np.arange(first, last) * self.record_every
+        if last > first:
+            steps[-1] = last_step
+        data[first:last, 0] = self.start + steps * self.step_size
 
     def _check_divergence(self, rows: np.ndarray) -> None:
         values = rows[:, 1:]
         if not np.isfinite(values).all():
             bad_row, bad_column = np.argwhere(~np.isfinite(values))[0]
             raise SimulationError(
-                f"diverged: {self.columns[bad_column]} is not finite at t = {rows[bad_row, 0]!r}"
+                f"diverged: {self.columns[bad_column]} is not finite at t = {float(rows[bad_row, 0])!r}"
             )
         magnitude = np.abs(values)
         if (magnitude > self.divergence_limit).any():
             bad_row, bad_column = np.argwhere(magnitude > self.divergence_limit)[0]
             raise SimulationError(
                 f"diverged: |{self.columns[bad_column]}| = {magnitude[bad_row, bad_column]:.6g} exceeds "
-                f"the divergence limit {self.divergence_limit:.6g} at t = {rows[bad_row, 0]!r}"
+                f"the divergence limit {self.divergence_limit:.6g} at t = {float(rows[bad_row, 0])!r}"
             )

@@ -67,6 +67,9 @@ class StateFeedbackController:
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
         self._inputs, self._outputs = inputs, outputs
+        if self.limit is None:  # the common case as one call: this runs every step
+            gain, dot = self._gain, np.dot
+            self.read = lambda time: dot(gain, inputs, out=outputs)  # type: ignore[method-assign]
 
     def read(self, time: float) -> None:
         np.dot(self._gain, self._inputs, out=self._outputs)
@@ -129,19 +132,22 @@ class DiscreteObserverBlock:
         self._stacked = np.zeros(n + len(inputs))
 
     def setup(self, start_time: float, stop_time: float | None) -> None:
-        self._state = self._initial.copy()
+        pass
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+        # The estimate lives in the output buffer itself: the master gathers every input before
+        # any component steps, so updating it in step() is safe and saves a copy per step.
         self._inputs, self._outputs = inputs, outputs
+        outputs[:] = self._initial
 
     def read(self, time: float) -> None:
-        self._outputs[:] = self._state
+        pass  # the outputs already hold xi_hat[k]
 
     def step(self, time: float, step_size: float) -> None:
         stacked = self._stacked
-        stacked[: self._n] = self._state
+        stacked[: self._n] = self._outputs
         stacked[self._n :] = self._inputs
-        np.dot(self._matrix, stacked, out=self._state)
+        np.dot(self._matrix, stacked, out=self._outputs)
 
     def terminate(self) -> None:
         pass
