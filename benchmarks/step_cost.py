@@ -11,7 +11,7 @@ observer arithmetic:
             override manipulator.
 
 Each cost is the slope between a short and a long run, so set-up (instantiation, unzipping)
-cancels. Usage: python benchmarks/step_cost.py [--steps N] [--repeat R]
+cancels; the loops are interleaved and the best of several repeats is kept. Usage: python benchmarks/step_cost.py [--steps N] [--repeat R]
 """
 
 from __future__ import annotations
@@ -128,14 +128,19 @@ def libcosim_loop(prepared, steps: int) -> float:
     return elapsed
 
 
-def per_step(loop, prepared, short: int, long: int, repeat: int) -> float:
-    """Median over `repeat` of (T(long) - T(short)) / (long - short), in seconds."""
-    samples = []
+def per_step_costs(loops: dict, prepared, short: int, long: int, repeat: int) -> dict[str, float]:
+    """Best over `repeat` of (T(long) - T(short)) / (long - short) for each loop, in seconds.
+
+    The loops are interleaved within each repeat, so that all of them see the same machine
+    load, and the best (least disturbed) slope is kept, as timeit does.
+    """
+    samples: dict[str, list[float]] = {name: [] for name in loops}
     for _ in range(repeat):
-        a = loop(prepared, short)
-        b = loop(prepared, long)
-        samples.append((b - a) / (long - short))
-    return statistics.median(samples)
+        for name, loop in loops.items():
+            a = loop(prepared, short)
+            b = loop(prepared, long)
+            samples[name].append((b - a) / (long - short))
+    return {name: min(values) for name, values in samples.items()}
 
 
 def main() -> None:
@@ -145,14 +150,17 @@ def main() -> None:
     args = parser.parse_args()
     prepared = prepared_case()
     short, long = args.steps // 10, args.steps
-    costs = {
-        "floor (bare ctypes FMI calls, inline control)": per_step(floor_loop, prepared, short, long, args.repeat),
-        "cosim master": per_step(master_loop, prepared, short, long, args.repeat),
-        "libcosimpy + override manipulator": per_step(libcosim_loop, prepared, short, long, max(1, args.repeat // 2)),
-    }
+    costs = per_step_costs(
+        {
+            "floor (bare ctypes FMI calls, inline control)": floor_loop,
+            "cosim master": master_loop,
+            "libcosimpy + override manipulator": libcosim_loop,
+        },
+        prepared, short, long, args.repeat,
+    )
     floor = costs["floor (bare ctypes FMI calls, inline control)"]
     print(f"closed-loop paper case 1 (ODRC + observer), h = {H} s, slope between {short} and {long} steps,"
-          f" median of {args.repeat}")
+          f" best of {args.repeat}, interleaved")
     print(f"{'loop':<48} {'us/step':>10} {'x floor':>9}")
     for name, cost in costs.items():
         print(f"{name:<48} {cost * 1e6:>10.2f} {cost / floor:>9.2f}")
