@@ -36,7 +36,8 @@ from cosim.waves import (
     significant_wave_height,
 )
 
-COEFFICIENT_FILE = Path("/work/shared/data/remus_prestero2001.yaml")
+# The packaged copy of the coefficient data (test_design_models checks it equals shared/data).
+COEFFICIENT_FILE = Path(__file__).resolve().parents[1] / "cosim" / "plant" / "remus_prestero2001.yaml"
 GAINS = [1.1, 0.8, 1.3, 1.5]  # paper section 4
 
 
