@@ -17,20 +17,24 @@ from typing import Any
 import numpy as np
 
 from cosim.control.blocks import DiscreteObserverBlock, StateFeedbackController
-from cosim.control.observer import DiscreteObserver, discrete_kalman_observer, discrete_observer_from_poles, zoh_observer, observer_gain
+from cosim.control.observer import (
+    DiscreteObserver,
+    discrete_kalman_observer,
+    discrete_observer_from_poles,
+    observer_gain,
+    observer_to_dict,
+    zoh_observer,
+)
 from cosim.control.synthesis import Design, design_lqr, design_odrc, design_regulator
-from cosim.errors import CosimError, FMUError, ScenarioError, SynthesisError
+from cosim.errors import ScenarioError, SynthesisError
 from cosim.fmu import FmuSlave, load_model_description
 from cosim.fmu_build import ensure_fmu, model_names
 from cosim.gain import MatrixGain
 from cosim.master import Connection, Master, RunResult
-from cosim.plant_map import DISTURBANCES, FIN, STATES, PlantMapping, resolve_plant_map
+from cosim.plant_map import CONTRACT_UNITS, DISTURBANCES, FIN, STATES, PlantMapping, resolve_plant_map
 
-DEPTH_OUTPUT = np.array([[0.0, 0.0, 0.0, 1.0]])
-UNITS = {
-    "time": "s", "w": "m/s", "q": "rad/s", "theta": "rad", "z": "m", "delta_s": "rad",
-    "F_w": "m/s2", "F_q": "rad/s2", "F_theta": "rad/s", "F_z": "m/s",
-}
+DEPTH_OUTPUT = np.array([[0.0, 0.0, 0.0, 1.0]])  # the regulated output y = z
+UNITS = {"time": "s", **CONTRACT_UNITS}
 
 
 @dataclass
@@ -314,8 +318,6 @@ def metadata(prepared: Prepared, result: RunResult, elapsed: float) -> dict[str,
             }
         )
         if prepared.observer is not None:
-            from cosim.control.observer import observer_to_dict
-
             design_info["observer"] = observer_to_dict(prepared.observer)
     return {
         "format": "auv-cosim-result/1",
@@ -351,4 +353,4 @@ def run_scenario(scenario: dict[str, Any], *, source: str = "scenario") -> Outco
     return run_prepared(prepare(scenario, source=source))
 
 
-__all__ = ["Outcome", "Prepared", "build_components", "prepare", "run_prepared", "run_scenario", "CosimError", "FMUError"]
+__all__ = ["Outcome", "Prepared", "build_components", "prepare", "run_prepared", "run_scenario"]
