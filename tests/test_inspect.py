@@ -1,0 +1,176 @@
+"""``cosim inspect``: what an FMU offers, checked against the model tables it was built from."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+from cosim.cli import main
+from cosim.errors import ScenarioError
+from cosim.fmu_build import model_names, sources_root
+from cosim.inspect_fmu import describe_fmu, format_description, resolve_fmu
+from foreign_vehicle import UNITS, build_foreign_vehicle
+
+
+@pytest.fixture(scope="session")
+def foreign_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return build_foreign_vehicle(tmp_path_factory.mktemp("inspect-foreign"))
+
+
+def model_table(name: str) -> dict:
+    """The hand-written variable table of a built-in FMU (fmus/<name>/model.yaml)."""
+    return yaml.safe_load((sources_root() / name / "model.yaml").read_text())
+
+
+def scalar_count(entry: dict) -> int:
+    return math.prod(entry.get("shape", [1]))
+
+
+@pytest.mark.parametrize("name", ["AuvLinear", "AuvNonlinear", "WaveExosystem"])
+def test_description_agrees_with_the_model_table(name: str, fmu_paths: dict[str, Path]) -> None:
+    table = model_table(name)
+    d = describe_fmu(fmu_paths[name])
+    assert d["fmiVersion"] == "2.0" and d["kinds"] == ["Co-Simulation"]
+    assert d["modelIdentifiers"] == {"Co-Simulation": table["modelIdentifier"]}
+    assert d["guid"].startswith("{") and d["generationTool"] == "auv-cosim fmu_build"
+    flags = d["capabilities"]["Co-Simulation"]
+    assert flags["canInterpolateInputs"] is table["canInterpolateInputs"]
+    assert flags["maxOutputDerivativeOrder"] == table["maxOutputDerivativeOrder"]
+    assert flags["canGetAndSetFMUstate"] is True and flags["canHandleVariableCommunicationStepSize"] is True
+    assert d["defaultExperiment"] == {k: float(v) for k, v in table["defaultExperiment"].items()}
+    assert len(d["variables"]) == sum(scalar_count(e) for e in table["variables"])
+    by_name = {v["name"]: v for v in d["variables"]}
+    for entry in table["variables"]:
+        if "shape" in entry:
+            continue
+        v = by_name[entry["name"]]
+        assert v["causality"] == entry["causality"]
+        assert v["unit"] == entry.get("unit")
+        if entry["causality"] in ("input", "parameter"):
+            assert v["start"] == entry["start"]
+
+
+@pytest.mark.parametrize("name", ["AuvLinear", "AuvNonlinear", "WaveExosystem"])
+def test_text_lists_variables_with_units_and_the_capabilities(name: str, fmu_paths: dict[str, Path]) -> None:
+    table = model_table(name)
+    text = format_description(describe_fmu(fmu_paths[name]))
+    starts = [i for i in (text.find("\nInputs ("), text.find("\nOutputs (")) if i >= 0]
+    sections = text[min(starts):]  # the variable tables, not the header or the units
+    for entry in table["variables"]:
+        label = re.escape(entry["name"]) + (r"\[" if "shape" in entry else " ")
+        line = next((m.group(0) for m in re.finditer(rf"^  {label}.*$", sections, re.M)), None)
+        assert line is not None, f"{entry['name']} missing from\n{text}"
+        if entry.get("unit"):
+            assert f" {entry['unit']} " in line
+        assert entry["causality"] != "parameter" or "fixed" in line
+    for flag in ("canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate", "canSerializeFMUstate",
+                 "canInterpolateInputs", "canBeInstantiatedOnlyOncePerProcess"):
+        assert re.search(rf"^  {flag} +(true|false)$", text, re.M), flag
+    assert re.search(rf"^  maxOutputDerivativeOrder +{table['maxOutputDerivativeOrder']}$", text, re.M)
+    assert re.search(r"^  default experiment +startTime 0, stopTime 30, stepSize 0\.01$", text, re.M)
+    assert re.search(rf"^  model identifier +{name} \(Co-Simulation\)$", text, re.M)
+
+
+def test_arrays_are_collapsed(wave_fmu: Path) -> None:
+    d = describe_fmu(wave_fmu)
+    text = format_description(d)
+    assert len(d["variables"]) > 1200
+    assert len(text.splitlines()) < 80
+    assert re.search(r"^  G\[1\.\.32,1\.\.32\] \(1024\) +Real +-1 \.\. 1, 2 nonzero +fixed", text, re.M)
+    assert re.search(r"^  H\[1\.\.4,1\.\.32\] \(128\) +Real +0 \.\. 1\.5, 4 nonzero", text, re.M)
+    assert re.search(r"^  xi0\[1\.\.32\] \(32\) ", text, re.M)
+    assert re.search(r"^  xi\[1\.\.32\] \(32\) +Real +continuous", text, re.M)
+    assert re.search(r"^  n +Integer +2 +fixed +0 +32 ", text, re.M)
+    everything = format_description(d, all_variables=True)
+    assert re.search(r"^  G\[32,32\] +Real +0 +fixed", everything, re.M)
+    assert len(everything.splitlines()) > 1200
+
+
+def test_a_sparse_array_says_how_many_of_its_range_are_there() -> None:
+    variable = {"type": "Real", "causality": "parameter", "variability": "fixed", "unit": "m", "min": None,
+                "max": None, "nominal": None, "initial": None, "description": "", "valueReference": 0}
+    names = ["K[1,1]", "K[1,3]", "K[2,2]"]
+    d = describe_like(variables=[variable | {"name": n, "start": float(i)} for i, n in enumerate(names)])
+    text = format_description(d)
+    assert re.search(r"^  K\[1\.\.2,1\.\.3\] \(3 of 6\) +Real +m +0 \.\. 2, 2 nonzero", text, re.M)
+
+
+def describe_like(**changes) -> dict:
+    base = {
+        "file": "X.fmu", "fmiVersion": "2.0", "modelName": "X", "description": None, "guid": "{0}",
+        "generationTool": None, "generationDateAndTime": None, "author": None, "version": None,
+        "license": None, "variableNamingConvention": "structured", "kinds": ["Co-Simulation"],
+        "modelIdentifiers": {"Co-Simulation": "X"}, "capabilities": {"Co-Simulation": {}}, "platforms": [],
+        "defaultExperiment": None, "units": [], "variables": [], "counts": {"parameter": 3},
+    }
+    return base | changes
+
+
+def test_a_foreign_fmu_with_a_suggested_map(foreign_fmu: Path) -> None:
+    d = describe_fmu(foreign_fmu)
+    assert d["generationTool"].startswith("PythonFMU")
+    assert {v["name"]: v["unit"] for v in d["variables"] if v["unit"]} == UNITS
+    text = format_description(d)
+    assert re.search(r"^  pitch_deg +Real +deg +continuous", text, re.M)
+    assert re.search(r"^  theta +output +rad +- +map it; candidates: pitch_deg \[deg\]", text, re.M)
+    suggested = text.split("Suggested plant.map")[1]
+    mapping = yaml.safe_load("\n".join(suggested.splitlines()[1:]))["map"]
+    assert mapping["theta"] == {"name": "pitch_deg", "unit": "deg"}
+    assert mapping["delta_s"] == "fin_angle" and mapping["z0"] == "depth_0" and mapping["F_q"] == "pitch_moment_acc"
+
+
+def test_contract_section_of_a_contract_plant(auv_linear_fmu: Path, wave_fmu: Path) -> None:
+    assert "every contract name is present: plant.map can stay empty" in format_description(describe_fmu(auv_linear_fmu))
+    assert "Plant contract" not in format_description(describe_fmu(wave_fmu))  # no inputs: not a plant
+
+
+def test_resolve_fmu(tmp_path: Path, auv_linear_fmu: Path) -> None:
+    assert resolve_fmu("AuvLinear") == auv_linear_fmu
+    assert resolve_fmu(str(auv_linear_fmu)) == auv_linear_fmu
+    with pytest.raises(ScenarioError, match=r"no built-in FMU of that name: 'AuvNonLinear' \(closest: AuvNonlinear"):
+        resolve_fmu("AuvNonLinear")
+    with pytest.raises(ScenarioError, match=r"FMU file not found: 'x/plant\.fmu'.*built-in FMUs: " + ", ".join(model_names())):
+        resolve_fmu("x/plant.fmu")
+    with pytest.raises(ScenarioError, match="is a directory"):
+        resolve_fmu(tmp_path)
+
+
+# ---------------------------------------------------------------------------- the command
+
+
+def test_cli_inspect(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["inspect", "AuvNonlinear"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^  delta_max +Real +rad +0\.2374 +fixed +0 +fin limit \(13\.6 deg\)$", out, re.M)
+    assert re.search(r"^  delta_s_applied +Real +rad +continuous", out, re.M)
+
+
+def test_cli_inspect_json_and_all(wave_fmu: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["inspect", str(wave_fmu), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["counts"] == {"output": 36, "parameter": 1 + 32 * 32 + 4 * 32 + 32}
+    assert main(["inspect", "WaveExosystem", "--all"]) == 0
+    assert "H[4,32]" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "pattern"),
+    [
+        (["inspect", "nowhere.fmu"], r"FMU file not found: 'nowhere\.fmu'"),
+        (["inspect", "WaveExosytem"], r"closest: WaveExosystem"),
+        (["inspect", "TEXTFILE"], r"not a readable FMU"),
+    ],
+)
+def test_cli_inspect_bad_input(argv: list[str], pattern: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = tmp_path / "notes.fmu"
+    text.write_text("not a zip archive")
+    argv = [str(text) if a == "TEXTFILE" else a for a in argv]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith("error: ") and "Traceback" not in captured.err and captured.out == ""
+    assert re.search(pattern, captured.err), captured.err
