@@ -28,7 +28,7 @@ from cosim.control.observer import (
 from cosim.control.synthesis import Design, design_lqr, design_odrc, design_regulator
 from cosim.errors import ScenarioError, SynthesisError
 from cosim.fmu import FmuSlave, load_model_description
-from cosim.fmu_build import ensure_fmu, model_names
+from cosim.fmu_build import resolve_fmu
 from cosim.gain import MatrixGain
 from cosim.master import Connection, Master, RunResult
 from cosim.plant_map import CONTRACT_UNITS, DISTURBANCES, FIN, STATES, PlantMapping, resolve_plant_map
@@ -53,18 +53,6 @@ class Prepared:
     design_model: dict[str, Any]
     observer: DiscreteObserver | None
     wave_info: dict[str, Any] = field(default_factory=dict)
-
-
-def _fmu_path(reference: str, key: str, source: str) -> Path:
-    """A built-in FMU name (built on first use) or a path to an .fmu file."""
-    if reference.endswith(".fmu"):
-        path = Path(reference)
-        if not path.is_file():
-            raise ScenarioError(f"{source}: {key}: FMU file not found: {path}")
-        return path
-    if reference not in model_names():
-        raise ScenarioError(f"{source}: {key}: expected a built-in FMU ({', '.join(model_names())}) or a path ending in .fmu, found {reference!r}")
-    return ensure_fmu(reference)
 
 
 def _disturbance(disturbance: dict[str, Any] | None, source: str, key: str = "disturbance") -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, dict]:
@@ -154,11 +142,11 @@ def prepare(scenario: dict[str, Any], *, source: str) -> Prepared:
         observer = _observer(controller, G_design, H_design, float(scenario["time"]["step"]))
     except SynthesisError as error:
         raise ScenarioError(f"{source}: controller: {error}") from None
-    plant_fmu = _fmu_path(scenario["plant"]["fmu"], "plant.fmu", source)
+    plant_fmu = resolve_fmu(scenario["plant"]["fmu"], what=f"{source}: plant.fmu")
     plant_map = resolve_plant_map(
         load_model_description(plant_fmu), plant_fmu, scenario["plant"], source=source, with_disturbance=G is not None
     )
-    wave_fmu = _fmu_path(scenario["disturbance"]["fmu"], "disturbance.fmu", source) if G is not None else None
+    wave_fmu = resolve_fmu(scenario["disturbance"]["fmu"], what=f"{source}: disturbance.fmu") if G is not None else None
     return Prepared(scenario, source, plant_fmu, wave_fmu, plant_map, G, H, xi0, design, model_info, observer, wave_info)
 
 

@@ -276,19 +276,19 @@ class FmuSlave:
         multiply = np.multiply
 
         # Specialised closures, so that the common case (no scaling) tests no flag per step.
-        def read(time: float) -> None:
+        def read_outputs(time: float) -> None:
             status = get_real(component, output_vrs, n_out, outputs)
             if status > 1:
                 check("fmi2GetReal", status)
 
         def read_scaled(time: float) -> None:
-            read(time)
+            read_outputs(time)
             multiply(output_buffer, output_scale, out=output_buffer)
 
         def read_nothing(time: float) -> None:
             pass
 
-        def step(time: float, step_size: float) -> None:
+        def step_with_inputs(time: float, step_size: float) -> None:
             status = set_real(component, input_vrs, n_in, inputs)
             if status > 1:
                 check("fmi2SetReal", status)
@@ -298,23 +298,69 @@ class FmuSlave:
 
         def step_scaled(time: float, step_size: float) -> None:
             multiply(input_buffer, input_scale, out=scaled_inputs)
-            step(time, step_size)
+            step_with_inputs(time, step_size)
 
         def step_without_inputs(time: float, step_size: float) -> None:
             status = do_step(component, time, step_size, 1)
             if status > 1:
                 check("fmi2DoStep", status)
 
-        if not n_out:
-            read = read_nothing
-        elif scale_outputs:
-            read = read_scaled
-        if not n_in:
-            step = step_without_inputs
-        elif scale_inputs:
-            step = step_scaled
+        read = read_nothing if not n_out else read_scaled if scale_outputs else read_outputs
+        step = step_without_inputs if not n_in else step_scaled if scale_inputs else step_with_inputs
         self._read, self._step = read, step
         self.read, self.step = read, step  # type: ignore[method-assign]
+
+    # ------------------------------------------------------------------ outside the hot path
+
+    reinitialisation = "fmi2Reset"  # how restart() re-initialises; "new instance" once reset failed
+
+    def restart(self, start_values: Mapping[str, Any], start_time: float = 0.0) -> None:
+        """Re-initialise with other start values: fmi2Reset, or a new instance if it fails."""
+        self.start_values = dict(start_values)
+        if self._fmu is None:
+            self.setup(start_time)
+            return
+        fmu = self._fmu
+        if self.reinitialisation == "fmi2Reset":
+            try:
+                self._lifecycle("fmi2Reset", fmu.reset)
+            except FMUError:
+                self.reinitialisation = "new instance"
+        if self.reinitialisation != "fmi2Reset":
+            self.terminate()
+            self.setup(start_time)
+            return
+        self._lifecycle("fmi2SetupExperiment", fmu.setupExperiment, None, start_time, None)
+        for name, value in self.start_values.items():
+            self.set_start_value(name, value)
+        self._lifecycle("fmi2EnterInitializationMode", fmu.enterInitializationMode)
+        self._lifecycle("fmi2ExitInitializationMode", fmu.exitInitializationMode)
+
+    def set_reals(self, names: Sequence[str], values: Sequence[float]) -> None:
+        """Set real variables by name (outside the hot path)."""
+        assert self._fmu is not None
+        if names:
+            vrs = [self.value_reference(n) for n in names]
+            self._lifecycle("fmi2SetReal", self._fmu.setReal, vrs, [float(v) for v in values])
+
+    def do_step(self, time: float, step_size: float, *, state_restored_later: bool = False) -> None:
+        """One doStep outside the hot path; ``state_restored_later`` passes
+        noSetFMUStatePriorToCurrentPoint = false, for probing steps that are undone."""
+        assert self._fmu is not None
+        self._lifecycle("fmi2DoStep", self._fmu.doStep, time, step_size, not state_restored_later)
+
+    def save_state(self) -> Any:
+        """fmi2GetFMUstate: a handle to free with :meth:`free_state`."""
+        assert self._fmu is not None
+        return self._lifecycle("fmi2GetFMUstate", self._fmu.getFMUstate)
+
+    def restore_state(self, state: Any) -> None:
+        assert self._fmu is not None
+        self._lifecycle("fmi2SetFMUstate", self._fmu.setFMUstate, state)
+
+    def free_state(self, state: Any) -> None:
+        if self._fmu is not None:
+            self._lifecycle("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
 
     def get_real(self, names: Sequence[str]) -> list[float]:
         """Values of real variables by name (outside the hot path)."""

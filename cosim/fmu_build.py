@@ -13,6 +13,7 @@ and a fresh clone builds on first use.
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import os
 import shutil
@@ -28,7 +29,7 @@ from typing import Any
 
 import yaml
 
-from cosim.errors import BuildError
+from cosim.errors import BuildError, ScenarioError
 
 GENERATOR_VERSION = "1"
 COMMON_DIR = "common"
@@ -494,3 +495,28 @@ def build_all(out_dir: Path | None = None) -> list[Path]:
     if out_dir is None:
         return [ensure_fmu(name) for name in names]
     return [build_fmu(name, out_dir) for name in names]
+
+
+def resolve_fmu(reference: str | Path, *, what: str = "FMU") -> Path:
+    """The file of an FMU given as a path or as a built-in model name (built on first use).
+
+    Raises
+    ------
+    ScenarioError
+        No such file and no such built-in model; the message lists the built-in names and the
+        closest ones.
+    """
+    path = Path(reference)
+    if path.is_file():
+        return path
+    if path.exists():
+        raise ScenarioError(f"{what}: {path} is a directory, expected an .fmu file or a built-in FMU name")
+    names = model_names()
+    text = str(reference)
+    if text in names:
+        return ensure_fmu(text)
+    close = difflib.get_close_matches(text, names, n=2, cutoff=0.5)
+    hint = f" (closest: {', '.join(close)})" if close else ""
+    looks_like_path = text.endswith(".fmu") or "/" in text or "\\" in text
+    problem = "FMU file not found" if looks_like_path else "no such file and no built-in FMU of that name"
+    raise ScenarioError(f"{what}: {problem}: {text!r}{hint}; built-in FMUs: {', '.join(names)}")

@@ -4,7 +4,8 @@
 identifiers, kinds, capability flags, variables with start values and units, default
 experiment); :func:`format_description` renders it as aligned text, with indexed variables
 (``G[1,1]`` .. ``G[32,32]``) collapsed into one line ``G[1..32,1..32]`` unless all are asked for.
-:func:`resolve_fmu` turns a command-line argument (a path or a built-in model name) into a file.
+:func:`resolve_fmu` (from :mod:`cosim.fmu_build`) turns a command-line argument (a path or a built-in
+model name) into a file.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import ScenarioError
+from cosim.fmu_build import resolve_fmu
 
 __all__ = ["CONTRACT", "describe_fmu", "format_description", "resolve_fmu"]
 
@@ -94,33 +96,6 @@ _INDEXED = re.compile(r"^(?P<base>.+)\[(?P<index>\d+(?:,\d+)*)\]$")
 
 
 # ---------------------------------------------------------------------------- locating an FMU
-
-
-def resolve_fmu(reference: str | Path, *, what: str = "FMU") -> Path:
-    """The file of an FMU given as a path or as a built-in model name (built on first use).
-
-    Raises
-    ------
-    ScenarioError
-        No such file and no such built-in model; the message lists the built-in names and the
-        closest ones.
-    """
-    from cosim.fmu_build import ensure_fmu, model_names
-
-    path = Path(reference)
-    if path.is_file():
-        return path
-    if path.exists():
-        raise ScenarioError(f"{what}: {path} is a directory, expected an .fmu file or a built-in FMU name")
-    names = model_names()
-    text = str(reference)
-    if text in names:
-        return ensure_fmu(text)
-    close = difflib.get_close_matches(text, names, n=2, cutoff=0.5)
-    hint = f" (closest: {', '.join(close)})" if close else ""
-    looks_like_path = text.endswith(".fmu") or "/" in text or "\\" in text
-    problem = "FMU file not found" if looks_like_path else "no such file and no built-in FMU of that name"
-    raise ScenarioError(f"{what}: {problem}: {text!r}{hint}; built-in FMUs: {', '.join(names)}")
 
 
 # ---------------------------------------------------------------------------- description

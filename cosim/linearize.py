@@ -37,7 +37,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fmpy.fmi2 import fmi2False
 
 from cosim.control.checks import controllable_subspace, format_complex
 from cosim.errors import FMUError, ScenarioError
@@ -236,62 +235,6 @@ class Linearization:
             "evaluations": self.evaluations,
             "warnings": list(self.warnings),
         }
-
-
-# ---------------------------------------------------------------------------- the probe slave
-
-
-class _ProbeSlave(FmuSlave):
-    """An FmuSlave that can restart, save and restore its state, and take short probe steps.
-
-    Every fmi2 call goes through FmuSlave's status checks (``_lifecycle``).
-    """
-
-    reinitialisation = "fmi2Reset"
-
-    def restart(self, start_values: Mapping[str, Any], start_time: float) -> None:
-        """Re-initialise with other start values: fmi2Reset, or a new instance if it fails."""
-        self.start_values = dict(start_values)
-        if self._fmu is None:
-            self.setup(start_time)
-            return
-        fmu = self._fmu
-        if self.reinitialisation == "fmi2Reset":
-            try:
-                self._lifecycle("fmi2Reset", fmu.reset)
-            except FMUError:
-                self.reinitialisation = "new instance"
-        if self.reinitialisation != "fmi2Reset":
-            self.terminate()
-            self.setup(start_time)
-            return
-        self._lifecycle("fmi2SetupExperiment", fmu.setupExperiment, None, start_time, None)
-        for name, value in self.start_values.items():
-            self.set_start_value(name, value)
-        self._lifecycle("fmi2EnterInitializationMode", fmu.enterInitializationMode)
-        self._lifecycle("fmi2ExitInitializationMode", fmu.exitInitializationMode)
-
-    def set_reals(self, names: Sequence[str], values: Sequence[float]) -> None:
-        assert self._fmu is not None
-        if names:
-            self._lifecycle("fmi2SetReal", self._fmu.setReal, [self.value_reference(n) for n in names], [float(v) for v in values])
-
-    def probe_step(self, time: float, step_size: float) -> None:
-        # noSetFMUStatePriorToCurrentPoint = false: the state before this step is restored later.
-        assert self._fmu is not None
-        self._lifecycle("fmi2DoStep", self._fmu.doStep, time, step_size, fmi2False)
-
-    def save_state(self) -> Any:
-        assert self._fmu is not None
-        return self._lifecycle("fmi2GetFMUstate", self._fmu.getFMUstate)
-
-    def restore_state(self, state: Any) -> None:
-        assert self._fmu is not None
-        self._lifecycle("fmi2SetFMUstate", self._fmu.setFMUstate, state)
-
-    def free_state(self, state: Any) -> None:
-        if self._fmu is not None:
-            self._lifecycle("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
 
 
 # ---------------------------------------------------------------------------- argument checks
@@ -546,7 +489,7 @@ def linearize_fmu(
             values[input_signals[name].name] = input_signals[name].scale * value
         return values
 
-    slave = _ProbeSlave(
+    slave = FmuSlave(
         path,
         name="linearize",
         inputs=[input_signals[i].name for i in u_names],
@@ -561,9 +504,9 @@ def linearize_fmu(
     def derivative(y0: np.ndarray) -> np.ndarray:
         nonlocal evaluations
         evaluations += 1
-        slave.probe_step(start_time, tau)
+        slave.do_step(start_time, tau, state_restored_later=True)
         y1 = read()
-        slave.probe_step(start_time + tau, tau)
+        slave.do_step(start_time + tau, tau, state_restored_later=True)
         y2 = read()
         return (4.0 * (y1 - y0) - (y2 - y0)) / (2.0 * tau)
 

@@ -60,7 +60,7 @@ def test_run_writes_csv_and_metadata(tmp_path, capsys):
         (lambda d: d["controller"].update(Q=[[1, 0, 0], [0, 1, 0], [0, 0, 1]]), r"controller\.Q: expected a 4 x 4 matrix but found 3 x 3"),
         (lambda d: d["disturbance"].update(H=[[1.1, 0], [0.8, 0]]), r"disturbance\.H: expected a 4 x 2 matrix but found 2 x 2"),
         (lambda d: d["plant"].update(fmu="missing.fmu"), r"plant\.fmu: FMU file not found"),
-        (lambda d: d["plant"].update(fmu="AuvLinar"), r"plant\.fmu: expected a built-in FMU"),
+        (lambda d: d["plant"].update(fmu="AuvLinar"), r"plant\.fmu: no such file and no built-in FMU of that name: .AuvLinar. \(closest: AuvLinear"),
         (lambda d: d["time"].update(step=-0.01), r"time\.step"),
         (lambda d: d["time"].update(stop=2.005), r"time: expected stop - start to be a positive multiple of step"),
         (lambda d: d["controller"].update(observer={"poles": [-2]}), r"controller\.observer\.poles: expected 2 poles"),
