@@ -77,7 +77,10 @@ def _disturbance(disturbance: dict[str, Any] | None, source: str, key: str = "di
             np.array(disturbance["xi0"], dtype=float), {})
 
 
-def _design_model(controller: dict[str, Any], plant: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+def _design_model(
+    controller: dict[str, Any], plant: dict[str, Any], plant_fmu: Path, source: str
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """A, B for the synthesis and a record of where they came from."""
     model = controller["design_model"]
     if "A" in model:
         return np.array(model["A"], dtype=float), np.array(model["B"], dtype=float), {"source": "scenario A, B"}
@@ -86,6 +89,20 @@ def _design_model(controller: dict[str, Any], plant: dict[str, Any]) -> tuple[np
     if model.get("model") == "paper":
         A, B = paper_model()
         return A, B, {"source": "paper eq. 31"}
+    if model.get("model") == "linearize":
+        from cosim.linearize import DEFAULT_EPSILON, DEFAULT_TAU, linearize_fmu
+
+        found = linearize_fmu(
+            plant_fmu,
+            parameters=plant.get("parameters"),
+            name_map=plant.get("map"),
+            at=model.get("at"),
+            tau=model.get("tau", DEFAULT_TAU),
+            epsilon=model.get("epsilon", DEFAULT_EPSILON),
+            source=f"{source}: controller.design_model",
+        )
+        record = {**found.to_dict(), "source": f"linearised from the plant FMU {plant_fmu.name}"}
+        return np.array(found.A), np.array(found.B), record
     speed = float(model.get("u", plant.get("parameters", {}).get("u", 2.0)))
     A, B = remus_model(u=speed, coefficients=model.get("coefficients"))
     origin = model.get("coefficients", "REMUS coefficients (Prestero 2001)")
@@ -132,9 +149,13 @@ def prepare(scenario: dict[str, Any], *, source: str) -> Prepared:
         G_design, H_design, _, design_info = _disturbance(controller["design_disturbance"], source, "controller.design_disturbance")
         wave_info["design_exosystem"] = design_info.get("exosystem") or (
             None if G_design is None else {"G": G_design.tolist(), "H": H_design.tolist()})
+    plant_fmu = resolve_fmu(scenario["plant"]["fmu"], what=f"{source}: plant.fmu")
+    plant_map = resolve_plant_map(
+        load_model_description(plant_fmu), plant_fmu, scenario["plant"], source=source, with_disturbance=G is not None
+    )
     try:
         if controller["type"] != "none":
-            A, B, model_info = _design_model(controller, scenario["plant"])
+            A, B, model_info = _design_model(controller, scenario["plant"], plant_fmu, source)
         else:
             A = B = None
             model_info = {}
@@ -142,10 +163,6 @@ def prepare(scenario: dict[str, Any], *, source: str) -> Prepared:
         observer = _observer(controller, G_design, H_design, float(scenario["time"]["step"]))
     except SynthesisError as error:
         raise ScenarioError(f"{source}: controller: {error}") from None
-    plant_fmu = resolve_fmu(scenario["plant"]["fmu"], what=f"{source}: plant.fmu")
-    plant_map = resolve_plant_map(
-        load_model_description(plant_fmu), plant_fmu, scenario["plant"], source=source, with_disturbance=G is not None
-    )
     wave_fmu = resolve_fmu(scenario["disturbance"]["fmu"], what=f"{source}: disturbance.fmu") if G is not None else None
     return Prepared(scenario, source, plant_fmu, wave_fmu, plant_map, G, H, xi0, design, model_info, observer, wave_info)
 

@@ -98,9 +98,13 @@ SCHEMA: dict[str, Any] = {
                     "properties": {
                         "A": MATRIX,
                         "B": MATRIX,
-                        "model": {"enum": ["paper", "remus"]},
+                        "model": {"enum": ["paper", "remus", "linearize"]},
                         "coefficients": {"type": "string"},
                         "u": {"type": "number", "exclusiveMinimum": 0},
+                        # model: linearize: finite differences of the plant FMU itself
+                        "at": {"type": "object", "additionalProperties": NUMBER},
+                        "tau": {"type": "number", "exclusiveMinimum": 0},
+                        "epsilon": {"type": "number", "exclusiveMinimum": 0},
                     },
                 },
                 "Q": MATRIX,
@@ -273,8 +277,11 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
             chosen = [k for k in ("A", "model", "coefficients") if k in model]
             if len(chosen) > 1:
                 problems.append(f"controller.design_model: expected one of A/B, model or coefficients, found {chosen}")
-            if "u" in model and not ({"model", "coefficients"} & set(model)):
+            if "u" in model and not (model.get("model") == "remus" or "coefficients" in model):
                 problems.append("controller.design_model.u: only used with model: remus or coefficients")
+            for key in ("at", "tau", "epsilon"):
+                if key in model and model.get("model") != "linearize":
+                    problems.append(f"controller.design_model.{key}: only used with model: linearize")
         if "Q" in controller:
             _expect_shape(problems, "controller.Q", controller["Q"], (4, 4))
         if "R" in controller:

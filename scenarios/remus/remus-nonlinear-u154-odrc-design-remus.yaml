@@ -1,6 +1,6 @@
 # The paper's ODRC against the nonlinear REMUS model (AuvNonlinear: quadratic drag, hydrostatics,
 # net buoyancy, fin saturation at 13.6 deg), forward speed u = 1.54 m/s, designed on the
-# REMUS coefficients linearised at the same speed .
+# REMUS coefficients linearised at the same speed.
 # x(0): 5 degrees of pitch (the paper's 5 is taken as degrees here: 5 rad is no flight condition).
 name: remus-nonlinear-u154-odrc-design-remus
 time: {start: 0.0, stop: 60.0, step: 0.01}
