@@ -81,6 +81,24 @@ class PlantMapping:
         return {s.name: s.scale for s in signals if s.scale != 1.0}
 
 
+def _listing(names: list[str]) -> str:
+    """Variable names for a message, indexed arrays collapsed: ``xi[1..32]`` for 32 names."""
+    arrays: dict[str, list[int]] = {}
+    plain: list[str] = []
+    for name in names:
+        base, _, rest = name.partition("[")
+        if rest.endswith("]") and rest[:-1].isdigit():
+            arrays.setdefault(base, []).append(int(rest[:-1]))
+        else:
+            plain.append(name)
+    def span(base: str, index: list[int]) -> str:
+        whole = len(set(index)) == max(index) - min(index) + 1
+        return f"{base}[{min(index)}..{max(index)}]" + ("" if whole else f" ({len(index)} of them)")
+
+    shown = sorted(plain) + [span(base, index) for base, index in sorted(arrays.items())]
+    return ", ".join(shown) or "none"
+
+
 def _closest(name: str, candidates: list[str]) -> str:
     close = difflib.get_close_matches(name, candidates, n=3, cutoff=0.5)
     return f"; closest: {', '.join(close)}" if close else ""
@@ -142,7 +160,7 @@ def resolve_plant_map(
                 available = sorted(by_causality.get(causality, []))
                 problems.append(
                     f"{where}.{contract}: the FMU {fmu_path.name} has no variable {name!r}{_closest(name, list(variables))}; "
-                    f"its {causality}s are {', '.join(available) or 'none'}"
+                    f"its {causality}s are {_listing(available)}"
                 )
             return None
         if variable.causality != causality or variable.type != "Real":
@@ -193,7 +211,7 @@ def resolve_plant_map(
         variable = variables.get(name)
         if variable is None or variable.causality != "input" or variable.type != "Real":
             available = sorted(by_causality.get("input", []))
-            problems.append(f"{key}: expected a Real input of {fmu_path.name}{_closest(name, available)}; its inputs are {', '.join(available)}")
+            problems.append(f"{key}: expected a Real input of {fmu_path.name}{_closest(name, available)}; its inputs are {_listing(available)}")
         if not (isinstance(row, list) and len(row) == 4 and all(isinstance(c, (int, float)) for c in row)):
             problems.append(f"{key}: expected 4 coefficients on [F_w, F_q, F_theta, F_z], found {row!r}")
     if matrix and not with_disturbance:
