@@ -1,12 +1,15 @@
-"""Shared fixtures: the FMUs, built once per session from fmus/ (cached by source hash)."""
+"""Shared fixtures: the FMUs, built once per session from fmus/ (cached by source hash), each
+unpacked once, and instantiated by name per test (tests/fmu_support.py)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
+from fmpy import extract
 
 from cosim.fmu_build import ensure_fmu, model_names
+from fmu_support import LogCapture, Slave
 
 
 @pytest.fixture(scope="session")
@@ -28,3 +31,32 @@ def auv_nonlinear_fmu(fmu_paths: dict[str, Path]) -> Path:
 @pytest.fixture(scope="session")
 def wave_fmu(fmu_paths: dict[str, Path]) -> Path:
     return fmu_paths["WaveExosystem"]
+
+
+@pytest.fixture(scope="session")
+def unpacked(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Each FMU extracted once for the session."""
+    root = tmp_path_factory.mktemp("unpacked")
+    return {name: Path(extract(str(path), unzipdir=str(root / name))) for name, path in fmu_paths.items()}
+
+
+@pytest.fixture
+def open_slave(unpacked: dict[str, Path]):
+    """A factory of instantiated Slaves, all freed at the end of the test.
+
+    open_slave(name, instance="instance", *, guid=None, log=False, terminate=False): guid and log as
+    in Slave; terminate=True calls fmi2Terminate before fmi2FreeInstance at the end.
+    """
+    created: list[tuple[Slave, bool]] = []
+
+    def open_(name: str, instance: str = "instance", *, guid: str | None = None, log: LogCapture | bool = False,
+              terminate: bool = False) -> Slave:
+        slave = Slave(unpacked[name], instance, guid=guid, log=log)
+        created.append((slave, terminate))
+        return slave
+
+    yield open_
+    for slave, terminate in created:
+        if terminate:
+            slave.fmu.terminate()
+        slave.fmu.freeInstance()

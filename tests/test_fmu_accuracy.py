@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 import yaml
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 from scipy.integrate import solve_ivp
+
+from fmu_support import Slave
 
 PAPER_A = np.array([[-1.040, 0.865, -0.020, 0.0], [6.000, -0.681, 0.708, 0.0], [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, -2.0, 0.0]])
 PAPER_B = np.array([-0.072, -0.722, 0.0, 0.0])
@@ -41,54 +41,6 @@ def _relative_error(found: np.ndarray, expected: np.ndarray, *, per_time: bool =
 
 
 # ---------------------------------------------------------------------------- driving the FMUs
-
-
-@pytest.fixture(scope="module")
-def unpacked(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("unpacked")
-    return {name: Path(extract(str(path), unzipdir=str(root / name))) for name, path in fmu_paths.items()}
-
-
-class Slave:
-    """An FMU2Slave addressed by variable names."""
-
-    def __init__(self, unzipdir: Path, instance: str) -> None:
-        md = read_model_description(str(unzipdir))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.start = {v.name: v.start for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipdir),
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance)
-        self.fmu.instantiate()
-
-    def initialize(self, parameters: dict[str, float] | None = None, *, integers: dict[str, int] | None = None,
-                   start_time: float = 0.0) -> "Slave":
-        self.fmu.setupExperiment(startTime=start_time)
-        if integers:
-            self.fmu.setInteger([self.vr[n] for n in integers], list(integers.values()))
-        if parameters:
-            self.set(parameters)
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
-        return self
-
-    def set(self, values: dict[str, float]) -> None:
-        self.fmu.setReal([self.vr[n] for n in values], list(values.values()))
-
-    def get(self, names: list[str]) -> np.ndarray:
-        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
-
-
-@pytest.fixture
-def open_slave(unpacked: dict[str, Path]):
-    created: list[Slave] = []
-
-    def open_(name: str, instance: str = "instance") -> Slave:
-        created.append(Slave(unpacked[name], instance))
-        return created[-1]
-
-    yield open_
-    for slave in created:
-        slave.fmu.freeInstance()
 
 
 def _matrix_parameters(name: str, matrix: np.ndarray) -> dict[str, float]:
@@ -198,8 +150,8 @@ def _sea(components: int = 16, seed: int = 3) -> tuple[np.ndarray, np.ndarray, n
 
 def _run_wave(slave: Slave, g: np.ndarray, h_matrix: np.ndarray, xi0: np.ndarray, times: np.ndarray) -> np.ndarray:
     n = len(xi0)
-    slave.initialize({**_matrix_parameters("G", g), **_matrix_parameters("H", h_matrix),
-                      **_matrix_parameters("xi0", xi0)}, integers={"n": n})
+    slave.initialize({"n": n, **_matrix_parameters("G", g), **_matrix_parameters("H", h_matrix),
+                      **_matrix_parameters("xi0", xi0)})
     names = FORCES + [f"xi[{i + 1}]" for i in range(n)]
     found = [slave.get(names)]
     for k in range(len(times) - 1):
@@ -240,8 +192,8 @@ def test_wave_output_derivatives_are_h_g_xi(open_slave) -> None:
     g, h_matrix, xi0, _ = _sea(components=8, seed=5)
     g[:2, :2] = CASE_2  # a non-symmetric block as well
     wave = open_slave("WaveExosystem")
-    wave.initialize({**_matrix_parameters("G", g), **_matrix_parameters("H", h_matrix),
-                     **_matrix_parameters("xi0", xi0)}, integers={"n": 16})
+    wave.initialize({"n": 16, **_matrix_parameters("G", g), **_matrix_parameters("H", h_matrix),
+                     **_matrix_parameters("xi0", xi0)})
     xi_names = [f"xi[{i + 1}]" for i in range(16)]
     vrs = [wave.vr[n] for n in FORCES + xi_names]
     for k in range(40):

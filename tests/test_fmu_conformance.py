@@ -19,63 +19,15 @@ import numpy as np
 import pytest
 import scipy.linalg
 from fmpy import extract, read_model_description, simulate_fmu
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from cosim.fmu_build import build_fmu, load_model, model_guid, model_names, source_hash, sources_root
+from fmu_support import LogCapture, Slave
 
 MODELS = model_names()  # every model in fmus/, so that a new model is checked too
 PAPER_A = np.array([[-1.040, 0.865, -0.020, 0.0], [6.000, -0.681, 0.708, 0.0], [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, -2.0, 0.0]])
 PAPER_B = np.array([-0.072, -0.722, 0.0, 0.0])
-
-
-class LogCapture:
-    """FMI 2.0 callbacks whose logger records (status, message) pairs."""
-
-    def __init__(self) -> None:
-        from fmpy import calloc, free
-        from fmpy.logging import addLoggerProxy
-        from ctypes import byref
-
-        self.messages: list[tuple[int, str]] = []
-        self._logger = fmi2CallbackLoggerTYPE(self._log)  # kept alive as long as the callbacks
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = self._logger
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self.callbacks))  # formats the variadic message in C
-
-    def _log(self, environment, instance_name, status, category, message) -> None:
-        self.messages.append((status, message.decode()))
-
-    def text(self) -> str:
-        return "\n".join(message for _, message in self.messages)
-
-
-@pytest.fixture(scope="module")
-def unpacked(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """Each FMU extracted once for the module."""
-    root = tmp_path_factory.mktemp("unpacked")
-    return {name: Path(extract(str(path), unzipdir=str(root / name))) for name, path in fmu_paths.items()}
-
-
-@pytest.fixture
-def open_slave(unpacked: dict[str, Path]):
-    """A factory of instantiated FMU2Slaves, all freed at the end of the test."""
-    created: list[FMU2Slave] = []
-
-    def open_(name: str, *, instance: str = "instance", guid: str | None = None, log: LogCapture | None = None):
-        md = read_model_description(str(unpacked[name]))
-        slave = FMU2Slave(guid=guid or md.guid, unzipDirectory=str(unpacked[name]),
-                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance)
-        slave.instantiate(callbacks=log.callbacks if log else None)
-        created.append(slave)
-        return slave, {v.name: v.valueReference for v in md.modelVariables}
-
-    yield open_
-    for slave in created:
-        slave.freeInstance()
 
 
 # ---------------------------------------------------------------------------- FMPy's own checks
@@ -182,8 +134,8 @@ def test_guid_compiled_into_binary_equals_xml(fmu_paths: dict[str, Path], open_s
     with pytest.raises(Exception, match="Failed to instantiate"):
         open_slave(name, guid=wrong, log=log)
     assert re.search(rf"expected GUID {re.escape(md.guid)} but was {re.escape(wrong)}", log.text())
-    slave, _ = open_slave(name, log=LogCapture())
-    assert slave.component  # the right GUID is accepted by the same binary
+    slave = open_slave(name, log=LogCapture())
+    assert slave.fmu.component  # the right GUID is accepted by the same binary
 
 
 @pytest.mark.parametrize("name", MODELS)
@@ -268,6 +220,11 @@ def test_editing_a_source_changes_hash_and_guid(source_copy: Path, edited: str) 
 # ---------------------------------------------------------------------------- instances
 
 
+def _fmu_and_vr(slave: Slave) -> tuple[FMU2Slave, dict[str, int]]:
+    """The FMU2Slave of a Slave and its value references by name, to drive it by value reference."""
+    return slave.fmu, slave.vr
+
+
 def _run_linear(slave: FMU2Slave, vr: dict[str, int], *, theta0: float, delta: float, steps: int, h: float = 0.01):
     slave.setupExperiment(startTime=0.0)
     slave.setReal([vr["theta0"]], [theta0])
@@ -282,10 +239,10 @@ def _run_linear(slave: FMU2Slave, vr: dict[str, int], *, theta0: float, delta: f
 
 
 def test_instances_in_one_process_are_independent(open_slave) -> None:
-    a, vr = open_slave("AuvLinear", instance="a")
-    b, _ = open_slave("AuvLinear", instance="b")
-    wave, vw = open_slave("WaveExosystem", instance="wave")
-    nonlinear, vn = open_slave("AuvNonlinear", instance="nonlinear")
+    a, vr = _fmu_and_vr(open_slave("AuvLinear", instance="a"))
+    b, _ = _fmu_and_vr(open_slave("AuvLinear", instance="b"))
+    wave, vw = _fmu_and_vr(open_slave("WaveExosystem", instance="wave"))
+    nonlinear, vn = _fmu_and_vr(open_slave("AuvNonlinear", instance="nonlinear"))
     for s in (a, b, wave, nonlinear):
         s.setupExperiment(startTime=0.0)
     a.setReal([vr["theta0"]], [5.0])
@@ -304,7 +261,7 @@ def test_instances_in_one_process_are_independent(open_slave) -> None:
             s.doStep(k * 0.01, 0.01)
         ya.append(a.getReal(outputs))
         yb.append(b.getReal(outputs))
-    solo_a, _ = open_slave("AuvLinear", instance="solo")
+    solo_a, _ = _fmu_and_vr(open_slave("AuvLinear", instance="solo"))
     assert np.array_equal(np.array(ya), _run_linear(solo_a, vr, theta0=5.0, delta=0.1, steps=50))
     m = np.zeros((5, 5))
     m[:4, :4], m[:4, 4] = PAPER_A, PAPER_B
@@ -316,12 +273,12 @@ def test_instances_in_one_process_are_independent(open_slave) -> None:
 
 def test_outputs_are_defined_in_initialization_mode(open_slave) -> None:
     """Outputs are initial unknowns (FMI 2.0, initial="calculated"): a master may read them before exit."""
-    plant, vr = open_slave("AuvLinear")
+    plant, vr = _fmu_and_vr(open_slave("AuvLinear"))
     plant.setupExperiment(startTime=0.0)
     plant.enterInitializationMode()
     plant.setReal([vr["theta0"], vr["z0"]], [5.0, 1.5])
     assert plant.getReal([vr["w"], vr["theta"], vr["z"]]) == [0.0, 5.0, 1.5]
-    wave, vw = open_slave("WaveExosystem")
+    wave, vw = _fmu_and_vr(open_slave("WaveExosystem"))
     wave.setupExperiment(startTime=0.0)
     wave.enterInitializationMode()
     wave.setReal([vw["xi0[1]"], vw["xi0[2]"]], [1.0, 2.0])
@@ -332,7 +289,7 @@ def test_outputs_are_defined_in_initialization_mode(open_slave) -> None:
 
 
 def test_fmi_version_and_platform(open_slave) -> None:
-    slave, _ = open_slave("WaveExosystem")
+    slave = open_slave("WaveExosystem").fmu
     assert slave.fmi2GetVersion() == b"2.0"
     assert slave.fmi2GetTypesPlatform() == b"default"
 

@@ -6,90 +6,23 @@ captured through the fmi2CallbackFunctions logger passed to fmi2Instantiate.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from ctypes import byref
 from pathlib import Path
 
 import pytest
-from fmpy import calloc, extract, free, read_model_description
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error, fmi2ModelExchange, fmi2OK)
-from fmpy.logging import addLoggerProxy
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2Error, fmi2ModelExchange
 
-
-class LogCapture:
-    """FMI 2.0 callbacks whose logger records (status, category, message)."""
-
-    def __init__(self) -> None:
-        self.records: list[tuple[int, str, str]] = []
-        self._logger = fmi2CallbackLoggerTYPE(self._log)  # kept alive as long as the callbacks
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = self._logger
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self.callbacks))  # formats the variadic message in C, then calls _log
-
-    def _log(self, environment, instance_name, status, category, message) -> None:
-        self.records.append((status, category.decode(), message.decode()))
-
-    @property
-    def last(self) -> str:
-        return self.records[-1][2] if self.records else ""
-
-
-class Slave:
-    """An instantiated FMU2Slave with its captured log, addressed by variable names."""
-
-    def __init__(self, unzipdir: Path, instance: str) -> None:
-        md = read_model_description(str(unzipdir))
-        self.md = md
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.log = LogCapture()
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipdir),
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance)
-        self.fmu.instantiate(callbacks=self.log.callbacks)
-
-    def initialize(self, parameters: dict[str, float] | None = None) -> "Slave":
-        self.fmu.setupExperiment(startTime=0.0)
-        if parameters:
-            self.fmu.setReal([self.vr[n] for n in parameters], list(parameters.values()))
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
-        return self
-
-    def refused(self, function: str, call, *args, match: str) -> None:
-        """Assert that call(*args) fails with fmi2Error in `function` and logs a message matching `match`."""
-        before = len(self.log.records)
-        with pytest.raises(FMICallException) as info:
-            call(*args)
-        assert info.value.status == fmi2Error
-        assert info.value.function == function
-        new = self.log.records[before:]
-        assert new, f"{function} logged nothing"
-        status, category, message = new[-1]
-        assert status == fmi2Error and category == "logStatusError"
-        assert re.search(match, message), message
-
-
-@pytest.fixture(scope="module")
-def unpacked(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("unpacked")
-    return {name: Path(extract(str(path), unzipdir=str(root / name))) for name, path in fmu_paths.items()}
+from fmu_support import LogCapture, Slave
 
 
 @pytest.fixture
-def open_slave(unpacked: dict[str, Path]):
-    created: list[Slave] = []
-
-    def open_(name: str, instance: str = "instance") -> Slave:
-        created.append(Slave(unpacked[name], instance))
-        return created[-1]
-
-    yield open_
-    for slave in created:
-        slave.fmu.freeInstance()
+def open_slave(open_slave):
+    """The shared factory, every slave with its log captured (for Slave.refused)."""
+    return functools.partial(open_slave, log=True)
 
 
 # ---------------------------------------------------------------------------- call order

@@ -11,9 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 
+from fmu_support import Slave
 from libcosim_support import LibcosimError, LibcosimSystem, run_controlled, to_nanoseconds
 
 H = 0.01
@@ -22,52 +21,6 @@ FORCES = ["F_w", "F_q", "F_theta", "F_z"]
 CASE_2 = {"G[1,1]": -0.2, "G[1,2]": 2.3, "G[2,1]": -2.1, "G[2,2]": -0.4}
 # The paper's case (1) state feedback, K for Q = I, R = 1, alpha = 0.5 (SPEC section 1).
 K_PAPER = np.array([-6.149321, -8.18931, -19.630701, 4.302381])
-
-
-@pytest.fixture(scope="module")
-def unpacked(fmu_paths: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("unpacked")
-    return {name: Path(extract(str(path), unzipdir=str(root / name))) for name, path in fmu_paths.items()}
-
-
-class FmpySlave:
-    """The FMPy side: an initialised FMU2Slave addressed by names."""
-
-    def __init__(self, unzipdir: Path, instance: str, start: dict[str, float | int]) -> None:
-        md = read_model_description(str(unzipdir))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        types = {v.name: v.type for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipdir),
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance)
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
-        for name, value in start.items():
-            if types[name] == "Integer":
-                self.fmu.setInteger([self.vr[name]], [int(value)])
-            else:
-                self.fmu.setReal([self.vr[name]], [float(value)])
-        self.fmu.enterInitializationMode()
-        self.fmu.exitInitializationMode()
-
-    def set(self, values: dict[str, float]) -> None:
-        self.fmu.setReal([self.vr[n] for n in values], list(values.values()))
-
-    def get(self, names: list[str]) -> np.ndarray:
-        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
-
-
-@pytest.fixture
-def fmpy_slave(unpacked: dict[str, Path]):
-    created: list[FmpySlave] = []
-
-    def open_(name: str, start: dict[str, float | int] | None = None, instance: str = "instance") -> FmpySlave:
-        created.append(FmpySlave(unpacked[name], instance, start or {}))
-        return created[-1]
-
-    yield open_
-    for slave in created:
-        slave.fmu.terminate()
-        slave.fmu.freeInstance()
 
 
 @pytest.fixture
@@ -83,7 +36,16 @@ def libcosim():
         system.close()
 
 
-def _fmpy_alone(slave: FmpySlave, names: list[str], steps: int) -> np.ndarray:
+@pytest.fixture
+def fmpy_slave(open_slave):
+    """The FMPy side: open_slave(name, instance) initialised with start values, terminated at the end."""
+    def open_(name: str, start: dict[str, float | int] | None = None, instance: str = "instance") -> Slave:
+        return open_slave(name, instance, terminate=True).initialize(start)
+
+    return open_
+
+
+def _fmpy_alone(slave: Slave, names: list[str], steps: int) -> np.ndarray:
     out = np.empty((steps, len(names)))
     for k in range(steps):
         slave.fmu.doStep(k * H, H)
@@ -176,7 +138,7 @@ def test_exosystem_drives_auv_linear(libcosim, fmpy_slave, fmu_paths: dict[str, 
 # ---------------------------------------------------------------------------- controller in the loop
 
 
-def _fmpy_controlled(plant: FmpySlave, wave: FmpySlave | None, controller, steps: int) -> tuple[np.ndarray, np.ndarray]:
+def _fmpy_controlled(plant: Slave, wave: Slave | None, controller, steps: int) -> tuple[np.ndarray, np.ndarray]:
     measurements = np.empty((steps + 1, 4))
     commands = np.empty((steps, 1))
     measurements[0] = plant.get(STATES)
