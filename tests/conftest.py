@@ -60,3 +60,11 @@ def open_slave(unpacked: dict[str, Path]):
         if terminate:
             slave.fmu.terminate()
         slave.fmu.freeInstance()
+
+
+@pytest.fixture(scope="session")
+def foreign_vehicle_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A vehicle FMU from another exporter (PythonFMU), other names, pitch in degrees; built once."""
+    from foreign_vehicle import build_foreign_vehicle
+
+    return build_foreign_vehicle(tmp_path_factory.mktemp("foreign"))

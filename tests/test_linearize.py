@@ -27,12 +27,6 @@ DEG = 180.0 / math.pi
 
 
 @pytest.fixture(scope="session")
-def foreign_vehicle_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The PythonFMU vehicle, built once per session."""
-    return build_foreign_vehicle(tmp_path_factory.mktemp("foreign"))
-
-
-@pytest.fixture(scope="session")
 def foreign_vehicle_stateless_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The same vehicle without canGetAndSetFMUstate."""
     return build_foreign_vehicle(tmp_path_factory.mktemp("foreign-stateless"), state_handling=False, name="Stateless")
