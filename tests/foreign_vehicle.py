@@ -276,3 +276,7 @@ def build_foreign_vehicle(
         target = out_dir / f"{name}.fmu"
         shutil.move(str(built), target)
     return target
+
+
+if __name__ == "__main__":  # python tests/foreign_vehicle.py OUT_DIR: build it for the README walkthrough
+    print(build_foreign_vehicle(Path(sys.argv[1] if len(sys.argv) > 1 else "build")))
