@@ -113,6 +113,7 @@ SCHEMA: dict[str, Any] = {
                 "observer": {
                     "anyOf": [
                         {"const": "ideal"},
+                        {"type": "null"},  # no observer (lqr, none): lets a batch case unset the base's
                         {
                             "type": "object",
                             "additionalProperties": False,
@@ -202,7 +203,7 @@ def _describe(error: jsonschema.ValidationError) -> str:
     if error.validator == "type":
         return f"{_dotted(path)}: expected {_type_name(error.validator_value)} but found {error.instance!r}"
     if error.validator == "anyOf" and path[-1:] == ["observer"]:
-        return f"{_dotted(path)}: expected 'ideal' or a mapping with poles or kalman, found {error.instance!r}"
+        return f"{_dotted(path)}: expected 'ideal', null or a mapping with poles or kalman, found {error.instance!r}"
     return f"{_dotted(path)}: {error.message}"
 
 
