@@ -210,6 +210,15 @@ def test_every_problem_of_every_run_is_reported_at_once(tmp_path, fmu_paths):
     assert not (tmp_path / "out").exists()
 
 
+def test_dry_run_lists_the_runs_and_runs_nothing(tmp_path, capsys):
+    path = write_batch(tmp_path, {"cases": {"calm": {"disturbance.xi0": [0.5, 0]}}, "sweep": {"controller.alpha": [0.3, 0.6]}})
+    assert main(["batch", str(path), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert f"{path}: 2 runs valid" in out
+    assert "case1_calm_alpha=0.3" in out and "case1_calm_alpha=0.6" in out
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_missing_base_is_named(tmp_path):
     path = write_batch(tmp_path, {})
     (tmp_path / "base.yaml").unlink()
@@ -290,6 +299,17 @@ def test_local_pool_and_dask_give_identical_csv_bytes(tmp_path, dask_local):
         assert meta["fmus"]["plant"]["path"] == str(run.prepared.plant_fmu)  # not the worker's cache
         sha = meta["fmus"]["plant"]["sha256"]
         assert (dask_local.worker_cache / sha / "AuvLinear.fmu").read_bytes() == run.prepared.plant_fmu.read_bytes()
+
+
+def test_an_existing_scheduler_is_used_by_address(tmp_path, dask_local):
+    from cosim.executors import DaskExecutor
+
+    path = write_batch(tmp_path, {"sweep": {"controller.alpha": [0.3, 0.6]}})
+    address = dask_local.client.scheduler.address
+    with DaskExecutor(scheduler=address) as dask:
+        assert dask.describe() == f"Dask {address}, 2 workers"
+        outcome = run_batch(load_batch(path), dask)
+    assert outcome.ok and outcome.executed == 2
 
 
 def _moved(batch, directory: Path):
