@@ -274,7 +274,7 @@ class LocalPool:
         worker.process.join(timeout=5)
         reason = death_reason(worker.process.exitcode)
         self._discard(worker)
-        logger.warning("run %s: %s", task.run_id, reason)
+        logger.info("run %s: %s", task.run_id, reason)
         return RunRecord(task.run_id, "failed", reason, time.perf_counter() - began)
 
     def _dispatch(self, pending: deque[RunTask], busy: dict[_Worker, tuple[RunTask, float]]) -> None:
