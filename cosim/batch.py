@@ -713,8 +713,8 @@ def _strip_source(line: str, source: str) -> str:
 class _FmuResolver:
     """Built-in FMU names to built files, and files to sha256, each once per batch.
 
-    ``ensure_fmu`` hashes the model sources on every call, which would dominate preparing
-    thousands of runs; within one batch the answer cannot change.
+    Within one batch the answers cannot change, so even ``ensure_fmu``'s stat of the sources
+    and the sha256 of each file are done once for thousands of runs.
     """
 
     def __init__(self) -> None:

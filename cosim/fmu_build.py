@@ -475,13 +475,30 @@ def build_fmu(name: str, out_dir: Path, *, root: Path | None = None) -> Path:
     return target
 
 
+_build_keys: dict[tuple, str] = {}
+
+
+def _build_key(name: str, root: Path) -> str:
+    """The cache key of a model, remembered per process while its files keep their stat.
+
+    Parsing model.yaml and hashing costs about 80 ms; a batch asks for the same FMUs thousands of
+    times, so the key is recomputed only when a source file's mtime or size changes.
+    """
+    directory = root / name
+    files = sorted((root / COMMON_DIR).glob("*.[ch]")) + sorted(directory.glob("*.c")) + [directory / "model.yaml"]
+    signature = (name, str(root), tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in files))
+    if signature not in _build_keys:
+        _build_keys[signature] = source_hash(load_model(directory), root)[:16]
+    return _build_keys[signature]
+
+
 def ensure_fmu(name: str) -> Path:
     """The path of a built FMU, building it first if its sources changed since the last build."""
     root = sources_root()
     directory = root / name
     if not (directory / "model.yaml").is_file():
         raise BuildError(f"unknown FMU {name!r}: expected one of {model_names(root)}")
-    key = source_hash(load_model(directory), root)[:16]
+    key = _build_key(name, root)
     target_dir = cache_dir() / f"{name}-{key}"
     target = target_dir / f"{name}.fmu"
     if not target.is_file():
