@@ -292,6 +292,18 @@ def controllable_subspace(
     return rank, np.zeros(0, dtype=complex)
 
 
+def _check_full_rank(A: np.ndarray, B: np.ndarray, *, names: tuple[str, str], reason: str,
+                     tol: float | None, property_: str, matrix: str, modes: str) -> None:
+    rank, missing = controllable_subspace(A, B, tol=tol)
+    n = A.shape[0]
+    if rank < n:
+        a, b = names
+        raise SynthesisError(
+            f"({a}, {b}) must be {property_}{reason}; the {matrix} matrix has rank "
+            f"{rank}, expected {n}; {modes} eigenvalue(s) of {a}: {_format_list(missing)}"
+        )
+
+
 def check_controllable(
     A: np.ndarray,
     B: np.ndarray,
@@ -307,15 +319,8 @@ def check_controllable(
     SynthesisError
         Reporting the rank found and the uncontrollable eigenvalues.
     """
-    rank, uncontrollable = controllable_subspace(A, B, tol=tol)
-    n = A.shape[0]
-    if rank < n:
-        a, b = names
-        raise SynthesisError(
-            f"({a}, {b}) must be controllable{reason}; the controllability matrix has rank "
-            f"{rank}, expected {n}; uncontrollable eigenvalue(s) of {a}: "
-            f"{_format_list(uncontrollable)}"
-        )
+    _check_full_rank(A, B, names=names, reason=reason, tol=tol,
+                     property_="controllable", matrix="controllability", modes="uncontrollable")
 
 
 def check_observable(
@@ -333,15 +338,9 @@ def check_observable(
     SynthesisError
         Reporting the rank of the observability matrix and the unobservable eigenvalues.
     """
-    rank, unobservable = controllable_subspace(A.T, C.T, tol=tol)
-    n = A.shape[0]
-    if rank < n:
-        a, c = names
-        raise SynthesisError(
-            f"({a}, {c}) must be observable{reason}; the observability matrix has rank "
-            f"{rank}, expected {n}; unobservable eigenvalue(s) of {a}: "
-            f"{_format_list(unobservable)}"
-        )
+    # Eigenvalues of A^T are those of A, so the dual's uncontrollable modes are A's unobservable ones.
+    _check_full_rank(A.T, C.T, names=names, reason=reason, tol=tol,
+                     property_="observable", matrix="observability", modes="unobservable")
 
 
 def check_stabilisable(
