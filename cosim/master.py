@@ -228,8 +228,8 @@ class Master:
         started: list[Component] = []
         status: Literal["complete", "incomplete"] = "incomplete"
         reason: str | None = None
-        row = 0
-        k = 0
+        row = k = 0
+        self._progress = (0, 0)  # rows recorded, steps completed: what a failed run reports
         try:
             for component, _, _ in self._wiring:
                 component.setup(self.start, self.stop)

@@ -135,3 +135,15 @@ def test_a_failing_component_stops_the_run_and_everything_is_terminated():
     assert result.status == "incomplete" and "failed at t = 0.3" in result.reason
     assert result.steps == 3 and len(result.data) == 4  # rows t_0..t_3, the step from t_3 failed
     assert a.calls[-1] == "terminate" and b.calls[-1] == "terminate"
+
+
+def test_a_component_failing_in_setup_gives_an_incomplete_result_and_terminates_the_others():
+    class FailingSetup(Mock):
+        def setup(self, start, stop):
+            raise SimulationError("cannot instantiate b")
+
+    a, b = counter(), FailingSetup("b", inputs=("u",), out=lambda s, u, t: s)
+    result = Master([a, b], [Connection("a.y", "b.u")], start=0, stop=1, step=0.1).run()
+    assert result.status == "incomplete" and result.reason == "cannot instantiate b"
+    assert len(result.data) == 0 and result.steps == 0
+    assert a.calls == ["setup", "terminate"]
