@@ -124,6 +124,22 @@ def _entry(key: str, value: Any, where: str, problems: list[str]) -> tuple[str |
     return None, None, None
 
 
+def _value_problems(key: str, variable: ScalarVariable, value: Any) -> list[str]:
+    """A start value against the variable's type and declared range."""
+    if variable.type in ("Real", "Integer", "Enumeration"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return [f"{key}: expected a finite number for the {variable.type} {variable.name!r}, found {value!r}"]
+        if variable.type != "Real" and value != int(value):
+            return [f"{key}: expected an integer for the {variable.type} {variable.name!r}, found {value!r}"]
+        low = float(variable.min) if variable.min is not None else -math.inf
+        high = float(variable.max) if variable.max is not None else math.inf
+        if not low <= value <= high:
+            return [f"{key}: expected a value in [{low:g}, {high:g}] (declared by the FMU) but found {value!r}"]
+    elif variable.type == "Boolean" and not isinstance(value, bool):
+        return [f"{key}: expected true or false for the Boolean {variable.name!r}, found {value!r}"]
+    return []
+
+
 def resolve_plant_map(
     description: ModelDescription,
     fmu_path: Path,
@@ -228,6 +244,8 @@ def resolve_plant_map(
             problems.append(f"plant.parameters.{name}: the FMU {fmu_path.name} has no variable {name!r}{_closest(name, list(variables))}")
         elif variable.causality not in ("parameter", "input") or variable.variability == "constant":
             problems.append(f"plant.parameters.{name}: {name!r} is a {variable.variability} {variable.causality} and cannot be set")
+        else:
+            problems += _value_problems(f"plant.parameters.{name}", variable, plant["parameters"][name])
     if problems:
         raise ScenarioError([f"{source}: {p}" for p in problems])
     assert fin is not None and all(states)

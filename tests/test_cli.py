@@ -67,6 +67,9 @@ def test_run_writes_csv_and_metadata(tmp_path, capsys):
         (lambda d: d["controller"].update(design_model={"A": np.zeros((4, 4)).tolist(), "B": [[0], [0], [0], [1]]}),
          r"controller: .*controllab"),
         (lambda d: d["plant"].update(map={"z": "depth"}), r"plant\.map\.z: the FMU AuvLinear\.fmu has no variable 'depth'"),
+        (lambda d: d["plant"].update(fmu="AuvNonlinear", parameters={"u": -1.0}),
+         r"plant\.parameters\.u: expected a value in \[0, inf\] \(declared by the FMU\) but found -1\.0"),
+        (lambda d: d["plant"]["parameters"].update(theta0="five"), r"plant\.parameters\.theta0: expected a finite number"),
     ],
 )
 def test_bad_input_gives_one_clear_message_and_exit_code_2(tmp_path, capsys, change, message):
