@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -253,9 +254,20 @@ def _expect_shape(problems: list[str], key: str, value: Any, shape: tuple[int, .
         problems.append(f"{key}: expected a {shown} {'matrix' if len(shape) == 2 else 'vector'} but found {got}")
 
 
+def _non_finite(value: Any, path: list[Any]) -> list[str]:
+    """Every NaN or infinity in a YAML tree (YAML's .nan and .inf are numbers to the schema)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return [f"{_dotted(path)}: expected a finite number but found {value!r}"]
+    if isinstance(value, dict):
+        return [p for key, item in value.items() for p in _non_finite(item, path + [key])]
+    if isinstance(value, list):
+        return [p for i, item in enumerate(value) for p in _non_finite(item, path + [i])]
+    return []
+
+
 def semantic_problems(data: dict[str, Any]) -> list[str]:
     """Problems that the schema cannot express: shapes, consistency between sections."""
-    problems: list[str] = []
+    problems: list[str] = _non_finite(data, [])
     time = data.get("time", {})
     start, stop, step = time.get("start", 0.0), time.get("stop"), time.get("step")
     if all(isinstance(v, (int, float)) for v in (start, stop, step)) and step > 0:

@@ -70,6 +70,7 @@ def test_run_writes_csv_and_metadata(tmp_path, capsys):
         (lambda d: d["plant"].update(fmu="AuvNonlinear", parameters={"u": -1.0}),
          r"plant\.parameters\.u: expected a value in \[0, inf\] \(declared by the FMU\) but found -1\.0"),
         (lambda d: d["plant"]["parameters"].update(theta0="five"), r"plant\.parameters\.theta0: expected a finite number"),
+        (lambda d: d["disturbance"]["G"][0].__setitem__(1, float("nan")), r"disturbance\.G\[0\]\[1\]: expected a finite number but found nan"),
     ],
 )
 def test_bad_input_gives_one_clear_message_and_exit_code_2(tmp_path, capsys, change, message):
