@@ -343,6 +343,18 @@ def check_observable(
                      property_="observable", matrix="observability", modes="unobservable")
 
 
+def _check_stable_modes(A: np.ndarray, B: np.ndarray, *, names: tuple[str, str], reason: str,
+                        tol: float | None, property_: str, modes: str) -> None:
+    _, missing = controllable_subspace(A, B, tol=tol)
+    bad = missing[missing.real >= 0.0]
+    if bad.size:
+        a, b = names
+        raise SynthesisError(
+            f"({a}, {b}) must be {property_}{reason}; expected every {modes} "
+            f"eigenvalue in Re < 0 but found {_format_list(bad)}"
+        )
+
+
 def check_stabilisable(
     A: np.ndarray,
     B: np.ndarray,
@@ -358,14 +370,7 @@ def check_stabilisable(
     SynthesisError
         Naming the uncontrollable eigenvalues with real part >= 0.
     """
-    _, uncontrollable = controllable_subspace(A, B, tol=tol)
-    bad = uncontrollable[uncontrollable.real >= 0.0]
-    if bad.size:
-        a, b = names
-        raise SynthesisError(
-            f"({a}, {b}) must be stabilisable{reason}; expected every uncontrollable "
-            f"eigenvalue in Re < 0 but found {_format_list(bad)}"
-        )
+    _check_stable_modes(A, B, names=names, reason=reason, tol=tol, property_="stabilisable", modes="uncontrollable")
 
 
 def check_detectable(
@@ -383,14 +388,7 @@ def check_detectable(
     SynthesisError
         Naming the unobservable eigenvalues with real part >= 0.
     """
-    _, unobservable = controllable_subspace(A.T, C.T, tol=tol)
-    bad = unobservable[unobservable.real >= 0.0]
-    if bad.size:
-        a, c = names
-        raise SynthesisError(
-            f"({a}, {c}) must be detectable{reason}; expected every unobservable "
-            f"eigenvalue in Re < 0 but found {_format_list(bad)}"
-        )
+    _check_stable_modes(A.T, C.T, names=names, reason=reason, tol=tol, property_="detectable", modes="unobservable")
 
 
 def check_no_imaginary_axis_modes(
