@@ -174,6 +174,26 @@ def as_vector(
     return array
 
 
+def as_scalar(value: Any, name: str, *, what: str = "number", unit: str = "", minimum: float = 0.0,
+              inclusive: bool = False) -> float:
+    """A finite real scalar above (or, ``inclusive``, at least) ``minimum``.
+
+    Raises
+    ------
+    SynthesisError
+        Naming the argument, e.g. "h must be a finite number > 0; found -1".
+    """
+    bound = f"{'>=' if inclusive else '>'} {minimum:g}{unit}"
+    message = f"{name} must be a finite {what} {bound}; found {value!r}"
+    try:
+        number = float(value)
+    except (TypeError, ValueError) as exc:
+        raise SynthesisError(message) from exc
+    if not (np.isfinite(number) and (number >= minimum if inclusive else number > minimum)):
+        raise SynthesisError(message)
+    return number
+
+
 def check_symmetric(M: np.ndarray, name: str, *, rtol: float = 1e-10) -> np.ndarray:
     """Check ``M = M^T`` to ``rtol`` (relative, Frobenius) and return the symmetric part.
 

@@ -54,6 +54,7 @@ import scipy.optimize
 import scipy.signal
 
 from cosim.control.checks import (
+    as_scalar,
     as_matrix,
     as_vector,
     check_observable,
@@ -161,16 +162,6 @@ def _exosystem(G: Any, H: Any) -> tuple[np.ndarray, np.ndarray]:
         raise SynthesisError("Incompatible dimensions of H matrix; expected at least one row")
     check_observable(G, H, names=("G", "H"), reason=" for the disturbance observer")
     return G, H
-
-
-def _step(h: Any) -> float:
-    try:
-        value = float(h)
-    except (TypeError, ValueError) as exc:
-        raise SynthesisError(f"h must be a positive number; found {h!r}") from exc
-    if not (np.isfinite(value) and value > 0.0):
-        raise SynthesisError(f"h must be a finite number > 0; found {h!r}")
-    return value
 
 
 def _covariance(value: Any, name: str, size: int, *, definite: bool) -> np.ndarray:
@@ -433,7 +424,7 @@ def discrete_observer_from_poles(G: Any, H: Any, poles: Any, *, h: float) -> Dis
         As :func:`observer_gain`, plus a bad h or a sampling that loses observability.
     """
     G, H = _exosystem(G, H)
-    h = _step(h)
+    h = as_scalar(h, "h")
     poles = _continuous_poles(poles, G.shape[0])
     _check_multiplicity(poles, H)
     Phi = _sampled_exosystem(G, H, h)
@@ -487,7 +478,7 @@ def discrete_kalman_observer(
         tolerance.
     """
     G, H = _exosystem(G, H)
-    h = _step(h)
+    h = as_scalar(h, "h")
     q, p = G.shape[0], H.shape[0]
     W = _covariance(process_noise, "process_noise", q, definite=False)
     V = _covariance(measurement_noise, "measurement_noise", p, definite=True)
@@ -541,7 +532,7 @@ def zoh_observer(G: Any, H: Any, K_o: Any, *, h: float) -> DiscreteObserver:
         Bad shapes or entries, bad h, or G - K_o H not stable.
     """
     G, H = _exosystem(G, H)
-    h = _step(h)
+    h = as_scalar(h, "h")
     q, p = G.shape[0], H.shape[0]
     K_o = as_matrix(K_o, "K_o", shape=(q, p), kind="gain")
     A_o = G - K_o @ H

@@ -39,6 +39,7 @@ import numpy as np
 import scipy.linalg
 
 from cosim.control.checks import (
+    as_scalar,
     as_matrix,
     check_controllable,
     check_disjoint_spectra,
@@ -171,16 +172,6 @@ def _exosystem_operands(G: Any, H: Any, n: int) -> tuple[np.ndarray, np.ndarray]
     G = as_matrix(G, "G", shape=(q, q))
     H = as_matrix(H, "H", shape=(n, q))
     return G, H
-
-
-def _check_alpha(alpha: Any) -> float:
-    try:
-        value = float(alpha)
-    except (TypeError, ValueError) as exc:
-        raise SynthesisError(f"alpha must be a real number >= 0; found {alpha!r}") from exc
-    if not np.isfinite(value) or value < 0.0:
-        raise SynthesisError(f"alpha must be a finite number >= 0; found {alpha!r}")
-    return value
 
 
 # --- equations ----------------------------------------------------------------------------
@@ -393,7 +384,7 @@ def design_lqr(
         or a residual above ``residual_tol``.
     """
     A, B, Q, R = _plant_operands(A, B, Q, R)
-    alpha = _check_alpha(alpha)
+    alpha = as_scalar(alpha, "alpha", inclusive=True)
     m = B.shape[1]
     if (G is None) != (H is None):
         raise SynthesisError("G and H must be given together (or neither)")
@@ -473,7 +464,7 @@ def design_odrc(
         above ``residual_tol``.
     """
     A, B, Q, R = _plant_operands(A, B, Q, R)
-    alpha = _check_alpha(alpha)
+    alpha = as_scalar(alpha, "alpha", inclusive=True)
     n = A.shape[0]
     G, H = _exosystem_operands(G, H, n)
     q = G.shape[0]
@@ -570,7 +561,7 @@ def design_regulator(
         of G that is a transmission zero of (A, B, C)).
     """
     A, B, Q, R = _plant_operands(A, B, Q, R)
-    alpha = _check_alpha(alpha)
+    alpha = as_scalar(alpha, "alpha", inclusive=True)
     Pi, Gamma, francis = solve_francis(A, B, C, G, H, residual_tol=residual_tol)
     P, K, eigenvalues, riccati = _solve_riccati(
         A, B, Q, R, alpha, require_controllable=require_controllable, residual_tol=residual_tol

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from cosim.control.checks import as_scalar
 from cosim.errors import SynthesisError
 
 __all__ = [
@@ -213,16 +214,6 @@ def _check_offsets(c: Mapping[str, float]) -> None:
             )
 
 
-def _speed(u: Any) -> float:
-    try:
-        value = float(u)
-    except (TypeError, ValueError) as exc:
-        raise SynthesisError(f"u must be a forward speed in m/s > 0; found {u!r}") from exc
-    if not (np.isfinite(value) and value > 0.0):
-        raise SynthesisError(f"u must be a finite forward speed > 0 m/s; found {u!r}")
-    return value
-
-
 def mass_matrix(coefficients: Mapping[str, float]) -> np.ndarray:
     """Rigid-body plus added mass of the vertical plane, paper eq. (2).
 
@@ -287,7 +278,7 @@ def remus_model(
     SynthesisError
         Bad u, missing or non-numeric coefficients, or nonzero x_G, x_B, z_B.
     """
-    u = _speed(u)
+    u = as_scalar(u, "u", what="forward speed", unit=" m/s")
     c = _coefficients(coefficients)
     _check_offsets(c)
     C = np.array(
@@ -322,7 +313,7 @@ def paper_slips_model(
 
     Parameters, returns and errors as :func:`remus_model`.
     """
-    u = _speed(u)
+    u = as_scalar(u, "u", what="forward speed", unit=" m/s")
     c = _coefficients(coefficients)
     _check_offsets(c)
     C = np.array(
