@@ -26,8 +26,11 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cosim.batch import Batch, load_batch, run_batch  # noqa: E402
-from cosim.executors import DaskExecutor, LocalPool, default_workers  # noqa: E402
+from cosim.batch.executors import default_workers
+from cosim.batch.executors.dask import DaskExecutor
+from cosim.batch.executors.local import LocalPool
+from cosim.batch.loop import run_batch
+from cosim.batch.runs import Batch, load_batch
 
 BASE = ROOT / "scenarios" / "paper" / "paper-case1-odrc.yaml"
 

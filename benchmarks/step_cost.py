@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import statistics
 import sys
 import time
 from pathlib import Path
@@ -28,10 +27,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cosim.closed_loop import build_components, prepare  # noqa: E402
-from cosim.fmu import FmuSlave  # noqa: E402
-from cosim.master import Master  # noqa: E402
-from cosim.scenario import load_scenario  # noqa: E402
+from cosim.scenario import load_scenario
+from cosim.sim.closed_loop import build_components, prepare
+from cosim.sim.master import Master
 
 SCENARIO = ROOT / "scenarios" / "paper" / "paper-case1-odrc.yaml"
 H = 0.01
@@ -39,7 +37,7 @@ H = 0.01
 
 def prepared_case():
     scenario = load_scenario(SCENARIO)
-    return prepare(scenario, source=str(SCENARIO))
+    return prepare(scenario)
 
 
 def floor_loop(prepared, steps: int) -> float:
@@ -95,12 +93,12 @@ def libcosim_loop(prepared, steps: int) -> float:
     sys.path.insert(0, str(ROOT / "tests"))
     from libcosim_support import LibcosimSystem  # the tests' libcosim driver
 
-    from cosim.closed_loop import _wave_parameters
+    from cosim.sim.closed_loop import _wave_parameters
 
     system = LibcosimSystem(H)
-    system.add("waves", prepared.wave_fmu)
-    system.add("plant", prepared.plant_fmu)
-    system.initial_values("waves", _wave_parameters(prepared.G, prepared.H, prepared.xi0))
+    system.add("waves", prepared.waves.path)
+    system.add("plant", prepared.plant.path)
+    system.initial_values("waves", _wave_parameters(prepared.exosystem.G, prepared.exosystem.H, prepared.exosystem.xi0))
     system.initial_values("plant", {"theta0": 5.0})
     system.connect_same_names("waves", "plant", ["F_w", "F_q", "F_theta", "F_z"])
     # The lowest-overhead path libcosimpy offers: resolved indices and references, one observer
@@ -113,7 +111,7 @@ def libcosim_loop(prepared, steps: int) -> float:
     gain = -np.hstack([prepared.design.K, prepared.design.K_xi]).ravel()
     Phi_e, L = prepared.observer.Phi_e, prepared.observer.L
     x = np.array([0.0, 0.0, 5.0, 0.0])  # libcosim initialises inside the first step (tests/libcosim_support.py)
-    F = prepared.H @ prepared.xi0
+    F = prepared.exosystem.H @ prepared.exosystem.xi0
     xi_hat = np.zeros(2)
     began = time.perf_counter()
     for _ in range(steps):

@@ -1,37 +1,54 @@
-"""The package's exception hierarchy.
+"""The package's exception hierarchy and the exit codes of the ``cosim`` command.
 
 Every error the workbench raises on purpose derives from :class:`CosimError`, and each also
 derives from the standard exception that describes it (``ValueError`` for bad input,
-``RuntimeError`` for failures while running), so callers can catch either.
+``RuntimeError`` for failures while running), so callers can catch either. Each class carries
+the exit code the command line ends with (``docs/cli.md``): :class:`InputError` and its
+subclasses mean nothing ran (2); every other :class:`CosimError` means a run started and could not
+complete (1).
 """
 
 from __future__ import annotations
+
+EXIT_OK = 0
+EXIT_RUN_FAILED = 1
+EXIT_BAD_INPUT = 2
 
 
 class CosimError(Exception):
     """Base class of all errors raised by the workbench."""
 
+    exit_code = EXIT_RUN_FAILED
 
-class ScenarioError(CosimError, ValueError):
-    """A scenario or batch file is invalid.
+
+class InputError(CosimError, ValueError):
+    """Bad input, refused before anything runs: a scenario or batch file, an FMU file, a
+    command-line option, a coefficient file.
 
     Parameters
     ----------
     problems
-        One line per problem, each naming the file, the dotted key and what was expected.
+        One line per problem, each naming the file, the dotted key (or option) and what was
+        expected.
     """
+
+    exit_code = EXIT_BAD_INPUT
 
     def __init__(self, problems: list[str] | str) -> None:
         self.problems = [problems] if isinstance(problems, str) else list(problems)
         super().__init__("\n".join(self.problems))
 
 
-class SynthesisError(CosimError, ValueError):
+class SynthesisError(InputError):
     """A controller or observer cannot be designed from the given matrices."""
 
 
+class ResultError(InputError):
+    """A result file (CSV or metadata JSON) is missing, malformed or inconsistent."""
+
+
 class FMUError(CosimError, RuntimeError):
-    """An FMI call returned fmi2Error, fmi2Fatal or fmi2Discard, or an FMU cannot be used."""
+    """An FMI call returned fmi2Error, fmi2Fatal or fmi2Discard."""
 
 
 class BuildError(CosimError, RuntimeError):
@@ -40,7 +57,3 @@ class BuildError(CosimError, RuntimeError):
 
 class SimulationError(CosimError, RuntimeError):
     """A run stopped early: a component failed or the closed loop diverged."""
-
-
-class ResultError(CosimError, ValueError):
-    """A result file (CSV or metadata JSON) is missing, malformed or inconsistent."""

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 from fmpy import extract
-
-from cosim.fmu_build import ensure_fmu, model_names
 from fmu_support import LogCapture, Slave
+
+from cosim.fmu.build import ensure_fmu, model_names
 
 
 @pytest.fixture(scope="session")

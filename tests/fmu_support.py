@@ -15,8 +15,14 @@ import numpy as np
 import pytest
 from fmpy import calloc, free, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Error)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Error,
+)
 from fmpy.logging import addLoggerProxy
 
 
@@ -60,7 +66,7 @@ class Slave:
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance)
         self.fmu.instantiate(callbacks=self.log.callbacks if self.log else None)
 
-    def initialize(self, parameters: dict[str, float | int] | None = None, *, start_time: float = 0.0) -> "Slave":
+    def initialize(self, parameters: dict[str, float | int] | None = None, *, start_time: float = 0.0) -> Slave:
         """setupExperiment, the parameters (Integer variables by setInteger first, then the rest by
         setReal), enter and exit initialization mode."""
         self.fmu.setupExperiment(startTime=start_time)

@@ -13,12 +13,18 @@ import pandas as pd
 import pytest
 import yaml
 
-from cosim.batch import SUMMARY_FIXED, draw_samples, expand, format_key, load_batch, parse_key, read_batch, run_batch
+from cosim.batch.executors import RunRecord
+from cosim.batch.executors.local import LocalPool
+from cosim.batch.expansion import expand
+from cosim.batch.keys import format_key, parse_key
+from cosim.batch.loop import run_batch
+from cosim.batch.monte_carlo import draw_samples
+from cosim.batch.runs import load_batch
+from cosim.batch.schema import read_batch
 from cosim.cli import EXIT_BAD_INPUT, EXIT_RUN_FAILED, main
-from cosim.errors import ScenarioError
-from cosim.executors import LocalPool, RunRecord
-from cosim.metrics import HEADLINE_METRICS, headline_metrics
-from cosim.results import load_result
+from cosim.errors import InputError
+from cosim.post.metrics import HEADLINE_METRICS, headline_metrics
+from cosim.sim.result_files import load_result
 
 BASE = {
     "name": "case1",
@@ -77,7 +83,7 @@ def test_matrix_values_are_named_by_position():
 
 def test_zip_lists_of_different_lengths_are_refused(tmp_path):
     path = write_batch(tmp_path, {"zip": {"controller.alpha": [0.1, 0.2, 0.3], "disturbance.xi0[0]": [1, 2]}})
-    with pytest.raises(ScenarioError, match=r"batch\.yaml: zip: expected lists of equal length, found "
+    with pytest.raises(InputError, match=r"batch\.yaml: zip: expected lists of equal length, found "
                                             r"controller\.alpha has 3, disturbance\.xi0\[0\] has 2"):
         read_batch(path)
 
@@ -189,7 +195,7 @@ def test_lqr_runs_of_an_odrc_base_drop_the_observer(tmp_path, fmu_paths):
     ],
 )
 def test_bad_batch_keys_name_the_file_and_key(tmp_path, batch, message):
-    with pytest.raises(ScenarioError, match=message):
+    with pytest.raises(InputError, match=message):
         load_batch(write_batch(tmp_path, batch))
 
 
@@ -197,7 +203,7 @@ def test_every_problem_of_every_run_is_reported_at_once(tmp_path, fmu_paths):
     path = write_batch(tmp_path, {
         "sweep": {"controller.alpha": [-1.0, 0.5, -2.0], "controller.observer.poles": [[-2, -3], [-2]]},
     })
-    with pytest.raises(ScenarioError) as caught:
+    with pytest.raises(InputError) as caught:
         load_batch(path)
     problems = caught.value.problems
     # Each message once, with the runs it concerns (alpha < 0: two runs each; one pole: three runs).
@@ -222,7 +228,7 @@ def test_dry_run_lists_the_runs_and_runs_nothing(tmp_path, capsys):
 def test_a_missing_base_is_named(tmp_path):
     path = write_batch(tmp_path, {})
     (tmp_path / "base.yaml").unlink()
-    with pytest.raises(ScenarioError, match=rf"{path}: base: scenario file not found: .*base\.yaml"):
+    with pytest.raises(InputError, match=rf"{path}: base: scenario file not found: .*base\.yaml"):
         load_batch(path)
 
 
@@ -260,9 +266,8 @@ def test_a_batch_writes_runs_and_a_summary_of_headline_metrics(tmp_path, capsys)
             assert row[key] == pytest.approx(expected[key], rel=1e-12), key
     assert list(summary["controller.alpha"]) == [0.3, 0.6, 0.3, 0.6]
     # The report reads the same table: fixed columns, dotted parameters, numeric metrics.
-    from cosim import report
+    from cosim.post import report
 
-    assert SUMMARY_FIXED == report.FIXED_COLUMNS
     assert report.swept_parameters(summary) == ["controller.type", "controller.alpha"]
     assert report.metric_columns(summary, ["controller.type", "controller.alpha"]) == list(HEADLINE_METRICS)
     assert [load_result(tmp_path / "out" / c).metadata["design"]["alpha"] for c in summary["csv"]] == [0.3, 0.6, 0.3, 0.6]
@@ -272,7 +277,7 @@ def test_a_batch_writes_runs_and_a_summary_of_headline_metrics(tmp_path, capsys)
 def dask_local(tmp_path_factory):
     """A Dask LocalCluster of 2 workers whose FMU cache is their own, shared by the Dask tests."""
     pytest.importorskip("distributed")
-    from cosim.executors import DaskExecutor
+    from cosim.batch.executors.dask import DaskExecutor
 
     worker_cache = tmp_path_factory.mktemp("worker-cache")
     with pytest.MonkeyPatch.context() as patch:
@@ -296,13 +301,13 @@ def test_local_pool_and_dask_give_identical_csv_bytes(tmp_path, dask_local):
         local_csv, dask_csv = local_dir / run.csv.name, dask_dir / run.csv.name
         assert local_csv.read_bytes() == dask_csv.read_bytes()
         meta = json.loads(dask_csv.with_suffix(".json").read_text())
-        assert meta["fmus"]["plant"]["path"] == str(run.prepared.plant_fmu)  # not the worker's cache
+        assert meta["fmus"]["plant"]["path"] == str(run.prepared.plant.path)  # not the worker's cache
         sha = meta["fmus"]["plant"]["sha256"]
-        assert (dask_local.worker_cache / sha / "AuvLinear.fmu").read_bytes() == run.prepared.plant_fmu.read_bytes()
+        assert (dask_local.worker_cache / sha / "AuvLinear.fmu").read_bytes() == run.prepared.plant.path.read_bytes()
 
 
 def test_an_existing_scheduler_is_used_by_address(tmp_path, dask_local):
-    from cosim.executors import DaskExecutor
+    from cosim.batch.executors.dask import DaskExecutor
 
     path = write_batch(tmp_path, {"sweep": {"controller.alpha": [0.3, 0.6]}})
     address = dask_local.client.scheduler.address
@@ -323,7 +328,7 @@ def _moved(batch, directory: Path):
 @pytest.fixture(scope="session")
 def crash_fmu(tmp_path_factory) -> Path:
     """AuvLinear made to crash: abort() (crash_mode 1) or a NULL write (2) once t >= crash_at."""
-    from cosim.fmu_build import build_fmu, sources_root
+    from cosim.fmu.build import build_fmu, sources_root
 
     root = tmp_path_factory.mktemp("crash-sources")
     source = sources_root()
@@ -405,9 +410,8 @@ def test_an_interrupted_batch_leaves_pending_runs_and_resumes(tmp_path):
         if event.done == 2:
             raise KeyboardInterrupt
 
-    with pytest.raises(KeyboardInterrupt):
-        with LocalPool(workers=2) as pool:
-            run_batch(batch, pool, progress=interrupt)
+    with pytest.raises(KeyboardInterrupt), LocalPool(workers=2) as pool:
+        run_batch(batch, pool, progress=interrupt)
     summary = pd.read_csv(tmp_path / "out" / "summary.csv")
     assert (summary["status"] == "complete").sum() == 2 and (summary["status"] == "pending").sum() == 4
     for run, status in zip(batch.runs, summary["status"]):
@@ -439,7 +443,7 @@ def test_the_same_batch_seed_gives_identical_bytes(tmp_path):
 
 
 def test_a_run_that_raises_is_failed_with_its_message():
-    from cosim.executors import RunTask, run_task
+    from cosim.batch.executors import RunTask, run_task
 
     record = run_task(RunTask("x", prepared=None))  # type: ignore[arg-type]
     assert isinstance(record, RunRecord) and record.status == "failed"

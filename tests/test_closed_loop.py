@@ -10,8 +10,8 @@ import pytest
 import yaml
 from scipy.linalg import expm
 
-from cosim.closed_loop import prepare, run_prepared
 from cosim.scenario import validate
+from cosim.sim.closed_loop import prepare, run_prepared
 
 PAPER_A = np.array([[-1.040, 0.865, -0.020, 0], [6.000, -0.681, 0.708, 0], [0, 1, 0, 0], [1, 0, -2, 0]])
 PAPER_B = np.array([[-0.072], [-0.722], [0], [0]])
@@ -35,11 +35,13 @@ def paper_scenario(case: str, kind: str, observer=None, *, stop: float = 30.0, s
 
 def run(data: dict, tmp_path: Path):
     scenario = validate(copy.deepcopy(data), source="test.yaml", base_dir=tmp_path)
-    prepared = prepare(scenario, source="test.yaml")
+    prepared = prepare(scenario)
     outcome = run_prepared(prepared)
     assert outcome.result.status == "complete", outcome.result.reason
-    frame = {name: outcome.result.data[:, i + 1] for i, name in enumerate(outcome.columns)}
-    frame["time"] = outcome.result.data[:, 0]
+    # The columns name the data's columns, time first: the API a user indexes by.
+    assert outcome.columns[0] == "time" and len(outcome.columns) == outcome.result.data.shape[1]
+    frame = {name: outcome.result.data[:, i] for i, name in enumerate(outcome.columns)}
+    assert np.array_equal(outcome.to_frame().to_numpy(), outcome.result.data)
     return prepared, frame
 
 
@@ -159,4 +161,4 @@ def test_scenario_files_of_the_paper_validate(tmp_path):
     for file in files:
         data = yaml.safe_load(file.read_text())
         scenario = validate(data, source=str(file), base_dir=file.parent)
-        assert prepare(scenario, source=str(file)).plant_fmu.is_file()
+        assert prepare(scenario).plant.path.is_file()

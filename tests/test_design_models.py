@@ -8,21 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from fmpy import read_model_description
 
 from cosim.control.checks import controllable_subspace
 from cosim.control.synthesis import design_lqr
-from cosim.errors import SynthesisError
-from cosim.plant.design_models import (
-    LINEAR_COEFFICIENTS,
-    default_coefficients_path,
-    load_coefficients,
-    mass_matrix,
-    paper_model,
-    paper_slips_model,
-    remus_model,
-)
-
-SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "remus_prestero2001.yaml"
+from cosim.errors import InputError, SynthesisError
+from cosim.plant.coefficients import LINEAR_COEFFICIENTS, default_coefficients_path, load_coefficients, mass_matrix
+from cosim.plant.design_models import paper_model, paper_slips_model, remus_model
 
 
 @pytest.fixture(scope="module")
@@ -142,10 +134,15 @@ def test_slips_differ_from_physical_model_exactly_where_documented():
 # --- coefficient files ----------------------------------------------------------------------
 
 
-def test_packaged_coefficients_are_a_verbatim_copy():
-    if not SHARED_DATA.exists():
-        pytest.skip("shared data directory not present")
-    assert default_coefficients_path().read_bytes() == SHARED_DATA.read_bytes()
+def test_the_nonlinear_fmu_carries_the_packaged_coefficients(auv_nonlinear_fmu, raw):
+    # Two copies of the REMUS data live in the repository: the coefficient file the design
+    # models read, and the start values of AuvNonlinear's parameters. They must agree.
+    starts = {v.name: float(v.start) for v in read_model_description(str(auv_nonlinear_fmu)).modelVariables
+              if v.causality == "parameter" and v.start is not None}
+    groups = ("rigid_body", "added_mass", "lift_and_moment", "crossflow_drag", "fins")
+    compared = {key: value for group in groups for key, value in raw[group].items() if key in starts}
+    assert len(compared) >= 20  # every coefficient the FMU has, not a lucky few
+    assert {key: starts[key] for key in compared} == compared
 
 
 def test_load_coefficients_flattens_groups(raw):
@@ -188,9 +185,9 @@ def _without(raw: dict, *dotted: str) -> dict:
 def test_missing_coefficients_are_all_named(tmp_path, raw):
     path = _write(tmp_path, _dump(_without(raw, "added_mass.Z_qdot", "fins.M_uu_delta")))
     message = f"{path}: missing coefficient(s) added_mass.Z_qdot, fins.M_uu_delta"
-    with pytest.raises(SynthesisError, match=re.escape(message)):
+    with pytest.raises(InputError, match=re.escape(message)):
         load_coefficients(path)
-    with pytest.raises(SynthesisError, match=re.escape(message)):
+    with pytest.raises(InputError, match=re.escape(message)):
         remus_model(u=2.0, coefficients=path)
 
 
@@ -200,7 +197,7 @@ def test_bad_coefficient_values(tmp_path, raw):
     data["lift_and_moment"]["M_uw"] = float("nan")
     path = _write(tmp_path, _dump(data))
     message = "rigid_body.m: expected a number but found 'heavy'"
-    with pytest.raises(SynthesisError, match=re.escape(message)) as info:
+    with pytest.raises(InputError, match=re.escape(message)) as info:
         load_coefficients(path)
     assert "lift_and_moment.M_uw: expected a finite number but found nan" in str(info.value)
     assert "missing" not in str(info.value)
@@ -211,7 +208,7 @@ def test_duplicate_coefficient(tmp_path, raw):
     data["extra"] = {"Z_uw": -1.0}
     path = _write(tmp_path, _dump(data))
     message = "extra.Z_uw: duplicate coefficient (also given as lift_and_moment.Z_uw)"
-    with pytest.raises(SynthesisError, match=re.escape(message)):
+    with pytest.raises(InputError, match=re.escape(message)):
         load_coefficients(path)
 
 
@@ -223,12 +220,12 @@ def test_duplicate_coefficient(tmp_path, raw):
     ],
 )
 def test_unreadable_coefficient_files(tmp_path, text, pattern):
-    with pytest.raises(SynthesisError, match=pattern):
+    with pytest.raises(InputError, match=pattern):
         load_coefficients(_write(tmp_path, text))
 
 
 def test_missing_coefficient_file(tmp_path):
-    with pytest.raises(SynthesisError, match=r"nope\.yaml: cannot read coefficient file"):
+    with pytest.raises(InputError, match=r"nope\.yaml: file not found"):
         load_coefficients(tmp_path / "nope.yaml")
 
 
@@ -243,13 +240,10 @@ def test_incomplete_mapping_is_refused():
     c = load_coefficients()
     del c["Iyy"]
     c["W"] = None
-    message = (
-        "coefficients: coefficient W: expected a finite number but found None; "
-        "missing coefficient Iyy"
-    )
-    with pytest.raises(SynthesisError, match=re.escape(message)):
+    with pytest.raises(InputError, match=re.escape("coefficients: W: expected a number but found None")) as info:
         remus_model(u=2.0, coefficients=c)
-    with pytest.raises(SynthesisError, match=r"coefficients must be a mapping"):
+    assert "coefficients: missing coefficient(s) rigid_body.Iyy" in str(info.value)
+    with pytest.raises(InputError, match=r"coefficients: expected a mapping of coefficient groups but found list"):
         remus_model(u=2.0, coefficients=[1, 2])
 
 

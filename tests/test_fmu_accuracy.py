@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 import yaml
-from scipy.integrate import solve_ivp
-
 from fmu_support import Slave
+from scipy.integrate import solve_ivp
 
 PAPER_A = np.array([[-1.040, 0.865, -0.020, 0.0], [6.000, -0.681, 0.708, 0.0], [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, -2.0, 0.0]])
 PAPER_B = np.array([-0.072, -0.722, 0.0, 0.0])

@@ -21,9 +21,9 @@ import scipy.linalg
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
-
-from cosim.fmu_build import build_fmu, load_model, model_guid, model_names, source_hash, sources_root
 from fmu_support import LogCapture, Slave
+
+from cosim.fmu.build import build_fmu, load_model, model_guid, model_names, source_hash, sources_root
 
 MODELS = model_names()  # every model in fmus/, so that a new model is checked too
 PAPER_A = np.array([[-1.040, 0.865, -0.020, 0.0], [6.000, -0.681, 0.708, 0.0], [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, -2.0, 0.0]])

@@ -15,7 +15,6 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Error, fmi2ModelExchange
-
 from fmu_support import LogCapture, Slave
 
 

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from fmu_support import Slave
 from libcosim_support import LibcosimError, LibcosimSystem, run_controlled, to_nanoseconds
 

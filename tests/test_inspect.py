@@ -9,12 +9,13 @@ from pathlib import Path
 
 import pytest
 import yaml
+from foreign_vehicle import UNITS, build_foreign_vehicle
 
 from cosim.cli import main
-from cosim.errors import ScenarioError
-from cosim.fmu_build import model_names, sources_root
-from cosim.inspect_fmu import describe_fmu, format_description, resolve_fmu
-from foreign_vehicle import UNITS, build_foreign_vehicle
+from cosim.errors import InputError
+from cosim.fmu.build import model_names, sources_root
+from cosim.fmu.inspect import describe_fmu, format_description
+from cosim.fmu.ref import find_fmu_file as resolve_fmu
 
 
 @pytest.fixture(scope="session")
@@ -132,11 +133,11 @@ def test_contract_section_of_a_contract_plant(auv_linear_fmu: Path, wave_fmu: Pa
 def test_resolve_fmu(tmp_path: Path, auv_linear_fmu: Path) -> None:
     assert resolve_fmu("AuvLinear") == auv_linear_fmu
     assert resolve_fmu(str(auv_linear_fmu)) == auv_linear_fmu
-    with pytest.raises(ScenarioError, match=r"no built-in FMU of that name: 'AuvNonLinear' \(closest: AuvNonlinear"):
+    with pytest.raises(InputError, match=r"no built-in FMU of that name: 'AuvNonLinear' \(closest: AuvNonlinear"):
         resolve_fmu("AuvNonLinear")
-    with pytest.raises(ScenarioError, match=r"FMU file not found: 'x/plant\.fmu'.*built-in FMUs: " + ", ".join(model_names())):
+    with pytest.raises(InputError, match=r"FMU file not found: 'x/plant\.fmu'.*built-in FMUs: " + ", ".join(model_names())):
         resolve_fmu("x/plant.fmu")
-    with pytest.raises(ScenarioError, match="is a directory"):
+    with pytest.raises(InputError, match="is a directory"):
         resolve_fmu(tmp_path)
 
 

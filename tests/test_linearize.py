@@ -14,14 +14,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from foreign_vehicle import CONTRACT_MAP, INITIAL_STATES, INPUTS, OUTPUTS, build_foreign_vehicle
 from scipy.linalg import expm
 
 from cosim.cli import main
-from cosim.errors import ScenarioError
-from cosim.fmu import FmuSlave
-from cosim.linearize import Linearization, controllability, linearize_fmu
+from cosim.errors import InputError
+from cosim.fmu.linearize import Linearization, controllability, linearize_fmu
+from cosim.fmu.slave import FmuSlave
 from cosim.plant.design_models import load_coefficients, mass_matrix, paper_model, remus_model
-from foreign_vehicle import CONTRACT_MAP, INITIAL_STATES, INPUTS, OUTPUTS, build_foreign_vehicle
 
 DEG = 180.0 / math.pi
 
@@ -216,12 +216,12 @@ def test_foreign_vehicle_with_initial_state_parameters_named_explicitly(foreign_
 
 
 def test_foreign_vehicle_pitch_in_degrees_must_be_declared(foreign_vehicle_fmu: Path) -> None:
-    with pytest.raises(ScenarioError, match=r"plant\.map\.theta: the FMU declares unit 'deg' for 'pitch_deg'.*theta: \{name: pitch_deg, unit: deg\}"):
+    with pytest.raises(InputError, match=r"plant\.map\.theta: the FMU declares unit 'deg' for 'pitch_deg'.*theta: \{name: pitch_deg, unit: deg\}"):
         linearize_fmu(foreign_vehicle_fmu, name_map=CONTRACT_MAP)
 
 
 def test_fmu_state_asked_of_an_fmu_without_it(foreign_vehicle_stateless_fmu: Path) -> None:
-    with pytest.raises(ScenarioError, match="does not declare canGetAndSetFMUstate"):
+    with pytest.raises(InputError, match="does not declare canGetAndSetFMUstate"):
         linearize_fmu(foreign_vehicle_stateless_fmu, name_map=foreign_map(), use_fmu_state=True)
     lin = linearize_fmu(foreign_vehicle_stateless_fmu, name_map=foreign_map())
     assert lin.perturbation == "reinitialise"
@@ -230,7 +230,7 @@ def test_fmu_state_asked_of_an_fmu_without_it(foreign_vehicle_stateless_fmu: Pat
 
 
 def test_fmu_without_initial_state_parameters(foreign_vehicle_no_initial_fmu: Path) -> None:
-    with pytest.raises(ScenarioError) as caught:
+    with pytest.raises(InputError) as caught:
         linearize_fmu(foreign_vehicle_no_initial_fmu, name_map=foreign_map(initial_states=False))
     message = str(caught.value)
     assert "has no initial-state parameter for w (output heave_velocity; tried w0, heave_velocity0, heave_velocity_0" in message
@@ -239,7 +239,7 @@ def test_fmu_without_initial_state_parameters(foreign_vehicle_no_initial_fmu: Pa
 
 
 def test_initial_state_parameter_that_does_not_set_its_output(auv_linear_fmu: Path) -> None:
-    with pytest.raises(ScenarioError, match=r"after setting A\[1,4\] = 1e-06 the output w reads 0\.0 .*map the right parameter as w0"):
+    with pytest.raises(InputError, match=r"after setting A\[1,4\] = 1e-06 the output w reads 0\.0 .*map the right parameter as w0"):
         linearize_fmu(auv_linear_fmu, name_map={"w0": "A[1,4]"})
 
 
@@ -261,21 +261,21 @@ def test_initial_state_parameter_that_does_not_set_its_output(auv_linear_fmu: Pa
     ],
 )
 def test_bad_arguments(auv_linear_fmu: Path, kwargs: dict, pattern: str) -> None:
-    with pytest.raises(ScenarioError, match=pattern):
+    with pytest.raises(InputError, match=pattern):
         linearize_fmu(auv_linear_fmu, **kwargs)
 
 
 def test_not_an_fmu(tmp_path: Path) -> None:
-    with pytest.raises(ScenarioError, match="FMU file not found"):
+    with pytest.raises(InputError, match="FMU file not found"):
         linearize_fmu(tmp_path / "missing.fmu")
     text = tmp_path / "plant.fmu"
     text.write_text("not a zip")
-    with pytest.raises(ScenarioError, match="plant.fmu: .*not a readable FMU"):
+    with pytest.raises(InputError, match=r"plant\.fmu: .*not a readable FMU"):
         linearize_fmu(text)
 
 
 def test_wave_exosystem_is_not_a_plant(wave_fmu: Path) -> None:
-    with pytest.raises(ScenarioError, match=r"plant\.map\.delta_s: the FMU WaveExosystem\.fmu has no variable 'delta_s'"):
+    with pytest.raises(InputError, match=r"plant\.map\.delta_s: the FMU WaveExosystem\.fmu has no variable 'delta_s'"):
         linearize_fmu(wave_fmu)
 
 
@@ -371,4 +371,4 @@ def test_cli_linearize_bad_number_option(capsys: pytest.CaptureFixture[str]) -> 
     with pytest.raises(SystemExit) as caught:
         main(["linearize", "AuvLinear", "--tau", "-1"])
     assert caught.value.code == 2
-    assert "expected a number > 0 but found '-1'" in capsys.readouterr().err
+    assert "expected a finite number > 0 but found '-1'" in capsys.readouterr().err

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cosim.errors import CosimError, SimulationError
-from cosim.master import Connection, Master
+from cosim.sim.master import Connection, Master
 
 
 class Mock:

@@ -18,18 +18,9 @@ import pandas as pd
 import pytest
 
 from cosim.errors import ResultError
-from cosim.metrics import (
-    HEADLINE_METRICS,
-    SIGNAL_METRICS,
-    cost_metrics,
-    fin_metrics,
-    format_table,
-    headline_metrics,
-    markdown_table,
-    metrics_table,
-    signal_metrics,
-)
-from cosim.results import Result, load_result
+from cosim.post.metrics import HEADLINE_METRICS, SIGNAL_METRICS, cost_metrics, fin_metrics, headline_metrics, signal_metrics
+from cosim.post.tables import format_table, markdown_table, metrics_table
+from cosim.sim.result_files import Result, load_result
 
 
 def make_result(tmp_path: Path, stem: str, t: np.ndarray, metadata: dict | None = None,

@@ -12,10 +12,10 @@ import pytest
 from matplotlib.figure import Figure
 
 from cosim.errors import ResultError
-from cosim.metrics import headline_metrics
-from cosim.plots import plot_metric_sweeps, plot_results, sweep_figure
-from cosim.report import metric_columns, swept_parameters, write_report
-from cosim.results import Result, load_result
+from cosim.post.metrics import headline_metrics
+from cosim.post.plots import plot_metric_sweeps, plot_results, sweep_figure
+from cosim.post.report import metric_columns, swept_parameters, write_report
+from cosim.sim.result_files import Result, load_result
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

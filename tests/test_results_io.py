@@ -9,8 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from cosim.contract import UNITS as CONTRACT_UNITS
 from cosim.errors import ResultError
-from cosim.results import CONTRACT_UNITS, Result, load_result, load_results, metadata_path
+from cosim.sim.result_files import Result, load_result, load_results, metadata_path
 
 
 def write_csv(path: Path, text: str) -> Path:

@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 
 import numpy as np
-import pytest
 import yaml
 
 from cosim.cli import EXIT_BAD_INPUT, main
-from cosim.closed_loop import prepare, run_prepared
 from cosim.scenario import validate
-from cosim.waves import exosystem_from_spectrum, force_time_series
+from cosim.sim.closed_loop import prepare, run_prepared
+from cosim.waves.exosystem import force_time_series
+from cosim.waves.sea_state import exosystem_from_spectrum
 
 SPECTRUM = {"type": "jonswap", "Hs": 2.0, "Tp": 9.0, "gamma": 3.3, "components": 16, "omega": [0.3, 2.5],
             "seed": 7, "gains": [0.11, 0.08, 0.13, 0.15]}
@@ -27,7 +26,7 @@ BASE = {
 
 def run(data, tmp_path):
     scenario = validate(copy.deepcopy(data), source="sea.yaml", base_dir=tmp_path)
-    prepared = prepare(scenario, source="sea.yaml")
+    prepared = prepare(scenario)
     outcome = run_prepared(prepared)
     assert outcome.result.status == "complete", outcome.result.reason
     return prepared, outcome
@@ -39,7 +38,7 @@ def test_exosystem_fmu_equals_the_direct_sum_of_cosines(tmp_path):
     t = data[:, 0]
     exo = exosystem_from_spectrum(SPECTRUM, depth=5.0)
     expected = force_time_series(exo, t)  # sum_j L_j e^{-k_j d} cos(-omega_j t + eps_j), no G involved
-    recorded = np.column_stack([data[:, 1 + columns.index(c)] for c in ("F_w", "F_q", "F_theta", "F_z")])
+    recorded = np.column_stack([data[:, columns.index(c)] for c in ("F_w", "F_q", "F_theta", "F_z")])
     scale = np.abs(expected).max()
     assert np.abs(recorded - expected).max() / scale < 1e-9
     assert len([c for c in columns if c.startswith("xi[")]) == 32
@@ -54,7 +53,7 @@ def test_design_for_another_sea_is_one_key(tmp_path):
     }
     prepared, outcome = run(data, tmp_path)
     assert prepared.design.K_xi.shape == (1, 8)  # designed on 4 components
-    assert prepared.G.shape == (32, 32)  # runs in 16
+    assert prepared.exosystem.G.shape == (32, 32)  # runs in 16
     assert "xi_hat[8]" in outcome.columns and "xi_hat[9]" not in outcome.columns
     assert outcome.metadata["wave"]["design_exosystem"]["n"] == 8
 

@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 import yaml
-
-import cosim.fmu
-from cosim.cli import EXIT_BAD_INPUT, main
-from cosim.closed_loop import prepare, run_prepared
-from cosim.errors import ScenarioError
-from cosim.scenario import validate
 from foreign_vehicle import CONTRACT_MAP
+
+import cosim.fmu.slave
+from cosim.cli import EXIT_BAD_INPUT, main
+from cosim.errors import InputError
+from cosim.scenario import validate
+from cosim.sim.closed_loop import prepare, run_prepared
 
 DEG = 180.0 / math.pi
 PAPER = {
@@ -39,7 +39,7 @@ def foreign(data: dict, path) -> dict:
 
 def run(data, tmp_path):
     scenario = validate(copy.deepcopy(data), source="swap.yaml", base_dir=tmp_path)
-    outcome = run_prepared(prepare(scenario, source="swap.yaml"))
+    outcome = run_prepared(prepare(scenario))
     assert outcome.result.status == "complete", outcome.result.reason
     return outcome
 
@@ -50,9 +50,9 @@ def test_foreign_vehicle_gives_the_same_trajectories_as_auv_linear(foreign_vehic
     assert theirs.columns == ours.columns  # contract names whatever the FMU calls them
     scale = np.abs(ours.result.data).max(axis=0)
     deviation = np.abs(theirs.result.data - ours.result.data).max(axis=0) / np.maximum(scale, 1.0)
-    assert deviation.max() < 1e-6, dict(zip(["time"] + ours.columns, deviation))
+    assert deviation.max() < 1e-6, dict(zip(ours.columns, deviation))
     theta = ours.columns.index("theta")
-    assert theirs.result.data[0, 1 + theta] == pytest.approx(5.0, rel=1e-15)  # converted back to rad
+    assert theirs.result.data[0, theta] == pytest.approx(5.0, rel=1e-15)  # converted back to rad
     assert theirs.metadata["plant_map"]["states"][2] == {"contract": "theta", "name": "pitch_deg", "scale": DEG}
 
 
@@ -96,7 +96,7 @@ def test_mapping_errors_are_clear_and_come_before_any_instantiation(foreign_vehi
     def no_instances(*args, **kwargs):
         raise AssertionError("an FMU was instantiated before the map was checked")
 
-    monkeypatch.setattr(cosim.fmu, "FMU2Slave", no_instances)
+    monkeypatch.setattr(cosim.fmu.slave, "FMU2Slave", no_instances)
     data = foreign(PAPER, foreign_vehicle_fmu)
     change(data["plant"]["map"])
     path = tmp_path / "swap.yaml"
@@ -110,14 +110,14 @@ def test_mapping_errors_are_clear_and_come_before_any_instantiation(foreign_vehi
 def test_unknown_plant_parameter_is_named_with_the_closest(foreign_vehicle_fmu, tmp_path):
     data = foreign(PAPER, foreign_vehicle_fmu)
     data["plant"]["parameters"]["pitch_deg0"] = 1.0
-    with pytest.raises(ScenarioError, match=r"plant\.parameters\.pitch_deg0: .* no variable 'pitch_deg0'; closest: pitch_deg_0"):
-        prepare(validate(data, source="swap.yaml", base_dir=tmp_path), source="swap.yaml")
+    with pytest.raises(InputError, match=r"plant\.parameters\.pitch_deg0: .* no variable 'pitch_deg0'; closest: pitch_deg_0"):
+        prepare(validate(data, source="swap.yaml", base_dir=tmp_path))
 
 
 def test_design_model_linearised_from_the_foreign_fmu(foreign_vehicle_fmu, tmp_path):
     data = foreign(PAPER, foreign_vehicle_fmu)
     data["controller"]["design_model"] = {"model": "linearize"}
-    prepared = prepare(validate(data, source="swap.yaml", base_dir=tmp_path), source="swap.yaml")
-    reference = prepare(validate(copy.deepcopy(PAPER), source="paper.yaml", base_dir=tmp_path), source="paper.yaml")
+    prepared = prepare(validate(data, source="swap.yaml", base_dir=tmp_path))
+    reference = prepare(validate(copy.deepcopy(PAPER), source="paper.yaml", base_dir=tmp_path))
     assert np.allclose(prepared.design.K, reference.design.K, rtol=1e-5, atol=1e-6)
     assert prepared.design_model["source"].startswith("linearised from the plant FMU")

@@ -20,23 +20,20 @@ import yaml
 from scipy.integrate import quad
 from scipy.linalg import expm
 
-from cosim import wave_forces
-from cosim.errors import ScenarioError
-from cosim.waves import (
-    GRAVITY,
+from cosim.errors import InputError
+from cosim.post.sea_state_figure import plot_waves
+from cosim.waves import forces as wave_forces
+from cosim.waves.exosystem import GRAVITY, depth_attenuation, encounter_frequency, force_time_series
+from cosim.waves.sea_state import exosystem_from_spectrum
+from cosim.waves.spectra import (
     WaveComponents,
-    depth_attenuation,
     discretise_spectrum,
-    encounter_frequency,
-    exosystem_from_spectrum,
-    force_time_series,
     jonswap_spectrum,
     pierson_moskowitz_spectrum,
-    plot_waves,
     significant_wave_height,
 )
 
-# The packaged copy of the coefficient data (test_design_models checks it equals shared/data).
+# The packaged coefficient data (test_design_models checks it against the AuvNonlinear FMU's defaults).
 COEFFICIENT_FILE = Path(__file__).resolve().parents[1] / "cosim" / "plant" / "remus_prestero2001.yaml"
 GAINS = [1.1, 0.8, 1.3, 1.5]  # paper section 4
 
@@ -113,7 +110,10 @@ def test_jonswap_normalisation_roughly_preserves_hs(gamma, tolerance):
 def test_jonswap_peak_factor_and_asymmetric_width():
     hs, tp, gamma = 2.0, 9.0, 3.3
     w0 = 2 * np.pi / tp
-    ratio = lambda w: jonswap_spectrum(w, hs=hs, tp=tp, gamma=gamma) / pierson_moskowitz_spectrum(w, hs=hs, tp=tp)
+
+    def ratio(w):
+        return jonswap_spectrum(w, hs=hs, tp=tp, gamma=gamma) / pierson_moskowitz_spectrum(w, hs=hs, tp=tp)
+
     factor = 1 - 0.287 * math.log(gamma)
     assert ratio(w0) == pytest.approx(factor * gamma, rel=1e-12)
     # One sigma below and above the peak, r = exp(-1/2) with sigma 0.07 and 0.09 respectively.
@@ -353,17 +353,20 @@ def test_added_mass_moment_makes_a_neutral_vehicle_follow_the_water(coefficients
 
 
 def test_default_coefficients_are_read_lazily(monkeypatch, tmp_path):
+    from cosim.plant import coefficients
+
     missing = tmp_path / "nowhere.yaml"
-    monkeypatch.setattr(wave_forces, "DEFAULT_COEFFICIENTS", missing)
+    monkeypatch.setattr(coefficients, "default_coefficients_path", lambda: missing)
     exosystem_from_spectrum(sea())  # constant gains never open the file
-    with pytest.raises(ScenarioError, match=re.escape(str(missing))):
+    with pytest.raises(InputError, match=re.escape(str(missing))):
         exosystem_from_spectrum(sea(gains=None, force_model="long_wave"))
 
 
 def test_bad_coefficients_name_the_field():
-    with pytest.raises(ScenarioError, match=r"coefficients\.added_mass\.Z_wdot: expected a number") as info:
+    with pytest.raises(InputError, match=r"coefficients: missing coefficient\(s\) added_mass\.Z_wdot") as info:
         exosystem_from_spectrum(sea(gains=None, force_model="long_wave"), coefficients={"rigid_body": {"m": 30.0, "B": 306.0, "Iyy": 3.45}})
-    assert len(info.value.problems) == 4  # all four added-mass terms reported at once
+    # all four added-mass terms reported at once
+    assert all(f"added_mass.{k}" in str(info.value) for k in ("Z_wdot", "Z_qdot", "M_wdot", "M_qdot"))
 
 
 def test_to_dict_is_plain_json():
@@ -377,10 +380,10 @@ def test_to_dict_is_plain_json():
 
 
 def test_max_states_limits_the_components():
-    with pytest.raises(ScenarioError, match=r"spectrum\.components: expected an integer from 1 to 16"):
+    with pytest.raises(InputError, match=r"spectrum\.components: expected an integer from 1 to 16"):
         exosystem_from_spectrum(sea(components=17))
     assert exosystem_from_spectrum(sea(components=20), max_states=40).n == 40
-    with pytest.raises(ScenarioError, match=r"spectrum\.components: .* to 4 "):
+    with pytest.raises(InputError, match=r"spectrum\.components: .* to 4 "):
         exosystem_from_spectrum(sea(components=5), max_states=8)
 
 
@@ -416,24 +419,24 @@ def test_max_states_limits_the_components():
     ],
 )
 def test_bad_spectrum_names_the_field(changes, field):
-    with pytest.raises(ScenarioError, match=re.escape(field)):
+    with pytest.raises(InputError, match=re.escape(field)):
         exosystem_from_spectrum(sea(**changes))
 
 
 def test_bad_keywords_name_the_argument():
-    with pytest.raises(ScenarioError, match=r"^depth: expected a number >= 0, found -1$"):
+    with pytest.raises(InputError, match=r"^depth: expected a number >= 0, found -1$"):
         exosystem_from_spectrum(sea(), depth=-1)
-    with pytest.raises(ScenarioError, match=r"heading: expected a number with speed"):
+    with pytest.raises(InputError, match=r"heading: expected a number with speed"):
         exosystem_from_spectrum(sea(), speed=2.0)
-    with pytest.raises(ScenarioError, match=r"speed: expected a number >= 0"):
+    with pytest.raises(InputError, match=r"speed: expected a number >= 0"):
         encounter_frequency(1.0, speed=-1.0, heading=0.0)
-    with pytest.raises(ScenarioError, match=r"spectrum\.Hs: expected a number > 0"):
+    with pytest.raises(InputError, match=r"spectrum\.Hs: expected a number > 0"):
         jonswap_spectrum(1.0, hs=-1.0, tp=9.0)
 
 
 def test_all_problems_reported_at_once():
     spec = sea(type="nope", Hs=-1, Tp=0, components=40, omega=[3, 1], seed=-1)
-    with pytest.raises(ScenarioError) as info:
+    with pytest.raises(InputError) as info:
         exosystem_from_spectrum(spec, where="disturbance.spectrum", depth=-2)
     fields = [line.split(":")[0] for line in info.value.problems]
     assert fields == [
@@ -449,7 +452,7 @@ def test_all_problems_reported_at_once():
 
 
 def test_no_energy_in_range_is_reported():
-    with pytest.raises(ScenarioError, match=r"spectrum\.omega: the spectrum has no energy"):
+    with pytest.raises(InputError, match=r"spectrum\.omega: the spectrum has no energy"):
         exosystem_from_spectrum(sea(omega=[0.01, 0.02]))
 
 

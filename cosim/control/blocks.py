@@ -1,6 +1,6 @@
 """The controller and the disturbance observer as co-simulation components.
 
-They have the same step interface as an FMU slave (:class:`cosim.master.Component`), so the
+They have the same step interface as an FMU slave (:class:`cosim.sim.master.Component`), so the
 master treats them alike. Both precompute their matrices so a step is one matrix-vector
 product into a preallocated buffer.
 """
@@ -57,7 +57,7 @@ class StateFeedbackController:
             )
         self.name = name
         self.input_names = tuple(state_inputs) + tuple(feedforward_inputs)
-        self.output_names = (output,)
+        self.output_names: tuple[str, ...] = (output,)
         # One product with the sign folded in: u = [-K, -K_xi] [x; xi].
         self._gain = -np.hstack([K, K_xi])
         self.limit = limit
@@ -69,7 +69,11 @@ class StateFeedbackController:
         self._inputs, self._outputs = inputs, outputs
         if self.limit is None:  # the common case as one call: this runs every step
             gain, dot = self._gain, np.dot
-            self.read = lambda time: dot(gain, inputs, out=outputs)  # type: ignore[method-assign]
+
+            def read(time: float) -> None:
+                dot(gain, inputs, out=outputs)
+
+            self.read = read  # type: ignore[method-assign]
 
     def read(self, time: float) -> None:
         np.dot(self._gain, self._inputs, out=self._outputs)

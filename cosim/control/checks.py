@@ -25,19 +25,19 @@ from cosim.errors import SynthesisError
 __all__ = [
     "as_matrix",
     "as_vector",
-    "check_symmetric",
-    "check_positive_semidefinite",
-    "check_positive_definite",
-    "controllable_subspace",
     "check_controllable",
-    "check_observable",
-    "check_stabilisable",
     "check_detectable",
-    "check_no_imaginary_axis_modes",
     "check_disjoint_spectra",
+    "check_no_imaginary_axis_modes",
+    "check_observable",
+    "check_positive_definite",
+    "check_positive_semidefinite",
+    "check_stabilisable",
+    "check_symmetric",
+    "controllable_subspace",
+    "format_complex",
     "relative_residual",
     "square_root_factor",
-    "format_complex",
 ]
 
 _EPS = np.finfo(float).eps
@@ -111,12 +111,11 @@ def as_matrix(
             f"Incompatible dimensions of {name} {kind}; expected {expected} "
             f"but found {array.ndim}-D array of shape {array.shape}"
         )
-    if shape is not None:
-        if any(want is not None and want != got for want, got in zip(shape, array.shape)):
-            raise SynthesisError(
-                f"Incompatible dimensions of {name} {kind}; expected {_format_shape(shape)} "
-                f"but found {array.shape}"
-            )
+    if shape is not None and any(want is not None and want != got for want, got in zip(shape, array.shape)):
+        raise SynthesisError(
+            f"Incompatible dimensions of {name} {kind}; expected {_format_shape(shape)} "
+            f"but found {array.shape}"
+        )
     bad = ~np.isfinite(array)
     if bad.any():
         i, j = np.argwhere(bad)[0]
@@ -435,7 +434,7 @@ def check_no_imaginary_axis_modes(
     """
     _, unobservable = controllable_subspace(A.T, C.T, tol=tol)
     if axis_tol is None:
-        axis_tol = 1e-8 * max(np.linalg.norm(A, 2), 1.0)
+        axis_tol = 1e-8 * max(float(np.linalg.norm(A, 2)), 1.0)
     bad = unobservable[np.abs(unobservable.real) <= axis_tol]
     if bad.size:
         a, c = names

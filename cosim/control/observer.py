@@ -54,8 +54,8 @@ import scipy.optimize
 import scipy.signal
 
 from cosim.control.checks import (
-    as_scalar,
     as_matrix,
+    as_scalar,
     as_vector,
     check_observable,
     check_positive_definite,
@@ -70,13 +70,13 @@ from cosim.errors import SynthesisError
 
 __all__ = [
     "DiscreteObserver",
-    "observer_gain",
-    "kalman_observer_gain",
-    "discrete_observer_from_poles",
     "discrete_kalman_observer",
-    "zoh_observer",
-    "observer_update",
+    "discrete_observer_from_poles",
+    "kalman_observer_gain",
+    "observer_gain",
     "observer_to_dict",
+    "observer_update",
+    "zoh_observer",
 ]
 
 #: Placed eigenvalues must agree with the requested ones to this relative accuracy.
@@ -296,7 +296,7 @@ def _check_noise_excites_marginal_modes(
         on_boundary = unexcited[np.abs(np.abs(unexcited) - 1.0) <= 1e-8]
         where = "on the unit circle"
     else:
-        on_boundary = unexcited[np.abs(unexcited.real) <= 1e-8 * max(np.linalg.norm(F, 2), 1.0)]
+        on_boundary = unexcited[np.abs(unexcited.real) <= 1e-8 * max(float(np.linalg.norm(F, 2)), 1.0)]
         where = "on the imaginary axis"
     if on_boundary.size:
         raise SynthesisError(

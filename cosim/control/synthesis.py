@@ -1,6 +1,6 @@
 """Controller synthesis: LQR with prescribed stability degree, ODRC, exact output regulation.
 
-Plant and exosystem (SPEC section 1; the paper calls the exosystem state ``w``, we call it
+Plant and exosystem (``docs/method.md``; the paper calls the exosystem state ``w``, we call it
 ``xi`` because ``w`` is the heave velocity)::
 
     x'  = A x + B u + H xi,        xi' = G xi,        F = H xi.
@@ -39,8 +39,8 @@ import numpy as np
 import scipy.linalg
 
 from cosim.control.checks import (
-    as_scalar,
     as_matrix,
+    as_scalar,
     check_controllable,
     check_disjoint_spectra,
     check_no_imaginary_axis_modes,

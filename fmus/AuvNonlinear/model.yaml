@@ -1,5 +1,5 @@
 # AuvNonlinear: the nonlinear vertical-plane AUV of the seed paper eq. (1), REMUS coefficients
-# (Prestero 2001; values as in shared/data/remus_prestero2001.yaml, checked by a test), quadratic
+# (Prestero 2001; the values of cosim/plant/remus_prestero2001.yaml, checked by a test), quadratic
 # crossflow drag, hydrostatics and fin saturation at delta_max. State x = [w, q, theta, z].
 modelIdentifier: AuvNonlinear
 description: "Nonlinear vertical-plane REMUS AUV (Yang & Gao 2015 eq. 1, Prestero 2001 coefficients) with fin saturation"

@@ -1,0 +1,142 @@
+"""Executors: where the runs of a batch run, one process per run at a time.
+
+Both executors take :class:`RunTask` (a run id and a prepared closed loop) and yield
+:class:`RunRecord` (status, CSV text, metadata, headline metrics) in completion order. Every
+run goes through :func:`run_task`, on either executor, so the same batch gives the same CSV
+bytes on both; the caller (:func:`cosim.batch.loop.run_batch`) writes the files.
+
+- :class:`cosim.batch.executors.local.LocalPool` (the default): persistent worker processes on
+  this machine, each replaced when an FMU crashes it;
+- :class:`cosim.batch.executors.dask.DaskExecutor`: a ``dask.distributed`` cluster, FMUs sent by
+  content.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import signal
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import pandas as pd
+
+from cosim.errors import CosimError
+from cosim.post.metrics import headline_metrics
+from cosim.sim.closed_loop import Prepared, run_prepared
+from cosim.sim.result_files import Result, csv_text
+
+__all__ = ["Executor", "RunRecord", "RunTask", "death_reason", "default_workers", "run_task"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class RunTask:
+    """What an executor runs: a prepared scenario under its run id."""
+
+    run_id: str
+    prepared: Prepared
+
+
+@dataclass
+class RunRecord:
+    """How a run ended.
+
+    Parameters
+    ----------
+    run_id
+        The run's id.
+    status
+        ``complete``; ``incomplete`` (the master stopped early: rows so far are kept); or
+        ``failed`` (no rows: an exception, or the worker process died).
+    error
+        Why it is not complete; empty when complete.
+    wall_time_s
+        Time in the worker from start to CSV text, or until the worker died.
+    csv_text, metadata
+        The CSV and the metadata of the recorder, absent for failed runs.
+    metrics
+        :func:`cosim.post.metrics.headline_metrics` of the recorded rows.
+    """
+
+    run_id: str
+    status: str
+    error: str = ""
+    wall_time_s: float = math.nan
+    csv_text: str | None = None
+    metadata: dict[str, Any] | None = None
+    metrics: dict[str, float] | None = None
+
+
+def _metrics(columns: list[str], data: Any, metadata: dict[str, Any]) -> dict[str, float]:
+    if len(data) < 2:
+        return {}
+    frame = pd.DataFrame(data, columns=list(columns))
+    csv = Path(metadata.get("scenario", {}).get("output", {}).get("csv", "<memory>"))
+    try:
+        return headline_metrics(Result(data=frame, metadata=metadata, path=csv))
+    except Exception as error:
+        logger.warning("%s: headline metrics failed: %s", metadata.get("name"), error)
+        return {}
+
+
+def run_task(task: RunTask) -> RunRecord:
+    """Run one prepared scenario and return its record (never raises for a failing run)."""
+    began = time.perf_counter()
+    try:
+        outcome = run_prepared(task.prepared)
+        result = outcome.result
+        text = csv_text(outcome.columns, result.data)
+        metrics = _metrics(outcome.columns, result.data, outcome.metadata)
+    except CosimError as error:
+        return RunRecord(task.run_id, "failed", str(error), time.perf_counter() - began)
+    except Exception as error:
+        return RunRecord(task.run_id, "failed", f"{type(error).__name__}: {error}", time.perf_counter() - began)
+    complete = result.status == "complete"
+    return RunRecord(
+        task.run_id,
+        "complete" if complete else "incomplete",
+        "" if complete else (result.reason or "stopped early"),
+        time.perf_counter() - began,
+        text,
+        outcome.metadata,
+        metrics,
+    )
+
+
+class Executor(Protocol):
+    """What :func:`cosim.batch.run_batch` needs of an executor (used as a context manager)."""
+
+    def describe(self) -> str: ...
+
+    def map_unordered(self, tasks: Sequence[RunTask]) -> Iterator[RunRecord]: ...
+
+    def __enter__(self) -> Executor: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+
+def default_workers() -> int:
+    """The number of cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def death_reason(exitcode: int | None) -> str:
+    """Why a worker process ended, from its exit code (negative: the signal that killed it)."""
+    if exitcode is None:
+        return "worker process died (exit status unknown)"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = str(-exitcode)
+        return f"worker process died (signal {name})"
+    return f"worker process died (exit code {exitcode})"

@@ -1,0 +1,236 @@
+"""The Dask executor: runs on a ``dask.distributed`` cluster, FMUs sent by content.
+
+Workers need no shared filesystem: the client reads each distinct FMU file once and sends its
+bytes, keyed by sha256, in a worker plugin (:class:`FmuCache`), so that workers started later get
+them too; a worker writes them into its cache (``<fmu cache>/by-sha256/<sha256>/<file>``) if
+absent and points the prepared run at that copy. Results (CSV text and metadata) come back to the
+client; the metadata names the client's FMU path, so it does not depend on where a run ran. A
+worker killed by a crashing FMU is restarted by its nanny; the run is reported failed (on a
+``--dask-local`` cluster after a second death, so that a run that only shared the dying worker
+is retried and completes; on an existing cluster after the scheduler's ``allowed-failures``).
+
+This module imports ``distributed``; import it only for a Dask batch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import logging
+import os
+import uuid
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from cosim.batch.executors import RunRecord, RunTask, run_task
+from cosim.errors import CosimError
+
+__all__ = ["DaskExecutor", "FmuCache", "cached_fmu", "run_on_dask_worker", "worker_fmu_cache"]
+
+
+def worker_fmu_cache() -> Path:
+    """Where a worker keeps FMUs received by content: ``$COSIM_WORKER_FMU_CACHE``, else the FMU
+    build cache's ``by-sha256`` directory."""
+    from cosim.fmu.build import cache_dir
+
+    configured = os.environ.get("COSIM_WORKER_FMU_CACHE")
+    return Path(configured) if configured else cache_dir() / "by-sha256"
+
+
+def cached_fmu(sha256: str, filename: str, content: bytes | None = None) -> Path:
+    """The worker's copy of an FMU, written atomically from ``content`` if absent.
+
+    Raises
+    ------
+    CosimError
+        If the bytes do not have the expected sha256, or the FMU is absent and no bytes are given.
+    """
+    target = worker_fmu_cache() / sha256 / filename
+    if target.is_file():
+        return target
+    if content is None:
+        raise CosimError(f"{filename} (sha256 {sha256}) is not in this worker's FMU cache {target.parent.parent}")
+    found = hashlib.sha256(content).hexdigest()
+    if found != sha256:
+        raise CosimError(f"{filename}: received FMU bytes with sha256 {found}, expected {sha256}")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    partial = target.with_name(f".{filename}.{os.getpid()}.{uuid.uuid4().hex[:8]}.partial")
+    partial.write_bytes(content)
+    os.replace(partial, target)
+    return target
+
+
+class FmuCache(WorkerPlugin):
+    """A worker plugin that puts the FMUs of a batch into each worker's cache.
+
+    Parameters
+    ----------
+    fmus
+        sha256 -> (file name, bytes).
+    """
+
+    def __init__(self, fmus: dict[str, tuple[str, bytes]]) -> None:
+        self.fmus = fmus
+
+    def setup(self, worker: Any) -> None:
+        for sha256, (filename, content) in self.fmus.items():
+            cached_fmu(sha256, filename, content)
+
+
+def run_on_dask_worker(task: RunTask, fmus: dict[str, tuple[str, str, str]]) -> RunRecord:
+    """Run a task on a worker, with its FMUs from the worker's content-addressed cache.
+
+    Parameters
+    ----------
+    task
+        The task as prepared on the client (its FMU paths are the client's).
+    fmus
+        Role (``plant``, ``disturbance``) -> (sha256, file name, client path). The metadata
+        names the client path, so that it does not depend on where the run ran.
+    """
+    try:
+        local = {role: cached_fmu(sha, name) for role, (sha, name, _) in fmus.items()}
+    except CosimError as error:
+        return RunRecord(task.run_id, "failed", str(error))
+    waves = task.prepared.waves
+    prepared = dataclasses.replace(
+        task.prepared,
+        plant=task.prepared.plant.relocated(local["plant"]),
+        waves=None if waves is None else waves.relocated(local["disturbance"]),
+    )
+    record = run_task(RunTask(task.run_id, prepared))
+    if record.metadata is not None:
+        for role, (_, _, client_path) in fmus.items():
+            if role in record.metadata.get("fmus", {}):
+                record.metadata["fmus"][role]["path"] = client_path
+    return record
+
+
+class DaskExecutor:
+    """Runs on a ``dask.distributed`` cluster: an existing one, or a LocalCluster to try it out.
+
+    Parameters
+    ----------
+    scheduler
+        Address of an existing scheduler (``tcp://host:8786``).
+    local_workers
+        Otherwise, start a LocalCluster of this many worker processes, one thread each.
+    """
+
+    def __init__(self, *, scheduler: str | None = None, local_workers: int | None = None) -> None:
+        if (scheduler is None) == (local_workers is None):
+            raise ValueError("DaskExecutor: give exactly one of scheduler or local_workers")
+        if local_workers is not None and local_workers < 1:
+            raise ValueError(f"local_workers: expected a number >= 1 but found {local_workers}")
+        self.scheduler = scheduler
+        self.local_workers = local_workers
+        self.client: Any = None
+        self._cluster: Any = None
+
+    def describe(self) -> str:
+        if self.client is None:
+            return "Dask (not connected)"
+        workers = len(self.client.scheduler_info().get("workers", {}))
+        where = self.scheduler or "LocalCluster"
+        return f"Dask {where}, {workers} worker{'s' if workers != 1 else ''}"
+
+    def __enter__(self) -> DaskExecutor:
+        try:
+            import dask
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise CosimError("the Dask executor needs dask.distributed: pip install 'auv-cosim[dask]'") from None
+        # Dask logs every worker start and loss, and a task lost with a worker as an error; a
+        # run's death is in its record, so Dask's lines show only on request (cosim -v).
+        if logging.getLogger().getEffectiveLevel() > logging.INFO:
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+        if self.scheduler is not None:
+            try:
+                self.client = Client(self.scheduler, timeout="15s")
+            except (OSError, TimeoutError) as error:
+                raise CosimError(f"--scheduler {self.scheduler}: cannot connect: {error}") from None
+            return self
+        # One task per worker thread, none queued behind it, and one death enough to call a
+        # run failed: the run on a worker that died is then the one that killed it. Dask's
+        # statistical profiler samples the task thread every 10 ms; off, a run is 15 % faster.
+        settings = {
+            "distributed.scheduler.allowed-failures": 0,
+            "distributed.scheduler.worker-saturation": 1.0,
+            "distributed.worker.profile.enabled": False,
+        }
+        with dask.config.set(settings):
+            self._cluster = LocalCluster(
+                n_workers=self.local_workers, threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=logging.ERROR,
+            )
+        self.client = Client(self._cluster)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.client is not None:
+            self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+        self.client = self._cluster = None
+
+    def _fmu_refs(self, tasks: Sequence[RunTask]) -> tuple[list[dict[str, tuple[str, str, str]]], dict[str, tuple[str, bytes]]]:
+        """Each task's FMUs by (sha256, file name, client path), and the bytes of each distinct one."""
+        refs, blobs = [], {}
+        for task in tasks:
+            fmus: dict[str, tuple[str, str, str]] = {}
+            for role, ref in (("plant", task.prepared.plant), ("disturbance", task.prepared.waves)):
+                if ref is None:
+                    continue
+                if ref.sha256 not in blobs:  # each distinct FMU is read once
+                    blobs[ref.sha256] = (ref.name, ref.path.read_bytes())
+                fmus[role] = (ref.sha256, ref.name, str(ref.path))
+            refs.append(fmus)
+        return refs, blobs
+
+    def map_unordered(self, tasks: Sequence[RunTask]) -> Iterator[RunRecord]:
+        """Submit every task, yielding records as they finish."""
+        from distributed import as_completed
+        from distributed.scheduler import KilledWorker
+
+        client = self.client
+        refs, blobs = self._fmu_refs(tasks)
+        plugin = "cosim-fmus-" + hashlib.sha256("".join(sorted(blobs)).encode()).hexdigest()[:16]
+        client.register_plugin(FmuCache(blobs), name=plugin)
+        # On a LocalCluster a death fails every run on that worker at once; one retry clears a
+        # run that merely shared the worker, while a run that crashes it fails again.
+        retries = 1 if self._cluster is not None else 0
+
+        def submit(task: RunTask, fmus: dict[str, tuple[str, str, str]]) -> Any:
+            key = f"cosim-run-{task.run_id}-{uuid.uuid4().hex[:8]}"
+            return client.submit(run_on_dask_worker, task, fmus, key=key)
+
+        futures = {submit(t, f): (t, f, 0) for t, f in zip(tasks, refs)}
+        completed = as_completed(list(futures))
+        try:
+            for future in completed:
+                task, fmus, attempt = futures.pop(future)
+                try:
+                    record = future.result()
+                except KilledWorker as error:
+                    if attempt < retries:
+                        again = submit(task, fmus)
+                        futures[again] = (task, fmus, attempt + 1)
+                        completed.add(again)
+                        continue
+                    where = getattr(error.last_worker, "address", "a Dask worker")
+                    reason = f"worker process died (Dask worker {where} lost while running it; its log has the signal)"
+                    record = RunRecord(task.run_id, "failed", reason)
+                except Exception as error:
+                    record = RunRecord(task.run_id, "failed", f"{type(error).__name__}: {error}")
+                future.release()
+                yield record
+        finally:
+            if futures:
+                client.cancel(list(futures))
+            try:
+                client.unregister_worker_plugin(plugin)
+            except Exception:
+                pass

@@ -1,0 +1,73 @@
+"""Command-line values: ``NAME=VALUE`` lists and positive numbers, checked like file input.
+
+A bad value is an :class:`~cosim.errors.InputError` naming the option (exit code 2); argparse
+types wrap the same checks so that argparse reports them in its usage line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from cosim.errors import InputError
+from cosim.numbers import positive_integer, positive_number
+
+__all__ = ["parse_assignments", "positive_float_type", "positive_int_type"]
+
+
+def parse_assignments(items: Sequence[str] | None, option: str, *, kind: str = "number") -> dict[str, Any]:
+    """``["name=value", ...]`` into a dict; ``kind`` is ``"number"``, ``"value"`` (number or
+    true/false) or ``"name"`` (a non-empty string).
+
+    Raises
+    ------
+    InputError
+        Naming the option and the item, with what was expected.
+    """
+    result: dict[str, Any] = {}
+    problems = []
+    for item in items or ():
+        name, sep, text = item.partition("=")
+        name, text = name.strip(), text.strip()
+        if not sep or not name or not text:
+            problems.append(f"{option}: expected NAME=VALUE but found {item!r}")
+            continue
+        if name in result:
+            problems.append(f"{option}: {name} given twice")
+            continue
+        if kind == "name":
+            result[name] = text
+            continue
+        if kind == "value" and text.lower() in ("true", "false"):
+            result[name] = text.lower() == "true"
+            continue
+        try:
+            value: Any = int(text) if kind == "value" and text.lstrip("+-").isdigit() else float(text)
+        except ValueError:
+            problems.append(f"{option}: expected a number in {item!r} but found {text!r}")
+            continue
+        if isinstance(value, float) and not math.isfinite(value):
+            problems.append(f"{option}: expected a finite number in {item!r} but found {text!r}")
+            continue
+        result[name] = value
+    if problems:
+        raise InputError(problems)
+    return result
+
+
+def _argparse_type(check: Any) -> Any:
+    def convert(text: str) -> Any:
+        try:
+            return check(text, "value")
+        except InputError as error:
+            raise argparse.ArgumentTypeError(str(error).removeprefix("value: ")) from None
+
+    return convert
+
+
+#: argparse ``type=`` for a finite number > 0.
+positive_float_type = _argparse_type(positive_number)
+#: argparse ``type=`` for a whole number >= 1.
+positive_int_type = _argparse_type(positive_integer)

@@ -1,0 +1,107 @@
+"""The post-processing commands, from result files alone: ``cosim metrics``, ``plot`` and ``report``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import EXIT_OK, ResultError
+
+__all__ = ["register"]
+
+
+def _signals(text: str | None) -> list[str] | None:
+    return [s.strip() for s in text.split(",") if s.strip()] if text else None
+
+
+def _run_metrics(result, args: argparse.Namespace) -> dict[str, object]:
+    """Fin and cost metrics of one file; the cost needs Q, R, alpha from the metadata or the options."""
+    import numpy as np
+
+    from cosim.post.metrics import cost_metrics, fin_metrics
+
+    row: dict[str, object] = {"name": result.name, "path": str(result.path)}
+    window = {"t_from": args.t_from, "t_to": args.t_to}
+    if "delta_s" in result.signals:
+        fin = fin_metrics(result, fin_limit=args.fin_limit, **window)
+        row.update({k if k.startswith("fin_") else f"fin_{k}": v for k, v in fin.items()})
+    Q = np.diag(args.q_diag) if args.q_diag else None
+    R = [[args.r]] if args.r is not None else None
+    try:
+        row.update(cost_metrics(result, Q=Q, R=R, alpha=args.alpha, **window))
+    except ResultError as error:
+        row["cost_weighted"] = math.nan
+        row["cost_note"] = str(error)
+    return row
+
+
+def _cmd_metrics(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from cosim.post.tables import format_table, metrics_table
+    from cosim.sim.result_files import load_results
+
+    results = load_results(args.csv)
+    signals = metrics_table(results, _signals(args.signals), t_from=args.t_from, t_to=args.t_to, band=args.band)
+    runs = pd.DataFrame([_run_metrics(r, args) for r in results])
+    if args.format == "json":
+        print(json.dumps({"signals": json.loads(format_table(signals, "json")), "runs": json.loads(format_table(runs, "json"))}, indent=2))
+    elif args.format == "csv":
+        print(format_table(signals, "csv"), end="")
+        print()
+        print(format_table(runs, "csv"), end="")
+    else:
+        print(format_table(signals, args.format))
+        print()
+        print(format_table(runs.drop(columns=["path"]).set_index("name").T.reset_index(names="metric"), args.format))
+    return EXIT_OK
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from cosim.post.plots import plot_results
+    from cosim.sim.result_files import load_results
+
+    results = load_results(args.csv)
+    out = Path(args.output)
+    plot_results(results, signals=_signals(args.signals), path=out, title=args.title)
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from cosim.post.report import write_report
+
+    path = write_report(Path(args.batch_dir), out_dir=Path(args.out) if args.out else None)
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
+def register(commands: Any) -> None:
+    """Add ``metrics``, ``plot`` and ``report`` to the ``cosim`` command."""
+    metrics = commands.add_parser("metrics", help="metrics of result CSVs (IAE, RMS, settling, fin effort, quadratic cost)")
+    metrics.add_argument("csv", nargs="+", metavar="CSV")
+    metrics.add_argument("--signals", help="comma-separated signals (default: w,q,theta,z,delta_s present)")
+    metrics.add_argument("--from", dest="t_from", type=float, metavar="T", help="window start [s]")
+    metrics.add_argument("--to", dest="t_to", type=float, metavar="T", help="window end [s]")
+    metrics.add_argument("--band", type=float, help="absolute settling band (default 2 %% of the largest deviation)")
+    metrics.add_argument("--fin-limit", type=float, help="fin limit [rad] for the saturated fraction (default: metadata)")
+    metrics.add_argument("--alpha", type=float, help="alpha of the weighted cost (default: metadata)")
+    metrics.add_argument("--q-diag", type=float, nargs=4, metavar=("QW", "QQ", "QTHETA", "QZ"), help="diagonal Q (default: metadata)")
+    metrics.add_argument("--r", type=float, help="R (default: metadata)")
+    metrics.add_argument("--format", choices=["table", "csv", "json", "markdown"], default="table")
+    metrics.set_defaults(handler=_cmd_metrics)
+
+    plot = commands.add_parser("plot", help="overlay result CSVs, one panel per signal")
+    plot.add_argument("csv", nargs="+", metavar="CSV")
+    plot.add_argument("--signals", help="comma-separated signals (default: w,q,theta,z,delta_s)")
+    plot.add_argument("-o", "--output", default="plot.png", metavar="FILE", help="PNG, SVG or PDF (default plot.png)")
+    plot.add_argument("--title")
+    plot.set_defaults(handler=_cmd_plot)
+
+    report = commands.add_parser("report", help="summary plots and a Markdown/HTML page for a batch directory")
+    report.add_argument("batch_dir", metavar="BATCH_DIR")
+    report.add_argument("--out", metavar="DIR", help="where to write (default BATCH_DIR/report)")
+    report.set_defaults(handler=_cmd_report)

@@ -1,0 +1,109 @@
+"""The scenario commands: ``cosim run``, ``cosim validate`` and ``cosim waves``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
+
+__all__ = ["register"]
+
+#: The headline metrics ``cosim run`` prints after a complete run.
+SHOWN_METRICS = ("iae_z", "rms_z", "max_abs_z", "max_abs_theta", "rms_delta_s", "cost_weighted", "cost_average")
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from cosim.scenario import load_scenario
+    from cosim.sim.closed_loop import prepare
+
+    for file in args.scenarios:
+        prepared = prepare(load_scenario(file))
+        design = prepared.design
+        summary = f"controller {prepared.scenario.controller.type}"
+        if design is not None:
+            worst = max(e.real for e in design.closed_loop_eigenvalues)
+            summary += f", closed-loop eigenvalues Re <= {worst:.6g}"
+        print(f"{file}: valid ({summary})")
+    return EXIT_OK
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from cosim.scenario import load_scenario
+    from cosim.sim.closed_loop import prepare, run_prepared
+    from cosim.sim.result_files import write_result
+
+    status = EXIT_OK
+    for file in args.scenarios:
+        scenario = load_scenario(file)
+        if args.output:
+            output = Path(args.output)
+            scenario = scenario.with_output(output if len(args.scenarios) == 1 else output / scenario.output.csv.name)
+        outcome = run_prepared(prepare(scenario))
+        result = outcome.result
+        csv_file, json_file = write_result(scenario.output.csv, outcome.columns, result.data, outcome.metadata)
+        if result.status == "complete":
+            print(f"{scenario.name}: complete, {result.steps} steps in {outcome.metadata['wall_time_s']:.3f} s")
+            print(f"  wrote {csv_file}\n  and   {json_file}")
+            _print_headline(csv_file)
+        else:
+            print(f"{scenario.name}: INCOMPLETE after {result.steps} steps: {result.reason}", file=sys.stderr)
+            print(f"  wrote the rows so far to {csv_file}", file=sys.stderr)
+            status = EXIT_RUN_FAILED
+    return status
+
+
+def _print_headline(csv_file: Path) -> None:
+    from cosim.post.metrics import headline_metrics
+    from cosim.sim.result_files import load_result
+
+    metrics = headline_metrics(load_result(csv_file))
+    print("  " + "  ".join(f"{k} {metrics[k]:.6g}" for k in SHOWN_METRICS if k in metrics))
+
+
+def _cmd_waves(args: argparse.Namespace) -> int:
+    from cosim.post.sea_state_figure import plot_waves
+    from cosim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    disturbance = scenario.document.get("disturbance") or {}
+    if "spectrum" not in disturbance:
+        raise InputError(f"{args.scenario}: disturbance.spectrum: required by 'cosim waves' (the scenario gives explicit G, H, xi0)")
+    out = Path(args.output)
+    plot_waves(
+        disturbance["spectrum"], path=out, depth=disturbance.get("depth"), speed=disturbance.get("speed"),
+        heading=disturbance.get("heading"), where="disturbance.spectrum",
+    )
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def register(commands: Any) -> None:
+    """Add ``validate``, ``run`` and ``waves`` to the ``cosim`` command."""
+    validate = commands.add_parser(
+        "validate",
+        help="check scenario files without running them",
+        description="Check scenario files: schema, shapes, the controller design, the FMUs and the plant map. Nothing runs.",
+    )
+    validate.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml")
+    validate.set_defaults(handler=_cmd_validate)
+
+    run = commands.add_parser(
+        "run",
+        help="run scenarios and write CSV + metadata JSON",
+        description="Run scenarios in closed loop and write each one's CSV and metadata JSON (output.csv of the scenario).",
+    )
+    run.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml")
+    run.add_argument("-o", "--output", metavar="PATH", help="CSV path (one scenario) or directory (several)")
+    run.set_defaults(handler=_cmd_run)
+
+    waves = commands.add_parser(
+        "waves",
+        help="plot a scenario's sea state: spectrum, components, force sample",
+        description="Draw the sea state of a scenario's disturbance.spectrum: the spectrum, the components and a force sample.",
+    )
+    waves.add_argument("scenario", metavar="SCENARIO.yaml")
+    waves.add_argument("-o", "--output", default="waves.png", metavar="FILE", help="the image (default waves.png)")
+    waves.set_defaults(handler=_cmd_waves)

@@ -1,0 +1,523 @@
+"""Linear design model of a plant FMU, found by finite differences about a trim point.
+
+A co-simulation FMU gives no derivatives, only its outputs after a step. For a plant whose
+outputs are its states (the plant contract, ``docs/contract.md``: outputs ``w, q, theta, z``, initial-state parameters
+``w0 .. z0``), the state derivative at (x, u) is estimated from two very short steps and the
+Jacobians ``A = df/dx``, ``B = df/du`` by central differences:
+
+.. math::
+
+    f(x, u) \\approx \\frac{4\\,(y(\\tau) - y(0)) - (y(2\\tau) - y(0))}{2\\tau}
+    = 2 D(\\tau) - D(2\\tau),\\qquad D(h) = \\frac{y(h) - y(0)}{h},
+
+    A_{:,j} \\approx \\frac{f(x^* + \\epsilon e_j, u^*) - f(x^* - \\epsilon e_j, u^*)}{2\\epsilon},
+    \\qquad B_{:,j} \\approx \\frac{f(x^*, u^* + \\epsilon e_j) - f(x^*, u^* - \\epsilon e_j)}{2\\epsilon}.
+
+``D(h) = f + h x''/2 + h^2 x'''/6 + ...``, so the Richardson combination ``2 D(tau) - D(2 tau)``
+cancels the O(tau) term and leaves ``-tau^2 x'''/3``. (The combination ``(4 D(tau) - D(2 tau))/3``
+is the one for an O(h^2) leading error, such as a central difference; applied to the one-sided
+D it leaves ``tau x''/3``.) The central difference in x and u removes every term that does not
+depend on the perturbed variable, such as the net buoyancy of the nonlinear model, which makes
+straight and level flight a trim point but not an equilibrium; ``f(x*, u*)`` is reported.
+
+A state perturbation needs the FMU re-initialised with other initial-state parameters: fmi2Reset,
+start values, initialisation (cheaper than a new instance; a new instance if fmi2Reset fails).
+An input perturbation starts from the trim state: when the FMU can get and set its state, the
+state after initialisation is saved once and restored for each input perturbation.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.contract import DISTURBANCES, FIN, STATES
+from cosim.control.controllability import Controllability, controllability
+from cosim.errors import FMUError, InputError
+from cosim.fmu.ref import FmuRef, locate_fmu
+from cosim.fmu.slave import FmuSlave
+from cosim.numbers import positive_number
+from cosim.plant.mapping import MappedSignal, PlantMapping, resolve_plant_map, variable_unit
+
+__all__ = ["DEFAULT_EPSILON", "DEFAULT_TAU", "Controllability", "Linearization", "controllability", "linearize_fmu"]
+
+# Step and perturbation sizes: truncation against round-off. The error of one entry of A or B:
+#   truncation of the derivative   tau^2 |x'''| / 3, i.e. tau^2 |A^3| / 3 (|A^3| = 49 for eq. 31)
+#   truncation of the difference   epsilon^2 |f'''| / 6 for a smooth f (zero for a linear one), but
+#                                  c epsilon at a kink c w|w| (AuvNonlinear's crossflow drag at
+#                                  w = q = 0): c = M_qq / (Iyy - M_qdot) = 22.6 there
+#   round-off of the outputs       ~ eps |y_i| / (tau epsilon) in row i, |y_i| ~ |x*_i| + epsilon
+# tau = 1e-5 s keeps the truncation at 1.6e-9 and the drift of w during the probe (tau |f_w(x*)|
+# = 1.1e-6 m/s, from the net buoyancy) inside the kink's epsilon-neighbourhood; epsilon = 1e-6
+# keeps the kink error at 2.2e-5 and the round-off at x* = 0 near 1e-10. Measured worst entry:
+# AuvLinear 1.6e-9 about 0 and 4e-6 about z = 10 m, theta = 0.3 rad (that is round-off,
+# |x*| / (tau epsilon)); AuvNonlinear against remus_model 2.2e-5 at u = 2 and 1.54 m/s. A larger
+# epsilon fails at the kink (1e-5: 2.3e-4), a larger tau on the linear model (1e-3: 1.6e-5); far
+# from zero on a smooth model, tau = 1e-4 and epsilon = 1e-5 do better (AuvLinear about z = 10: 4e-7).
+DEFAULT_TAU = 1e-5
+DEFAULT_EPSILON = 1e-6
+
+#: Initial-state parameter names tried for a state whose FMU name is n, when the map names none.
+_INITIAL_PATTERNS = ("{n}0", "{n}_0", "{n}_start", "{n}_init", "{n}Start", "{n}_initial", "start_{n}")
+_CONTRACT_INPUTS = (FIN,) + DISTURBANCES
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array = np.array(array, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """``x' ~ f(x*, u*) + A (x - x*) + B (u - u*)`` of a plant FMU, in contract names and units.
+
+    Attributes
+    ----------
+    A, B
+        (n, n) and (n, m), read-only.
+    states, inputs
+        Contract names of the rows/columns of A and the columns of B.
+    x_trim, u_trim
+        The trim point.
+    f_trim
+        The state derivative at the trim point (zero at an equilibrium).
+    fmu
+        The FMU file; ``fmu_sha256`` its hash.
+    variables
+        Contract name -> ``{"name": FMU name, "scale": FMU value per contract value}`` of every
+        signal used (states, inputs, initial-state parameters).
+    parameters
+        Start values set on the FMU, by the FMU's names.
+    method
+        The difference scheme.
+    perturbation
+        How input perturbations start from the trim state: ``"fmu-state"`` (saved and
+        restored with fmi2Get/SetFMUstate) or ``"reinitialise"``.
+    reinitialisation
+        How state perturbations restart the FMU: ``"fmi2Reset"`` or ``"new instance"``.
+    tau, epsilon
+        Probe step [s] and perturbation (contract units).
+    evaluations
+        Number of derivative evaluations (two doSteps each).
+    warnings
+        Things the caller should know (initial-state parameters in ``parameters`` overridden...).
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    x_trim: np.ndarray
+    u_trim: np.ndarray
+    f_trim: np.ndarray
+    fmu: str
+    fmu_sha256: str
+    variables: Mapping[str, Mapping[str, Any]]
+    parameters: Mapping[str, Any]
+    method: str
+    perturbation: str
+    reinitialisation: str
+    tau: float
+    epsilon: float
+    evaluations: int
+    warnings: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        for name in ("A", "B", "x_trim", "u_trim", "f_trim"):
+            object.__setattr__(self, name, _read_only(getattr(self, name)))
+
+    def controllability(self, *, tol: float | None = None) -> Controllability:
+        """:func:`controllability` of (A, B)."""
+        return controllability(self.A, self.B, tol=tol)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (lists, floats, strings) for JSON and result metadata."""
+        return {
+            "source": "linearised from the plant FMU",
+            "fmu": self.fmu,
+            "fmu_sha256": self.fmu_sha256,
+            "A": self.A.tolist(),
+            "B": self.B.tolist(),
+            "states": list(self.states),
+            "inputs": list(self.inputs),
+            "trim": {
+                "x": dict(zip(self.states, map(float, self.x_trim))),
+                "u": dict(zip(self.inputs, map(float, self.u_trim))),
+            },
+            "f_trim": dict(zip(self.states, map(float, self.f_trim))),
+            "variables": {k: dict(v) for k, v in self.variables.items()},
+            "parameters": dict(self.parameters),
+            "method": self.method,
+            "perturbation": self.perturbation,
+            "reinitialisation": self.reinitialisation,
+            "tau": self.tau,
+            "epsilon": self.epsilon,
+            "evaluations": self.evaluations,
+            "warnings": list(self.warnings),
+        }
+
+
+# ---------------------------------------------------------------------------- argument checks
+
+
+def _closest(name: str, candidates: Sequence[str]) -> str:
+    close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.5)
+    return f" (closest: {', '.join(close)})" if close else ""
+
+
+def _names(values: Sequence[str], allowed: Sequence[str], what: str) -> tuple[str, ...]:
+    names = (values,) if isinstance(values, str) else tuple(values)
+    problems = [f"{what}: {n!r} is not a contract name{_closest(n, allowed)}; expected one of {', '.join(allowed)}" for n in names if n not in allowed]
+    if not names:
+        problems.append(f"{what}: expected at least one of {', '.join(allowed)}")
+    if len(set(names)) != len(names):
+        problems.append(f"{what}: names given twice in {list(names)}")
+    if problems:
+        raise InputError(problems)
+    return names
+
+
+def _initial_state_signals(
+    mapping: PlantMapping,
+    description: Any,
+    path: Path,
+    states: Sequence[str],
+    source: str,
+) -> dict[str, MappedSignal]:
+    """The initial-state parameter of every state: mapped, contract-named or guessed from the output name."""
+    variables = {v.name: v for v in description.modelVariables}
+    parameters = sorted(
+        v.name for v in description.modelVariables if v.causality == "parameter" and v.type == "Real" and v.variability in ("fixed", "tunable")
+    )
+    by_state = {s.contract: s for s in mapping.states}
+    found: dict[str, MappedSignal] = {}
+    missing: list[str] = []
+    for state in states:
+        key = f"{state}0"
+        if key in mapping.initial_states:
+            found[state] = mapping.initial_states[key]
+            continue
+        output = by_state[state]
+        tried = list(dict.fromkeys([key] + [p.format(n=output.name) for p in _INITIAL_PATTERNS]))
+        for candidate in tried:
+            variable = variables.get(candidate)
+            if (
+                variable is not None
+                and variable.causality == "parameter"
+                and variable.type == "Real"
+                and variable.variability in ("fixed", "tunable")
+                and variable_unit(variable) == variable_unit(variables[output.name])
+            ):
+                # Same declared unit as the output, so the output's scale applies.
+                found[state] = MappedSignal(key, candidate, output.scale)
+                break
+        else:
+            missing.append(f"{state} (output {output.name}; tried {', '.join(tried[:3])}, ...{_closest(output.name, parameters)})")
+    if missing:
+        shown = ", ".join(parameters[:20]) + (f", ... ({len(parameters)} in all)" if len(parameters) > 20 else "")
+        keys = ", ".join(f"{m.split()[0]}0" for m in missing)
+        raise InputError(
+            f"{source}: {path.name} has no initial-state parameter for {'; '.join(missing)}. Linearising perturbs each "
+            f"state by re-initialising the FMU at another initial state, so every state needs the parameter that sets "
+            f"it: map them as {keys} (plant.map.{keys.split(',')[0]}: NAME, or --map {keys.split(',')[0]}=NAME). "
+            f"Its Real parameters: {shown or 'none'}"
+        )
+    return found
+
+
+# ---------------------------------------------------------------------------- linearisation
+
+
+def linearize_fmu(
+    fmu: FmuRef | Path | str,
+    *,
+    inputs: Sequence[str] = (FIN,),
+    states: Sequence[str] = STATES,
+    initial_state_parameters: Mapping[str, str] | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    at: Mapping[str, float] | None = None,
+    name_map: Mapping[str, Any] | None = None,
+    tau: float = DEFAULT_TAU,
+    epsilon: float = DEFAULT_EPSILON,
+    use_fmu_state: bool | None = None,
+    start_time: float = 0.0,
+    source: str | None = None,
+) -> Linearization:
+    """Linearise a plant FMU about a trim point by finite differences of its state derivative.
+
+    .. math::
+
+        x' = f(x, u) \\approx f(x^*, u^*) + A (x - x^*) + B (u - u^*),\\qquad
+        A = \\partial f / \\partial x,\\ B = \\partial f / \\partial u,
+
+    with f from two probe steps of ``tau`` (Richardson, error O(tau^2)) and A, B by central
+    differences of ``+-epsilon`` (see the module docstring).
+
+    Parameters
+    ----------
+    fmu
+        A Co-Simulation FMI 2.0 ``.fmu`` whose outputs are the contract states: its ref, or its
+        path.
+    inputs, states
+        Contract names of the columns of B and the states of A (default ``delta_s`` and
+        ``w, q, theta, z``); disturbance inputs ``F_w .. F_z`` may be added to ``inputs``.
+    initial_state_parameters
+        Contract state (``"w"`` or ``"w0"``) -> the FMU parameter that sets its initial value;
+        the same as ``name_map["w0"]``. Unmapped, the contract name ``w0`` and the output name
+        with a suffix (``heave_velocity_0``, ``..0``, ``.._start``) are tried.
+    parameters
+        Start values by the FMU's variable names (as ``plant.parameters``). Initial-state
+        parameters among them are overridden by the trim point.
+    at
+        The trim point by contract name, states and inputs, in contract units (default 0).
+    name_map
+        Contract name -> FMU variable, exactly as ``plant.map``: a name, or ``{name: ...,
+        unit: ...}`` / ``{name: ..., scale: ...}`` with FMU value = scale * contract value
+        (pitch in degrees: ``{"theta": {"name": "pitch_deg", "unit": "deg"}}``). A and B come
+        out in contract units; an initial-state parameter takes the scale of its output unless
+        mapped with its own.
+    tau, epsilon
+        Probe step [s] and perturbation (contract units); the defaults and their error budget
+        are explained beside :data:`DEFAULT_TAU`.
+    use_fmu_state
+        Start input perturbations from a saved FMU state (True), by re-initialising (False), or
+        whichever the FMU supports (None).
+    start_time
+        Time of the trim point.
+    source
+        Prefix of error messages (default the FMU's file name).
+
+    Returns
+    -------
+    Linearization
+
+    Raises
+    ------
+    InputError
+        Unknown or mis-typed names, a missing initial-state parameter, an initial-state
+        parameter that does not set its output, ``use_fmu_state=True`` for an FMU that cannot
+        get and set its state, bad tau or epsilon; all before the FMU is instantiated where
+        the model description tells.
+    FMUError
+        An FMI call failed.
+    """
+    if not isinstance(fmu, FmuRef):
+        where = source or Path(fmu).name
+        if not Path(fmu).is_file():
+            raise InputError(f"{where}: FMU file not found: {fmu}")
+        fmu = locate_fmu(fmu, what=where)
+    path = fmu.path
+    source = source or path.name
+    tau = positive_number(tau, f"{source}: tau")
+    epsilon = positive_number(epsilon, f"{source}: epsilon")
+    states = _names(states, STATES, f"{source}: states")
+    inputs = _names(inputs, _CONTRACT_INPUTS, f"{source}: inputs")
+    at = dict(at or {})
+    unknown = [k for k in at if k not in STATES + _CONTRACT_INPUTS]
+    if unknown:
+        raise InputError(
+            [f"{source}: at: {k!r} is not a contract state or input{_closest(k, STATES + _CONTRACT_INPUTS)}; expected one of "
+             f"{', '.join(STATES + _CONTRACT_INPUTS)}" for k in unknown]
+        )
+    trim: dict[str, float] = {}
+    for key, value in at.items():
+        try:
+            trim[key] = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{source}: at.{key}: expected a number but found {value!r}") from None
+        if not math.isfinite(trim[key]):
+            raise InputError(f"{source}: at.{key}: expected a finite number but found {value!r}")
+
+    raw_map = dict(name_map or {})
+    for state, name in (initial_state_parameters or {}).items():
+        key = state if state.endswith("0") else f"{state}0"
+        if key[:-1] not in STATES:
+            raise InputError(f"{source}: initial_state_parameters: {state!r} is not a contract state; expected one of {', '.join(STATES)}")
+        raw_map[key] = name
+    parameters = dict(parameters or {})
+    description = fmu.description
+    used_inputs = tuple(dict.fromkeys(inputs + tuple(k for k in _CONTRACT_INPUTS if k in at)))
+    mapping = resolve_plant_map(
+        description,
+        fmu_name=path.name,
+        name_map=raw_map,
+        parameters=parameters,
+        source=source,
+        with_disturbance=any(i in DISTURBANCES for i in used_inputs),
+    )
+    input_signals = {mapping.fin.contract: mapping.fin} | {s.contract: s for s in mapping.disturbances}
+    missing = [i for i in used_inputs if i not in input_signals]
+    if missing:
+        raise InputError(f"{source}: inputs {', '.join(missing)} are unmapped (null in the map) and cannot be perturbed or set")
+    state_signals = {s.contract: s for s in mapping.states}
+    initial = _initial_state_signals(mapping, description, path, states, source)
+    # States outside ``states`` still start at the trim point, when the FMU lets us say so.
+    for state in STATES:
+        if state not in initial and f"{state}0" in mapping.initial_states:
+            initial[state] = mapping.initial_states[f"{state}0"]
+
+    unsettable = [k for k in trim if k in STATES and k not in initial and trim[k] != 0.0]
+    if unsettable:
+        raise InputError(
+            f"{source}: at: {', '.join(unsettable)} cannot be set: map the initial-state parameter(s) "
+            f"{', '.join(k + '0' for k in unsettable)} or linearise in these states too"
+        )
+
+    can_save = bool(description.coSimulation.canGetAndSetFMUstate)
+    if use_fmu_state and not can_save:
+        raise InputError(
+            f"{source}: use_fmu_state: {path.name} does not declare canGetAndSetFMUstate; re-initialise instead "
+            "(use_fmu_state=False or None)"
+        )
+    save = can_save if use_fmu_state is None else bool(use_fmu_state)
+
+    warnings: list[str] = list(mapping.warnings)
+    overridden = sorted(n for n in parameters if n in {s.name for s in initial.values()})
+    if overridden:
+        warnings.append(f"initial-state parameter(s) {', '.join(overridden)} in parameters are set from the trim point instead")
+    base = {k: v for k, v in parameters.items() if k not in overridden}
+
+    x_trim = np.array([trim.get(s, 0.0) for s in STATES])
+    u_names = tuple(used_inputs)
+    u_trim_all = np.array([trim.get(i, 0.0) for i in u_names])
+    outputs = [state_signals[s] for s in STATES]
+    output_scale = np.array([s.scale for s in outputs])
+    index = {s: k for k, s in enumerate(STATES)}
+    input_index = {i: k for k, i in enumerate(u_names)}
+
+    def start_values(x: np.ndarray, u: np.ndarray) -> dict[str, Any]:
+        values = dict(base)
+        for state, signal in initial.items():
+            values[signal.name] = signal.scale * x[index[state]]
+        for name, value in zip(u_names, u):
+            values[input_signals[name].name] = input_signals[name].scale * value
+        return values
+
+    slave = FmuSlave(
+        path,
+        name="linearize",
+        inputs=[input_signals[i].name for i in u_names],
+        outputs=[s.name for s in outputs],
+        description=description,
+    )
+    evaluations = 0
+
+    def read() -> np.ndarray:
+        return np.array(slave.get_real([s.name for s in outputs])) / output_scale
+
+    def derivative(y0: np.ndarray) -> np.ndarray:
+        nonlocal evaluations
+        evaluations += 1
+        slave.do_step(start_time, tau, state_restored_later=True)
+        y1 = read()
+        slave.do_step(start_time + tau, tau, state_restored_later=True)
+        y2 = read()
+        return (4.0 * (y1 - y0) - (y2 - y0)) / (2.0 * tau)
+
+    def from_initial_state(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        slave.restart(start_values(x, u), start_time)
+        y0 = read()
+        _check_initial_state(y0, x, outputs, initial, source, epsilon)
+        return derivative(y0)
+
+    def from_trim_state(state: Any, u: np.ndarray) -> np.ndarray:
+        slave.restore_state(state)
+        slave.set_reals([input_signals[i].name for i in u_names], [input_signals[i].scale * v for i, v in zip(u_names, u)])
+        return derivative(read())
+
+    rows = [index[s] for s in states]
+    A = np.zeros((len(states), len(states)))
+    B = np.zeros((len(states), len(inputs)))
+    saved = None
+    try:
+        slave.restart(start_values(x_trim, u_trim_all), start_time)
+        y0 = read()
+        _check_initial_state(y0, x_trim, outputs, initial, source, epsilon)
+        if save:
+            try:
+                saved = slave.save_state()
+            except FMUError as error:
+                if use_fmu_state:
+                    raise
+                # Declared but refused: re-initialising gives the same numbers, only slower.
+                save = False
+                warnings.append(f"fmi2GetFMUstate failed ({error}); input perturbations re-initialise instead")
+        f_trim = derivative(y0)
+        # Inputs first, while the saved trim state belongs to the current instance.
+        for column, name in enumerate(inputs):
+            plus, minus = u_trim_all.copy(), u_trim_all.copy()
+            plus[input_index[name]] += epsilon
+            minus[input_index[name]] -= epsilon
+            if save:
+                difference = from_trim_state(saved, plus) - from_trim_state(saved, minus)
+            else:
+                difference = from_initial_state(x_trim, plus) - from_initial_state(x_trim, minus)
+            B[:, column] = difference[rows] / (2.0 * epsilon)
+        if saved is not None:
+            slave.free_state(saved)
+            saved = None
+        for column, state in enumerate(states):
+            plus, minus = x_trim.copy(), x_trim.copy()
+            plus[index[state]] += epsilon
+            minus[index[state]] -= epsilon
+            difference = from_initial_state(plus, u_trim_all) - from_initial_state(minus, u_trim_all)
+            A[:, column] = difference[rows] / (2.0 * epsilon)
+    finally:
+        if saved is not None:
+            try:
+                slave.free_state(saved)
+            except FMUError:
+                pass  # the instance is freed next, and its states with it
+        slave.terminate()
+
+    variables = {s.contract: {"name": s.name, "scale": s.scale} for s in outputs if s.contract in states}
+    variables |= {i: {"name": input_signals[i].name, "scale": input_signals[i].scale} for i in u_names}
+    variables |= {f"{s}0": {"name": sig.name, "scale": sig.scale} for s, sig in initial.items()}
+    return Linearization(
+        A=A,
+        B=B,
+        states=states,
+        inputs=inputs,
+        x_trim=x_trim[rows],
+        u_trim=np.array([trim.get(i, 0.0) for i in inputs]),
+        f_trim=f_trim[rows],
+        fmu=str(path),
+        fmu_sha256=fmu.sha256,
+        variables=variables,
+        parameters=dict(base),
+        method="central differences of a Richardson-extrapolated derivative 2 D(tau) - D(2 tau)",
+        perturbation="fmu-state" if save else "reinitialise",
+        reinitialisation=slave.reinitialisation,
+        tau=tau,
+        epsilon=epsilon,
+        evaluations=evaluations,
+        warnings=tuple(warnings),
+    )
+
+
+def _check_initial_state(
+    y0: np.ndarray,
+    x: np.ndarray,
+    outputs: Sequence[MappedSignal],
+    initial: Mapping[str, MappedSignal],
+    source: str,
+    epsilon: float,
+) -> None:
+    """The outputs at the start must be the initial state just set, or the map is wrong."""
+    for k, signal in enumerate(outputs):
+        parameter = initial.get(signal.contract)
+        if parameter is None:
+            continue
+        if abs(y0[k] - x[k]) > 1e-3 * epsilon + 1e-9 * abs(x[k]):
+            raise InputError(
+                f"{source}: after setting {parameter.name} = {float(parameter.scale * x[k])!r} the output {signal.name} "
+                f"reads {float(signal.scale * y0[k])!r} at the start: {parameter.name} does not set the initial value of "
+                f"{signal.name} (or their scales differ); map the right parameter as {signal.contract}0"
+            )

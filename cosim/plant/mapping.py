@@ -1,0 +1,266 @@
+"""Map the plant contract (:mod:`cosim.contract`, ``docs/contract.md``) onto an FMU's own variables.
+
+The contract names are the inputs ``delta_s, F_w, F_q, F_theta, F_z`` and the outputs
+``w, q, theta, z``. A scenario's ``plant.map`` says what the FMU calls each of them::
+
+    map:
+      delta_s: fin_angle                  # another name
+      theta: {name: pitch_deg, unit: deg} # another name and unit (or scale: 57.29...)
+      F_theta: null                       # no such input: leave the channel unconnected
+
+and ``plant.disturbance_inputs`` can instead drive FMU inputs with combinations of the four wave
+channels (``heave_force: [31.2, 0, 0, 0]`` means heave_force = 31.2 F_w). Everything is checked
+against the model description before any FMU is instantiated: names, causality, type,
+variability and declared units, every problem reported at once with the closest names.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from fmpy.model_description import ModelDescription, ScalarVariable
+
+from cosim.contract import CONTRACT, DISTURBANCES, FIN, INITIAL_STATES, STATES
+from cosim.errors import InputError
+from cosim.numbers import is_number
+
+# FMU unit per contract unit: the factor from the contract value to the FMU value.
+CONVERSIONS = {
+    ("rad", "deg"): 180.0 / math.pi,
+    ("rad/s", "deg/s"): 180.0 / math.pi,
+    ("rad/s2", "deg/s2"): 180.0 / math.pi,
+    ("m", "cm"): 100.0,
+    ("m", "mm"): 1000.0,
+}
+UNIT_ALIASES = {"m/s^2": "m/s2", "rad/s^2": "rad/s2", "deg/s^2": "deg/s2", "degree": "deg", "degrees": "deg"}
+
+
+def _unit(text: str | None) -> str | None:
+    return UNIT_ALIASES.get(text, text) if text else None
+
+
+def variable_unit(variable: ScalarVariable) -> str | None:
+    """The unit an FMU declares for a variable, directly or through its declared type."""
+    unit = variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
+    return _unit(unit)
+
+
+@dataclass(frozen=True)
+class MappedSignal:
+    contract: str
+    name: str  # the FMU's variable name
+    scale: float  # FMU value = scale * contract value
+
+
+@dataclass
+class PlantMapping:
+    """The resolved map: which FMU variable carries each contract signal, and how scaled."""
+
+    fin: MappedSignal
+    states: list[MappedSignal]
+    disturbances: list[MappedSignal]  # the wave channels the FMU takes directly
+    disturbance_matrix: dict[str, list[float]]  # FMU input -> coefficients on [F_w, F_q, F_theta, F_z]
+    initial_states: dict[str, MappedSignal]
+    warnings: list[str] = field(default_factory=list)
+
+    def scales(self) -> dict[str, float]:
+        """FMU variable name -> scale, for the signals that are not 1:1."""
+        signals = [self.fin, *self.states, *self.disturbances]
+        return {s.name: s.scale for s in signals if s.scale != 1.0}
+
+
+def _listing(names: list[str]) -> str:
+    """Variable names for a message, indexed arrays collapsed: ``xi[1..32]`` for 32 names."""
+    arrays: dict[str, list[int]] = {}
+    plain: list[str] = []
+    for name in names:
+        base, _, rest = name.partition("[")
+        if rest.endswith("]") and rest[:-1].isdigit():
+            arrays.setdefault(base, []).append(int(rest[:-1]))
+        else:
+            plain.append(name)
+    def span(base: str, index: list[int]) -> str:
+        whole = len(set(index)) == max(index) - min(index) + 1
+        return f"{base}[{min(index)}..{max(index)}]" + ("" if whole else f" ({len(index)} of them)")
+
+    shown = sorted(plain) + [span(base, index) for base, index in sorted(arrays.items())]
+    return ", ".join(shown) or "none"
+
+
+def _closest(name: str, candidates: list[str]) -> str:
+    close = difflib.get_close_matches(name, candidates, n=3, cutoff=0.5)
+    return f"; closest: {', '.join(close)}" if close else ""
+
+
+def _entry(key: str, value: Any, where: str, problems: list[str]) -> tuple[str | None, float | None, str | None]:
+    """(FMU name, explicit scale, declared unit) of one map entry."""
+    if value is None:
+        return None, None, None
+    if isinstance(value, str):
+        return value, None, None
+    if isinstance(value, Mapping):
+        unknown = set(value) - {"name", "scale", "unit"}
+        if unknown or not isinstance(value.get("name"), str):
+            problems.append(f"{where}.{key}: expected a variable name or {{name: ..., unit: ... | scale: ...}}, found {dict(value)!r}")
+            return None, None, None
+        scale = value.get("scale")
+        if scale is not None and not (is_number(scale) and scale != 0):
+            problems.append(f"{where}.{key}.scale: expected a finite non-zero number, found {scale!r}")
+            scale = None
+        return value["name"], scale, _unit(value.get("unit"))
+    problems.append(f"{where}.{key}: expected a variable name, a mapping or null, found {value!r}")
+    return None, None, None
+
+
+def _value_problems(key: str, variable: ScalarVariable, value: Any) -> list[str]:
+    """A start value against the variable's type and declared range."""
+    if variable.type in ("Real", "Integer", "Enumeration"):
+        if not is_number(value):
+            return [f"{key}: expected a finite number for the {variable.type} {variable.name!r}, found {value!r}"]
+        if variable.type != "Real" and value != int(value):
+            return [f"{key}: expected an integer for the {variable.type} {variable.name!r}, found {value!r}"]
+        low = float(variable.min) if variable.min is not None else -math.inf
+        high = float(variable.max) if variable.max is not None else math.inf
+        if not low <= value <= high:
+            return [f"{key}: expected a value in [{low:g}, {high:g}] (declared by the FMU) but found {value!r}"]
+    elif variable.type == "Boolean" and not isinstance(value, bool):
+        return [f"{key}: expected true or false for the Boolean {variable.name!r}, found {value!r}"]
+    return []
+
+
+def resolve_plant_map(
+    description: ModelDescription,
+    *,
+    fmu_name: str,
+    name_map: Mapping[str, Any] | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    disturbance_inputs: Mapping[str, Any] | None = None,
+    source: str,
+    with_disturbance: bool,
+) -> PlantMapping:
+    """Check ``plant.map``, ``plant.disturbance_inputs`` and ``plant.parameters`` against an FMU.
+
+    Parameters
+    ----------
+    description
+        The plant FMU's model description.
+    fmu_name
+        Its file name, for messages.
+    name_map, parameters, disturbance_inputs
+        As in a scenario's ``plant`` section.
+    source
+        The scenario file (or a label) that messages start with.
+    with_disturbance
+        Whether the scenario has a wave disturbance (the F_* inputs are then mapped).
+
+    Raises
+    ------
+    InputError
+        Every problem at once, each naming the key, the FMU's variable and what was expected.
+    """
+    variables = {v.name: v for v in description.modelVariables}
+    by_causality: dict[str, list[str]] = {}
+    for v in description.modelVariables:
+        by_causality.setdefault(v.causality, []).append(v.name)
+    raw_map = dict(name_map or {})
+    matrix = {str(k): v for k, v in (disturbance_inputs or {}).items()}
+    start_values = dict(parameters or {})
+    problems: list[str] = []
+    warnings: list[str] = []
+    where = "plant.map"
+    contract_names = (FIN,) + STATES + DISTURBANCES + INITIAL_STATES
+    for key in raw_map:
+        if key not in contract_names:
+            problems.append(f"{where}.{key}: not a contract name{_closest(key, list(contract_names))}; expected one of {', '.join(contract_names)}")
+
+    def resolve(contract: str, causality: str, *, required: bool) -> MappedSignal | None:
+        present = contract in raw_map
+        name, scale, unit = _entry(contract, raw_map.get(contract, contract), where, problems)
+        if name is None:
+            if present:
+                return None  # explicitly unmapped
+            return None
+        variable = variables.get(name)
+        if variable is None:
+            if required or present:
+                available = sorted(by_causality.get(causality, []))
+                problems.append(
+                    f"{where}.{contract}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}; "
+                    f"its {causality}s are {_listing(available)}"
+                )
+            return None
+        if variable.causality != causality or variable.type != "Real":
+            problems.append(
+                f"{where}.{contract}: {name!r} must be a Real {causality} but is a {variable.type} {variable.causality}"
+            )
+            return None
+        if causality == "parameter" and variable.variability not in ("fixed", "tunable"):
+            problems.append(f"{where}.{contract}: {name!r} must be a fixed or tunable parameter but is {variable.variability}")
+        declared = variable_unit(variable)
+        expected = CONTRACT[contract][1]
+        if unit is not None and declared is not None and unit != declared:
+            problems.append(f"{where}.{contract}: the map says unit {unit!r} but the FMU declares {declared!r} for {name!r}")
+        fmu_unit = unit or declared
+        if scale is None:
+            if fmu_unit is None or fmu_unit == expected:
+                scale = 1.0
+            elif (expected, fmu_unit) in CONVERSIONS:
+                if unit is None:  # declared by the FMU only: a conversion the user must ask for
+                    problems.append(
+                        f"{where}.{contract}: the FMU declares unit {fmu_unit!r} for {name!r} but the contract expects "
+                        f"{expected!r}; declare the conversion: {contract}: {{name: {name}, unit: {fmu_unit}}}"
+                    )
+                scale = CONVERSIONS[(expected, fmu_unit)]
+            else:
+                problems.append(
+                    f"{where}.{contract}: unit {fmu_unit!r} of {name!r} does not match the contract's {expected!r} "
+                    f"and there is no known conversion; give an explicit scale (FMU value = scale * contract value)"
+                )
+                scale = 1.0
+        return MappedSignal(contract, name, float(scale))
+
+    fin = resolve(FIN, "input", required=True)
+    states = [resolve(s, "output", required=True) for s in STATES]
+    disturbances: list[MappedSignal] = []
+    if with_disturbance:
+        for channel in DISTURBANCES:
+            if channel in raw_map and raw_map[channel] is None:
+                warnings.append(f"plant.map.{channel} is null: the wave channel {channel} is not connected to the plant")
+                continue
+            if matrix and channel not in raw_map:
+                continue  # the matrix drives the FMU's inputs instead
+            signal = resolve(channel, "input", required=True)
+            if signal is not None:
+                disturbances.append(signal)
+    for name, row in matrix.items():
+        key = f"plant.disturbance_inputs.{name}"
+        variable = variables.get(name)
+        if variable is None or variable.causality != "input" or variable.type != "Real":
+            available = sorted(by_causality.get("input", []))
+            problems.append(f"{key}: expected a Real input of {fmu_name}{_closest(name, available)}; its inputs are {_listing(available)}")
+        if not (isinstance(row, (list, tuple)) and len(row) == 4 and all(is_number(c) for c in row)):
+            problems.append(f"{key}: expected 4 coefficients on [F_w, F_q, F_theta, F_z], found {row!r}")
+    if matrix and not with_disturbance:
+        problems.append("plant.disturbance_inputs: given but the scenario has no disturbance")
+    initial = {}
+    for contract in INITIAL_STATES:
+        if contract in raw_map or contract in variables:
+            signal = resolve(contract, "parameter", required=False)
+            if signal is not None:
+                initial[contract] = signal
+    for name in start_values:
+        variable = variables.get(name)
+        if variable is None:
+            problems.append(f"plant.parameters.{name}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}")
+        elif variable.causality not in ("parameter", "input") or variable.variability == "constant":
+            problems.append(f"plant.parameters.{name}: {name!r} is a {variable.variability} {variable.causality} and cannot be set")
+        else:
+            problems += _value_problems(f"plant.parameters.{name}", variable, start_values[name])
+    if problems:
+        raise InputError([f"{source}: {p}" for p in problems])
+    assert fin is not None and all(s is not None for s in states)
+    return PlantMapping(fin, [s for s in states if s is not None], disturbances, {k: list(map(float, v)) for k, v in matrix.items()}, initial, warnings)

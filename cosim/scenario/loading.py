@@ -1,0 +1,188 @@
+"""Scenario files to :class:`~cosim.scenario.model.Scenario`: read, check, resolve, type.
+
+Everything is checked before any FMU is touched and every problem is reported at once, each
+naming the file, the dotted key and what was expected; unknown keys are errors so typos are
+caught. Relative paths resolve against the scenario file's directory.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import InputError
+from cosim.scenario.model import (
+    ControllerSpec,
+    DesignModelSpec,
+    DisturbanceSpec,
+    MasterSpec,
+    ObserverSpec,
+    OutputSpec,
+    PlantSpec,
+    Scenario,
+    TimeGrid,
+)
+from cosim.scenario.schema import schema_problems
+from cosim.scenario.semantics import semantic_problems
+
+__all__ = ["load_scenario", "resolve", "validate"]
+
+_IDENTITY_4 = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
+
+
+def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
+    """Fill in defaults and make paths absolute, giving the mapping the metadata records."""
+    resolved = copy.deepcopy(data)
+    resolved["time"].setdefault("start", 0.0)
+    plant = resolved["plant"]
+    plant.setdefault("parameters", {})
+    plant.setdefault("map", {})
+    if plant["fmu"].endswith(".fmu"):
+        plant["fmu"] = str((base_dir / plant["fmu"]).resolve())
+    disturbance = resolved.get("disturbance")
+    if isinstance(disturbance, dict):
+        disturbance.setdefault("fmu", "WaveExosystem")
+        if disturbance["fmu"].endswith(".fmu"):
+            disturbance["fmu"] = str((base_dir / disturbance["fmu"]).resolve())
+    controller = resolved.setdefault("controller", {"type": "none"})
+    if controller["type"] != "none":
+        controller.setdefault("design_model", {"model": "paper"})
+        model = controller["design_model"]
+        if not model:
+            model["model"] = "paper"
+        if "coefficients" in model:
+            model["coefficients"] = str((base_dir / model["coefficients"]).resolve())
+        controller.setdefault("Q", copy.deepcopy(_IDENTITY_4))
+        controller.setdefault("R", [[1.0]])
+        controller.setdefault("alpha", 0.0)
+    controller.setdefault("fin_limit", None)
+    master = resolved.setdefault("master", {})
+    master.setdefault("algorithm", "jacobi")
+    master.setdefault("divergence_limit", 1e6)
+    output = resolved.setdefault("output", {})
+    output.setdefault("csv", f"results/{resolved['name']}.csv")
+    output["csv"] = str((base_dir / output["csv"]).resolve())
+    output.setdefault("every", 1)
+    return resolved
+
+
+def _disturbance(block: dict[str, Any], key: str) -> DisturbanceSpec:
+    from cosim.waves.sea_state import parse_sea_state
+
+    if "spectrum" in block:
+        return DisturbanceSpec(
+            fmu=block.get("fmu", "WaveExosystem"),
+            sea_state=parse_sea_state(block["spectrum"], where=f"{key}.spectrum"),
+            depth=block.get("depth"),
+            speed=block.get("speed"),
+            heading=block.get("heading"),
+        )
+    return DisturbanceSpec(fmu=block.get("fmu", "WaveExosystem"), G=block["G"], H=block["H"], xi0=block["xi0"])
+
+
+def _observer(spec: Any) -> ObserverSpec | None:
+    if spec is None:
+        return None
+    if spec == "ideal":
+        return ObserverSpec(kind="ideal")
+    common = {"method": spec.get("method", "predictor"), "xi0": tuple(spec["xi0"]) if "xi0" in spec else None}
+    if "kalman" in spec:
+        noise = spec["kalman"]
+        return ObserverSpec(
+            kind="kalman",
+            process_noise=noise.get("process_noise", 1e-3),
+            measurement_noise=noise.get("measurement_noise", 1e-4),
+            **common,
+        )
+    poles = tuple(complex(*p) if isinstance(p, list) else p for p in spec["poles"])
+    return ObserverSpec(kind="poles", poles=poles, **common)
+
+
+def _design_model(model: dict[str, Any], plant: dict[str, Any]) -> DesignModelSpec:
+    if "A" in model:
+        return DesignModelSpec(model="matrices", A=model["A"], B=model["B"])
+    kind = model.get("model", "remus")  # a coefficient file alone means the REMUS linearisation
+    if kind == "paper":
+        return DesignModelSpec(model="paper")
+    if kind == "linearize":
+        return DesignModelSpec(model="linearize", at=model.get("at", {}), tau=model.get("tau"), epsilon=model.get("epsilon"))
+    speed = float(model.get("u", plant.get("parameters", {}).get("u", 2.0)))
+    coefficients = Path(model["coefficients"]) if "coefficients" in model else None
+    return DesignModelSpec(model="remus", u=speed, coefficients=coefficients)
+
+
+def _controller(block: dict[str, Any], plant: dict[str, Any]) -> ControllerSpec:
+    kind = block["type"]
+    designed_for_other_sea = "design_disturbance" in block
+    designed = block.get("design_disturbance")
+    common: dict[str, Any] = {
+        "observer": _observer(block.get("observer")),
+        "fin_limit": block.get("fin_limit"),
+        "designed_for_other_sea": designed_for_other_sea,
+        "design_disturbance": _disturbance(designed, "controller.design_disturbance") if designed else None,
+    }
+    if kind == "none":
+        return ControllerSpec(type="none", **common)
+    return ControllerSpec(
+        type=kind,
+        design_model=_design_model(block["design_model"], plant),
+        Q=block["Q"],
+        R=block["R"],
+        alpha=float(block["alpha"]),
+        **common,
+    )
+
+
+def typed(resolved: dict[str, Any], *, source: str) -> Scenario:
+    """The typed form of a checked, resolved mapping (from :func:`resolve`)."""
+    time, plant, output = resolved["time"], resolved["plant"], resolved["output"]
+    disturbance = resolved.get("disturbance")
+    return Scenario(
+        name=resolved["name"],
+        description=resolved.get("description", ""),
+        time=TimeGrid(float(time["start"]), float(time["stop"]), float(time["step"])),
+        plant=PlantSpec(
+            fmu=plant["fmu"],
+            parameters=plant["parameters"],
+            name_map=plant["map"],
+            disturbance_inputs=plant.get("disturbance_inputs") or {},
+        ),
+        disturbance=_disturbance(disturbance, "disturbance") if isinstance(disturbance, dict) else None,
+        controller=_controller(resolved["controller"], plant),
+        master=MasterSpec(**resolved["master"]),
+        output=OutputSpec(csv=Path(output["csv"]), every=int(output["every"])),
+        source=source,
+        document=resolved,
+    )
+
+
+def validate(data: Any, *, source: str, base_dir: Path) -> Scenario:
+    """Check a scenario mapping and return it typed; raise one InputError listing all problems.
+
+    Parameters
+    ----------
+    data
+        The mapping as read from YAML (not modified).
+    source
+        The file (or a label) that messages start with.
+    base_dir
+        What relative paths are relative to.
+    """
+    problems = schema_problems(data)
+    if isinstance(data, dict):
+        try:
+            problems += [p for p in semantic_problems(data) if p not in problems]
+        except (TypeError, AttributeError, KeyError):
+            pass  # a section of the wrong type, already reported by the schema
+    if problems:
+        raise InputError([f"{source}: {p}" for p in problems])
+    return typed(resolve(data, base_dir), source=source)
+
+
+def load_scenario(path: Path | str) -> Scenario:
+    """Read, check and resolve a scenario file."""
+    from cosim.yaml_files import read_yaml
+
+    path = Path(path)
+    return validate(read_yaml(path), source=str(path), base_dir=path.resolve().parent)

@@ -1,0 +1,234 @@
+"""A scenario in typed form: frozen objects built once from a checked, resolved YAML mapping.
+
+:func:`cosim.scenario.loading.validate` checks a mapping (schema, then semantics) and builds a
+:class:`Scenario` from it; code past that boundary reads these fields and never a raw mapping.
+The resolved mapping itself is kept as :attr:`Scenario.document`: it is what a result's metadata
+records and what a batch's run id hashes, not something to read values from.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from cosim.waves.sea_state import SeaState
+
+__all__ = [
+    "ControllerSpec",
+    "DesignModelSpec",
+    "DisturbanceSpec",
+    "MasterSpec",
+    "ObserverSpec",
+    "OutputSpec",
+    "PlantSpec",
+    "Scenario",
+    "TimeGrid",
+]
+
+ControllerType = Literal["odrc", "lqr", "regulator", "none"]
+
+
+def _frozen_array(value: Any) -> np.ndarray:
+    array = np.array(value, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+def _own_mapping(value: Mapping[str, Any] | None) -> dict[str, Any]:
+    # A private copy: the dataclass is frozen, its mappings are not shared with the caller. (Not a
+    # MappingProxyType, which does not pickle: prepared runs travel to worker processes.)
+    return dict(value or {})
+
+
+@dataclass(frozen=True)
+class TimeGrid:
+    """The communication grid t_k = start + k step, k = 0 .. steps."""
+
+    start: float
+    stop: float
+    step: float
+
+    @property
+    def steps(self) -> int:
+        from cosim.sim.master import step_count
+
+        return step_count(self.start, self.stop, self.step)
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """The plant FMU and how it meets the contract (``docs/contract.md``).
+
+    Attributes
+    ----------
+    fmu
+        A built-in model name or an absolute path to an ``.fmu``.
+    parameters
+        Start values by the FMU's variable names.
+    name_map
+        ``plant.map``: contract name -> the FMU's name, ``{name, unit | scale}`` or None.
+    disturbance_inputs
+        FMU input -> its 4 coefficients on [F_w, F_q, F_theta, F_z].
+    """
+
+    fmu: str
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    name_map: Mapping[str, Any] = field(default_factory=dict)
+    disturbance_inputs: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "parameters", _own_mapping(self.parameters))
+        object.__setattr__(self, "name_map", _own_mapping(self.name_map))
+        rows = {str(k): tuple(float(c) for c in v) for k, v in dict(self.disturbance_inputs).items()}
+        object.__setattr__(self, "disturbance_inputs", rows)
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    """The wave exosystem: explicit G, H, xi0, or a sea state to build them from.
+
+    Exactly one of (``G``, ``H``, ``xi0``) and ``sea_state`` is given. ``depth``, ``speed`` and
+    ``heading`` only go with a sea state.
+    """
+
+    fmu: str = "WaveExosystem"
+    G: np.ndarray | None = None
+    H: np.ndarray | None = None
+    xi0: np.ndarray | None = None
+    sea_state: SeaState | None = None
+    depth: float | None = None
+    speed: float | None = None
+    heading: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("G", "H", "xi0"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _frozen_array(value))
+
+
+@dataclass(frozen=True)
+class ObserverSpec:
+    """How the feedforward gets the exosystem state.
+
+    ``kind`` is ``ideal`` (the true state), ``poles`` (pole placement at ``poles``) or
+    ``kalman`` (steady-state Kalman gain from the noise covariances, scalars meaning multiples
+    of the identity). ``method`` is ``predictor`` (the exact sampled exosystem) or ``zoh``;
+    ``xi0`` the initial estimate (default zero).
+    """
+
+    kind: Literal["ideal", "poles", "kalman"]
+    poles: tuple[complex, ...] = ()
+    process_noise: Any = None
+    measurement_noise: Any = None
+    method: Literal["predictor", "zoh"] = "predictor"
+    xi0: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class DesignModelSpec:
+    """Where the design model's A, B come from.
+
+    ``model`` is ``matrices`` (``A``, ``B`` given), ``paper`` (eq. 31), ``remus`` (the
+    coefficients of ``coefficients``, default the packaged REMUS file, at speed ``u``) or
+    ``linearize`` (finite differences of the plant FMU about ``at``, with ``tau``, ``epsilon``).
+    """
+
+    model: Literal["matrices", "paper", "remus", "linearize"]
+    A: np.ndarray | None = None
+    B: np.ndarray | None = None
+    coefficients: Path | None = None
+    u: float | None = None
+    at: Mapping[str, float] = field(default_factory=dict)
+    tau: float | None = None
+    epsilon: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("A", "B"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _frozen_array(value))
+        object.__setattr__(self, "at", _own_mapping(self.at))
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """The controller to design and run (``docs/scenarios.md``, controller types).
+
+    ``design_model``, ``Q``, ``R`` are None for ``none``. ``designed_for_other_sea`` is true
+    when ``controller.design_disturbance`` is given: the synthesis then uses
+    ``design_disturbance`` (None: designed for no disturbance) instead of the sea the run meets.
+    """
+
+    type: ControllerType
+    design_model: DesignModelSpec | None = None
+    Q: np.ndarray | None = None
+    R: np.ndarray | None = None
+    alpha: float = 0.0
+    observer: ObserverSpec | None = None
+    fin_limit: float | None = None
+    designed_for_other_sea: bool = False
+    design_disturbance: DisturbanceSpec | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("Q", "R"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _frozen_array(value))
+
+    @property
+    def feedforward(self) -> Literal["none", "ideal", "observer"]:
+        """What the control law's xi comes from."""
+        if self.type in ("lqr", "none"):
+            return "none"
+        return "ideal" if self.observer is not None and self.observer.kind == "ideal" else "observer"
+
+
+@dataclass(frozen=True)
+class MasterSpec:
+    algorithm: Literal["jacobi", "gauss-seidel"] = "jacobi"
+    divergence_limit: float = 1e6
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    csv: Path
+    every: int = 1
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run, checked and resolved.
+
+    Attributes
+    ----------
+    source
+        Where it came from, for messages: the file path, or a label.
+    document
+        The resolved mapping (defaults filled in, paths absolute): what the result's metadata
+        records and a batch run's id hashes. Nothing reads values from it; treat it as
+        read-only.
+    """
+
+    name: str
+    time: TimeGrid
+    plant: PlantSpec
+    disturbance: DisturbanceSpec | None
+    controller: ControllerSpec
+    master: MasterSpec
+    output: OutputSpec
+    source: str
+    document: dict[str, Any]
+    description: str = ""
+
+    def with_output(self, csv: Path) -> Scenario:
+        """The same scenario writing its CSV to ``csv`` (absolute), in the document too."""
+        csv = Path(csv).resolve()
+        document = copy.deepcopy(self.document)
+        document.setdefault("output", {})["csv"] = str(csv)
+        return replace(self, output=replace(self.output, csv=csv), document=document)

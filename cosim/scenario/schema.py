@@ -1,0 +1,239 @@
+"""The scenario schema, and one way to turn schema violations into messages.
+
+The schema (JSON Schema 2020-12, checked with ``jsonschema``) fixes the keys and value types of a
+scenario file (``docs/scenarios.md``); consistency between sections is checked afterwards by
+:mod:`cosim.scenario.semantics`. :func:`describe_errors` is shared with the batch schema, so that
+both files report a problem the same way: ``dotted.key: expected ..., found ...``, with a "did
+you mean" hint for a mistyped key.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import jsonschema
+
+__all__ = ["CONTROLLER_TYPES", "SCHEMA", "describe_errors", "dotted", "schema_problems"]
+
+NUMBER = {"type": "number"}
+MATRIX = {"type": "array", "items": {"type": "array", "items": NUMBER}}
+VECTOR = {"type": "array", "items": NUMBER}
+NUMBER_OR_MATRIX = {"anyOf": [NUMBER, MATRIX]}
+COMPLEX_LIST = {
+    "type": "array",
+    "items": {"anyOf": [NUMBER, {"type": "array", "items": NUMBER, "minItems": 2, "maxItems": 2}]},
+}
+CONTROLLER_TYPES = ("odrc", "lqr", "regulator", "none")
+DISTURBANCE = {
+    "type": ["object", "null"],
+    "additionalProperties": False,
+    "properties": {
+        "fmu": {"type": "string", "minLength": 1},
+        "G": MATRIX,
+        "H": MATRIX,
+        "xi0": VECTOR,
+        "spectrum": {"type": "object"},  # its keys are checked by cosim.waves.sea_state
+        "depth": {"type": "number", "minimum": 0},
+        "speed": NUMBER,
+        "heading": NUMBER,
+    },
+}
+
+SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["name", "time", "plant"],
+    "properties": {
+        "name": {"type": "string", "minLength": 1},
+        "description": {"type": "string"},
+        "time": {
+            "type": "object",
+            "additionalProperties": False,
+            "required": ["stop", "step"],
+            "properties": {
+                "start": NUMBER,
+                "stop": NUMBER,
+                "step": {"type": "number", "exclusiveMinimum": 0},
+            },
+        },
+        "plant": {
+            "type": "object",
+            "additionalProperties": False,
+            "required": ["fmu"],
+            "properties": {
+                "fmu": {"type": "string", "minLength": 1},
+                "parameters": {"type": "object", "additionalProperties": {"type": ["number", "boolean", "string"]}},
+                "map": {
+                    "type": "object",
+                    "additionalProperties": {
+                        "anyOf": [
+                            {"type": "string", "minLength": 1},
+                            {"type": "null"},
+                            {
+                                "type": "object",
+                                "additionalProperties": False,
+                                "required": ["name"],
+                                "properties": {"name": {"type": "string"}, "unit": {"type": "string"}, "scale": NUMBER},
+                            },
+                        ]
+                    },
+                },
+                "disturbance_inputs": {"type": "object", "additionalProperties": {"type": "array", "items": NUMBER, "minItems": 4, "maxItems": 4}},
+            },
+        },
+        "disturbance": DISTURBANCE,
+        "controller": {
+            "type": "object",
+            "additionalProperties": False,
+            "required": ["type"],
+            "properties": {
+                "type": {"enum": list(CONTROLLER_TYPES)},
+                "design_model": {
+                    "type": "object",
+                    "additionalProperties": False,
+                    "properties": {
+                        "A": MATRIX,
+                        "B": MATRIX,
+                        "model": {"enum": ["paper", "remus", "linearize"]},
+                        "coefficients": {"type": "string"},
+                        "u": {"type": "number", "exclusiveMinimum": 0},
+                        # model: linearize: finite differences of the plant FMU itself
+                        "at": {"type": "object", "additionalProperties": NUMBER},
+                        "tau": {"type": "number", "exclusiveMinimum": 0},
+                        "epsilon": {"type": "number", "exclusiveMinimum": 0},
+                    },
+                },
+                "Q": MATRIX,
+                "R": MATRIX,
+                "alpha": {"type": "number", "minimum": 0},
+                "observer": {
+                    "anyOf": [
+                        {"const": "ideal"},
+                        {"type": "null"},  # no observer (lqr, none): lets a batch case unset the base's
+                        {
+                            "type": "object",
+                            "additionalProperties": False,
+                            "properties": {
+                                "poles": COMPLEX_LIST,
+                                "kalman": {
+                                    "type": "object",
+                                    "additionalProperties": False,
+                                    "properties": {"process_noise": NUMBER_OR_MATRIX, "measurement_noise": NUMBER_OR_MATRIX},
+                                },
+                                "method": {"enum": ["predictor", "zoh"]},
+                                "xi0": VECTOR,
+                            },
+                        },
+                    ]
+                },
+                "fin_limit": {"type": ["number", "null"], "exclusiveMinimum": 0},
+                # The sea the controller is designed for, when it differs from the one it meets
+                # (null: designed for no disturbance, i.e. no feedforward).
+                "design_disturbance": DISTURBANCE,
+            },
+        },
+        "master": {
+            "type": "object",
+            "additionalProperties": False,
+            "properties": {
+                "algorithm": {"enum": ["jacobi", "gauss-seidel"]},
+                "divergence_limit": {"type": "number", "exclusiveMinimum": 0},
+            },
+        },
+        "output": {
+            "type": "object",
+            "additionalProperties": False,
+            "properties": {
+                "csv": {"type": "string", "minLength": 1},
+                "every": {"type": "integer", "minimum": 1},
+            },
+        },
+    },
+}
+
+
+# A special-case message for a schema error, or None for the general one.
+Special = Callable[[jsonschema.ValidationError, list[Any]], "list[str] | None"]
+
+
+def dotted(path: Any) -> str:
+    """``['controller', 'Q', 3, 3]`` as ``controller.Q[3][3]``."""
+    parts = []
+    for part in path:
+        if isinstance(part, int):
+            parts.append(f"[{part}]")
+        else:
+            parts.append(("." if parts else "") + str(part))
+    return "".join(parts) or "(top level)"
+
+
+_TYPE_NAMES = {"number": "a number", "integer": "an integer", "string": "a string", "object": "a mapping",
+               "array": "a list", "null": "null", "boolean": "true or false"}
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, list):
+        return " or ".join(_TYPE_NAMES.get(v, str(v)) for v in value)
+    return _TYPE_NAMES.get(value, str(value))
+
+
+def _describe(error: jsonschema.ValidationError, special: Special | None) -> list[str]:
+    """One schema error as 'key: expected ..., found ...', with a suggestion for typos."""
+    path = list(error.absolute_path)
+    instance: Any = error.instance
+    schema: Any = error.schema
+    if special is not None:
+        lines = special(error, path)
+        if lines is not None:
+            return lines
+    if error.validator == "additionalProperties":
+        known = list(schema.get("properties", {}))
+        lines = []
+        for key in sorted(set(instance) - set(known)):
+            hint = difflib.get_close_matches(key, known, n=1)
+            suggestion = f" (did you mean {hint[0]!r}?)" if hint else ""
+            lines.append(f"{dotted(path + [key])}: unknown key{suggestion}; expected one of {', '.join(known)}")
+        return lines
+    if error.validator == "required":
+        missing = error.message.split("'")[1] if "'" in error.message else error.message
+        return [f"{dotted(path + [missing])}: required key is missing"]
+    if error.validator == "enum":
+        choices: Any = error.validator_value
+        return [f"{dotted(path)}: expected one of {', '.join(map(str, choices))} but found {instance!r}"]
+    if error.validator == "type":
+        return [f"{dotted(path)}: expected {_type_name(error.validator_value)} but found {error.instance!r}"]
+    if error.validator in ("minItems", "minProperties"):
+        plural = "y" if error.validator_value == 1 else "ies"
+        return [f"{dotted(path)}: expected at least {error.validator_value} entr{plural}, found {len(instance)}"]
+    return [f"{dotted(path)}: {error.message}"]
+
+
+def describe_errors(data: Any, schema: Mapping[str, Any], *, special: Special | None = None) -> list[str]:
+    """Every violation of ``schema`` by ``data``, one line each, sorted by key.
+
+    Parameters
+    ----------
+    special
+        Messages of the caller's own for particular errors: called with the error and its path,
+        it returns the lines, or None to use the general message.
+    """
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(data), key=lambda e: [str(p) for p in e.absolute_path])
+    return [line for error in errors for line in _describe(error, special)]
+
+
+def _scenario_special(error: jsonschema.ValidationError, path: list[Any]) -> list[str] | None:
+    if error.validator == "anyOf" and path[-1:] == ["observer"]:
+        return [f"{dotted(path)}: expected 'ideal', null or a mapping with poles or kalman, found {error.instance!r}"]
+    if error.validator == "anyOf" and path[-1:] in (["process_noise"], ["measurement_noise"]):
+        return [f"{dotted(path)}: expected a number or a matrix (a list of lists of numbers) but found {error.instance!r}"]
+    return None
+
+
+def schema_problems(data: Any) -> list[str]:
+    """Every schema violation of a scenario mapping, as 'dotted.key: what was expected'."""
+    if not isinstance(data, dict):
+        return [f"(top level): expected a mapping of scenario keys but found {type(data).__name__}"]
+    return describe_errors(data, SCHEMA, special=_scenario_special)

@@ -1,0 +1,88 @@
+"""What a result's metadata JSON records beside its CSV (``docs/results.md``).
+
+The resolved scenario, the design (gains, eigenvalues, residuals, observer), the FMU files and
+their sha256, the plant map, the sea state, package versions, and how the run ended.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from cosim.contract import UNITS
+from cosim.control.observer import observer_to_dict
+
+if TYPE_CHECKING:
+    from cosim.sim.closed_loop import Prepared
+    from cosim.sim.master import RunResult
+
+__all__ = ["RESULT_FORMAT", "package_versions", "run_metadata"]
+
+#: The ``format`` field of every result JSON.
+RESULT_FORMAT = "auv-cosim-result/1"
+
+
+def package_versions() -> dict[str, str]:
+    """The versions of the packages a result depends on."""
+    import platform
+
+    import fmpy
+    import numpy
+    import pandas
+    import scipy
+
+    import cosim
+
+    return {
+        "cosim": cosim.__version__, "fmpy": fmpy.__version__, "numpy": numpy.__version__,
+        "scipy": scipy.__version__, "pandas": pandas.__version__, "python": platform.python_version(),
+    }
+
+
+def run_metadata(prepared: Prepared, result: RunResult, elapsed: float) -> dict[str, Any]:
+    """The metadata of one run of ``prepared`` that ended as ``result`` after ``elapsed`` s."""
+    scenario = prepared.scenario
+    controller = scenario.controller
+    design = prepared.design
+    fmus = {"plant": {"path": str(prepared.plant.path), "sha256": prepared.plant.sha256}}
+    if prepared.waves is not None:
+        fmus["disturbance"] = {"path": str(prepared.waves.path), "sha256": prepared.waves.sha256}
+    design_info: dict[str, Any] | None = None
+    if design is not None:
+        assert controller.Q is not None and controller.R is not None
+        design_info = design.to_dict()
+        design_info.update(
+            {
+                "Q": controller.Q.tolist(),
+                "R": controller.R.tolist(),
+                "alpha": controller.alpha,
+                "design_model": prepared.design_model,
+                "feedforward": controller.feedforward,
+            }
+        )
+        if prepared.observer is not None:
+            design_info["observer"] = observer_to_dict(prepared.observer)
+    mapping = prepared.plant_map
+    return {
+        "format": RESULT_FORMAT,
+        "name": scenario.name,
+        "status": result.status,
+        "reason": result.reason,
+        "steps_completed": result.steps,
+        "wall_time_s": elapsed,
+        "scenario": scenario.document,
+        "source": scenario.source,
+        "design": design_info,
+        "fin_limit": controller.fin_limit,
+        "units": {c: UNITS.get(c, "1") for c in result.columns},
+        "fmus": fmus,
+        "master": {"algorithm": scenario.master.algorithm, "step": scenario.time.step},
+        "warnings": mapping.warnings + result.warnings,
+        "plant_map": {
+            "fin": vars(mapping.fin),
+            "states": [vars(m) for m in mapping.states],
+            "disturbances": [vars(m) for m in mapping.disturbances],
+            "disturbance_inputs": mapping.disturbance_matrix,
+        },
+        "wave": prepared.wave_info,
+        "versions": package_versions(),
+    }

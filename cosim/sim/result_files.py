@@ -1,0 +1,335 @@
+"""Result files: one run's CSV time series and the metadata JSON beside it, written and read here.
+
+The result format (``docs/results.md``): a CSV whose first column is ``time`` [s] followed by one
+column per recorded signal under its plain contract name (``w, q, theta, z, delta_s, F_w, ...,
+xi[1], ..., xi_hat[1], ...``), one row per communication point, full float precision. Row k holds
+the outputs at t_k and the inputs applied over [t_k, t_k + h]. Beside ``run.csv`` lies
+``run.json`` with the run's metadata (``name``, ``status``, ``reason``, ``units``, ``design``,
+``scenario``, ``fin_limit``, ...). A CSV without its JSON still loads, with empty metadata.
+
+A complete run replaces the result at the scenario's path. A run that stopped early writes its
+rows to ``<stem>.incomplete.csv`` (and ``.incomplete.json``) beside it, so a failing run never
+overwrites an earlier good result; its metadata says why it stopped. Every file is written
+atomically (:func:`atomic_write`): it is absent, the old one, or complete, never half-written.
+
+Everything downstream (metrics, plots, reports) reads results only through :func:`load_result`,
+so every check on a file happens here, once, and every message names the file, the column and
+the row.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from cosim.contract import UNITS
+from cosim.errors import ResultError
+
+__all__ = [
+    "Result",
+    "atomic_write",
+    "csv_text",
+    "load_result",
+    "load_results",
+    "metadata_path",
+    "metadata_text",
+    "result_paths",
+    "write_result",
+]
+
+# The writer uses full precision, so the reader must not lose the last ulp: before pandas 3.1
+# only the "round_trip" converter guarantees that; from 3.1 every converter does and the option
+# is deprecated.
+_EXACT_FLOATS: dict[str, Any] = (
+    {} if tuple(int(p) for p in pd.__version__.split(".")[:2]) >= (3, 1)
+    else {"float_precision": "round_trip"}
+)
+
+
+@dataclass
+class Result:
+    """One run's time series and metadata, as loaded from its CSV and JSON.
+
+    Parameters
+    ----------
+    data
+        The CSV as a float64 DataFrame; column ``time`` first, strictly increasing, all finite.
+    metadata
+        The parsed metadata JSON, or ``{}`` when the run has none.
+    path
+        The CSV file the data came from.
+    """
+
+    data: pd.DataFrame
+    metadata: dict[str, Any] = field(default_factory=dict)
+    path: Path = field(default_factory=lambda: Path("<memory>"))
+
+    @property
+    def name(self) -> str:
+        """The run name from the metadata, else the CSV file's stem."""
+        name = self.metadata.get("name")
+        return str(name) if name else self.path.stem
+
+    @property
+    def time(self) -> np.ndarray:
+        """The ``time`` column [s]."""
+        return self.data["time"].to_numpy()
+
+    @property
+    def signals(self) -> list[str]:
+        """The recorded signal names (every column but ``time``), in file order."""
+        return [c for c in self.data.columns if c != "time"]
+
+    def unit(self, signal: str) -> str:
+        """The unit of ``signal``: metadata ``units`` first, then the contract's, else ``""``."""
+        units = self.metadata.get("units")
+        if isinstance(units, Mapping) and units.get(signal) is not None:
+            return str(units[signal])
+        return UNITS.get(signal, "")
+
+    def column(self, signal: str) -> np.ndarray:
+        """The samples of ``signal``; a :class:`ResultError` naming the file if it was not recorded."""
+        if signal not in self.data.columns:
+            raise ResultError(
+                f"{self.path}: no column '{signal}' (found: {', '.join(self.data.columns)})"
+            )
+        return self.data[signal].to_numpy()
+
+
+# ------------------------------------------------------------------------------------ writing
+
+
+def result_paths(csv_path: Path, *, complete: bool) -> tuple[Path, Path]:
+    """Where a run's CSV and JSON go, depending on whether it completed."""
+    stem = csv_path.name[: -len(".csv")] if csv_path.name.endswith(".csv") else csv_path.name
+    if not complete:
+        stem += ".incomplete"
+    return csv_path.with_name(stem + ".csv"), csv_path.with_name(stem + ".json")
+
+
+def atomic_write(path: Path, content: str | bytes | Callable[[Path], None]) -> None:
+    """Write a file so that it is either absent, the old one, or complete: never half-written.
+
+    The content goes to a hidden ``.<name>.<pid>.partial`` beside it, is flushed to disk, and
+    replaces ``path`` in one rename. ``content`` is text, bytes, or a function that writes the
+    partial file itself.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        if callable(content):
+            content(partial)
+        else:
+            with open(partial, "wb") as handle:
+                handle.write(content.encode("utf-8") if isinstance(content, str) else content)
+        with open(partial, "rb") as handle:
+            os.fsync(handle.fileno())
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
+def csv_text(columns: list[str], data: np.ndarray) -> str:
+    """The CSV of ``data`` under ``columns`` (``time`` first), every float round-trip exact.
+
+    Rows are formatted with one ``%``-format per row (``%.17g``), four times faster than pandas'
+    to_csv and byte-identical to it; pandas writes the file only when a value is NaN, which it
+    leaves empty.
+    """
+    if np.isnan(data).any():
+        frame = pd.DataFrame(data, columns=list(columns))
+        return frame.to_csv(index=False, float_format="%.17g", lineterminator="\n")
+    row = ",".join(["%.17g"] * data.shape[1])
+    return "\n".join([",".join(columns)] + [row % tuple(values) for values in data.tolist()]) + "\n"
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, complex):
+        return [value.real, value.imag]
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def metadata_text(metadata: Mapping[str, Any]) -> str:
+    """The metadata JSON: indented, NaN allowed, numpy values and paths as plain JSON."""
+    return json.dumps(metadata, indent=2, default=_json_default, allow_nan=True) + "\n"
+
+
+def write_result(csv_path: Path, columns: list[str], data: np.ndarray, metadata: Mapping[str, Any]) -> tuple[Path, Path]:
+    """Write CSV and JSON (each atomically) and return their paths.
+
+    ``columns`` name the columns of ``data``, ``time`` first. The JSON is written last, so a
+    CSV without its JSON is recognisably unfinished; a complete run removes an earlier
+    incomplete result of the same scenario.
+    """
+    complete = metadata.get("status") == "complete"
+    csv_file, json_file = result_paths(Path(csv_path), complete=complete)
+    atomic_write(csv_file, csv_text(columns, data))
+    atomic_write(json_file, metadata_text(metadata))
+    if complete:  # an earlier failure of the same scenario is superseded
+        for stale in result_paths(Path(csv_path), complete=False):
+            stale.unlink(missing_ok=True)
+    return csv_file, json_file
+
+
+# ------------------------------------------------------------------------------------ reading
+
+
+def metadata_path(csv_path: str | PathLike[str]) -> Path:
+    """The metadata JSON belonging to a result CSV: the same path with suffix ``.json``."""
+    return Path(csv_path).with_suffix(".json")
+
+
+def load_result(path: str | PathLike[str]) -> Result:
+    """Load and validate one result CSV and its metadata JSON.
+
+    Parameters
+    ----------
+    path
+        The result CSV. A path to the ``.json`` is accepted and means the CSV beside it.
+
+    Returns
+    -------
+    Result
+        Data as float64 (parsed with round-trip precision), metadata ``{}`` if there is no JSON.
+
+    Raises
+    ------
+    ResultError
+        If the file is missing or unreadable; ``time`` is absent or not the first column; a
+        column name repeats; a value is not a number or not finite; ``time`` is not strictly
+        increasing; there are fewer than 2 rows; or the JSON is malformed or not an object.
+        Rows are counted from 0 after the header line, as the k of t_k in the contract, so
+        row k is on line k + 2 of the file.
+    """
+    path = Path(path)
+    if path.suffix == ".json":
+        path = path.with_suffix(".csv")
+    if not path.is_file():
+        raise ResultError(f"{path}: result file not found")
+
+    header = _read_header(path)
+    repeated = sorted({c for c in header if header.count(c) > 1})
+    if repeated:
+        raise ResultError(f"{path}: column name repeated in the header: {', '.join(repeated)}")
+    if "time" not in header:
+        raise ResultError(
+            f"{path}: no 'time' column; expected 'time' first, found: {', '.join(header)}"
+        )
+    if header[0] != "time":
+        raise ResultError(
+            f"{path}: column 'time' must be the first column, found at position "
+            f"{header.index('time') + 1} after '{header[0]}'"
+        )
+
+    try:
+        raw = pd.read_csv(path, **_EXACT_FLOATS)
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise ResultError(f"{path}: not a readable CSV file ({exc})") from exc
+    if len(raw) < 2:
+        raise ResultError(f"{path}: at least 2 rows are needed, found {len(raw)}")
+
+    data = _as_float64(raw, path)
+    _check_values(data, path)
+    return Result(data=data, metadata=_load_metadata(metadata_path(path)), path=path)
+
+
+def load_results(paths: Iterable[str | PathLike[str]]) -> list[Result]:
+    """Load several result files, reporting the problems of all of them at once.
+
+    Raises
+    ------
+    ResultError
+        One line per bad file, if any file fails :func:`load_result`.
+    """
+    results: list[Result] = []
+    problems: list[str] = []
+    for p in paths:
+        try:
+            results.append(load_result(p))
+        except ResultError as exc:
+            problems.append(str(exc))
+    if problems:
+        raise ResultError("\n".join(problems))
+    return results
+
+
+def _read_header(path: Path) -> list[str]:
+    # pandas silently renames a repeated column to 'w.1', so the header is read raw first.
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            header = next(csv.reader(f), None)
+    except UnicodeDecodeError as exc:
+        raise ResultError(f"{path}: not a text CSV file ({exc})") from exc
+    if not header:
+        raise ResultError(f"{path}: empty file, expected a header line starting with 'time'")
+    return [c.strip() for c in header]
+
+
+def _as_float64(raw: pd.DataFrame, path: Path) -> pd.DataFrame:
+    raw.columns = [str(c).strip() for c in raw.columns]
+    for col in raw.columns:
+        if not (pd.api.types.is_float_dtype(raw[col]) or pd.api.types.is_integer_dtype(raw[col])):
+            values = pd.to_numeric(raw[col], errors="coerce")
+            bad_rows = np.flatnonzero(values.isna() & raw[col].notna())
+            # A boolean column converts without NaN; its first row is as good a witness as any.
+            bad = int(bad_rows[0]) if bad_rows.size else 0
+            raise ResultError(
+                f"{path}: column '{col}' is not a number at row {bad} (found {raw[col].iloc[bad]!r})"
+            )
+    return raw.astype(np.float64)
+
+
+def _check_values(data: pd.DataFrame, path: Path) -> None:
+    values = data.to_numpy()
+    t = values[:, 0]
+    bad_rows, bad_cols = np.nonzero(~np.isfinite(values))
+    if bad_rows.size:
+        # nonzero scans row-major, so the first hit is the earliest row (then leftmost column).
+        row, col = int(bad_rows[0]), int(bad_cols[0])
+        where = "" if col == 0 else f" (t = {t[row]:.10g})"
+        raise ResultError(
+            f"{path}: column '{data.columns[col]}' is not finite at row {row}{where}: "
+            f"{values[row, col]} (empty cell or nan/inf)"
+        )
+    steps = np.diff(t)
+    if np.any(steps <= 0.0):
+        row = int(np.flatnonzero(steps <= 0.0)[0]) + 1
+        raise ResultError(
+            f"{path}: column 'time' is not strictly increasing at row {row} "
+            f"(t = {t[row]:.10g} after {t[row - 1]:.10g})"
+        )
+
+
+def _load_metadata(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        return {}
+    try:
+        text = path.read_text(encoding="utf-8")
+        meta = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ResultError(
+            f"{path}: malformed metadata JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
+        ) from exc
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ResultError(f"{path}: malformed metadata JSON: {exc}") from exc
+    if not isinstance(meta, dict):
+        raise ResultError(
+            f"{path}: metadata JSON must be an object, found {type(meta).__name__}"
+        )
+    return meta
+
