@@ -38,13 +38,16 @@ BASE = ROOT / "scenarios" / "paper" / "paper-case1-odrc.yaml"
 def make_batch(directory: Path, *, runs: int, stop: float, seed: int) -> Batch:
     """N paper runs with random wave phases, writing into ``directory / 'out'``."""
     path = directory / "batch.yaml"
-    path.write_text(yaml.safe_dump({
-        "base": str(BASE),
-        "set": {"time.stop": stop},
-        "monte_carlo": {"runs": runs, "seed": seed,
-                        "draw": {"disturbance.xi0": {"phase": {"amplitude": 1.0, "omega": 1.0}}}},
-        "output": {"dir": "out"},
-    }))
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "base": str(BASE),
+                "set": {"time.stop": stop},
+                "monte_carlo": {"runs": runs, "seed": seed, "draw": {"disturbance.xi0": {"phase": {"amplitude": 1.0, "omega": 1.0}}}},
+                "output": {"dir": "out"},
+            }
+        )
+    )
     return load_batch(path)
 
 
@@ -69,8 +72,14 @@ def measure(label: str, make_executor, workers: int, batch: Batch, warmup: Batch
                 raise SystemExit(f"{label}: runs failed: {outcome.counts}")
             per_run += [r.wall_time_s for r in outcome.records.values()]
     wall = statistics.median(walls)
-    return {"executor": label, "workers": workers, "startup_s": startup, "wall_s": wall,
-            "runs_per_s": len(batch.runs) / wall, "run_s": statistics.median(per_run)}
+    return {
+        "executor": label,
+        "workers": workers,
+        "startup_s": startup,
+        "wall_s": wall,
+        "runs_per_s": len(batch.runs) / wall,
+        "run_s": statistics.median(per_run),
+    }
 
 
 def main() -> None:
@@ -92,19 +101,25 @@ def main() -> None:
             measure("dask LocalCluster", lambda: DaskExecutor(local_workers=2), 2, batch, warmup, work, args.repeat),
         ]
     one = rows[0]["runs_per_s"]
-    print(f"{args.runs} runs of paper case 1 (ODRC + observer), {args.stop:g} s at h = 0.01; "
-          f"{default_workers()} cores; median of {args.repeat}\n")
+    print(
+        f"{args.runs} runs of paper case 1 (ODRC + observer), {args.stop:g} s at h = 0.01; "
+        f"{default_workers()} cores; median of {args.repeat}\n"
+    )
     print("| executor | workers | start-up + warm-up [s] | batch wall [s] | runs/s | vs 1 worker | one run in its worker [s] |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for row in rows:
-        print(f"| {row['executor']} | {row['workers']} | {row['startup_s']:.2f} | {row['wall_s']:.2f} "
-              f"| {row['runs_per_s']:.2f} | {row['runs_per_s'] / one:.2f}x | {row['run_s']:.3f} |")
+        print(
+            f"| {row['executor']} | {row['workers']} | {row['startup_s']:.2f} | {row['wall_s']:.2f} "
+            f"| {row['runs_per_s']:.2f} | {row['runs_per_s'] / one:.2f}x | {row['run_s']:.3f} |"
+        )
     local2, dask2 = rows[1]["runs_per_s"], rows[2]["runs_per_s"]
     # Two runs at once each take longer than one alone (shared caches, memory bandwidth, the
     # host): 2 t1 / t2 is what this machine allows; the rest is the pool's own cost.
     ceiling = 2 * rows[0]["run_s"] / rows[1]["run_s"]
-    print(f"\nscaling 1 -> 2 workers: {local2 / one:.2f}x (target >= 1.8x); "
-          f"this machine's ceiling 2 t1/t2 = {ceiling:.2f}x, so the pool reaches {100 * local2 / one / ceiling:.0f} % of it")
+    print(
+        f"\nscaling 1 -> 2 workers: {local2 / one:.2f}x (target >= 1.8x); "
+        f"this machine's ceiling 2 t1/t2 = {ceiling:.2f}x, so the pool reaches {100 * local2 / one / ceiling:.0f} % of it"
+    )
     print(f"Dask vs local pool at 2 workers: {100 * (dask2 / local2 - 1):+.1f} % (target within 15 %)")
 
 

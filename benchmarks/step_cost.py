@@ -154,11 +154,15 @@ def main() -> None:
             "cosim master": master_loop,
             "libcosimpy + override manipulator": libcosim_loop,
         },
-        prepared, short, long, args.repeat,
+        prepared,
+        short,
+        long,
+        args.repeat,
     )
     floor = costs["floor (bare ctypes FMI calls, inline control)"]
-    print(f"closed-loop paper case 1 (ODRC + observer), h = {H} s, slope between {short} and {long} steps,"
-          f" best of {args.repeat}, interleaved")
+    print(
+        f"closed-loop paper case 1 (ODRC + observer), h = {H} s, slope between {short} and {long} steps, best of {args.repeat}, interleaved"
+    )
     print(f"{'loop':<48} {'us/step':>10} {'x floor':>9}")
     for name, cost in costs.items():
         print(f"{name:<48} {cost * 1e6:>10.2f} {cost / floor:>9.2f}")

@@ -49,8 +49,9 @@ def open_slave(unpacked: dict[str, Path]):
     """
     created: list[tuple[Slave, bool]] = []
 
-    def open_(name: str, instance: str = "instance", *, guid: str | None = None, log: LogCapture | bool = False,
-              terminate: bool = False) -> Slave:
+    def open_(
+        name: str, instance: str = "instance", *, guid: str | None = None, log: LogCapture | bool = False, terminate: bool = False
+    ) -> Slave:
         slave = Slave(unpacked[name], instance, guid=guid, log=log)
         created.append((slave, terminate))
         return slave

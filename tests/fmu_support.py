@@ -54,16 +54,16 @@ class Slave:
     LogCapture or None.
     """
 
-    def __init__(self, unzipdir: Path, instance: str = "instance", *, guid: str | None = None,
-                 log: LogCapture | bool = False) -> None:
+    def __init__(self, unzipdir: Path, instance: str = "instance", *, guid: str | None = None, log: LogCapture | bool = False) -> None:
         md = read_model_description(str(unzipdir))
         self.md = md
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.start = {v.name: v.start for v in md.modelVariables}
         self.types = {v.name: v.type for v in md.modelVariables}
         self.log = LogCapture() if log is True else (log or None)
-        self.fmu = FMU2Slave(guid=guid or md.guid, unzipDirectory=str(unzipdir),
-                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance)
+        self.fmu = FMU2Slave(
+            guid=guid or md.guid, unzipDirectory=str(unzipdir), modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance
+        )
         self.fmu.instantiate(callbacks=self.log.callbacks if self.log else None)
 
     def initialize(self, parameters: dict[str, float | int] | None = None, *, start_time: float = 0.0) -> Slave:

@@ -122,9 +122,7 @@ class ForeignVehicle(Fmi2Slave):
         for i in range(4):
             for j in range(4):
                 setattr(self, f"A_{i + 1}{j + 1}", PAPER_A[i][j])
-                self.register_variable(
-                    Real(f"A_{i + 1}{j + 1}", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
-                )
+                self.register_variable(Real(f"A_{i + 1}{j + 1}", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
         for i in range(4):
             setattr(self, f"B_{i + 1}", PAPER_B[i])
             self.register_variable(Real(f"B_{i + 1}", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
@@ -167,9 +165,7 @@ class ForeignVehicle(Fmi2Slave):
         self.depth = float(z)
 
     def exit_initialization_mode(self):
-        self._x = np.array(
-            [self.heave_velocity_0, self.pitch_rate_0, math.radians(self.pitch_deg_0), self.depth_0], dtype=float
-        )
+        self._x = np.array([self.heave_velocity_0, self.pitch_rate_0, math.radians(self.pitch_deg_0), self.depth_0], dtype=float)
         self._propagators = {}
         self._write_outputs()
 

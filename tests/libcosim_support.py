@@ -113,8 +113,8 @@ class LibcosimSystem:
         """Connect the real output ``"instance.variable"`` to the real input ``"instance.variable"``."""
         (out_instance, out_name), (in_instance, in_name) = source.split(".", 1), target.split(".", 1)
         status = self._execution.connect_real_variables(
-            self.index(out_instance), self.reference(out_instance, out_name),
-            self.index(in_instance), self.reference(in_instance, in_name))
+            self.index(out_instance), self.reference(out_instance, out_name), self.index(in_instance), self.reference(in_instance, in_name)
+        )
         _check(status == 0, f"connecting {source} -> {target}")
 
     def connect_same_names(self, source: str, target: str, names: Sequence[str]) -> None:
@@ -152,8 +152,9 @@ class LibcosimSystem:
 
     def override(self, instance: str, values: Mapping[str, float]) -> None:
         """Real values that replace the variables' own from the next step on (until overridden again)."""
-        ok = self._manipulator.slave_real_values(self.index(instance), self.references(instance, list(values)),
-                                                 [float(v) for v in values.values()])
+        ok = self._manipulator.slave_real_values(
+            self.index(instance), self.references(instance, list(values)), [float(v) for v in values.values()]
+        )
         _check(ok, f"overriding {instance}.{list(values)}")
 
     def run(self, steps: int, record: Mapping[str, Sequence[str]]) -> dict[str, np.ndarray]:
@@ -176,10 +177,16 @@ class LibcosimSystem:
         self._keep.clear()
 
 
-def run_controlled(system: LibcosimSystem, steps: int,
-                   controller: Callable[[int, np.ndarray], Sequence[float]], *, plant: str,
-                   measured: Sequence[str], actuated: Sequence[str],
-                   initial_measurement: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+def run_controlled(
+    system: LibcosimSystem,
+    steps: int,
+    controller: Callable[[int, np.ndarray], Sequence[float]],
+    *,
+    plant: str,
+    measured: Sequence[str],
+    actuated: Sequence[str],
+    initial_measurement: Sequence[float],
+) -> tuple[np.ndarray, np.ndarray]:
     """A Python controller in the loop: sampled data, through the override manipulator.
 
     At each t_k the controller maps the plant's measured outputs y_k to the commands u_k =

@@ -71,9 +71,20 @@ def test_zip_cases_and_monte_carlo_nest_in_that_order():
     assert runs[12].case == "rough"
     # Application order: set, case, sweep, zip, draws.
     assert [k for k, _ in runs[0].overrides] == [
-        "disturbance.xi0", "controller.alpha", "controller.Q[3][3]", "controller.R[0][0]", "disturbance.spectrum.seed"]
-    assert runs[0].parameters == ["controller.alpha", "controller.Q[3][3]", "controller.R[0][0]", "disturbance.xi0",
-                                  "disturbance.spectrum.seed", "monte_carlo.sample"]
+        "disturbance.xi0",
+        "controller.alpha",
+        "controller.Q[3][3]",
+        "controller.R[0][0]",
+        "disturbance.spectrum.seed",
+    ]
+    assert runs[0].parameters == [
+        "controller.alpha",
+        "controller.Q[3][3]",
+        "controller.R[0][0]",
+        "disturbance.xi0",
+        "disturbance.spectrum.seed",
+        "monte_carlo.sample",
+    ]
 
 
 def test_matrix_values_are_named_by_position():
@@ -83,19 +94,26 @@ def test_matrix_values_are_named_by_position():
 
 def test_zip_lists_of_different_lengths_are_refused(tmp_path):
     path = write_batch(tmp_path, {"zip": {"controller.alpha": [0.1, 0.2, 0.3], "disturbance.xi0[0]": [1, 2]}})
-    with pytest.raises(InputError, match=r"batch\.yaml: zip: expected lists of equal length, found "
-                                            r"controller\.alpha has 3, disturbance\.xi0\[0\] has 2"):
+    with pytest.raises(
+        InputError,
+        match=r"batch\.yaml: zip: expected lists of equal length, found "
+        r"controller\.alpha has 3, disturbance\.xi0\[0\] has 2",
+    ):
         read_batch(path)
 
 
 def test_monte_carlo_draws_are_reproducible_and_common_to_all_points():
-    mc = {"runs": 20, "seed": 7, "draw": {
-        "disturbance.xi0": {"phase": {"amplitude": 2.0, "omega": 0.5}},
-        "controller.alpha": {"uniform": [0.2, 0.4]},
-        "plant.parameters.theta0": {"normal": [5.0, 0.1]},
-        "controller.type": {"choice": ["lqr", "odrc"]},
-        "disturbance.spectrum.seed": {"integers": [0, 1000000]},
-    }}
+    mc = {
+        "runs": 20,
+        "seed": 7,
+        "draw": {
+            "disturbance.xi0": {"phase": {"amplitude": 2.0, "omega": 0.5}},
+            "controller.alpha": {"uniform": [0.2, 0.4]},
+            "plant.parameters.theta0": {"normal": [5.0, 0.1]},
+            "controller.type": {"choice": ["lqr", "odrc"]},
+            "disturbance.spectrum.seed": {"integers": [0, 1000000]},
+        },
+    }
     first, again = draw_samples(mc), draw_samples(copy.deepcopy(mc))
     assert first == again
     other = draw_samples({**mc, "seed": 8})
@@ -176,22 +194,32 @@ def test_lqr_runs_of_an_odrc_base_drop_the_observer(tmp_path, fmu_paths):
 @pytest.mark.parametrize(
     "batch, message",
     [
-        ({"sweep": {"controller.alpah": [0.3]}},
-         r"batch\.yaml: sweep: controller\.alpah: unknown scenario key 'alpah' under controller "
-         r"\(did you mean 'controller\.alpha'\?\)"),
+        (
+            {"sweep": {"controller.alpah": [0.3]}},
+            r"batch\.yaml: sweep: controller\.alpah: unknown scenario key 'alpah' under controller "
+            r"\(did you mean 'controller\.alpha'\?\)",
+        ),
         ({"sweep": {"controller.alpha[0]": [0.3]}}, r"batch\.yaml: sweep: controller\.alpha\[0\]: controller\.alpha is not a list"),
         ({"sweep": {"controller.alpha": 0.3}}, r"batch\.yaml: sweep\.controller\.alpha: expected a list of values but found 0\.3"),
         ({"swep": {"controller.alpha": [0.3]}}, r"batch\.yaml: swep: unknown key \(did you mean 'sweep'\?\)"),
-        ({"monte_carlo": {"runs": 3, "seed": 1, "draw": {"controller.alpha": {"uniform": [1.0]}}}},
-         r"batch\.yaml: monte_carlo\.draw\.controller\.alpha\.uniform: expected \[a, b\]"),
-        ({"monte_carlo": {"runs": 3, "seed": 1, "draw": {"controller.alpha": {"gauss": [1.0, 2.0]}}}},
-         r"monte_carlo\.draw\.controller\.alpha\.gauss: unknown key; expected one of uniform, normal, integers, choice, phase"),
+        (
+            {"monte_carlo": {"runs": 3, "seed": 1, "draw": {"controller.alpha": {"uniform": [1.0]}}}},
+            r"batch\.yaml: monte_carlo\.draw\.controller\.alpha\.uniform: expected \[a, b\]",
+        ),
+        (
+            {"monte_carlo": {"runs": 3, "seed": 1, "draw": {"controller.alpha": {"gauss": [1.0, 2.0]}}}},
+            r"monte_carlo\.draw\.controller\.alpha\.gauss: unknown key; expected one of uniform, normal, integers, choice, phase",
+        ),
         ({"monte_carlo": {"runs": 3, "draw": {"controller.alpha": {"uniform": [0, 1]}}}}, r"monte_carlo\.seed: required key is missing"),
-        ({"sweep": {"controller.alpha": [0.3]}, "zip": {"controller.alpha": [0.3]}},
-         r"zip: controller\.alpha: also given under sweep; give each key in one place"),
+        (
+            {"sweep": {"controller.alpha": [0.3]}, "zip": {"controller.alpha": [0.3]}},
+            r"zip: controller\.alpha: also given under sweep; give each key in one place",
+        ),
         ({"cases": {"bad name": {"controller.alpha": 0.3}}}, r"cases: case name 'bad name' must match"),
-        ({"sweep": {"controller.Q[4][4]": [1.0]}},
-         r"batch\.yaml: run case1_Q\[4\]\[4\]=1\.0: controller\.Q\[4\]\[4\]: index \[4\] out of range: controller\.Q has 4 entries"),
+        (
+            {"sweep": {"controller.Q[4][4]": [1.0]}},
+            r"batch\.yaml: run case1_Q\[4\]\[4\]=1\.0: controller\.Q\[4\]\[4\]: index \[4\] out of range: controller\.Q has 4 entries",
+        ),
     ],
 )
 def test_bad_batch_keys_name_the_file_and_key(tmp_path, batch, message):
@@ -200,9 +228,12 @@ def test_bad_batch_keys_name_the_file_and_key(tmp_path, batch, message):
 
 
 def test_every_problem_of_every_run_is_reported_at_once(tmp_path, fmu_paths):
-    path = write_batch(tmp_path, {
-        "sweep": {"controller.alpha": [-1.0, 0.5, -2.0], "controller.observer.poles": [[-2, -3], [-2]]},
-    })
+    path = write_batch(
+        tmp_path,
+        {
+            "sweep": {"controller.alpha": [-1.0, 0.5, -2.0], "controller.observer.poles": [[-2, -3], [-2]]},
+        },
+    )
     with pytest.raises(InputError) as caught:
         load_batch(path)
     problems = caught.value.problems
@@ -253,8 +284,17 @@ def test_a_batch_writes_runs_and_a_summary_of_headline_metrics(tmp_path, capsys)
     assert "4 runs: 4 complete (4 run, 0 skipped)" in captured.out
     assert captured.err.count("complete in") == 4 and "eta" in captured.err  # plain lines, no bar
     summary = pd.read_csv(tmp_path / "out" / "summary.csv")
-    assert list(summary.columns) == ["run_id", "name", "status", "error", "wall_time_s", "csv",
-                                     "controller.type", "controller.alpha", *HEADLINE_METRICS]
+    assert list(summary.columns) == [
+        "run_id",
+        "name",
+        "status",
+        "error",
+        "wall_time_s",
+        "csv",
+        "controller.type",
+        "controller.alpha",
+        *HEADLINE_METRICS,
+    ]
     assert list(summary["controller.type"]) == ["lqr", "lqr", "odrc", "odrc"]
     assert (summary["status"] == "complete").all() and (summary["wall_time_s"] > 0).all()
     for _, row in summary.iterrows():
@@ -289,8 +329,10 @@ def dask_local(tmp_path_factory):
 
 def test_local_pool_and_dask_give_identical_csv_bytes(tmp_path, dask_local):
 
-    path = write_batch(tmp_path, {"sweep": {"controller.type": ["lqr", "odrc"]},
-                                  "zip": {"controller.alpha": [0.2, 0.7]}, "set": {"disturbance.xi0": [0.5, 0.5]}})
+    path = write_batch(
+        tmp_path,
+        {"sweep": {"controller.type": ["lqr", "odrc"]}, "zip": {"controller.alpha": [0.2, 0.7]}, "set": {"disturbance.xi0": [0.5, 0.5]}},
+    )
     batch = load_batch(path)
     local_dir, dask_dir = tmp_path / "local", tmp_path / "dask"
     with LocalPool(workers=2) as pool:
@@ -335,15 +377,19 @@ def crash_fmu(tmp_path_factory) -> Path:
     (root / "common").symlink_to(source / "common")
     shutil.copytree(source / "AuvLinear", root / "AuvCrash")
     spec = (root / "AuvCrash" / "model.yaml").read_text().replace("modelIdentifier: AuvLinear", "modelIdentifier: AuvCrash")
-    spec += ('  - {name: crash_at, causality: parameter, variability: fixed, unit: s, start: -1.0}\n'
-             '  - {name: crash_mode, causality: parameter, variability: fixed, start: 1.0}\n')
+    spec += (
+        "  - {name: crash_at, causality: parameter, variability: fixed, unit: s, start: -1.0}\n"
+        "  - {name: crash_mode, causality: parameter, variability: fixed, start: 1.0}\n"
+    )
     (root / "AuvCrash" / "model.yaml").write_text(spec)
     model = (root / "AuvCrash" / "model.c").read_text()
-    crash = ("    (void)u;\n"
-             "    if (REAL(VR_crash_at) >= 0.0 && inst->s.time >= REAL(VR_crash_at)) {\n"
-             "        if (REAL(VR_crash_mode) == 2.0) { volatile int *null = NULL; *null = 1; }\n"
-             "        abort();\n"
-             "    }\n")
+    crash = (
+        "    (void)u;\n"
+        "    if (REAL(VR_crash_at) >= 0.0 && inst->s.time >= REAL(VR_crash_at)) {\n"
+        "        if (REAL(VR_crash_mode) == 2.0) { volatile int *null = NULL; *null = 1; }\n"
+        "        abort();\n"
+        "    }\n"
+    )
     assert "    (void)u;\n" in model
     model = "#include <stdlib.h>\n" + model.replace("    (void)u;\n", crash, 1)
     (root / "AuvCrash" / "model.c").write_text(model)
@@ -353,8 +399,11 @@ def crash_fmu(tmp_path_factory) -> Path:
 def test_a_crashing_fmu_fails_only_its_own_run(tmp_path, crash_fmu, capsys):
     base = copy.deepcopy(BASE)
     base["plant"]["fmu"] = str(crash_fmu)
-    path = write_batch(tmp_path, {"zip": {"plant.parameters.crash_at": [-1.0, 0.5, -1.0, 1.0, -1.0],
-                                          "plant.parameters.crash_mode": [1.0, 1.0, 1.0, 2.0, 1.0]}}, base)
+    path = write_batch(
+        tmp_path,
+        {"zip": {"plant.parameters.crash_at": [-1.0, 0.5, -1.0, 1.0, -1.0], "plant.parameters.crash_mode": [1.0, 1.0, 1.0, 2.0, 1.0]}},
+        base,
+    )
     assert main(["batch", str(path), "--workers", "2", "--quiet"]) == EXIT_RUN_FAILED
     summary = pd.read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
     assert list(summary["status"]) == ["complete", "failed", "complete", "failed", "complete"]

@@ -60,17 +60,27 @@ def test_run_writes_csv_and_metadata(tmp_path, capsys):
         (lambda d: d["controller"].update(Q=[[1, 0, 0], [0, 1, 0], [0, 0, 1]]), r"controller\.Q: expected a 4 x 4 matrix but found 3 x 3"),
         (lambda d: d["disturbance"].update(H=[[1.1, 0], [0.8, 0]]), r"disturbance\.H: expected a 4 x 2 matrix but found 2 x 2"),
         (lambda d: d["plant"].update(fmu="missing.fmu"), r"plant\.fmu: FMU file not found"),
-        (lambda d: d["plant"].update(fmu="AuvLinar"), r"plant\.fmu: no such file and no built-in FMU of that name: .AuvLinar. \(closest: AuvLinear"),
+        (
+            lambda d: d["plant"].update(fmu="AuvLinar"),
+            r"plant\.fmu: no such file and no built-in FMU of that name: .AuvLinar. \(closest: AuvLinear",
+        ),
         (lambda d: d["time"].update(step=-0.01), r"time\.step"),
         (lambda d: d["time"].update(stop=2.005), r"time: expected stop - start to be a positive multiple of step"),
         (lambda d: d["controller"].update(observer={"poles": [-2]}), r"controller\.observer\.poles: expected 2 poles"),
-        (lambda d: d["controller"].update(design_model={"A": np.zeros((4, 4)).tolist(), "B": [[0], [0], [0], [1]]}),
-         r"controller: .*controllab"),
+        (
+            lambda d: d["controller"].update(design_model={"A": np.zeros((4, 4)).tolist(), "B": [[0], [0], [0], [1]]}),
+            r"controller: .*controllab",
+        ),
         (lambda d: d["plant"].update(map={"z": "depth"}), r"plant\.map\.z: the FMU AuvLinear\.fmu has no variable 'depth'"),
-        (lambda d: d["plant"].update(fmu="AuvNonlinear", parameters={"u": -1.0}),
-         r"plant\.parameters\.u: expected a value in \[0, inf\] \(declared by the FMU\) but found -1\.0"),
+        (
+            lambda d: d["plant"].update(fmu="AuvNonlinear", parameters={"u": -1.0}),
+            r"plant\.parameters\.u: expected a value in \[0, inf\] \(declared by the FMU\) but found -1\.0",
+        ),
         (lambda d: d["plant"]["parameters"].update(theta0="five"), r"plant\.parameters\.theta0: expected a finite number"),
-        (lambda d: d["disturbance"]["G"][0].__setitem__(1, float("nan")), r"disturbance\.G\[0\]\[1\]: expected a finite number but found nan"),
+        (
+            lambda d: d["disturbance"]["G"][0].__setitem__(1, float("nan")),
+            r"disturbance\.G\[0\]\[1\]: expected a finite number but found nan",
+        ),
     ],
 )
 def test_bad_input_gives_one_clear_message_and_exit_code_2(tmp_path, capsys, change, message):

@@ -20,8 +20,13 @@ CASES = {"case1": [[0, 1], [-1, 0]], "case2": [[-0.2, 2.3], [-2.1, -0.4]]}
 
 
 def paper_scenario(case: str, kind: str, observer=None, *, stop: float = 30.0, step: float = 0.01) -> dict:
-    controller = {"type": kind, "design_model": {"A": PAPER_A.tolist(), "B": PAPER_B.tolist()},
-                  "Q": np.eye(4).tolist(), "R": [[1.0]], "alpha": 0.5}
+    controller = {
+        "type": kind,
+        "design_model": {"A": PAPER_A.tolist(), "B": PAPER_B.tolist()},
+        "Q": np.eye(4).tolist(),
+        "R": [[1.0]],
+        "alpha": 0.5,
+    }
     if observer is not None:
         controller["observer"] = observer
     return {
@@ -54,7 +59,7 @@ def monolithic(A, B, H, G, xi0, x0, K, K_xi, *, h, steps, observer=None, feedfor
     """
     n, nxi = A.shape[0], G.shape[0]
     M = np.zeros((n + 1 + n, n + 1 + n))
-    M[:n, :n], M[:n, n:n + 1], M[:n, n + 1:] = A, B, np.eye(n)
+    M[:n, :n], M[:n, n : n + 1], M[:n, n + 1 :] = A, B, np.eye(n)
     plant_step = expm(M * h)[:n]
     wave_step = expm(G * h)
     x, xi, xi_hat = np.array(x0, float), np.array(xi0, float), np.zeros(nxi)
@@ -80,8 +85,18 @@ def test_cosimulation_equals_monolithic_sampled_data(case, kind, observer, tmp_p
     design = prepared.design
     feedforward = "none" if kind == "lqr" else ("ideal" if observer == "ideal" else "observer")
     expected = monolithic(
-        PAPER_A, PAPER_B, PAPER_H, np.array(CASES[case], float), [1, 0], [0, 0, 5, 0], design.K, design.K_xi,
-        h=0.01, steps=3000, observer=prepared.observer, feedforward=feedforward,
+        PAPER_A,
+        PAPER_B,
+        PAPER_H,
+        np.array(CASES[case], float),
+        [1, 0],
+        [0, 0, 5, 0],
+        design.K,
+        design.K_xi,
+        h=0.01,
+        steps=3000,
+        observer=prepared.observer,
+        feedforward=feedforward,
     )
     names = ["w", "q", "theta", "z", "delta_s", "F_w", "F_q", "F_theta", "F_z", "xi[1]", "xi[2]"]
     if feedforward == "observer":
@@ -107,8 +122,9 @@ def test_sampled_loop_converges_to_continuous_at_first_order(tmp_path):
     for h in (0.02, 0.01, 0.005):
         prepared, frame = run(paper_scenario("case1", "odrc", "ideal", stop=10.0, step=h), tmp_path)
         t = frame["time"][:: int(round(0.1 / h))]
-        exact = continuous_closed_loop(PAPER_A, PAPER_B, PAPER_H, np.array(CASES["case1"], float),
-                                       prepared.design.K, prepared.design.K_xi, [0, 0, 5, 0], [1, 0], t)
+        exact = continuous_closed_loop(
+            PAPER_A, PAPER_B, PAPER_H, np.array(CASES["case1"], float), prepared.design.K, prepared.design.K_xi, [0, 0, 5, 0], [1, 0], t
+        )
         states = np.column_stack([frame[s][:: int(round(0.1 / h))] for s in ("w", "q", "theta", "z")])
         errors.append(np.abs(states - exact).max())
     ratios = [errors[0] / errors[1], errors[1] / errors[2]]

@@ -44,9 +44,7 @@ def _hand_linearisation(raw: dict, u: float) -> tuple[np.ndarray, np.ndarray]:
 
 def test_paper_model_is_eq31_as_printed():
     A, B = paper_model()
-    np.testing.assert_array_equal(
-        A, [[-1.040, 0.865, -0.020, 0], [6.000, -0.681, 0.708, 0], [0, 1, 0, 0], [1, 0, -2, 0]]
-    )
+    np.testing.assert_array_equal(A, [[-1.040, 0.865, -0.020, 0], [6.000, -0.681, 0.708, 0], [0, 1, 0, 0], [1, 0, -2, 0]])
     np.testing.assert_array_equal(B, [[-0.072], [-0.722], [0], [0]])
     A[0, 0] = 99.0
     assert paper_model()[0][0, 0] == -1.040  # a fresh copy each call
@@ -137,8 +135,11 @@ def test_slips_differ_from_physical_model_exactly_where_documented():
 def test_the_nonlinear_fmu_carries_the_packaged_coefficients(auv_nonlinear_fmu, raw):
     # Two copies of the REMUS data live in the repository: the coefficient file the design
     # models read, and the start values of AuvNonlinear's parameters. They must agree.
-    starts = {v.name: float(v.start) for v in read_model_description(str(auv_nonlinear_fmu)).modelVariables
-              if v.causality == "parameter" and v.start is not None}
+    starts = {
+        v.name: float(v.start)
+        for v in read_model_description(str(auv_nonlinear_fmu)).modelVariables
+        if v.causality == "parameter" and v.start is not None
+    }
     groups = ("rigid_body", "added_mass", "lift_and_moment", "crossflow_drag", "fins")
     compared = {key: value for group in groups for key, value in raw[group].items() if key in starts}
     assert len(compared) >= 20  # every coefficient the FMU has, not a lucky few

@@ -27,8 +27,7 @@ CASE_1 = np.array([[0.0, 1.0], [-1.0, 0.0]])
 CASE_2 = np.array([[-0.2, 2.3], [-2.1, -0.4]])
 
 _REPO = Path(__file__).resolve().parents[1]
-COEFFICIENT_FILES = [_REPO.parent / "shared" / "data" / "remus_prestero2001.yaml",
-                     _REPO / "cosim" / "plant" / "remus_prestero2001.yaml"]
+COEFFICIENT_FILES = [_REPO.parent / "shared" / "data" / "remus_prestero2001.yaml", _REPO / "cosim" / "plant" / "remus_prestero2001.yaml"]
 
 
 def _relative_error(found: np.ndarray, expected: np.ndarray, *, per_time: bool = False) -> float:
@@ -53,9 +52,9 @@ def _linear_exact(a: np.ndarray, b: np.ndarray, x0: np.ndarray, u: np.ndarray, d
     n, m = a.shape[0], b.shape[1]
     ramp = bool(np.any(du))
     big = np.zeros((n + (2 if ramp else 1) * m,) * 2)
-    big[:n, :n], big[:n, n:n + m] = a, b
+    big[:n, :n], big[:n, n : n + m] = a, b
     if ramp:
-        big[n:n + m, n + m:] = np.eye(m)
+        big[n : n + m, n + m :] = np.eye(m)
     z0 = np.concatenate([x0, u, du] if ramp else [x0, u])
     return np.array([(scipy.linalg.expm(big * t) @ z0)[:n] for t in times])
 
@@ -78,8 +77,7 @@ def test_auv_linear_matches_matrix_exponential(open_slave, model: str) -> None:
     if model == "modified":  # a pitch-stable model, set through the A and B parameters
         a[0, 2], a[1, 2], b = 0.02, -0.708, np.array([-0.125, -0.709, 0.0, 0.0])
         x0 = np.array([0.1, -0.2, 5.0, 1.0])
-        parameters = {"w0": 0.1, "q0": -0.2, "theta0": 5.0, "z0": 1.0,
-                      **_matrix_parameters("A", a), **_matrix_parameters("B", b[:, None])}
+        parameters = {"w0": 0.1, "q0": -0.2, "theta0": 5.0, "z0": 1.0, **_matrix_parameters("A", a), **_matrix_parameters("B", b[:, None])}
     plant.initialize(parameters)
     u = np.array([0.1, 0.05, -0.02, 0.03, -0.1])
     plant.set(dict(zip(["delta_s", *FORCES], u)))
@@ -139,8 +137,8 @@ def _sea(components: int = 16, seed: int = 3) -> tuple[np.ndarray, np.ndarray, n
     g = np.zeros((n, n))
     xi0 = np.zeros(n)
     for j in range(components):
-        g[2 * j:2 * j + 2, 2 * j:2 * j + 2] = [[0.0, 1.0], [-omega[j] ** 2, 0.0]]
-        xi0[2 * j:2 * j + 2] = amplitude[j] * np.cos(phase[j]), amplitude[j] * omega[j] * np.sin(phase[j])
+        g[2 * j : 2 * j + 2, 2 * j : 2 * j + 2] = [[0.0, 1.0], [-(omega[j] ** 2), 0.0]]
+        xi0[2 * j : 2 * j + 2] = amplitude[j] * np.cos(phase[j]), amplitude[j] * omega[j] * np.sin(phase[j])
     h = np.zeros((4, n))
     h[:, 0::2] = np.array([1.1, 0.8, 1.3, 1.5])[:, None]
     h[1, 1::2] = 0.05  # a velocity term too, so that every entry of H matters
@@ -149,8 +147,7 @@ def _sea(components: int = 16, seed: int = 3) -> tuple[np.ndarray, np.ndarray, n
 
 def _run_wave(slave: Slave, g: np.ndarray, h_matrix: np.ndarray, xi0: np.ndarray, times: np.ndarray) -> np.ndarray:
     n = len(xi0)
-    slave.initialize({"n": n, **_matrix_parameters("G", g), **_matrix_parameters("H", h_matrix),
-                      **_matrix_parameters("xi0", xi0)})
+    slave.initialize({"n": n, **_matrix_parameters("G", g), **_matrix_parameters("H", h_matrix), **_matrix_parameters("xi0", xi0)})
     names = FORCES + [f"xi[{i + 1}]" for i in range(n)]
     found = [slave.get(names)]
     for k in range(len(times) - 1):
@@ -191,8 +188,7 @@ def test_wave_output_derivatives_are_h_g_xi(open_slave) -> None:
     g, h_matrix, xi0, _ = _sea(components=8, seed=5)
     g[:2, :2] = CASE_2  # a non-symmetric block as well
     wave = open_slave("WaveExosystem")
-    wave.initialize({"n": 16, **_matrix_parameters("G", g), **_matrix_parameters("H", h_matrix),
-                     **_matrix_parameters("xi0", xi0)})
+    wave.initialize({"n": 16, **_matrix_parameters("G", g), **_matrix_parameters("H", h_matrix), **_matrix_parameters("xi0", xi0)})
     xi_names = [f"xi[{i + 1}]" for i in range(16)]
     vrs = [wave.vr[n] for n in FORCES + xi_names]
     for k in range(40):
@@ -246,10 +242,25 @@ def _nonlinear_rhs(c: dict[str, float], u: float, delta, force):
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         w, q, theta, _ = x
         d = np.clip(command(t), -c["delta_max"], c["delta_max"])
-        heave = (m * u * q + m * zg * q ** 2 + c["Z_uq"] * u * q + c["Z_uw"] * u * w + c["Z_ww"] * w * abs(w)
-                 + c["Z_qq"] * q * abs(q) + (W - B) * np.cos(theta) + c["Z_uu_delta"] * u ** 2 * d)
-        pitch = (-m * zg * w * q + c["M_uq"] * u * q + c["M_uw"] * u * w + c["M_ww"] * w * abs(w)
-                 + c["M_qq"] * q * abs(q) - zg * W * np.sin(theta) + c["M_uu_delta"] * u ** 2 * d)
+        heave = (
+            m * u * q
+            + m * zg * q**2
+            + c["Z_uq"] * u * q
+            + c["Z_uw"] * u * w
+            + c["Z_ww"] * w * abs(w)
+            + c["Z_qq"] * q * abs(q)
+            + (W - B) * np.cos(theta)
+            + c["Z_uu_delta"] * u**2 * d
+        )
+        pitch = (
+            -m * zg * w * q
+            + c["M_uq"] * u * q
+            + c["M_uw"] * u * w
+            + c["M_ww"] * w * abs(w)
+            + c["M_qq"] * q * abs(q)
+            - zg * W * np.sin(theta)
+            + c["M_uu_delta"] * u**2 * d
+        )
         wdot, qdot = np.linalg.solve(mass, [heave, pitch])
         return np.array([wdot, qdot, q, w * np.cos(theta) - u * np.sin(theta)]) + disturbance(t)
 
@@ -283,8 +294,7 @@ def test_auv_nonlinear_matches_solve_ivp(open_slave, coefficients: dict[str, flo
     edges = [0] + [k for k in range(1, steps) if commands[k] != commands[k - 1]] + [steps]
     for start, stop in zip(edges[:-1], edges[1:]):
         rhs = _nonlinear_rhs(coefficients, 2.0, commands[start], force)
-        sol = solve_ivp(rhs, (times[start], times[stop]), x, method="DOP853", rtol=1e-11, atol=1e-13,
-                        t_eval=times[start + 1:stop + 1])
+        sol = solve_ivp(rhs, (times[start], times[stop]), x, method="DOP853", rtol=1e-11, atol=1e-13, t_eval=times[start + 1 : stop + 1])
         expected.extend(sol.y.T)
         x = sol.y[:, -1]
     expected = np.array(expected)
@@ -318,11 +328,11 @@ def test_auv_nonlinear_ramp_inputs_through_input_derivatives(open_slave, coeffic
 def _coefficient_model(c: dict[str, float], u: float) -> tuple[np.ndarray, np.ndarray]:
     """A = M^-1 C, B = M^-1 D (linearisation_notes of the coefficient file)."""
     m = c["m"]
-    mass = np.array([[m - c["Z_wdot"], -c["Z_qdot"], 0, 0], [-c["M_wdot"], c["Iyy"] - c["M_qdot"], 0, 0],
-                     [0, 0, 1, 0], [0, 0, 0, 1]])
-    cc = np.array([[c["Z_uw"] * u, (m + c["Z_uq"]) * u, 0, 0], [c["M_uw"] * u, c["M_uq"] * u, -c["z_G"] * c["W"], 0],
-                   [0, 1, 0, 0], [1, 0, -u, 0]])
-    dd = np.array([c["Z_uu_delta"] * u ** 2, c["M_uu_delta"] * u ** 2, 0, 0])
+    mass = np.array([[m - c["Z_wdot"], -c["Z_qdot"], 0, 0], [-c["M_wdot"], c["Iyy"] - c["M_qdot"], 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+    cc = np.array(
+        [[c["Z_uw"] * u, (m + c["Z_uq"]) * u, 0, 0], [c["M_uw"] * u, c["M_uq"] * u, -c["z_G"] * c["W"], 0], [0, 1, 0, 0], [1, 0, -u, 0]]
+    )
+    dd = np.array([c["Z_uu_delta"] * u**2, c["M_uu_delta"] * u**2, 0, 0])
     return np.linalg.solve(mass, cc), np.linalg.solve(mass, dd)
 
 
@@ -440,6 +450,7 @@ def test_variable_step_size_auv_nonlinear(open_slave, coefficients: dict[str, fl
     for k in range(len(times) - 1):
         plant.fmu.doStep(times[k], times[k + 1] - times[k])
         found.append(plant.get(STATES))
-    sol = solve_ivp(_nonlinear_rhs(coefficients, 2.0, 0.3, np.zeros(4)), (0.0, times[-1]), x0, method="DOP853",
-                    rtol=1e-11, atol=1e-13, t_eval=times)
+    sol = solve_ivp(
+        _nonlinear_rhs(coefficients, 2.0, 0.3, np.zeros(4)), (0.0, times[-1]), x0, method="DOP853", rtol=1e-11, atol=1e-13, t_eval=times
+    )
     assert np.max(np.abs(np.array(found) - sol.y.T)) < 1e-6

@@ -44,8 +44,7 @@ def test_validate_fmu_finds_no_problem(fmu_paths: dict[str, Path], name: str) ->
 
 
 def test_simulate_fmu_auv_linear_matches_expm(fmu_paths: dict[str, Path]) -> None:
-    result = simulate_fmu(str(fmu_paths["AuvLinear"]), stop_time=2.0, output_interval=0.01,
-                          start_values={"theta0": 5.0, "delta_s": 0.1})
+    result = simulate_fmu(str(fmu_paths["AuvLinear"]), stop_time=2.0, output_interval=0.01, start_values={"theta0": 5.0, "delta_s": 0.1})
     assert np.array_equal(result["time"], np.arange(201) * 0.01)
     m = np.zeros((5, 5))
     m[:4, :4], m[:4, 4] = PAPER_A, PAPER_B
@@ -65,8 +64,7 @@ def test_simulate_fmu_wave_exosystem_is_a_sinusoid(fmu_paths: dict[str, Path]) -
 
 
 def test_simulate_fmu_auv_nonlinear_starts_from_its_parameters(fmu_paths: dict[str, Path]) -> None:
-    result = simulate_fmu(str(fmu_paths["AuvNonlinear"]), stop_time=2.0, output_interval=0.01,
-                          start_values={"theta0": 0.1, "delta_s": 1.0})
+    result = simulate_fmu(str(fmu_paths["AuvNonlinear"]), stop_time=2.0, output_interval=0.01, start_values={"theta0": 0.1, "delta_s": 1.0})
     assert len(result) == 201
     assert result["theta"][0] == 0.1
     assert np.all(np.isfinite(result["z"]))
@@ -93,8 +91,7 @@ def test_archive_holds_binary_and_sources(fmu_paths: dict[str, Path], name: str)
     assert not any(n.startswith("sources/fmi2") and n.endswith(".h") for n in names)  # FMI headers come from fmpy
 
 
-def test_fmu_rebuilds_from_its_sources_alone(fmu_paths: dict[str, Path], tmp_path: Path,
-                                             monkeypatch: pytest.MonkeyPatch) -> None:
+def test_fmu_rebuilds_from_its_sources_alone(fmu_paths: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """The sources/ of the FMU are complete: FMPy's generic source-FMU build makes a working binary."""
     from fmpy.build import build_platform_binary
 
@@ -107,8 +104,7 @@ def test_fmu_rebuilds_from_its_sources_alone(fmu_paths: dict[str, Path], tmp_pat
     build_platform_binary(unzipdir.resolve(), build_dir=tmp_path / "build")
     assert (unzipdir / "binaries" / "linux64" / "AuvNonlinear.so").is_file()
     rebuilt = simulate_fmu(str(unzipdir), stop_time=0.5, output_interval=0.01, start_values={"theta0": 0.1})
-    original = simulate_fmu(str(fmu_paths["AuvNonlinear"]), stop_time=0.5, output_interval=0.01,
-                            start_values={"theta0": 0.1})
+    original = simulate_fmu(str(fmu_paths["AuvNonlinear"]), stop_time=0.5, output_interval=0.01, start_values={"theta0": 0.1})
     for name in ("w", "q", "theta", "z"):
         np.testing.assert_allclose(rebuilt[name], original[name], rtol=1e-14, atol=1e-15)
 
@@ -174,8 +170,9 @@ def test_value_references_and_starts_in_header_equal_xml(fmu_paths: dict[str, Pa
 
 
 def test_paper_defaults_of_auv_linear(fmu_paths: dict[str, Path]) -> None:
-    md_a = {v.name: float(v.start) for v in read_model_description(str(fmu_paths["AuvLinear"])).modelVariables
-            if v.causality == "parameter"}
+    md_a = {
+        v.name: float(v.start) for v in read_model_description(str(fmu_paths["AuvLinear"])).modelVariables if v.causality == "parameter"
+    }
     found_a = np.array([[md_a[f"A[{i},{j}]"] for j in range(1, 5)] for i in range(1, 5)])
     found_b = np.array([md_a[f"B[{i},1]"] for i in range(1, 5)])
     assert np.array_equal(found_a, PAPER_A) and np.array_equal(found_b, PAPER_B)
@@ -199,8 +196,7 @@ def test_source_hash_is_independent_of_location(source_copy: Path, fmu_paths: di
         assert model_guid(copied, source_copy) == read_model_description(str(fmu_paths[name])).guid
 
 
-@pytest.mark.parametrize("edited", ["AuvLinear/model.c", "AuvLinear/model.yaml", "common/fmi2_glue.c",
-                                    "common/integrator.h"])
+@pytest.mark.parametrize("edited", ["AuvLinear/model.c", "AuvLinear/model.yaml", "common/fmi2_glue.c", "common/integrator.h"])
 def test_editing_a_source_changes_hash_and_guid(source_copy: Path, edited: str) -> None:
     def keys() -> dict[str, tuple[str, str]]:
         specs = {name: load_model(source_copy / name) for name in MODELS}

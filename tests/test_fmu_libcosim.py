@@ -38,6 +38,7 @@ def libcosim():
 @pytest.fixture
 def fmpy_slave(open_slave):
     """The FMPy side: open_slave(name, instance) initialised with start values, terminated at the end."""
+
     def open_(name: str, start: dict[str, float | int] | None = None, instance: str = "instance") -> Slave:
         return open_slave(name, instance, terminate=True).initialize(start)
 
@@ -85,12 +86,16 @@ def test_wave_exosystem_with_more_states(libcosim, fmpy_slave, fmu_paths: dict[s
     np.testing.assert_allclose(found[:, 4], 2.0 * np.cos(2.0 * H * np.arange(1, steps + 1)), atol=1e-12)
 
 
-@pytest.mark.parametrize("name, start", [
-    ("AuvLinear", {"theta0": 5.0, "delta_s": 0.1, "F_q": 0.02}),
-    ("AuvNonlinear", {"theta0": 0.1, "w0": 0.2, "delta_s": 0.4, "F_w": 0.01}),  # a saturated fin
-])
-def test_plant_alone_with_parameters_and_constant_input(libcosim, fmpy_slave, fmu_paths: dict[str, Path],
-                                                         name: str, start: dict[str, float]) -> None:
+@pytest.mark.parametrize(
+    "name, start",
+    [
+        ("AuvLinear", {"theta0": 5.0, "delta_s": 0.1, "F_q": 0.02}),
+        ("AuvNonlinear", {"theta0": 0.1, "w0": 0.2, "delta_s": 0.4, "F_w": 0.01}),  # a saturated fin
+    ],
+)
+def test_plant_alone_with_parameters_and_constant_input(
+    libcosim, fmpy_slave, fmu_paths: dict[str, Path], name: str, start: dict[str, float]
+) -> None:
     steps = 500
     names = STATES + (["delta_s_applied"] if name == "AuvNonlinear" else [])
     system = libcosim()
@@ -164,14 +169,16 @@ def test_python_controller_through_override_manipulator(libcosim, fmpy_slave, fm
     system.add("plant", fmu_paths["AuvLinear"])
     system.initial_values("plant", start)
     system.connect_same_names("wave", "plant", FORCES)
-    y, u = run_controlled(system, steps, _state_feedback, plant="plant", measured=STATES, actuated=["delta_s"],
-                          initial_measurement=[0.0, 0.0, 5.0, 0.0])
-    y_ref, u_ref = _fmpy_controlled(fmpy_slave("AuvLinear", start, "plant"),
-                                    fmpy_slave("WaveExosystem", {}, "wave"), _state_feedback, steps)
+    y, u = run_controlled(
+        system, steps, _state_feedback, plant="plant", measured=STATES, actuated=["delta_s"], initial_measurement=[0.0, 0.0, 5.0, 0.0]
+    )
+    y_ref, u_ref = _fmpy_controlled(
+        fmpy_slave("AuvLinear", start, "plant"), fmpy_slave("WaveExosystem", {}, "wave"), _state_feedback, steps
+    )
     assert np.array_equal(y[0], y_ref[0])
     _assert_equal_to_1e12(y, y_ref)
     _assert_equal_to_1e12(u, u_ref)
-    assert np.max(np.abs(y[steps // 2:, 2])) < 1.5  # the feedback holds the pitch against the waves
+    assert np.max(np.abs(y[steps // 2 :, 2])) < 1.5  # the feedback holds the pitch against the waves
     open_loop = _fmpy_alone(fmpy_slave("AuvLinear", start, "open"), STATES, steps)
     assert abs(open_loop[-1, 2]) > 100.0  # the paper's plant is unstable without it
 
@@ -186,8 +193,9 @@ def test_saturating_controller_on_auv_nonlinear(libcosim, fmpy_slave, fmu_paths:
     system = libcosim()
     system.add("plant", fmu_paths["AuvNonlinear"])
     system.initial_values("plant", start)
-    y, u = run_controlled(system, steps, pitch_control, plant="plant", measured=STATES, actuated=["delta_s"],
-                          initial_measurement=[0.0, 0.1, 0.3, 0.0])
+    y, u = run_controlled(
+        system, steps, pitch_control, plant="plant", measured=STATES, actuated=["delta_s"], initial_measurement=[0.0, 0.1, 0.3, 0.0]
+    )
     y_ref, u_ref = _fmpy_controlled(fmpy_slave("AuvNonlinear", start), None, pitch_control, steps)
     _assert_equal_to_1e12(y, y_ref)
     _assert_equal_to_1e12(u, u_ref)
@@ -203,8 +211,11 @@ def test_fmu_errors_reach_the_libcosim_master(libcosim, fmu_paths: dict[str, Pat
     system.add("plant", fmu_paths["AuvLinear"])
     system.step()
     system.override("plant", {"theta0": 1.0})
-    with pytest.raises(LibcosimError, match=r"step 2 failed: .*fmi2SetReal: variable 'theta0' is a fixed parameter "
-                                            r"and cannot be set after initialisation"):
+    with pytest.raises(
+        LibcosimError,
+        match=r"step 2 failed: .*fmi2SetReal: variable 'theta0' is a fixed parameter "
+        r"and cannot be set after initialisation",
+    ):
         system.step()
 
 

@@ -61,7 +61,7 @@ def test_text_lists_variables_with_units_and_the_capabilities(name: str, fmu_pat
     table = model_table(name)
     text = format_description(describe_fmu(fmu_paths[name]))
     starts = [i for i in (text.find("\nInputs ("), text.find("\nOutputs (")) if i >= 0]
-    sections = text[min(starts):]  # the variable tables, not the header or the units
+    sections = text[min(starts) :]  # the variable tables, not the header or the units
     for entry in table["variables"]:
         label = re.escape(entry["name"]) + (r"\[" if "shape" in entry else " ")
         line = next((m.group(0) for m in re.finditer(rf"^  {label}.*$", sections, re.M)), None)
@@ -69,8 +69,13 @@ def test_text_lists_variables_with_units_and_the_capabilities(name: str, fmu_pat
         if entry.get("unit"):
             assert f" {entry['unit']} " in line
         assert entry["causality"] != "parameter" or "fixed" in line
-    for flag in ("canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate", "canSerializeFMUstate",
-                 "canInterpolateInputs", "canBeInstantiatedOnlyOncePerProcess"):
+    for flag in (
+        "canHandleVariableCommunicationStepSize",
+        "canGetAndSetFMUstate",
+        "canSerializeFMUstate",
+        "canInterpolateInputs",
+        "canBeInstantiatedOnlyOncePerProcess",
+    ):
         assert re.search(rf"^  {flag} +(true|false)$", text, re.M), flag
     assert re.search(rf"^  maxOutputDerivativeOrder +{table['maxOutputDerivativeOrder']}$", text, re.M)
     assert re.search(r"^  default experiment +startTime 0, stopTime 30, stepSize 0\.01$", text, re.M)
@@ -93,8 +98,18 @@ def test_arrays_are_collapsed(wave_fmu: Path) -> None:
 
 
 def test_a_sparse_array_says_how_many_of_its_range_are_there() -> None:
-    variable = {"type": "Real", "causality": "parameter", "variability": "fixed", "unit": "m", "min": None,
-                "max": None, "nominal": None, "initial": None, "description": "", "valueReference": 0}
+    variable = {
+        "type": "Real",
+        "causality": "parameter",
+        "variability": "fixed",
+        "unit": "m",
+        "min": None,
+        "max": None,
+        "nominal": None,
+        "initial": None,
+        "description": "",
+        "valueReference": 0,
+    }
     names = ["K[1,1]", "K[1,3]", "K[2,2]"]
     d = describe_like(variables=[variable | {"name": n, "start": float(i)} for i, n in enumerate(names)])
     text = format_description(d)
@@ -103,11 +118,25 @@ def test_a_sparse_array_says_how_many_of_its_range_are_there() -> None:
 
 def describe_like(**changes) -> dict:
     base = {
-        "file": "X.fmu", "fmiVersion": "2.0", "modelName": "X", "description": None, "guid": "{0}",
-        "generationTool": None, "generationDateAndTime": None, "author": None, "version": None,
-        "license": None, "variableNamingConvention": "structured", "kinds": ["Co-Simulation"],
-        "modelIdentifiers": {"Co-Simulation": "X"}, "capabilities": {"Co-Simulation": {}}, "platforms": [],
-        "defaultExperiment": None, "units": [], "variables": [], "counts": {"parameter": 3},
+        "file": "X.fmu",
+        "fmiVersion": "2.0",
+        "modelName": "X",
+        "description": None,
+        "guid": "{0}",
+        "generationTool": None,
+        "generationDateAndTime": None,
+        "author": None,
+        "version": None,
+        "license": None,
+        "variableNamingConvention": "structured",
+        "kinds": ["Co-Simulation"],
+        "modelIdentifiers": {"Co-Simulation": "X"},
+        "capabilities": {"Co-Simulation": {}},
+        "platforms": [],
+        "defaultExperiment": None,
+        "units": [],
+        "variables": [],
+        "counts": {"parameter": 3},
     }
     return base | changes
 

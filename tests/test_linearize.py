@@ -148,10 +148,16 @@ def test_foreign_vehicle_follows_auv_linear(foreign_vehicle_fmu: Path, auv_linea
     h, steps = 0.01, 300
     pitch0 = 0.2
     forces = np.array([0.1, -0.2, 0.05, 0.3])
-    ours = FmuSlave(auv_linear_fmu, name="ours", inputs=["delta_s", "F_w", "F_q", "F_theta", "F_z"],
-                    outputs=["w", "q", "theta", "z"], start_values={"theta0": pitch0})
-    theirs = FmuSlave(foreign_vehicle_fmu, name="theirs", inputs=list(INPUTS), outputs=list(OUTPUTS),
-                      start_values={"pitch_deg_0": pitch0 * DEG})
+    ours = FmuSlave(
+        auv_linear_fmu,
+        name="ours",
+        inputs=["delta_s", "F_w", "F_q", "F_theta", "F_z"],
+        outputs=["w", "q", "theta", "z"],
+        start_values={"theta0": pitch0},
+    )
+    theirs = FmuSlave(
+        foreign_vehicle_fmu, name="theirs", inputs=list(INPUTS), outputs=list(OUTPUTS), start_values={"pitch_deg_0": pitch0 * DEG}
+    )
     results = []
     for slave in (ours, theirs):
         inputs, outputs = np.zeros(5), np.zeros(4)
@@ -197,9 +203,7 @@ def test_foreign_vehicle_initial_state_parameters_found_from_output_names(foreig
     lin = linearize_fmu(foreign_vehicle_fmu, name_map=foreign_map(initial_states=False), use_fmu_state=False)
     A, B = paper_model()
     assert max_error(lin, A, B) < 1e-6
-    assert {k: v["name"] for k, v in lin.variables.items() if k.endswith("0")} == dict(
-        zip(("w0", "q0", "theta0", "z0"), INITIAL_STATES)
-    )
+    assert {k: v["name"] for k, v in lin.variables.items() if k.endswith("0")} == dict(zip(("w0", "q0", "theta0", "z0"), INITIAL_STATES))
     assert lin.variables["theta0"]["scale"] == pytest.approx(DEG)
 
 
@@ -216,7 +220,9 @@ def test_foreign_vehicle_with_initial_state_parameters_named_explicitly(foreign_
 
 
 def test_foreign_vehicle_pitch_in_degrees_must_be_declared(foreign_vehicle_fmu: Path) -> None:
-    with pytest.raises(InputError, match=r"plant\.map\.theta: the FMU declares unit 'deg' for 'pitch_deg'.*theta: \{name: pitch_deg, unit: deg\}"):
+    with pytest.raises(
+        InputError, match=r"plant\.map\.theta: the FMU declares unit 'deg' for 'pitch_deg'.*theta: \{name: pitch_deg, unit: deg\}"
+    ):
         linearize_fmu(foreign_vehicle_fmu, name_map=CONTRACT_MAP)
 
 

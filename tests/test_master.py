@@ -14,8 +14,7 @@ from cosim.sim.master import Connection, Master
 class Mock:
     """A component from lambdas: output = out(state, inputs, t); state' = update(state, inputs, t, h)."""
 
-    def __init__(self, name, inputs=(), outputs=("y",), *, out: Callable, update: Callable | None = None,
-                 state=0.0, feedthrough=False):
+    def __init__(self, name, inputs=(), outputs=("y",), *, out: Callable, update: Callable | None = None, state=0.0, feedthrough=False):
         self.name, self.input_names, self.output_names = name, tuple(inputs), tuple(outputs)
         self.feedthrough = feedthrough
         self._out, self._update, self._initial = out, update, state
@@ -71,8 +70,7 @@ def test_feedthrough_blocks_are_evaluated_in_dependency_order():
     double = Mock("double", inputs=("u",), out=lambda s, u, t: 2 * u[0], feedthrough=True)
     plus = Mock("plus", inputs=("u",), out=lambda s, u, t: u[0] + 1, feedthrough=True)
     # plus is listed first but depends on double, which depends on a.
-    result = Master([plus, double, a], [Connection("a.y", "double.u"), Connection("double.y", "plus.u")],
-                    start=0, stop=0.5, step=0.1).run()
+    result = Master([plus, double, a], [Connection("a.y", "double.u"), Connection("double.y", "plus.u")], start=0, stop=0.5, step=0.1).run()
     assert np.array_equal(result.column("plus.y"), 2 * np.arange(6) + 1)
 
 

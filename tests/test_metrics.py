@@ -23,8 +23,7 @@ from cosim.post.tables import format_table, markdown_table, metrics_table
 from cosim.sim.result_files import Result, load_result
 
 
-def make_result(tmp_path: Path, stem: str, t: np.ndarray, metadata: dict | None = None,
-                **columns: np.ndarray) -> Result:
+def make_result(tmp_path: Path, stem: str, t: np.ndarray, metadata: dict | None = None, **columns: np.ndarray) -> Result:
     """Write a contract CSV (+ JSON) from closed-form columns and load it back."""
     path = tmp_path / f"{stem}.csv"
     pd.DataFrame({"time": t, **columns}).to_csv(path, index=False)
@@ -72,9 +71,9 @@ def test_exponential_ise_itae_iae(tmp_path):
     iae = tau * (1 - decay)
     ise = tau / 2 * (1 - decay**2)
     itae = tau**2 * (1 - decay * (1 + stop / tau))
-    assert abs(m["iae"] - iae) <= h**2 / (12 * tau)       # int |f''| = (1 - decay) / tau
-    assert abs(m["ise"] - ise) <= h**2 / (6 * tau)        # int |f''| <= 2 / tau
-    assert abs(m["itae"] - itae) <= h**2 / 4              # int |(t e^{-t/tau})''| <= 3
+    assert abs(m["iae"] - iae) <= h**2 / (12 * tau)  # int |f''| = (1 - decay) / tau
+    assert abs(m["ise"] - ise) <= h**2 / (6 * tau)  # int |f''| <= 2 / tau
+    assert abs(m["itae"] - itae) <= h**2 / 4  # int |(t e^{-t/tau})''| <= 3
     assert m["rms"] == pytest.approx(math.sqrt(ise / stop), rel=1e-5)
     assert m["max_abs"] == 1.0
     assert m["final"] == pytest.approx(decay, rel=1e-12)
@@ -90,8 +89,8 @@ def test_settling_time_of_exponential(tmp_path):
     decay = np.exp(-stop / tau)
     # |y - y_final| = 2 % of max |y - y_final| = 2 % of (1 - decay)
     exact = -tau * np.log(decay + 0.02 * (1 - decay))
-    assert abs(settling - tau * np.log(50)) < h            # the textbook value, to a sample
-    assert abs(settling - exact) < h**2 / tau              # linear interpolation of the crossing
+    assert abs(settling - tau * np.log(50)) < h  # the textbook value, to a sample
+    assert abs(settling - exact) < h**2 / tau  # linear interpolation of the crossing
 
 
 def test_settling_time_absolute_band_window_and_never_outside(tmp_path):
@@ -100,14 +99,10 @@ def test_settling_time_absolute_band_window_and_never_outside(tmp_path):
     r = make_result(tmp_path, "exp", t, z=np.exp(-t / tau), w=np.full_like(t, 0.3))
     decay = np.exp(-stop / tau)
 
-    assert signal_metrics(r, "z", band=0.1).loc["z", "settling_time"] == pytest.approx(
-        -tau * np.log(0.1 + decay), abs=h**2
-    )
+    assert signal_metrics(r, "z", band=0.1).loc["z", "settling_time"] == pytest.approx(-tau * np.log(0.1 + decay), abs=h**2)
     # From t_from = 1 the 2 % band is 2 % of (e^-1 - e^-20): again tau ln 50 after the start.
     windowed = signal_metrics(r, "z", t_from=1.0).loc["z", "settling_time"]
-    assert windowed == pytest.approx(
-        -tau * np.log(decay + 0.02 * (np.exp(-1) - decay)) - 1.0, abs=h**2
-    )
+    assert windowed == pytest.approx(-tau * np.log(decay + 0.02 * (np.exp(-1) - decay)) - 1.0, abs=h**2)
     assert abs(windowed - np.log(50)) < h
     # A constant never leaves its band; a band per signal leaves the others at 2 %.
     table = signal_metrics(r, ["z", "w"], band={"w": 0.0})
@@ -152,7 +147,7 @@ def test_fin_integrals_use_zero_order_hold(tmp_path):
     fin = fin_metrics(r)
     assert fin["rms_angle"] == pytest.approx(a * h * math.sqrt((n - 1) * (2 * n - 1) / 6), rel=1e-12)
     assert fin["rms_angle"] == pytest.approx(m["rms"], rel=1e-12)
-    assert fin["rms_rate"] == pytest.approx(a, rel=1e-12)   # every step moves a h in h
+    assert fin["rms_rate"] == pytest.approx(a, rel=1e-12)  # every step moves a h in h
     assert fin["max_abs_rate"] == pytest.approx(a, rel=1e-12)
     assert fin["total_variation"] == pytest.approx(a * stop, rel=1e-12)
     assert fin["max_abs_angle"] == pytest.approx(a * stop)
@@ -234,7 +229,7 @@ def test_cost_from_metadata_and_overrides(tmp_path):
     # alpha = 0: J = T/2 times the average cost.
     assert cost["cost_weighted"] == pytest.approx(cost["duration"] / 2 * cost["cost_average"], rel=1e-12)
     assert cost["alpha"] == 0.0
-    doubled = cost_metrics(r, Q=2 * np.eye(4), R=2.0)   # R as a scalar
+    doubled = cost_metrics(r, Q=2 * np.eye(4), R=2.0)  # R as a scalar
     assert doubled["cost_average"] == pytest.approx(2 * cost["cost_average"], rel=1e-12)
     # theta carries all of x'Qx: weighting only z removes the state term.
     only_z = cost_metrics(r, Q=np.diag([0, 0, 0, 1.0]))
@@ -279,8 +274,18 @@ def test_headline_metrics_keys_and_values(tmp_path):
     head = headline_metrics(r)
 
     assert list(head) == list(HEADLINE_METRICS)
-    required = {"iae_z", "rms_z", "max_abs_z", "iae_theta", "rms_theta", "max_abs_theta",
-                "rms_delta_s", "rms_delta_s_rate", "cost_weighted", "cost_average"}
+    required = {
+        "iae_z",
+        "rms_z",
+        "max_abs_z",
+        "iae_theta",
+        "rms_theta",
+        "max_abs_theta",
+        "rms_delta_s",
+        "rms_delta_s_rate",
+        "cost_weighted",
+        "cost_average",
+    }
     assert required <= set(head)
     assert all(isinstance(v, float) for v in head.values())
     sig = signal_metrics(r)
@@ -315,7 +320,11 @@ def test_metrics_table_and_formats(tmp_path):
 
     assert len(table) == 4
     assert list(table[["name", "signal"]].itertuples(index=False, name=None)) == [
-        ("lqr", "theta"), ("lqr", "z"), ("odrc", "theta"), ("odrc", "z")]
+        ("lqr", "theta"),
+        ("lqr", "z"),
+        ("odrc", "theta"),
+        ("odrc", "z"),
+    ]
     assert table.loc[3, "max_abs"] == pytest.approx(2.0)
 
     back = pd.read_csv(io.StringIO(format_table(table, "csv")))

@@ -85,9 +85,7 @@ def test_kalman_gain_agrees_with_python_control_lqe():
 def test_kalman_gain_accepts_scalar_covariances():
     np.testing.assert_allclose(
         kalman_observer_gain(G2, H, process_noise=0.5, measurement_noise=0.2),
-        kalman_observer_gain(
-            G2, H, process_noise=0.5 * np.eye(2), measurement_noise=0.2 * np.eye(4)
-        ),
+        kalman_observer_gain(G2, H, process_noise=0.5 * np.eye(2), measurement_noise=0.2 * np.eye(4)),
     )
 
 
@@ -101,7 +99,8 @@ def test_discrete_poles_are_exactly_the_mapped_continuous_poles(h, poles):
     expected = np.exp(np.asarray(poles) * h)
     np.testing.assert_allclose(_sorted(observer.eigenvalues), _sorted(expected), atol=1e-12)
     np.testing.assert_allclose(
-        _sorted(np.linalg.eigvals(observer.Phi - observer.L @ observer.H)), _sorted(expected),
+        _sorted(np.linalg.eigvals(observer.Phi - observer.L @ observer.H)),
+        _sorted(expected),
         atol=1e-12,
     )
     # The exosystem model is the exact rotation over one step.
@@ -145,9 +144,7 @@ def test_zoh_observer_matches_independent_discretisation():
     h = 0.05
     K_o = observer_gain(G2, H, [-2.0, -3.0])
     observer = zoh_observer(G2, H, K_o, h=h)
-    A_d, B_d, *_ = scipy.signal.cont2discrete(
-        (G2 - K_o @ H, K_o, np.eye(2), np.zeros((2, 4))), h, method="zoh"
-    )
+    A_d, B_d, *_ = scipy.signal.cont2discrete((G2 - K_o @ H, K_o, np.eye(2), np.zeros((2, 4))), h, method="zoh")
     np.testing.assert_allclose(observer.Phi_e, A_d, atol=1e-13)
     np.testing.assert_allclose(observer.L, B_d, atol=1e-13)
     np.testing.assert_allclose(observer.Phi, A_d + B_d @ H, atol=1e-13)
@@ -167,12 +164,7 @@ def test_discrete_kalman_agrees_with_python_control_dlqe():
     np.testing.assert_allclose(observer.L, L_ctrl, rtol=1e-8, atol=1e-12)
     np.testing.assert_allclose(observer.Phi, Phi, atol=1e-14)
     innovation = H @ Sigma @ H.T + V
-    residual = (
-        Phi @ Sigma @ Phi.T
-        - Phi @ Sigma @ H.T @ np.linalg.solve(innovation, H @ Sigma @ Phi.T)
-        + W
-        - Sigma
-    )
+    residual = Phi @ Sigma @ Phi.T - Phi @ Sigma @ H.T @ np.linalg.solve(innovation, H @ Sigma @ Phi.T) + W - Sigma
     assert np.linalg.norm(residual) < 1e-10 * np.linalg.norm(Sigma)
     assert np.max(np.abs(observer.eigenvalues)) < 1.0
     assert observer.kind == "kalman"
@@ -210,9 +202,7 @@ UNOBSERVABLE = re.escape(
         lambda: observer_gain(G_UNOBSERVABLE, H, [-2.0, -3.0]),
         lambda: kalman_observer_gain(G_UNOBSERVABLE, H, process_noise=1.0, measurement_noise=1.0),
         lambda: discrete_observer_from_poles(G_UNOBSERVABLE, H, [-2.0, -3.0], h=0.01),
-        lambda: discrete_kalman_observer(
-            G_UNOBSERVABLE, H, h=0.01, process_noise=1.0, measurement_noise=1.0
-        ),
+        lambda: discrete_kalman_observer(G_UNOBSERVABLE, H, h=0.01, process_noise=1.0, measurement_noise=1.0),
         lambda: zoh_observer(G_UNOBSERVABLE, H, np.zeros((2, 4)), h=0.01),
     ],
 )

@@ -20,8 +20,7 @@ from cosim.sim.result_files import Result, load_result
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def write_run(path: Path, *, name: str, gain: float, units: dict | None = None,
-              status: str = "complete", fin: bool = True) -> Path:
+def write_run(path: Path, *, name: str, gain: float, units: dict | None = None, status: str = "complete", fin: bool = True) -> Path:
     """A closed-form 'run': decaying states, a held fin, contract CSV + metadata JSON."""
     path.parent.mkdir(parents=True, exist_ok=True)
     t = np.arange(201) * 0.05
@@ -35,8 +34,13 @@ def write_run(path: Path, *, name: str, gain: float, units: dict | None = None,
     if fin:
         cols["delta_s"] = np.clip(-0.3 * gain * np.exp(-gain * t), -0.35, 0.35)
     pd.DataFrame(cols).to_csv(path, index=False)
-    meta = {"name": name, "status": status, "reason": None, "fin_limit": 0.35,
-            "design": {"kind": "odrc", "Q": np.eye(4).tolist(), "R": [[1.0]], "alpha": 0.5}}
+    meta = {
+        "name": name,
+        "status": status,
+        "reason": None,
+        "fin_limit": 0.35,
+        "design": {"kind": "odrc", "Q": np.eye(4).tolist(), "R": [[1.0]], "alpha": 0.5},
+    }
     if units is not None:
         meta["units"] = units
     path.with_suffix(".json").write_text(json.dumps(meta))
@@ -45,8 +49,10 @@ def write_run(path: Path, *, name: str, gain: float, units: dict | None = None,
 
 @pytest.fixture
 def two_runs(tmp_path) -> list[Result]:
-    return [load_result(write_run(tmp_path / "lqr.csv", name="lqr", gain=0.5)),
-            load_result(write_run(tmp_path / "odrc.csv", name="odrc", gain=1.0, units={"z": "ft"}))]
+    return [
+        load_result(write_run(tmp_path / "lqr.csv", name="lqr", gain=0.5)),
+        load_result(write_run(tmp_path / "odrc.csv", name="odrc", gain=1.0, units={"z": "ft"})),
+    ]
 
 
 # ---------------------------------------------------------------------------- time histories
@@ -123,13 +129,32 @@ def fabricated_batch(batch_dir: Path) -> pd.DataFrame:
             write_run(batch_dir / csv, name=f"{kind}-a{alpha}", gain=gain)
             full = headline_metrics(load_result(batch_dir / csv))
             head = {m: full[m] for m in BATCH_METRICS}
-            rows.append({"run_id": run_id, "name": f"{kind}-a{alpha}", "status": "complete",
-                         "error": None, "wall_time_s": 0.1, "csv": csv,
-                         "controller.type": kind, "controller.alpha": alpha, **head})
+            rows.append(
+                {
+                    "run_id": run_id,
+                    "name": f"{kind}-a{alpha}",
+                    "status": "complete",
+                    "error": None,
+                    "wall_time_s": 0.1,
+                    "csv": csv,
+                    "controller.type": kind,
+                    "controller.alpha": alpha,
+                    **head,
+                }
+            )
             run_id += 1
-    rows.append({"run_id": run_id, "name": "odrc-a0.9", "status": "failed",
-                 "error": "fmi2Error in doStep | at t = 1.5", "wall_time_s": 0.01, "csv": None,
-                 "controller.type": "odrc", "controller.alpha": 0.9})
+    rows.append(
+        {
+            "run_id": run_id,
+            "name": "odrc-a0.9",
+            "status": "failed",
+            "error": "fmi2Error in doStep | at t = 1.5",
+            "wall_time_s": 0.01,
+            "csv": None,
+            "controller.type": "odrc",
+            "controller.alpha": 0.9,
+        }
+    )
     summary = pd.DataFrame(rows)
     summary.to_csv(batch_dir / "summary.csv", index=False)
     return summary
@@ -152,19 +177,23 @@ def test_sweep_figure_lines_and_axes(tmp_path):
     by_type = sweep_figure(summary, metric="iae_z", parameter="controller.type", parameters=params)
     (ax,) = by_type.get_axes()
     assert [t.get_text() for t in ax.get_xticklabels()] == ["lqr", "odrc"]
-    assert [line.get_label() for line in ax.get_lines()] == [
-        "controller.alpha=0.3", "controller.alpha=0.6", "controller.alpha=0.9"][: len(ax.get_lines())]
+    assert [line.get_label() for line in ax.get_lines()] == ["controller.alpha=0.3", "controller.alpha=0.6", "controller.alpha=0.9"][
+        : len(ax.get_lines())
+    ]
     assert len(ax.get_lines()) == 2  # alpha 0.9 only has the failed run
 
 
 def test_plot_metric_sweeps_writes_one_png_per_metric_and_parameter(tmp_path):
     summary = fabricated_batch(tmp_path / "batch")
-    paths = plot_metric_sweeps(summary, metrics=["iae_z", "cost_average"],
-                               parameters=["controller.type", "controller.alpha"],
-                               out_dir=tmp_path / "plots")
+    paths = plot_metric_sweeps(
+        summary, metrics=["iae_z", "cost_average"], parameters=["controller.type", "controller.alpha"], out_dir=tmp_path / "plots"
+    )
     assert [p.name for p in paths] == [
-        "iae_z-vs-controller.type.png", "iae_z-vs-controller.alpha.png",
-        "cost_average-vs-controller.type.png", "cost_average-vs-controller.alpha.png"]
+        "iae_z-vs-controller.type.png",
+        "iae_z-vs-controller.alpha.png",
+        "cost_average-vs-controller.type.png",
+        "cost_average-vs-controller.alpha.png",
+    ]
     assert all(p.read_bytes()[:8] == PNG_MAGIC for p in paths)
     with pytest.raises(ResultError, match=r"no metric column 'nope'"):
         plot_metric_sweeps(summary, metrics=["nope"], parameters=["controller.type"], out_dir=tmp_path)
@@ -194,16 +223,17 @@ def test_write_report(tmp_path):
     written = {p.relative_to(batch).as_posix() for p in (batch / "plots").glob("*.png")}
     assert written == set(referenced)
     # Default metrics: those of REPORT_METRICS in the summary (settling_time_z is not one).
-    assert set(referenced) == {f"plots/{m}-vs-{p}.png" for m in ("iae_z", "cost_average")
-                               for p in ("controller.type", "controller.alpha")} | {"plots/time-histories.png"}
+    assert set(referenced) == {
+        f"plots/{m}-vs-{p}.png" for m in ("iae_z", "cost_average") for p in ("controller.type", "controller.alpha")
+    } | {"plots/time-histories.png"}
     # A proper pipe table: header, alignment row, one line per run.
     lines = md.splitlines()
     header = next(i for i, line in enumerate(lines) if line.startswith("| run_id |"))
     assert re.fullmatch(r"\|( -{3}:? \|)+", lines[header + 1])
-    rows = lines[header + 2: header + 2 + len(summary)]
+    rows = lines[header + 2 : header + 2 + len(summary)]
     assert [row.split(" | ")[0] for row in rows] == [f"| {i}" for i in summary["run_id"]]
     assert "[run-000.csv](run-000.csv)" in rows[0]
-    assert r"fmi2Error in doStep \| at t = 1.5" in rows[-1]   # escaped, still one row
+    assert r"fmi2Error in doStep \| at t = 1.5" in rows[-1]  # escaped, still one row
     assert "odrc-a0.9" in md and "failed" in md
     assert "- `settling_time_z`: " in md  # metric definitions
     html_text = (batch / "report.html").read_text()
@@ -215,8 +245,7 @@ def test_write_report_elsewhere_links_back(tmp_path):
     fabricated_batch(batch)
     md = write_report(batch, out_dir=tmp_path / "out", metrics=["cost_average"], max_overlay=2).read_text()
     refs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
-    assert sorted(refs) == ["plots/cost_average-vs-controller.alpha.png",
-                            "plots/cost_average-vs-controller.type.png"]
+    assert sorted(refs) == ["plots/cost_average-vs-controller.alpha.png", "plots/cost_average-vs-controller.type.png"]
     assert "4 complete runs, more than 2" in md
     assert all((tmp_path / "out" / r).is_file() for r in refs)
     assert "(../batch/run-000.csv)" in md

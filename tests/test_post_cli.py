@@ -56,7 +56,15 @@ def test_metrics_of_a_missing_file_is_bad_input(tmp_path, capsys):
 
 def test_waves_needs_a_spectrum(results, tmp_path, capsys):
     file = tmp_path / "s.yaml"
-    file.write_text(yaml.safe_dump({"name": "x", "time": {"stop": 1, "step": 0.1}, "plant": {"fmu": "AuvLinear"},
-                                    "disturbance": {"G": [[0, 1], [-1, 0]], "H": [[1, 0]] * 4, "xi0": [1, 0]}}))
+    file.write_text(
+        yaml.safe_dump(
+            {
+                "name": "x",
+                "time": {"stop": 1, "step": 0.1},
+                "plant": {"fmu": "AuvLinear"},
+                "disturbance": {"G": [[0, 1], [-1, 0]], "H": [[1, 0]] * 4, "xi0": [1, 0]},
+            }
+        )
+    )
     assert main(["waves", str(file), "-o", str(tmp_path / "w.png")]) == EXIT_BAD_INPUT
     assert "disturbance.spectrum" in capsys.readouterr().err

@@ -13,8 +13,16 @@ from cosim.sim.closed_loop import prepare, run_prepared
 from cosim.waves.exosystem import force_time_series
 from cosim.waves.sea_state import exosystem_from_spectrum
 
-SPECTRUM = {"type": "jonswap", "Hs": 2.0, "Tp": 9.0, "gamma": 3.3, "components": 16, "omega": [0.3, 2.5],
-            "seed": 7, "gains": [0.11, 0.08, 0.13, 0.15]}
+SPECTRUM = {
+    "type": "jonswap",
+    "Hs": 2.0,
+    "Tp": 9.0,
+    "gamma": 3.3,
+    "components": 16,
+    "omega": [0.3, 2.5],
+    "seed": 7,
+    "gains": [0.11, 0.08, 0.13, 0.15],
+}
 BASE = {
     "name": "sea",
     "time": {"stop": 30.0, "step": 0.01},
@@ -47,7 +55,8 @@ def test_exosystem_fmu_equals_the_direct_sum_of_cosines(tmp_path):
 def test_design_for_another_sea_is_one_key(tmp_path):
     data = copy.deepcopy(BASE)
     data["controller"] = {
-        "type": "odrc", "alpha": 0.2,
+        "type": "odrc",
+        "alpha": 0.2,
         "observer": {"kalman": {"process_noise": 1e-6, "measurement_noise": 1e-8}},
         "design_disturbance": {"spectrum": {**SPECTRUM, "Tp": 7.0, "components": 4, "seed": 3}, "depth": 5.0},
     }

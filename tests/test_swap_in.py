@@ -62,8 +62,10 @@ def test_wave_channels_through_a_matrix_equal_the_direct_map(foreign_vehicle_fmu
     for channel in ("F_w", "F_q", "F_theta", "F_z"):
         del data["plant"]["map"][channel]
     data["plant"]["disturbance_inputs"] = {
-        "heave_force_acc": [1, 0, 0, 0], "pitch_moment_acc": [0, 1, 0, 0],
-        "pitch_rate_dist": [0, 0, 1, 0], "depth_rate_dist": [0, 0, 0, 1],
+        "heave_force_acc": [1, 0, 0, 0],
+        "pitch_moment_acc": [0, 1, 0, 0],
+        "pitch_rate_dist": [0, 0, 1, 0],
+        "depth_rate_dist": [0, 0, 0, 1],
     }
     through_matrix = run(data, tmp_path)
     assert np.array_equal(through_matrix.result.data, direct.result.data)
@@ -80,19 +82,24 @@ def test_an_unconnected_channel_is_explicit_and_reported(tmp_path):
 @pytest.mark.parametrize(
     "change, message",
     [
-        (lambda m: m.update(z="depht"),
-         r"plant\.map\.z: the FMU \S+ has no variable 'depht'; closest: depth.*its outputs are depth, heave_velocity, pitch_deg, pitch_rate"),
-        (lambda m: m.update(theta="pitch_deg"),
-         r"plant\.map\.theta: the FMU declares unit 'deg' for 'pitch_deg' but the contract expects 'rad'; "
-         r"declare the conversion: theta: \{name: pitch_deg, unit: deg\}"),
+        (
+            lambda m: m.update(z="depht"),
+            r"plant\.map\.z: the FMU \S+ has no variable 'depht'; closest: depth.*its outputs are depth, heave_velocity, pitch_deg, pitch_rate",
+        ),
+        (
+            lambda m: m.update(theta="pitch_deg"),
+            r"plant\.map\.theta: the FMU declares unit 'deg' for 'pitch_deg' but the contract expects 'rad'; "
+            r"declare the conversion: theta: \{name: pitch_deg, unit: deg\}",
+        ),
         (lambda m: m.update(w="fin_angle"), r"plant\.map\.w: 'fin_angle' must be a Real output but is a Real input"),
-        (lambda m: m.update(delta_s={"name": "fin_angle", "unit": "deg"}),
-         r"plant\.map\.delta_s: the map says unit 'deg' but the FMU declares 'rad'"),
+        (
+            lambda m: m.update(delta_s={"name": "fin_angle", "unit": "deg"}),
+            r"plant\.map\.delta_s: the map says unit 'deg' but the FMU declares 'rad'",
+        ),
         (lambda m: m.update(fin="fin_angle"), r"plant\.map\.fin: not a contract name"),
     ],
 )
-def test_mapping_errors_are_clear_and_come_before_any_instantiation(foreign_vehicle_fmu, tmp_path, monkeypatch, capsys,
-                                                                    change, message):
+def test_mapping_errors_are_clear_and_come_before_any_instantiation(foreign_vehicle_fmu, tmp_path, monkeypatch, capsys, change, message):
     def no_instances(*args, **kwargs):
         raise AssertionError("an FMU was instantiated before the map was checked")
 

@@ -90,9 +90,7 @@ def test_riccati_agrees_with_python_control_on_shifted_plant(alpha):
     np.testing.assert_allclose(design.K, K_ctrl, rtol=1e-9)
     np.testing.assert_allclose(design.P, P_ctrl, rtol=1e-9)
     # control.lqr reports eig(A_a - B K) = eig(A - B K) + alpha.
-    np.testing.assert_allclose(
-        _sorted(design.closed_loop_eigenvalues), _sorted(np.asarray(E_ctrl) - alpha), atol=1e-9
-    )
+    np.testing.assert_allclose(_sorted(design.closed_loop_eigenvalues), _sorted(np.asarray(E_ctrl) - alpha), atol=1e-9)
     assert np.max(design.closed_loop_eigenvalues.real) < -alpha
     own = _riccati_residual(design.P, alpha)
     assert own < 1e-11
@@ -122,9 +120,7 @@ def test_odrc_with_alpha_zero_minimises_average_cost_feedforward():
     # classical LQ tracking-feedforward form directly.
     design = design_odrc(A, B, Q, R, alpha=0.0, G=G1, H=H)
     A_cl = A - B @ design.K
-    np.testing.assert_allclose(
-        A_cl.T @ design.P_xi + design.P_xi @ G1, -design.P @ H, atol=1e-10
-    )
+    np.testing.assert_allclose(A_cl.T @ design.P_xi + design.P_xi @ G1, -design.P @ H, atol=1e-10)
 
 
 def test_lqr_baseline_has_same_k_and_zero_feedforward():
@@ -238,9 +234,7 @@ def _hidden_uncontrollable() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # Uncontrollable mode at 0.7, hidden by an orthogonal change of coordinates so no zero
     # pattern gives it away.
     T, _ = np.linalg.qr(np.random.default_rng(3).normal(size=(4, 4)))
-    A_diag = np.array(
-        [[-1.0, 2.0, 0.0, 0.3], [0.0, -2.0, 1.0, 0.5], [0.0, 0.0, -3.0, 0.2], [0.0, 0.0, 0.0, 0.7]]
-    )
+    A_diag = np.array([[-1.0, 2.0, 0.0, 0.3], [0.0, -2.0, 1.0, 0.5], [0.0, 0.0, -3.0, 0.2], [0.0, 0.0, 0.0, 0.7]])
     B_diag = np.array([[0.0], [0.0], [1.0], [0.0]])
     return T @ A_diag @ T.T, T @ B_diag, np.array([0.7])
 
@@ -276,9 +270,7 @@ def test_detectable_check_names_the_unstable_unobservable_mode():
 
 
 def _shape_message(name: str, expected: str, found: str) -> str:
-    return re.escape(
-        f"Incompatible dimensions of {name} matrix; expected {expected} but found {found}"
-    )
+    return re.escape(f"Incompatible dimensions of {name} matrix; expected {expected} but found {found}")
 
 
 @pytest.mark.parametrize(
@@ -299,8 +291,13 @@ def test_shape_errors_name_the_matrix(kwargs, name, expected, found):
     operands.update(kwargs)
     with pytest.raises(SynthesisError, match=_shape_message(name, expected, found)):
         design_odrc(
-            operands["A"], operands["B"], operands["Q"], operands["R"],
-            alpha=ALPHA, G=operands["G"], H=operands["H"],
+            operands["A"],
+            operands["B"],
+            operands["Q"],
+            operands["R"],
+            alpha=ALPHA,
+            G=operands["G"],
+            H=operands["H"],
         )
 
 
@@ -333,9 +330,7 @@ def test_q_must_be_symmetric_positive_semidefinite():
     message = "Q matrix must be symmetric; found Q[0, 1] = 0.5"
     with pytest.raises(SynthesisError, match=re.escape(message)):
         design_lqr(A, B, Q_asym, R)
-    with pytest.raises(
-        SynthesisError, match="Q matrix must be positive semidefinite; found eigenvalue -2 < 0"
-    ):
+    with pytest.raises(SynthesisError, match="Q matrix must be positive semidefinite; found eigenvalue -2 < 0"):
         design_lqr(A, B, np.diag([1.0, 1.0, -2.0, 1.0]), R)
 
 
@@ -349,8 +344,7 @@ def test_r_must_be_positive_definite(R_bad, shown):
 def test_uncontrollable_plant_reports_rank_and_mode():
     A_h, B_h, _ = _hidden_uncontrollable()
     message = (
-        "(A, B) must be controllable (Lemma 1); the controllability matrix has rank 3, "
-        "expected 4; uncontrollable eigenvalue(s) of A: [0.7]"
+        "(A, B) must be controllable (Lemma 1); the controllability matrix has rank 3, expected 4; uncontrollable eigenvalue(s) of A: [0.7]"
     )
     with pytest.raises(SynthesisError, match=re.escape(message)):
         design_lqr(A_h, B_h, Q, R, alpha=ALPHA)
@@ -410,10 +404,7 @@ def test_transmission_zero_at_exosystem_eigenvalue_is_reported():
     zeros = control.zeros(control.ss(A, B, C_DEPTH, 0))
     zero = float(np.real(zeros[np.argmin(np.abs(zeros + 2.5))]))
     G_bad = np.array([[zero, 1.0], [0.0, -1.0]])
-    message = (
-        "eigenvalue -2.54858 of G is a transmission zero of (A, B, C); "
-        "rank [[A - lambda I, B], [C, 0]] is 4, expected 5"
-    )
+    message = "eigenvalue -2.54858 of G is a transmission zero of (A, B, C); rank [[A - lambda I, B], [C, 0]] is 4, expected 5"
     with pytest.raises(SynthesisError, match=re.escape(message)):
         design_regulator(A, B, Q, R, alpha=ALPHA, G=G_bad, H=H, C=C_DEPTH)
 

@@ -130,9 +130,7 @@ def test_equal_energy_hs_within_truncation_error(kind):
     spec = sea(type=kind)
     exo = exosystem_from_spectrum(spec)
     density = (
-        partial(jonswap_spectrum, hs=2.0, tp=9.0, gamma=3.3)
-        if kind == "jonswap"
-        else partial(pierson_moskowitz_spectrum, hs=2.0, tp=9.0)
+        partial(jonswap_spectrum, hs=2.0, tp=9.0, gamma=3.3) if kind == "jonswap" else partial(pierson_moskowitz_spectrum, hs=2.0, tp=9.0)
     )
     peak = 2 * np.pi / 9.0
     lo, hi = spec["omega"]
@@ -265,9 +263,7 @@ def test_exosystem_matches_direct_sum_of_cosines(changes, keywords):
 
 
 def test_long_wave_exosystem_matches_expm(coefficients):
-    exo = exosystem_from_spectrum(
-        sea(gains=None, force_model="long_wave"), depth=5.0, speed=1.5, heading=2.0, coefficients=coefficients
-    )
+    exo = exosystem_from_spectrum(sea(gains=None, force_model="long_wave"), depth=5.0, speed=1.5, heading=2.0, coefficients=coefficients)
     t = np.linspace(0.0, 30.0, 13)
     by_expm = np.array([exo.H @ expm(exo.G * tk) @ exo.xi0 for tk in t])
     direct = force_time_series(exo, t)
@@ -279,7 +275,7 @@ def test_g_block_structure_and_initial_state():
     G, xi0, c = exo.G, exo.xi0, exo.components
     for j in range(3):
         block = G[2 * j : 2 * j + 2, 2 * j : 2 * j + 2]
-        np.testing.assert_array_equal(block, [[0.0, 1.0], [-c.omega[j] ** 2, 0.0]])
+        np.testing.assert_array_equal(block, [[0.0, 1.0], [-(c.omega[j] ** 2), 0.0]])
         # v_j(0) = L cos(eps), v_j'(0) = L omega sin(eps) for v = L cos(-omega t + eps).
         assert xi0[2 * j] == pytest.approx(c.amplitude[j] * math.cos(c.phase[j]), rel=1e-14)
         assert xi0[2 * j + 1] == pytest.approx(c.amplitude[j] * c.omega[j] * math.sin(c.phase[j]), rel=1e-14)

@@ -27,6 +27,7 @@ SAMPLE_COLUMN = "monte_carlo.sample"
 #: A run name longer than this is shortened and made unique by a hash.
 MAX_NAME = 150
 
+
 @dataclass
 class RunSpec:
     """One expanded run before validation: its name and the overrides that make it.
@@ -54,8 +55,10 @@ class RunSpec:
     case: str | None = None
     sample: int | None = None
 
+
 def is_scalar(value: Any) -> bool:
     return value is None or isinstance(value, (str, int, float, bool))
+
 
 def _format_value(value: Any) -> str:
     if isinstance(value, bool) or value is None:
@@ -64,8 +67,10 @@ def _format_value(value: Any) -> str:
         return Path(value).stem if "/" in value else value
     return repr(value)
 
+
 def _short_names(keys: Sequence[str]) -> dict[str, str]:
     """Last name of each key (with its indices), or the whole key where two would clash."""
+
     def short(key: str) -> str:
         path = parse_key(key)
         last = max(i for i, p in enumerate(path) if isinstance(p, str))
@@ -75,10 +80,13 @@ def _short_names(keys: Sequence[str]) -> dict[str, str]:
     clashes = {s for s in shorts.values() if list(shorts.values()).count(s) > 1}
     return {k: (k if s in clashes else s) for k, s in shorts.items()}
 
+
 _UNSAFE = re.compile(r"[^A-Za-z0-9._=+,@\[\]-]+")
+
 
 def _safe(name: str) -> str:
     return _UNSAFE.sub("-", name).strip("-") or "run"
+
 
 def parameter_keys(data: Mapping[str, Any]) -> list[str]:
     """The summary's parameter columns: sweep, zip, case and drawn keys, then the draw index."""
@@ -89,6 +97,7 @@ def parameter_keys(data: Mapping[str, Any]) -> list[str]:
     if "monte_carlo" in data:
         keys.append(SAMPLE_COLUMN)
     return list(dict.fromkeys(keys))
+
 
 def expand(data: Mapping[str, Any], *, base_name: str) -> list[RunSpec]:
     """Expand a checked batch mapping into runs: cases x sweep x zip x Monte Carlo draws.
@@ -113,9 +122,7 @@ def expand(data: Mapping[str, Any], *, base_name: str) -> list[RunSpec]:
 
     runs: list[RunSpec] = []
     points = itertools.product(*(range(len(v)) for v in sweep.values()))
-    for (case_name, case), point, row, (s, sample) in itertools.product(
-        cases, list(points), zip_rows, enumerate(samples)
-    ):
+    for (case_name, case), point, row, (s, sample) in itertools.product(cases, list(points), zip_rows, enumerate(samples)):
         overrides = list(fixed) + list(case.items())
         suffix = [case_name] if case_name else []
         for key, i in zip(sweep, point):
@@ -133,12 +140,13 @@ def expand(data: Mapping[str, Any], *, base_name: str) -> list[RunSpec]:
     _unique_names(runs)
     return runs
 
+
 def _unique_names(runs: list[RunSpec]) -> None:
     """Shorten over-long names and number repeated ones, so every run has its own files."""
     for run in runs:
         if len(run.name) > MAX_NAME:
             digest = hashlib.sha256(run.name.encode()).hexdigest()[:10]
-            run.name = f"{run.name[:MAX_NAME - 11]}-{digest}"
+            run.name = f"{run.name[: MAX_NAME - 11]}-{digest}"
     seen: dict[str, int] = {}
     for run in runs:
         seen[run.name] = seen.get(run.name, 0) + 1

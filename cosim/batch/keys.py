@@ -27,6 +27,7 @@ _NAME = re.compile(r'"([^"]+)"|([^.\[\]"]+)')
 
 _INDEX = re.compile(r"\[(\d+)\]")
 
+
 def parse_key(key: str) -> KeyPath:
     """Split a dotted key into names and list indices.
 
@@ -59,10 +60,9 @@ def parse_key(key: str) -> KeyPath:
         if position == len(key):
             return parts
         if key[position] != ".":
-            raise ValueError(
-                f"not a dotted key: expected '.' or [index] after {format_key(parts)!r} in {key!r}"
-            )
+            raise ValueError(f"not a dotted key: expected '.' or [index] after {format_key(parts)!r} in {key!r}")
         position += 1
+
 
 def format_key(path: Sequence[str | int]) -> str:
     """The dotted form of a parsed key (inverse of :func:`parse_key`)."""
@@ -74,6 +74,7 @@ def format_key(path: Sequence[str | int]) -> str:
             name = f'"{part}"' if "." in part else part
             text += ("." if text else "") + name
     return text
+
 
 def scenario_key_problem(path: KeyPath) -> str | None:
     """Whether a parsed key names a scenario key, judged against the scenario schema."""
@@ -106,8 +107,10 @@ def scenario_key_problem(path: KeyPath) -> str | None:
             return None  # a free-form mapping (FMU parameters, a spectrum)
     return None
 
+
 class KeyPathError(Exception):
     """A dotted key that cannot be applied to a scenario (message names the key)."""
+
 
 def set_path(data: dict[str, Any], defaults: Any, path: KeyPath, value: Any, key: str) -> None:
     """Set ``data`` at ``path``, filling missing intermediate keys from ``defaults`` or {}."""
@@ -134,13 +137,15 @@ def set_path(data: dict[str, Any], defaults: Any, path: KeyPath, value: Any, key
             elif isinstance(path[depth + 1], str):
                 node[part] = {}
             else:
-                raise KeyPathError(f"{key}: the base scenario has no list at {format_key(path[:depth + 1])} to index")
+                raise KeyPathError(f"{key}: the base scenario has no list at {format_key(path[: depth + 1])} to index")
         node, default = node[part], child_default
+
 
 def _child(node: Any, part: str | int) -> Any:
     if isinstance(part, int):
         return node[part] if isinstance(node, list) and part < len(node) else None
     return node.get(part) if isinstance(node, dict) else None
+
 
 def get_path(data: Any, path: KeyPath) -> Any:
     for part in path:
@@ -148,6 +153,7 @@ def get_path(data: Any, path: KeyPath) -> Any:
         if data is None:
             return None
     return data
+
 
 def kind_of(value: Any) -> str:
     names = {dict: "a mapping", list: "a list", str: "a string", bool: "true/false", type(None): "null"}

@@ -17,6 +17,7 @@ from cosim.sim.result_files import atomic_write, metadata_text, result_paths
 
 __all__ = ["BatchOutcome", "Progress", "existing_record", "run_batch", "write_record"]
 
+
 def existing_record(run: Run) -> Any:
     """The record of a run already complete on disk with the same run id, else None."""
     csv, meta = result_paths(run.csv, complete=True)
@@ -30,6 +31,7 @@ def existing_record(run: Run) -> Any:
     if metadata.get("status") != "complete" or not isinstance(info, dict) or info.get("run_id") != run.run_id:
         return None
     return RunRecord(run.run_id, "complete", "", float(info.get("wall_time_s", math.nan)), metrics=info.get("metrics") or {})
+
 
 def write_record(batch: Batch, run: Run, record: Any) -> None:
     """Write a finished run's CSV, then its JSON (each atomically), as the recorder would."""
@@ -54,6 +56,7 @@ def write_record(batch: Batch, run: Run, record: Any) -> None:
         for stale in result_paths(run.csv, complete=False):
             stale.unlink(missing_ok=True)
 
+
 @dataclass
 class Progress:
     """What a progress display is told after each run.
@@ -74,6 +77,7 @@ class Progress:
     record: Any
     skipped: bool
 
+
 @dataclass
 class BatchOutcome:
     """How a batch ended: records by run id, and counts."""
@@ -90,11 +94,13 @@ class BatchOutcome:
     def ok(self) -> bool:
         return all(r.status == "complete" for r in self.records.values()) and len(self.records) == len(self.batch.runs)
 
+
 def _remove_stale_partials(directory: Path) -> None:
     # A killed writer leaves '.<name>.<pid>.partial' behind; they never look complete, but clutter.
     if directory.is_dir():
         for stale in directory.glob(".*.partial"):
             stale.unlink(missing_ok=True)
+
 
 def run_batch(
     batch: Batch,

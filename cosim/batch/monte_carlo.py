@@ -21,13 +21,15 @@ import numpy as np
 
 __all__ = ["draw_samples"]
 
+
 def _key_words(key: str) -> list[int]:
     # A process-independent hash (Python's hash() is salted per process).
     digest = hashlib.sha256(key.encode()).digest()
-    return [int.from_bytes(digest[i:i + 4], "little") for i in range(0, 16, 4)]
+    return [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
+
 
 def _draw(spec: Mapping[str, Any], rng: np.random.Generator) -> Any:
-    (kind, args), = spec.items()
+    ((kind, args),) = spec.items()
     if kind == "uniform":
         return float(rng.uniform(args[0], args[1]))
     if kind == "normal":
@@ -40,6 +42,7 @@ def _draw(spec: Mapping[str, Any], rng: np.random.Generator) -> Any:
     amplitude = np.broadcast_to(np.atleast_1d(np.asarray(args.get("amplitude", 1.0), dtype=float)), omega.shape)
     eps = rng.uniform(0.0, 2.0 * math.pi, size=omega.size)
     return [float(v) for L, w, e in zip(amplitude, omega, eps) for v in (L * math.cos(e), L * w * math.sin(e))]
+
 
 def draw_samples(monte_carlo: Mapping[str, Any]) -> list[dict[str, Any]]:
     """The Monte Carlo draws, one mapping of dotted key -> value per run.

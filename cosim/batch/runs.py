@@ -31,6 +31,7 @@ __all__ = ["Batch", "Run", "load_batch", "run_id"]
 
 RUN_ID_LENGTH = 16
 
+
 @dataclass
 class Run:
     """A validated, prepared run of a batch.
@@ -70,6 +71,7 @@ class Run:
             values[key] = value if is_scalar(value) else json.dumps(value)
         return values
 
+
 @dataclass
 class Batch:
     """An expanded, validated batch.
@@ -102,7 +104,9 @@ class Batch:
     def summary_path(self) -> Path:
         return self.output_dir / "summary.csv"
 
+
 _PATH_KEYS = ("fmu", "coefficients")
+
 
 def _absolute_paths(value: Any, last: str | int, base_dir: Path) -> Any:
     """Batch values that are paths, made absolute against the batch file's directory."""
@@ -111,6 +115,7 @@ def _absolute_paths(value: Any, last: str | int, base_dir: Path) -> Any:
     if isinstance(value, str) and last in _PATH_KEYS and (last != "fmu" or value.endswith(".fmu")):
         return str((base_dir / value).resolve())
     return value
+
 
 def _apply(base: dict[str, Any], defaults: dict[str, Any] | None, spec: RunSpec, batch_dir: Path) -> tuple[dict[str, Any], list[str]]:
     data = copy.deepcopy(base)
@@ -128,6 +133,7 @@ def _apply(base: dict[str, Any], defaults: dict[str, Any] | None, spec: RunSpec,
         controller.pop("observer", None)
     return data, problems
 
+
 def _group_problems(source: Path, problems: list[tuple[str, str]], total: int) -> list[str]:
     """Problems of many runs, each message once with the runs it concerns."""
     by_message: dict[str, list[str]] = {}
@@ -144,8 +150,10 @@ def _group_problems(source: Path, problems: list[tuple[str, str]], total: int) -
         lines.append(f"{source}: {who}: {message}")
     return lines
 
+
 def _strip_source(line: str, source: str) -> str:
-    return line[len(source) + 2:] if line.startswith(source + ": ") else line
+    return line[len(source) + 2 :] if line.startswith(source + ": ") else line
+
 
 def run_id(scenario: Mapping[str, Any], fmu_sha256: Mapping[str, str]) -> str:
     """The stable id of a run: sha256 of its resolved scenario and FMU contents.
@@ -162,6 +170,7 @@ def run_id(scenario: Mapping[str, Any], fmu_sha256: Mapping[str, str]) -> str:
             block["fmu"] = Path(block["fmu"]).name
     text = json.dumps({"scenario": identity, "fmus": dict(fmu_sha256)}, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:RUN_ID_LENGTH]
+
 
 def load_batch(path: Path | str) -> Batch:
     """Read, expand, validate and prepare a batch; nothing runs and nothing is written.

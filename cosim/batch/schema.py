@@ -81,6 +81,7 @@ BATCH_SCHEMA: dict[str, Any] = {
     },
 }
 
+
 def _batch_special(error: jsonschema.ValidationError, path: list[Any]) -> list[str] | None:
     """The batch file's own wording, where the general one of :func:`describe_errors` is vague."""
     where = dotted(path)
@@ -114,6 +115,7 @@ def _factor_keys(data: Mapping[str, Any]) -> list[tuple[str, str]]:
     keys += [("monte_carlo.draw", k) for k in data.get("monte_carlo", {}).get("draw", {})]
     return keys
 
+
 def _semantic_problems(data: Mapping[str, Any]) -> list[str]:
     problems: list[str] = []
     owner: dict[str, str] = {}
@@ -136,7 +138,7 @@ def _semantic_problems(data: Mapping[str, Any]) -> list[str]:
         shown = ", ".join(f"{k} has {n}" for k, n in lengths.items())
         problems.append(f"zip: expected lists of equal length, found {shown}")
     for key, spec in data.get("monte_carlo", {}).get("draw", {}).items():
-        (kind, args), = spec.items()
+        ((kind, args),) = spec.items()
         where = f"monte_carlo.draw.{key}.{kind}"
         if kind == "uniform" and args[0] > args[1]:
             problems.append(f"{where}: expected low <= high but found {args}")
@@ -149,6 +151,7 @@ def _semantic_problems(data: Mapping[str, Any]) -> list[str]:
             if amplitude.size not in (1, omega.size):
                 problems.append(f"{where}.amplitude: expected 1 or {omega.size} values (one per omega) but found {amplitude.size}")
     return problems
+
 
 def read_batch(path: Path | str) -> dict[str, Any]:
     """Read and check a batch file's own keys; raise one InputError naming every problem."""

@@ -21,6 +21,7 @@ __all__ = ["SUMMARY_FIXED", "summary_frame", "write_summary"]
 #: Columns every summary row starts with, before the varied keys and the metrics (cosim.post.report relies on them).
 SUMMARY_FIXED: tuple[str, ...] = ("run_id", "name", "status", "error", "wall_time_s", "csv")
 
+
 def summary_frame(batch: Batch, records: Mapping[str, Any]) -> pd.DataFrame:
     """The summary table: one row per run, pending where no record exists yet.
 
@@ -51,6 +52,7 @@ def summary_frame(batch: Batch, records: Mapping[str, Any]) -> pd.DataFrame:
         rows.append(row)
     columns = list(SUMMARY_FIXED) + (["case"] if batch.has_cases else []) + batch.parameters + list(HEADLINE_METRICS)
     return pd.DataFrame(rows, columns=columns)
+
 
 def write_summary(batch: Batch, records: Mapping[str, Any]) -> Path:
     """Rewrite ``summary.csv`` atomically and return its path."""

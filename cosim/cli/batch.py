@@ -32,8 +32,9 @@ def register(subparsers: Any) -> None:
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=positive_int_type, metavar="N", help="local worker processes (default: all cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
-    where.add_argument("--dask-local", type=positive_int_type, metavar="N",
-                       help="run on a Dask LocalCluster of N worker processes (1 thread each)")
+    where.add_argument(
+        "--dask-local", type=positive_int_type, metavar="N", help="run on a Dask LocalCluster of N worker processes (1 thread each)"
+    )
     parser.add_argument("--force", action="store_true", help="run every run again, also those complete on disk")
     parser.add_argument("--dry-run", action="store_true", help="expand and validate, list the runs, run nothing")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar: plain log lines")
@@ -146,8 +147,9 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         raise
     display.close()
     counts = ", ".join(f"{n} {status}" for status, n in sorted(outcome.counts.items()))
-    print(f"{batch.path}: {len(batch.runs)} runs: {counts} ({outcome.executed} run, {outcome.skipped} skipped) "
-          f"in {outcome.wall_time_s:.1f} s")
+    print(
+        f"{batch.path}: {len(batch.runs)} runs: {counts} ({outcome.executed} run, {outcome.skipped} skipped) in {outcome.wall_time_s:.1f} s"
+    )
     print(f"  summary: {outcome.summary_path}")
     failed = [(run, outcome.records[run.run_id]) for run in batch.runs if outcome.records[run.run_id].status != "complete"]
     for run, record in failed:

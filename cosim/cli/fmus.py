@@ -111,7 +111,11 @@ def format_linearization(lin: Any, control: Any, *, full: bool = False) -> str:
         f"  method: {lin.method}; tau {lin.tau:g} s, epsilon {lin.epsilon:g}; {perturbation}; states perturbed "
         f"by re-initialising ({lin.reinitialisation}); {lin.evaluations} evaluations"
     )
-    mapped = [f"{k} -> {v['name']}" + (f" (x {v['scale']:.10g})" if v["scale"] != 1.0 else "") for k, v in lin.variables.items() if k != v["name"] or v["scale"] != 1.0]
+    mapped = [
+        f"{k} -> {v['name']}" + (f" (x {v['scale']:.10g})" if v["scale"] != 1.0 else "")
+        for k, v in lin.variables.items()
+        if k != v["name"] or v["scale"] != 1.0
+    ]
     if mapped:
         lines.append("  map: " + ", ".join(mapped))
     for warning in lin.warnings:
@@ -191,9 +195,13 @@ def register(subparsers: Any) -> None:
     linearize.add_argument("--param", action="append", metavar="NAME=VALUE", help="FMU start value, by the FMU's name")
     linearize.add_argument("--input", action="append", metavar="CONTRACT", help="a column of B (repeatable; default delta_s)")
     linearize.add_argument("--tau", type=positive_float_type, default=DEFAULT_TAU, help=f"probe step in s (default {DEFAULT_TAU:g})")
-    linearize.add_argument("--epsilon", type=positive_float_type, default=DEFAULT_EPSILON, help=f"perturbation (default {DEFAULT_EPSILON:g})")
+    linearize.add_argument(
+        "--epsilon", type=positive_float_type, default=DEFAULT_EPSILON, help=f"perturbation (default {DEFAULT_EPSILON:g})"
+    )
     linearize.add_argument("--reinitialise", action="store_true", help="perturb inputs by re-initialising, not from a saved FMU state")
-    linearize.add_argument("--rank-tol", type=positive_float_type, default=None, help="singular values below this count as zero in the rank")
+    linearize.add_argument(
+        "--rank-tol", type=positive_float_type, default=None, help="singular values below this count as zero in the rank"
+    )
     linearize.add_argument("--full", action="store_true", help="print every number to full precision")
     linearize.add_argument("--json", action="store_true", help="print the result as JSON")
     linearize.set_defaults(handler=_cmd_linearize)

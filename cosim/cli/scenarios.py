@@ -73,8 +73,12 @@ def _cmd_waves(args: argparse.Namespace) -> int:
         raise InputError(f"{args.scenario}: disturbance.spectrum: required by 'cosim waves' (the scenario gives explicit G, H, xi0)")
     out = Path(args.output)
     plot_waves(
-        disturbance["spectrum"], path=out, depth=disturbance.get("depth"), speed=disturbance.get("speed"),
-        heading=disturbance.get("heading"), where="disturbance.spectrum",
+        disturbance["spectrum"],
+        path=out,
+        depth=disturbance.get("depth"),
+        speed=disturbance.get("speed"),
+        heading=disturbance.get("heading"),
+        where="disturbance.spectrum",
     )
     print(f"wrote {out}")
     return EXIT_OK

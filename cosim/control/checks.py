@@ -108,14 +108,10 @@ def as_matrix(
     if array.ndim != 2:
         expected = _format_shape(shape) if shape is not None else "a 2-D array"
         raise SynthesisError(
-            f"Incompatible dimensions of {name} {kind}; expected {expected} "
-            f"but found {array.ndim}-D array of shape {array.shape}"
+            f"Incompatible dimensions of {name} {kind}; expected {expected} but found {array.ndim}-D array of shape {array.shape}"
         )
     if shape is not None and any(want is not None and want != got for want, got in zip(shape, array.shape)):
-        raise SynthesisError(
-            f"Incompatible dimensions of {name} {kind}; expected {_format_shape(shape)} "
-            f"but found {array.shape}"
-        )
+        raise SynthesisError(f"Incompatible dimensions of {name} {kind}; expected {_format_shape(shape)} but found {array.shape}")
     bad = ~np.isfinite(array)
     if bad.any():
         i, j = np.argwhere(bad)[0]
@@ -156,16 +152,11 @@ def as_vector(
             + f" but found shape {array.shape}"
         )
     if length is not None and array.size != length:
-        raise SynthesisError(
-            f"Incompatible dimensions of {name}; expected {length} entries but found {array.size}"
-        )
+        raise SynthesisError(f"Incompatible dimensions of {name}; expected {length} entries but found {array.size}")
     bad = ~np.isfinite(array)
     if bad.any():
         i = int(np.argwhere(bad)[0, 0])
-        raise SynthesisError(
-            f"{name} has non-finite entries; expected finite numbers but found "
-            f"{format_complex(array[i])} at [{i}]"
-        )
+        raise SynthesisError(f"{name} has non-finite entries; expected finite numbers but found {format_complex(array[i])} at [{i}]")
     if not complex_allowed:
         if np.any(array.imag != 0.0):
             raise SynthesisError(f"{name} must be real; found complex entries")
@@ -173,8 +164,7 @@ def as_vector(
     return array
 
 
-def as_scalar(value: Any, name: str, *, what: str = "number", unit: str = "", minimum: float = 0.0,
-              inclusive: bool = False) -> float:
+def as_scalar(value: Any, name: str, *, what: str = "number", unit: str = "", minimum: float = 0.0, inclusive: bool = False) -> float:
     """A finite real scalar above (or, ``inclusive``, at least) ``minimum``.
 
     Raises
@@ -200,10 +190,7 @@ def check_symmetric(M: np.ndarray, name: str, *, rtol: float = 1e-10) -> np.ndar
     its printed digits; the Riccati solvers assume exact symmetry.
     """
     if M.shape[0] != M.shape[1]:
-        raise SynthesisError(
-            f"Incompatible dimensions of {name} matrix; expected a square matrix "
-            f"but found {M.shape}"
-        )
+        raise SynthesisError(f"Incompatible dimensions of {name} matrix; expected a square matrix but found {M.shape}")
     asym = np.linalg.norm(M - M.T)
     scale = max(np.linalg.norm(M), np.finfo(float).tiny)
     if asym > rtol * scale:
@@ -252,15 +239,12 @@ def check_positive_definite(M: np.ndarray, name: str) -> np.ndarray:
     eigenvalues = np.linalg.eigvalsh(M)
     if eigenvalues[0] <= _eig_tolerance(M):
         raise SynthesisError(
-            f"{name} matrix must be positive definite; found eigenvalue {eigenvalues[0]:.6g} "
-            f"<= 0 (eigenvalues {_format_list(eigenvalues)})"
+            f"{name} matrix must be positive definite; found eigenvalue {eigenvalues[0]:.6g} <= 0 (eigenvalues {_format_list(eigenvalues)})"
         )
     return M
 
 
-def controllable_subspace(
-    A: np.ndarray, B: np.ndarray, *, tol: float | None = None
-) -> tuple[int, np.ndarray]:
+def controllable_subspace(A: np.ndarray, B: np.ndarray, *, tol: float | None = None) -> tuple[int, np.ndarray]:
     """Dimension of the controllable subspace of (A, B) and the uncontrollable eigenvalues.
 
     Computes the orthogonal controllability staircase form
@@ -311,8 +295,9 @@ def controllable_subspace(
     return rank, np.zeros(0, dtype=complex)
 
 
-def _check_full_rank(A: np.ndarray, B: np.ndarray, *, names: tuple[str, str], reason: str,
-                     tol: float | None, property_: str, matrix: str, modes: str) -> None:
+def _check_full_rank(
+    A: np.ndarray, B: np.ndarray, *, names: tuple[str, str], reason: str, tol: float | None, property_: str, matrix: str, modes: str
+) -> None:
     rank, missing = controllable_subspace(A, B, tol=tol)
     n = A.shape[0]
     if rank < n:
@@ -338,8 +323,7 @@ def check_controllable(
     SynthesisError
         Reporting the rank found and the uncontrollable eigenvalues.
     """
-    _check_full_rank(A, B, names=names, reason=reason, tol=tol,
-                     property_="controllable", matrix="controllability", modes="uncontrollable")
+    _check_full_rank(A, B, names=names, reason=reason, tol=tol, property_="controllable", matrix="controllability", modes="uncontrollable")
 
 
 def check_observable(
@@ -358,19 +342,18 @@ def check_observable(
         Reporting the rank of the observability matrix and the unobservable eigenvalues.
     """
     # Eigenvalues of A^T are those of A, so the dual's uncontrollable modes are A's unobservable ones.
-    _check_full_rank(A.T, C.T, names=names, reason=reason, tol=tol,
-                     property_="observable", matrix="observability", modes="unobservable")
+    _check_full_rank(A.T, C.T, names=names, reason=reason, tol=tol, property_="observable", matrix="observability", modes="unobservable")
 
 
-def _check_stable_modes(A: np.ndarray, B: np.ndarray, *, names: tuple[str, str], reason: str,
-                        tol: float | None, property_: str, modes: str) -> None:
+def _check_stable_modes(
+    A: np.ndarray, B: np.ndarray, *, names: tuple[str, str], reason: str, tol: float | None, property_: str, modes: str
+) -> None:
     _, missing = controllable_subspace(A, B, tol=tol)
     bad = missing[missing.real >= 0.0]
     if bad.size:
         a, b = names
         raise SynthesisError(
-            f"({a}, {b}) must be {property_}{reason}; expected every {modes} "
-            f"eigenvalue in Re < 0 but found {_format_list(bad)}"
+            f"({a}, {b}) must be {property_}{reason}; expected every {modes} eigenvalue in Re < 0 but found {_format_list(bad)}"
         )
 
 
@@ -439,8 +422,7 @@ def check_no_imaginary_axis_modes(
     if bad.size:
         a, c = names
         raise SynthesisError(
-            f"({a}, {c}) has unobservable eigenvalue(s) on the imaginary axis{reason}: "
-            f"{_format_list(bad)}; expected |Re| > {axis_tol:.1e}"
+            f"({a}, {c}) has unobservable eigenvalue(s) on the imaginary axis{reason}: {_format_list(bad)}; expected |Re| > {axis_tol:.1e}"
         )
 
 

@@ -178,10 +178,7 @@ def _continuous_poles(poles: Any, q: int) -> np.ndarray:
     poles = as_vector(poles, "poles", length=q, complex_allowed=True)
     unstable = poles[poles.real >= 0.0]
     if unstable.size:
-        raise SynthesisError(
-            f"observer poles must be stable; expected Re < 0 but found "
-            f"{', '.join(format_complex(p) for p in unstable)}"
-        )
+        raise SynthesisError(f"observer poles must be stable; expected Re < 0 but found {', '.join(format_complex(p) for p in unstable)}")
     _check_conjugate_pairs(poles)
     return poles
 
@@ -193,8 +190,7 @@ def _check_conjugate_pairs(poles: np.ndarray) -> None:
         partners = np.sum(np.isclose(poles, np.conj(p), rtol=1e-12, atol=0.0))
         if count != partners:
             raise SynthesisError(
-                f"observer poles must come in complex-conjugate pairs; found "
-                f"{format_complex(p)} without {format_complex(np.conj(p))}"
+                f"observer poles must come in complex-conjugate pairs; found {format_complex(p)} without {format_complex(np.conj(p))}"
             )
 
 
@@ -285,9 +281,7 @@ def observer_gain(G: Any, H: Any, poles: Any) -> np.ndarray:
     return _place_dual(G, H, poles)
 
 
-def _check_noise_excites_marginal_modes(
-    F: np.ndarray, W: np.ndarray, *, discrete: bool
-) -> None:
+def _check_noise_excites_marginal_modes(F: np.ndarray, W: np.ndarray, *, discrete: bool) -> None:
     # The Riccati equation has a stabilising solution only if process noise reaches every
     # mode on the stability boundary (imaginary axis / unit circle): a noiseless marginal mode
     # would be "known exactly" and never corrected.
@@ -306,9 +300,7 @@ def _check_noise_excites_marginal_modes(
         )
 
 
-def kalman_observer_gain(
-    G: Any, H: Any, *, process_noise: Any, measurement_noise: Any
-) -> np.ndarray:
+def kalman_observer_gain(G: Any, H: Any, *, process_noise: Any, measurement_noise: Any) -> np.ndarray:
     """Continuous steady-state Kalman gain of the exosystem, by the dual Riccati equation.
 
     For ``xi' = G xi + v``, ``F = H xi + n`` with intensities ``E[v v^T] = W delta``,
@@ -351,9 +343,7 @@ def kalman_observer_gain(
     Sigma = 0.5 * (Sigma + Sigma.T)
     K_o = np.linalg.solve(V, H @ Sigma).T
     gain_term = K_o @ V @ K_o.T
-    residual = relative_residual(
-        G @ Sigma + Sigma @ G.T - gain_term + W, G @ Sigma, Sigma @ G.T, gain_term, W
-    )
+    residual = relative_residual(G @ Sigma + Sigma @ G.T - gain_term + W, G @ Sigma, Sigma @ G.T, gain_term, W)
     _check_residual("Kalman Riccati equation G S + S G^T - S H^T V^-1 H S + W = 0", residual)
     _check_stable(np.linalg.eigvals(G - K_o @ H), discrete=False)
     return K_o
@@ -361,9 +351,7 @@ def kalman_observer_gain(
 
 def _check_residual(equation: str, residual: float) -> None:
     if not residual <= RESIDUAL_TOL:
-        raise SynthesisError(
-            f"{equation}: relative residual {residual:.3e} exceeds {RESIDUAL_TOL:.0e}"
-        )
+        raise SynthesisError(f"{equation}: relative residual {residual:.3e} exceeds {RESIDUAL_TOL:.0e}")
 
 
 def _check_stable(eigenvalues: np.ndarray, *, discrete: bool) -> None:
@@ -374,10 +362,7 @@ def _check_stable(eigenvalues: np.ndarray, *, discrete: bool) -> None:
         bad = eigenvalues[eigenvalues.real >= 0.0]
         expected = "Re < 0"
     if bad.size:
-        raise SynthesisError(
-            f"observer error dynamics are not stable; expected every eigenvalue in {expected} "
-            f"but found {_format(bad)}"
-        )
+        raise SynthesisError(f"observer error dynamics are not stable; expected every eigenvalue in {expected} but found {_format(bad)}")
 
 
 # --- discrete observers ---------------------------------------------------------------------
@@ -432,20 +417,14 @@ def discrete_observer_from_poles(G: Any, H: Any, poles: Any, *, h: float) -> Dis
     return _predictor("poles", h, Phi, L, H)
 
 
-def _predictor(
-    kind: str, h: float, Phi: np.ndarray, L: np.ndarray, H: np.ndarray
-) -> DiscreteObserver:
+def _predictor(kind: str, h: float, Phi: np.ndarray, L: np.ndarray, H: np.ndarray) -> DiscreteObserver:
     Phi_e = Phi - L @ H
     eigenvalues = np.linalg.eigvals(Phi_e)
     _check_stable(eigenvalues, discrete=True)
-    return DiscreteObserver(
-        kind=kind, h=h, Phi=Phi, L=L, H=H.copy(), Phi_e=Phi_e, eigenvalues=eigenvalues
-    )
+    return DiscreteObserver(kind=kind, h=h, Phi=Phi, L=L, H=H.copy(), Phi_e=Phi_e, eigenvalues=eigenvalues)
 
 
-def discrete_kalman_observer(
-    G: Any, H: Any, *, h: float, process_noise: Any, measurement_noise: Any
-) -> DiscreteObserver:
+def discrete_kalman_observer(G: Any, H: Any, *, h: float, process_noise: Any, measurement_noise: Any) -> DiscreteObserver:
     """Predictor observer with the steady-state Kalman gain of the sampled exosystem.
 
     For ``xi_{k+1} = Phi xi_k + v_k``, ``F_k = H xi_k + n_k`` with per-step covariances
@@ -493,9 +472,7 @@ def discrete_kalman_observer(
     L = np.linalg.solve(innovation, H @ Sigma @ Phi.T).T
     propagated = Phi @ Sigma @ Phi.T
     correction = L @ innovation @ L.T
-    residual = relative_residual(
-        propagated - correction + W - Sigma, propagated, correction, W, Sigma
-    )
+    residual = relative_residual(propagated - correction + W - Sigma, propagated, correction, W, Sigma)
     _check_residual("discrete Kalman Riccati equation", residual)
     return _predictor("kalman", h, Phi, L, H)
 

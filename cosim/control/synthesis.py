@@ -139,9 +139,7 @@ class Design:
             "P_xi": _plain(self.P_xi),
             "Pi": _plain(self.Pi),
             "Gamma": _plain(self.Gamma),
-            "closed_loop_eigenvalues": [
-                [float(ev.real), float(ev.imag)] for ev in self.closed_loop_eigenvalues
-            ],
+            "closed_loop_eigenvalues": [[float(ev.real), float(ev.imag)] for ev in self.closed_loop_eigenvalues],
             "residuals": dict(self.residuals),
         }
 
@@ -149,18 +147,14 @@ class Design:
 # --- operand checks -------------------------------------------------------------------------
 
 
-def _plant_operands(
-    A: Any, B: Any, Q: Any, R: Any
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _plant_operands(A: Any, B: Any, Q: Any, R: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     A = as_matrix(A, "A")
     n = A.shape[0]
     A = as_matrix(A, "A", shape=(n, n))
     B = as_matrix(B, "B", shape=(n, None))
     m = B.shape[1]
     if m == 0:
-        raise SynthesisError(
-            "Incompatible dimensions of B matrix; expected at least one input column"
-        )
+        raise SynthesisError("Incompatible dimensions of B matrix; expected at least one input column")
     Q = check_positive_semidefinite(as_matrix(Q, "Q", shape=(n, n)), "Q")
     R = check_positive_definite(as_matrix(R, "R", shape=(m, m)), "R")
     return A, B, Q, R
@@ -193,27 +187,20 @@ def _solve_riccati(
     if require_controllable:
         check_controllable(A, B, reason=" (Lemma 1)")
     else:
-        check_stabilisable(
-            A_a, B, names=("A + alpha I", "B"), reason=f" for stability degree alpha = {alpha:g}"
-        )
+        check_stabilisable(A_a, B, names=("A + alpha I", "B"), reason=f" for stability degree alpha = {alpha:g}")
     check_no_imaginary_axis_modes(
         A_a,
         square_root_factor(Q),
         names=("A + alpha I", "Q^(1/2)"),
-        reason=" (the Riccati equation has no stabilising solution; weight those states in Q "
-        "or change alpha)",
+        reason=" (the Riccati equation has no stabilising solution; weight those states in Q or change alpha)",
     )
     try:
         P = scipy.linalg.solve_continuous_are(A_a, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise SynthesisError(
-            f"Riccati equation A_a^T P + P A_a - P S P + Q = 0 failed: {exc}"
-        ) from exc
+        raise SynthesisError(f"Riccati equation A_a^T P + P A_a - P S P + Q = 0 failed: {exc}") from exc
     P = 0.5 * (P + P.T)
     S = B @ np.linalg.solve(R, B.T)
-    residual = relative_residual(
-        A_a.T @ P + P @ A_a - P @ S @ P + Q, A_a.T @ P, P @ A_a, P @ S @ P, Q
-    )
+    residual = relative_residual(A_a.T @ P + P @ A_a - P @ S @ P + Q, A_a.T @ P, P @ A_a, P @ S @ P, Q)
     _check_residual("Riccati equation A_a^T P + P A_a - P S P + Q = 0", residual, residual_tol)
     K = np.linalg.solve(R, B.T @ P)
     eigenvalues = np.linalg.eigvals(A - B @ K)
@@ -230,8 +217,7 @@ def _solve_riccati(
 def _check_residual(equation: str, residual: float, tol: float) -> None:
     if not residual <= tol:
         raise SynthesisError(
-            f"{equation}: relative residual {residual:.3e} exceeds {tol:.0e}; the solution "
-            "cannot be trusted (ill-conditioned problem)"
+            f"{equation}: relative residual {residual:.3e} exceeds {tol:.0e}; the solution cannot be trusted (ill-conditioned problem)"
         )
 
 
@@ -281,14 +267,11 @@ def solve_francis(
     m, p, q = B.shape[1], C.shape[0], G.shape[0]
     if p > m:
         raise SynthesisError(
-            f"exact output regulation needs at least as many inputs as regulated outputs; "
-            f"expected C with at most {m} row(s) but found {p}"
+            f"exact output regulation needs at least as many inputs as regulated outputs; expected C with at most {m} row(s) but found {p}"
         )
     rosenbrock_rows = n + p
     for lam in np.unique(np.round(np.linalg.eigvals(G), 12)):
-        rosenbrock = np.block(
-            [[A - lam * np.eye(n), B.astype(complex)], [C.astype(complex), np.zeros((p, m))]]
-        )
+        rosenbrock = np.block([[A - lam * np.eye(n), B.astype(complex)], [C.astype(complex), np.zeros((p, m))]])
         s = np.linalg.svd(rosenbrock, compute_uv=False)
         # Near a transmission zero Pi grows like 1/sigma_min: below 1e-10 sigma_max the
         # "solution" is a gain nobody can use, so report it as the failure it nearly is.
@@ -311,14 +294,10 @@ def solve_francis(
     Pi = solution[: n * q].reshape((n, q), order="F")
     Gamma = solution[n * q :].reshape((m, q), order="F")
     residuals = {
-        "francis": relative_residual(
-            Pi @ G - A @ Pi - B @ Gamma - H, Pi @ G, A @ Pi, B @ Gamma, H
-        ),
+        "francis": relative_residual(Pi @ G - A @ Pi - B @ Gamma - H, Pi @ G, A @ Pi, B @ Gamma, H),
         "francis_output": _scaled_norm(C @ Pi, np.linalg.norm(C) * np.linalg.norm(Pi)),
     }
-    _check_residual(
-        "Francis equation Pi G = A Pi + B Gamma + H", residuals["francis"], residual_tol
-    )
+    _check_residual("Francis equation Pi G = A Pi + B Gamma + H", residuals["francis"], residual_tol)
     _check_residual("Francis equation C Pi = 0", residuals["francis_output"], residual_tol)
     return Pi, Gamma, residuals
 
@@ -392,9 +371,7 @@ def design_lqr(
     if G is not None:
         G, H = _exosystem_operands(G, H, A.shape[0])
         q = G.shape[0]
-    P, K, eigenvalues, residual = _solve_riccati(
-        A, B, Q, R, alpha, require_controllable=require_controllable, residual_tol=residual_tol
-    )
+    P, K, eigenvalues, residual = _solve_riccati(A, B, Q, R, alpha, require_controllable=require_controllable, residual_tol=residual_tol)
     return Design(
         kind="lqr",
         K=K,
@@ -469,9 +446,7 @@ def design_odrc(
     G, H = _exosystem_operands(G, H, n)
     q = G.shape[0]
     check_observable(G, H, names=("G", "H"), reason=" for the disturbance observer")
-    P, K, eigenvalues, riccati = _solve_riccati(
-        A, B, Q, R, alpha, require_controllable=require_controllable, residual_tol=residual_tol
-    )
+    P, K, eigenvalues, riccati = _solve_riccati(A, B, Q, R, alpha, require_controllable=require_controllable, residual_tol=residual_tol)
     S = B @ np.linalg.solve(R, B.T)
     left = (A + alpha * np.eye(n)).T - P @ S
     right = alpha * np.eye(q) + G
@@ -482,9 +457,7 @@ def design_odrc(
         reason=" for the Sylvester equation to have a unique solution",
     )
     P_xi = scipy.linalg.solve_sylvester(left, right, -P @ H)
-    sylvester = relative_residual(
-        left @ P_xi + P_xi @ right + P @ H, left @ P_xi, P_xi @ right, P @ H
-    )
+    sylvester = relative_residual(left @ P_xi + P_xi @ right + P @ H, left @ P_xi, P_xi @ right, P @ H)
     _check_residual(
         "Sylvester equation (A_a^T - P S) P_xi + P_xi (alpha I + G) = -P H",
         sylvester,
@@ -563,9 +536,7 @@ def design_regulator(
     A, B, Q, R = _plant_operands(A, B, Q, R)
     alpha = as_scalar(alpha, "alpha", inclusive=True)
     Pi, Gamma, francis = solve_francis(A, B, C, G, H, residual_tol=residual_tol)
-    P, K, eigenvalues, riccati = _solve_riccati(
-        A, B, Q, R, alpha, require_controllable=require_controllable, residual_tol=residual_tol
-    )
+    P, K, eigenvalues, riccati = _solve_riccati(A, B, Q, R, alpha, require_controllable=require_controllable, residual_tol=residual_tol)
     return Design(
         kind="regulator",
         K=K,

@@ -148,9 +148,7 @@ def load_model(directory: Path) -> ModelSpec:
     # Reals first, then integers, so that integer value references follow the reals and the C
     # layer can index both arrays from one numbering.
     entries = data["variables"]
-    ordered = [e for e in entries if e.get("type", "Real") == "Real"] + [
-        e for e in entries if e.get("type", "Real") == "Integer"
-    ]
+    ordered = [e for e in entries if e.get("type", "Real") == "Real"] + [e for e in entries if e.get("type", "Real") == "Integer"]
     for entry in ordered:
         where = f"{path}: variable {entry.get('name')!r}"
         causality = entry["causality"]
@@ -278,13 +276,15 @@ def generate_header(spec: ModelSpec, guid: str) -> str:
             lines.append(f"#define VR_{v.c_name} {v.value_reference}")
     for i, v in enumerate(inputs):
         lines.append(f"#define INPUT_{v.c_name} {i}")
-    lines.append(f"static const unsigned int INPUT_VRS[{max(1, len(inputs))}] = {{"
-                 + ", ".join(str(v.value_reference) for v in inputs) + "};")
+    lines.append(
+        f"static const unsigned int INPUT_VRS[{max(1, len(inputs))}] = {{" + ", ".join(str(v.value_reference) for v in inputs) + "};"
+    )
     lines.append("static const double REAL_START[N_REAL] = {")
     lines += [f"    {_c_double(v.start if v.start is not None else 0.0)}, /* {v.name} */" for v in reals]
     lines.append("};")
-    lines.append("static const int INTEGER_START[N_INTEGER_ALLOC] = {"
-                 + (", ".join(str(int(v.start or 0)) for v in integers) or "0") + "};")
+    lines.append(
+        "static const int INTEGER_START[N_INTEGER_ALLOC] = {" + (", ".join(str(int(v.start or 0)) for v in integers) or "0") + "};"
+    )
     lines.append("#endif")
     return "\n".join(lines) + "\n"
 

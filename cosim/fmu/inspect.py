@@ -158,9 +158,7 @@ def describe_fmu(path: Path | str) -> dict[str, Any]:
     experiment = None
     if md.defaultExperiment is not None:
         e = md.defaultExperiment
-        experiment = {
-            k: float(getattr(e, k)) for k in ("startTime", "stopTime", "tolerance", "stepSize") if getattr(e, k) is not None
-        }
+        experiment = {k: float(getattr(e, k)) for k in ("startTime", "stopTime", "tolerance", "stepSize") if getattr(e, k) is not None}
     units = []
     for unit in md.unitDefinitions:
         base = unit.baseUnit
@@ -241,7 +239,13 @@ def _groups(variables: list[dict[str, Any]]) -> list[dict[str, Any]]:
         key = (match["base"], len(index), v["causality"], v["type"], v["variability"])
         group = open_groups.get(key)
         if group is None:
-            group = {"group": True, "base": match["base"], "members": [], "indices": [], **{k: v[k] for k in ("type", "causality", "variability")}}
+            group = {
+                "group": True,
+                "base": match["base"],
+                "members": [],
+                "indices": [],
+                **{k: v[k] for k in ("type", "causality", "variability")},
+            }
             open_groups[key] = group
             out.append(group)
         group["members"].append(v)
@@ -374,8 +378,13 @@ def format_description(d: dict[str, Any], *, all_variables: bool = False) -> str
         lines += _table(["", ""], [[k, _text(v)] for k, v in flags.items()])[1:]
     if d["units"]:
         lines += ["", "Units"]
-        lines += _table(["", ""], [[u["name"], " ".join(f"{k}^{v}" if k not in ("factor", "offset") else f"{k} {v!r}"
-                                                           for k, v in u["baseUnit"].items())] for u in d["units"]])[1:]
+        lines += _table(
+            ["", ""],
+            [
+                [u["name"], " ".join(f"{k}^{v}" if k not in ("factor", "offset") else f"{k} {v!r}" for k, v in u["baseUnit"].items())]
+                for u in d["units"]
+            ],
+        )[1:]
     for causality, title in _SECTIONS:
         members = [v for v in d["variables"] if v["causality"] == causality]
         if not members:

@@ -174,7 +174,11 @@ def _closest(name: str, candidates: Sequence[str]) -> str:
 
 def _names(values: Sequence[str], allowed: Sequence[str], what: str) -> tuple[str, ...]:
     names = (values,) if isinstance(values, str) else tuple(values)
-    problems = [f"{what}: {n!r} is not a contract name{_closest(n, allowed)}; expected one of {', '.join(allowed)}" for n in names if n not in allowed]
+    problems = [
+        f"{what}: {n!r} is not a contract name{_closest(n, allowed)}; expected one of {', '.join(allowed)}"
+        for n in names
+        if n not in allowed
+    ]
     if not names:
         problems.append(f"{what}: expected at least one of {', '.join(allowed)}")
     if len(set(names)) != len(names):
@@ -194,7 +198,9 @@ def _initial_state_signals(
     """The initial-state parameter of every state: mapped, contract-named or guessed from the output name."""
     variables = {v.name: v for v in description.modelVariables}
     parameters = sorted(
-        v.name for v in description.modelVariables if v.causality == "parameter" and v.type == "Real" and v.variability in ("fixed", "tunable")
+        v.name
+        for v in description.modelVariables
+        if v.causality == "parameter" and v.type == "Real" and v.variability in ("fixed", "tunable")
     )
     by_state = {s.contract: s for s in mapping.states}
     found: dict[str, MappedSignal] = {}
@@ -323,8 +329,11 @@ def linearize_fmu(
     unknown = [k for k in at if k not in STATES + _CONTRACT_INPUTS]
     if unknown:
         raise InputError(
-            [f"{source}: at: {k!r} is not a contract state or input{_closest(k, STATES + _CONTRACT_INPUTS)}; expected one of "
-             f"{', '.join(STATES + _CONTRACT_INPUTS)}" for k in unknown]
+            [
+                f"{source}: at: {k!r} is not a contract state or input{_closest(k, STATES + _CONTRACT_INPUTS)}; expected one of "
+                f"{', '.join(STATES + _CONTRACT_INPUTS)}"
+                for k in unknown
+            ]
         )
     trim: dict[str, float] = {}
     for key, value in at.items():

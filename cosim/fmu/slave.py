@@ -210,12 +210,8 @@ class FmuSlave:
         self._set_real = _foreign_function(fmu.dll, "fmi2SetReal", *values)
         self._do_step = _foreign_function(fmu.dll, "fmi2DoStep", fmi2Component, fmi2Real, fmi2Real, fmi2Boolean)
         self._component = fmu.component
-        self._input_vrs = (fmi2ValueReference * max(1, len(self.input_names)))(
-            *[self.value_reference(n) for n in self.input_names]
-        )
-        self._output_vrs = (fmi2ValueReference * max(1, len(self.output_names)))(
-            *[self.value_reference(n) for n in self.output_names]
-        )
+        self._input_vrs = (fmi2ValueReference * max(1, len(self.input_names)))(*[self.value_reference(n) for n in self.input_names])
+        self._output_vrs = (fmi2ValueReference * max(1, len(self.output_names)))(*[self.value_reference(n) for n in self.output_names])
 
     def _last_message(self) -> str:
         return f": {self.messages[-1].message}" if self.messages else ""

@@ -62,15 +62,10 @@ def _check_offsets(c: Mapping[str, float]) -> None:
     for key in _ZERO_OFFSETS:
         value = c.get(key, 0.0)
         if value != 0.0:
-            raise SynthesisError(
-                f"coefficient {key}: this linearisation assumes x_G = x_B = z_B = 0 but found "
-                f"{key} = {value!r}"
-            )
+            raise SynthesisError(f"coefficient {key}: this linearisation assumes x_G = x_B = z_B = 0 but found {key} = {value!r}")
 
 
-def remus_model(
-    *, u: float, coefficients: Mapping[str, float] | str | Path | None = None
-) -> tuple[np.ndarray, np.ndarray]:
+def remus_model(*, u: float, coefficients: Mapping[str, float] | str | Path | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Physically consistent linear model from hydrodynamic coefficients at forward speed u.
 
     Linearising the vertical-plane equations (seed paper eq. 1, x_G = x_B = z_B = 0) about
@@ -130,9 +125,7 @@ def remus_model(
     return np.linalg.solve(M, C), np.linalg.solve(M, D)
 
 
-def paper_slips_model(
-    *, u: float, coefficients: Mapping[str, float] | str | Path | None = None
-) -> tuple[np.ndarray, np.ndarray]:
+def paper_slips_model(*, u: float, coefficients: Mapping[str, float] | str | Path | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The coefficient linearisation with the seed paper's three slips copied.
 
     Same as :func:`remus_model` except

@@ -83,6 +83,7 @@ def _listing(names: list[str]) -> str:
             arrays.setdefault(base, []).append(int(rest[:-1]))
         else:
             plain.append(name)
+
     def span(base: str, index: list[int]) -> str:
         whole = len(set(index)) == max(index) - min(index) + 1
         return f"{base}[{min(index)}..{max(index)}]" + ("" if whole else f" ({len(index)} of them)")
@@ -175,7 +176,9 @@ def resolve_plant_map(
     contract_names = (FIN,) + STATES + DISTURBANCES + INITIAL_STATES
     for key in raw_map:
         if key not in contract_names:
-            problems.append(f"{where}.{key}: not a contract name{_closest(key, list(contract_names))}; expected one of {', '.join(contract_names)}")
+            problems.append(
+                f"{where}.{key}: not a contract name{_closest(key, list(contract_names))}; expected one of {', '.join(contract_names)}"
+            )
 
     def resolve(contract: str, causality: str, *, required: bool) -> MappedSignal | None:
         present = contract in raw_map
@@ -194,9 +197,7 @@ def resolve_plant_map(
                 )
             return None
         if variable.causality != causality or variable.type != "Real":
-            problems.append(
-                f"{where}.{contract}: {name!r} must be a Real {causality} but is a {variable.type} {variable.causality}"
-            )
+            problems.append(f"{where}.{contract}: {name!r} must be a Real {causality} but is a {variable.type} {variable.causality}")
             return None
         if causality == "parameter" and variable.variability not in ("fixed", "tunable"):
             problems.append(f"{where}.{contract}: {name!r} must be a fixed or tunable parameter but is {variable.variability}")
@@ -263,4 +264,6 @@ def resolve_plant_map(
     if problems:
         raise InputError([f"{source}: {p}" for p in problems])
     assert fin is not None and all(s is not None for s in states)
-    return PlantMapping(fin, [s for s in states if s is not None], disturbances, {k: list(map(float, v)) for k, v in matrix.items()}, initial, warnings)
+    return PlantMapping(
+        fin, [s for s in states if s is not None], disturbances, {k: list(map(float, v)) for k, v in matrix.items()}, initial, warnings
+    )

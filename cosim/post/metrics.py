@@ -55,7 +55,13 @@ DEFAULT_SIGNALS: tuple[str, ...] = (*STATE_SIGNALS, FIN_SIGNAL)
 HELD_SIGNALS: frozenset[str] = frozenset({FIN_SIGNAL})
 #: Columns of :func:`signal_metrics`, after ``unit``.
 SIGNAL_METRICS: tuple[str, ...] = (
-    "iae", "ise", "itae", "rms", "max_abs", "final", "settling_time",
+    "iae",
+    "ise",
+    "itae",
+    "rms",
+    "max_abs",
+    "final",
+    "settling_time",
 )
 #: Relative tolerance of the saturation test |delta_s| >= fin_limit (1 - tol): a clipped value
 #: may come back from the FMU one rounding below the limit.
@@ -78,18 +84,13 @@ HEADLINE_METRICS: dict[str, str] = {
             ("settling_time", "time after t_from of the last exit from the 2 % band around final_{s}"),
         )
     },
-    **{
-        f"{m}_{s}": d.format(s=s)
-        for s in ("w", "q")
-        for m, d in (("rms", "root mean square of {s}"), ("max_abs", "max |{s}|"))
-    },
+    **{f"{m}_{s}": d.format(s=s) for s in ("w", "q") for m, d in (("rms", "root mean square of {s}"), ("max_abs", "max |{s}|"))},
     "rms_delta_s": "root mean square fin angle (zero-order hold) [rad]",
     "max_abs_delta_s": "max |delta_s| [rad]",
     "rms_delta_s_rate": "root mean square fin rate, step differences / step [rad/s]",
     "max_abs_delta_s_rate": "max |delta_s_{k+1} - delta_s_k| / (t_{k+1} - t_k) [rad/s]",
     "total_variation_delta_s": "sum |delta_s_{k+1} - delta_s_k| [rad]",
-    "fraction_saturated_delta_s": "fraction of time with |delta_s| at fin_limit (0 if no limit, "
-    "nan if unknown)",
+    "fraction_saturated_delta_s": "fraction of time with |delta_s| at fin_limit (0 if no limit, nan if unknown)",
     "cost_weighted": "J = 1/2 int e^{2 alpha (t - t_0)} (x'Qx + u'Ru) dt (paper eq. 9)",
     "cost_average": "1/T int (x'Qx + u'Ru) dt",
     "cost_average_state": "1/T int x'Qx dt",
@@ -107,10 +108,7 @@ def _window(result: Result, t_from: float | None, t_to: float | None) -> slice:
     lo = t[0] if t_from is None else float(t_from)
     hi = t[-1] if t_to is None else float(t_to)
     if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
-        raise ResultError(
-            f"{result.path}: window t_from = {lo:g} to t_to = {hi:g} is empty; "
-            "expected finite t_from < t_to"
-        )
+        raise ResultError(f"{result.path}: window t_from = {lo:g} to t_to = {hi:g} is empty; expected finite t_from < t_to")
     # A window end typed as 10.0 must catch the sample t0 + k h that rounds to 10.000000000000002.
     tol = 1e-9 * float(np.median(np.diff(t)))
     i0 = int(np.searchsorted(t, lo - tol, side="left"))
@@ -181,10 +179,7 @@ def _select_signals(result: Result, signals: Sequence[str] | str | None) -> list
     chosen = [signals] if isinstance(signals, str) else list(signals)
     missing = [s for s in chosen if s not in result.data.columns]
     if missing:
-        raise ResultError(
-            f"{result.path}: no column {', '.join(repr(s) for s in missing)} "
-            f"(found: {', '.join(result.signals)})"
-        )
+        raise ResultError(f"{result.path}: no column {', '.join(repr(s) for s in missing)} (found: {', '.join(result.signals)})")
     return chosen
 
 
@@ -363,10 +358,7 @@ def _matrix(result: Result, key: str, value: Any, shape: tuple[int, int]) -> np.
     if key == "R" and m.ndim == 0:
         m = m.reshape(1, 1)  # a single fin: R may be given as a scalar
     if m.shape != shape:
-        raise ResultError(
-            f"{result.path}: Incompatible dimensions of {key} matrix; expected {shape} but found "
-            f"{m.shape}"
-        )
+        raise ResultError(f"{result.path}: Incompatible dimensions of {key} matrix; expected {shape} but found {m.shape}")
     if not np.all(np.isfinite(m)):
         raise ResultError(f"{result.path}: {key} matrix has non-finite entries")
     return m
@@ -380,9 +372,7 @@ def _state_and_input(result: Result, win: slice) -> tuple[np.ndarray, np.ndarray
     return t, x, u
 
 
-def _quadratic_costs(
-    result: Result, win: slice, Q: np.ndarray, R: np.ndarray, alpha: float | None
-) -> dict[str, float]:
+def _quadratic_costs(result: Result, win: slice, Q: np.ndarray, R: np.ndarray, alpha: float | None) -> dict[str, float]:
     t, x, u = _state_and_input(result, win)
     xqx = np.einsum("ki,ij,kj->k", x, Q, x)
     uru = R[0, 0] * u * u

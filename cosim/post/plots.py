@@ -54,10 +54,7 @@ def save_figure(fig: Figure, path: str | PathLike[str], *, dpi: int = 150) -> Pa
     """
     path = Path(path)
     if path.suffix.lower() not in IMAGE_SUFFIXES:
-        raise ResultError(
-            f"{path}: unsupported image type '{path.suffix}'; expected one of "
-            f"{', '.join(sorted(IMAGE_SUFFIXES))}"
-        )
+        raise ResultError(f"{path}: unsupported image type '{path.suffix}'; expected one of {', '.join(sorted(IMAGE_SUFFIXES))}")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
     return path
@@ -118,19 +115,13 @@ def plot_results(
     if signals is None:
         signals = [s for s in DEFAULT_PLOT_SIGNALS if all(s in r.data.columns for r in results)]
         if not signals:
-            raise ResultError(
-                "plot_results: none of " + ", ".join(DEFAULT_PLOT_SIGNALS)
-                + " is in every result; name the signals to plot"
-            )
+            raise ResultError("plot_results: none of " + ", ".join(DEFAULT_PLOT_SIGNALS) + " is in every result; name the signals to plot")
     else:
         signals = [signals] if isinstance(signals, str) else list(signals)
         for r in results:
             missing = [s for s in signals if s not in r.data.columns]
             if missing:
-                raise ResultError(
-                    f"{r.path}: no column {', '.join(repr(s) for s in missing)} "
-                    f"(found: {', '.join(r.signals)})"
-                )
+                raise ResultError(f"{r.path}: no column {', '.join(repr(s) for s in missing)} (found: {', '.join(r.signals)})")
     labels = _labels(results)
     fig = _new_figure(7.0, 1.0 + 1.7 * len(signals))
     axes = fig.subplots(len(signals), 1, sharex=True, squeeze=False)[:, 0]
@@ -164,8 +155,7 @@ def _require_columns(summary: pd.DataFrame, names: Iterable[str], what: str) -> 
     missing = [n for n in names if n not in summary.columns]
     if missing:
         raise ResultError(
-            f"batch summary has no {what} column {', '.join(repr(m) for m in missing)} "
-            f"(found: {', '.join(map(str, summary.columns))})"
+            f"batch summary has no {what} column {', '.join(repr(m) for m in missing)} (found: {', '.join(map(str, summary.columns))})"
         )
 
 
@@ -221,8 +211,7 @@ def sweep_figure(
         label = ", ".join(f"{p}={v}" for p, v in zip(others, key)) or metric
         (line,) = ax.plot(mean.index, mean.to_numpy(), marker="o", label=label)
         if len(group) > len(mean):
-            ax.plot(group["_x"], group["_y"], linestyle="none", marker=".", alpha=0.4,
-                    color=line.get_color())
+            ax.plot(group["_x"], group["_y"], linestyle="none", marker=".", alpha=0.4, color=line.get_color())
         n_lines += 1
     if not numeric:
         ax.set_xticks(range(len(categories)), categories)

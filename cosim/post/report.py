@@ -40,8 +40,16 @@ __all__ = [
 #: Metrics plotted against the parameters by default (those the summary has): depth and pitch
 #: error, fin effort, and the two costs that tell the alpha story.
 REPORT_METRICS: tuple[str, ...] = (
-    "iae_z", "rms_z", "max_abs_z", "iae_theta", "rms_theta", "max_abs_theta",
-    "rms_delta_s", "rms_delta_s_rate", "cost_weighted", "cost_average",
+    "iae_z",
+    "rms_z",
+    "max_abs_z",
+    "iae_theta",
+    "rms_theta",
+    "max_abs_theta",
+    "rms_delta_s",
+    "rms_delta_s_rate",
+    "cost_weighted",
+    "cost_average",
 )
 #: Runs above this count get no overlaid time-history figure: the curves would be unreadable.
 MAX_OVERLAY_RUNS = 12
@@ -77,9 +85,12 @@ def swept_parameters(summary: pd.DataFrame) -> list[str]:
 def metric_columns(summary: pd.DataFrame, parameters: Sequence[str]) -> list[str]:
     """The metric columns of a summary: numeric columns that are neither fixed nor parameters."""
     return [
-        c for c in summary.columns
-        if c not in SUMMARY_FIXED and c not in parameters
-        and pd.api.types.is_numeric_dtype(summary[c]) and not pd.api.types.is_bool_dtype(summary[c])
+        c
+        for c in summary.columns
+        if c not in SUMMARY_FIXED
+        and c not in parameters
+        and pd.api.types.is_numeric_dtype(summary[c])
+        and not pd.api.types.is_bool_dtype(summary[c])
     ]
 
 
@@ -138,27 +149,20 @@ def write_report(
 
     parameters = swept_parameters(summary) if parameters is None else list(parameters)
     all_metrics = metric_columns(summary, parameters)
-    metrics = (
-        [m for m in REPORT_METRICS if m in all_metrics] or all_metrics
-        if metrics is None else list(metrics)
-    )
+    metrics = [m for m in REPORT_METRICS if m in all_metrics] or all_metrics if metrics is None else list(metrics)
     missing = [c for c in (*parameters, *metrics) if c not in summary.columns]
     if missing:
         raise ResultError(
-            f"{batch_dir / 'summary.csv'}: no column {', '.join(repr(m) for m in missing)} "
-            f"(found: {', '.join(map(str, summary.columns))})"
+            f"{batch_dir / 'summary.csv'}: no column {', '.join(repr(m) for m in missing)} (found: {', '.join(map(str, summary.columns))})"
         )
     # A metric no run produced (nan everywhere, e.g. a cost without a design) has nothing to draw.
     metrics = [m for m in metrics if pd.to_numeric(summary[m], errors="coerce").notna().any()]
     varying = [p for p in parameters if summary[p].nunique(dropna=False) > 1]
 
-    sweep_files = (
-        plot_metric_sweeps(summary, metrics=metrics, parameters=varying, out_dir=plots_dir)
-        if varying and metrics else []
-    )
+    sweep_files = plot_metric_sweeps(summary, metrics=metrics, parameters=varying, out_dir=plots_dir) if varying and metrics else []
     overlay_file, overlay_note = _overlay(summary, batch_dir, plots_dir, max_overlay)
 
-    status = (summary["status"] if "status" in summary else pd.Series("", index=summary.index))
+    status = summary["status"] if "status" in summary else pd.Series("", index=summary.index)
     status = status.fillna("").astype(str).replace("", "no status")
     counts = ", ".join(f"{n} {s}" for s, n in status.value_counts().items())
     content = _Content(
@@ -166,13 +170,10 @@ def write_report(
         counts=f"{len(summary)} run(s): {counts}.",
         summary_link=_rel(batch_dir / "summary.csv", out_dir),
         parameters=[
-            (p, ", ".join(map(str, dict.fromkeys(summary[p].tolist()))),
-             "varied" if p in varying else "fixed")
-            for p in parameters
+            (p, ", ".join(map(str, dict.fromkeys(summary[p].tolist()))), "varied" if p in varying else "fixed") for p in parameters
         ],
         problems=[
-            (str(row.get("run_id", "")), str(row.get("name", "")), status[i],
-             "" if pd.isna(row.get("error")) else str(row.get("error")))
+            (str(row.get("run_id", "")), str(row.get("name", "")), status[i], "" if pd.isna(row.get("error")) else str(row.get("error")))
             for i, row in summary[status != "complete"].iterrows()
         ],
         sweeps=[(p.stem, _rel(p, out_dir)) for p in sweep_files],
@@ -194,9 +195,9 @@ class _Content:
     title: str
     counts: str
     summary_link: str
-    parameters: list[tuple[str, str, str]]     # (column, distinct values, varied | fixed)
+    parameters: list[tuple[str, str, str]]  # (column, distinct values, varied | fixed)
     problems: list[tuple[str, str, str, str]]  # (run_id, name, status, error)
-    sweeps: list[tuple[str, str]]              # (caption, image)
+    sweeps: list[tuple[str, str]]  # (caption, image)
     overlay: str | None
     overlay_note: str
     summary: pd.DataFrame
@@ -234,24 +235,20 @@ def _markdown(c: _Content, table: pd.DataFrame) -> str:
 
 def _html(c: _Content) -> str:
     e = html.escape
-    body = [f"<h1>{e(c.title)}</h1>",
-            f'<p>Summary <a href="{e(c.summary_link)}"><code>{e(c.summary_link)}</code></a>, '
-            f"{e(c.counts)}</p>"]
+    body = [f"<h1>{e(c.title)}</h1>", f'<p>Summary <a href="{e(c.summary_link)}"><code>{e(c.summary_link)}</code></a>, {e(c.counts)}</p>']
     if c.parameters:
         body.append(f"<h2>Swept parameters</h2><p>{e(_RULE)}</p><ul>")
         body += [f"<li><code>{e(p)}</code> ({e(role)}): {e(values)}</li>" for p, values, role in c.parameters]
         body.append("</ul>")
     if c.problems:
         body.append("<h2>Failed and incomplete runs</h2><ul>")
-        body += [f"<li><code>{e(rid)}</code> {e(name)} ({e(st)}){': ' + e(err) if err else ''}</li>"
-                 for rid, name, st, err in c.problems]
+        body += [f"<li><code>{e(rid)}</code> {e(name)} ({e(st)}){': ' + e(err) if err else ''}</li>" for rid, name, st, err in c.problems]
         body.append(f"</ul><p>{e(_ONLY_COMPLETE)}</p>")
     if c.sweeps:
         body.append("<h2>Metrics against parameters</h2>")
         body += [f'<p><img src="{e(image)}" alt="{e(caption)}"></p>' for caption, image in c.sweeps]
     body.append("<h2>Time histories</h2>")
-    body.append(f'<p><img src="{e(c.overlay)}" alt="time histories"></p>' if c.overlay
-                else f"<p>{e(c.overlay_note)}</p>")
+    body.append(f'<p><img src="{e(c.overlay)}" alt="time histories"></p>' if c.overlay else f"<p>{e(c.overlay_note)}</p>")
     body.append("<h2>Summary</h2>")
     body.append(c.summary.to_html(index=False, na_rep="", float_format=lambda v: f"{v:.6g}", border=0))
     if c.definitions:
@@ -272,16 +269,16 @@ def _linked(summary: pd.DataFrame, batch_dir: Path, out_dir: Path) -> pd.DataFra
     """The summary with its ``csv`` column turned into Markdown links relative to the report."""
     if "csv" not in summary.columns:
         return summary
+
     def link(value: object) -> object:
         if not isinstance(value, str) or not value:
             return value
         return f"[{value}]({_rel(batch_dir / value, out_dir)})"
+
     return summary.assign(csv=summary["csv"].map(link))
 
 
-def _overlay(
-    summary: pd.DataFrame, batch_dir: Path, plots_dir: Path, max_overlay: int
-) -> tuple[Path | None, str]:
+def _overlay(summary: pd.DataFrame, batch_dir: Path, plots_dir: Path, max_overlay: int) -> tuple[Path | None, str]:
     """The overlaid time histories of the complete runs, or why there are none."""
     if "csv" not in summary.columns:
         return None, "No time histories: the summary has no `csv` column."
@@ -292,8 +289,9 @@ def _overlay(
     if rows.empty:
         return None, "No time histories: no complete run."
     if len(rows) > max_overlay:
-        return None, (f"No overlaid time histories: {len(rows)} complete runs, more than "
-                      f"{max_overlay}; plot a selection with `cosim plot`.")
+        return None, (
+            f"No overlaid time histories: {len(rows)} complete runs, more than {max_overlay}; plot a selection with `cosim plot`."
+        )
     try:
         results = load_results(batch_dir / str(p) for p in rows["csv"])
         path = plots_dir / "time-histories.png"

@@ -82,11 +82,7 @@ def markdown_table(df: pd.DataFrame, *, float_format: str = "%.6g") -> str:
         return text.replace("\\", "\\\\").replace("|", "\\|").replace("\r", " ").replace("\n", " ")
 
     header = [esc(str(c)) for c in df.columns]
-    align = [
-        "---:" if pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])
-        else "---"
-        for c in df.columns
-    ]
+    align = ["---:" if pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c]) else "---" for c in df.columns]
     lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(align) + " |"]
     for row in df.itertuples(index=False, name=None):
         lines.append("| " + " | ".join(esc(_cell(v, float_format)) for v in row) + " |")
@@ -130,10 +126,7 @@ def format_table(
     if fmt == "csv":
         return df.to_csv(index=False, lineterminator="\n")
     if fmt == "json":
-        records = [
-            {str(k): _json_value(v) for k, v in zip(df.columns, row)}
-            for row in df.itertuples(index=False, name=None)
-        ]
+        records = [{str(k): _json_value(v) for k, v in zip(df.columns, row)} for row in df.itertuples(index=False, name=None)]
         return json.dumps(records, indent=2) + "\n"
     if fmt == "markdown":
         return markdown_table(df, float_format=float_format)

@@ -80,7 +80,10 @@ SCHEMA: dict[str, Any] = {
                         ]
                     },
                 },
-                "disturbance_inputs": {"type": "object", "additionalProperties": {"type": "array", "items": NUMBER, "minItems": 4, "maxItems": 4}},
+                "disturbance_inputs": {
+                    "type": "object",
+                    "additionalProperties": {"type": "array", "items": NUMBER, "minItems": 4, "maxItems": 4},
+                },
             },
         },
         "disturbance": DISTURBANCE,
@@ -169,8 +172,15 @@ def dotted(path: Any) -> str:
     return "".join(parts) or "(top level)"
 
 
-_TYPE_NAMES = {"number": "a number", "integer": "an integer", "string": "a string", "object": "a mapping",
-               "array": "a list", "null": "null", "boolean": "true or false"}
+_TYPE_NAMES = {
+    "number": "a number",
+    "integer": "an integer",
+    "string": "a string",
+    "object": "a mapping",
+    "array": "a list",
+    "null": "null",
+    "boolean": "true or false",
+}
 
 
 def _type_name(value: Any) -> str:

@@ -93,7 +93,9 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
             if designed is None and kind in ("odrc", "regulator"):
                 problems.append(f"controller.design_disturbance: null (no feedforward) contradicts controller.type {kind}; use lqr")
             if designed is not None and observer == "ideal":
-                problems.append("controller.observer: 'ideal' feeds the true sea's state, which a design for another sea cannot use; give poles or kalman")
+                problems.append(
+                    "controller.observer: 'ideal' feeds the true sea's state, which a design for another sea cannot use; give poles or kalman"
+                )
         if kind in ("odrc", "regulator"):
             if not isinstance(disturbance, dict):
                 problems.append(f"controller.type: {kind} needs a disturbance section (its feedforward acts on xi)")
@@ -105,7 +107,9 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
             if ("poles" in observer) == ("kalman" in observer):
                 problems.append("controller.observer: expected exactly one of poles or kalman")
             if nxi is not None and "poles" in observer and len(observer["poles"]) != nxi:
-                problems.append(f"controller.observer.poles: expected {nxi} poles (one per exosystem state) but found {len(observer['poles'])}")
+                problems.append(
+                    f"controller.observer.poles: expected {nxi} poles (one per exosystem state) but found {len(observer['poles'])}"
+                )
             if nxi is not None and "xi0" in observer and len(observer["xi0"]) != nxi:
                 problems.append(f"controller.observer.xi0: expected {nxi} values but found {len(observer['xi0'])}")
     return problems

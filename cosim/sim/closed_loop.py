@@ -88,7 +88,9 @@ def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbanc
     return Exosystem(exo.G, exo.H, exo.xi0, {"exosystem": exo.to_dict()})
 
 
-def _design_model(model: DesignModelSpec, plant: PlantSpec, plant_fmu: FmuRef, source: str) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+def _design_model(
+    model: DesignModelSpec, plant: PlantSpec, plant_fmu: FmuRef, source: str
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """A, B for the synthesis and a record of where they came from."""
     if model.model == "matrices":
         assert model.A is not None and model.B is not None
@@ -168,8 +170,11 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu) -> Prepared:
     if controller.designed_for_other_sea:
         other = controller.design_disturbance
         designed_for = _exosystem(other, source, "controller.design_disturbance") if other is not None else None
-        wave_info["design_exosystem"] = designed_for.record.get("exosystem") if designed_for and designed_for.record else (
-            None if designed_for is None else {"G": designed_for.G.tolist(), "H": designed_for.H.tolist()})
+        wave_info["design_exosystem"] = (
+            designed_for.record.get("exosystem")
+            if designed_for and designed_for.record
+            else (None if designed_for is None else {"G": designed_for.G.tolist(), "H": designed_for.H.tolist()})
+        )
     plant_fmu = locate(scenario.plant.fmu, what=f"{source}: plant.fmu")
     plant_map = resolve_plant_map(
         plant_fmu.description,
@@ -268,9 +273,7 @@ def build_components(prepared: Prepared) -> tuple[list[Component], list[Connecti
         n_design = design.K_xi.shape[1] if controller.type != "lqr" else 0
         feedforward = [f"xi[{i + 1}]" for i in range(n_design)]
         gain_ff = design.K_xi if feedforward else np.zeros((1, 0))
-        block = StateFeedbackController(
-            design.K, gain_ff, state_inputs=STATES, feedforward_inputs=feedforward, limit=controller.fin_limit
-        )
+        block = StateFeedbackController(design.K, gain_ff, state_inputs=STATES, feedforward_inputs=feedforward, limit=controller.fin_limit)
         components.append(block)
         connections += [Connection(f"plant.{m.name}", f"controller.{m.contract}") for m in mapping.states]
         connections.append(Connection("controller.delta_s", f"plant.{mapping.fin.name}"))
@@ -278,8 +281,12 @@ def build_components(prepared: Prepared) -> tuple[list[Component], list[Connecti
             hat_names = [f"xi_hat[{i + 1}]" for i in range(n_design)]
             initial = controller.observer.xi0 if controller.observer is not None else None
             observer = DiscreteObserverBlock(
-                prepared.observer.Phi, prepared.observer.L, prepared.observer.H,
-                inputs=DISTURBANCES, outputs=hat_names, initial=None if initial is None else np.array(initial),
+                prepared.observer.Phi,
+                prepared.observer.L,
+                prepared.observer.H,
+                inputs=DISTURBANCES,
+                outputs=hat_names,
+                initial=None if initial is None else np.array(initial),
             )
             components.append(observer)
             connections += [Connection(f"waves.{d}", f"observer.{d}") for d in DISTURBANCES]

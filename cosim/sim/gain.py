@@ -23,7 +23,9 @@ class MatrixGain:
     def __init__(self, matrix: np.ndarray, *, inputs: Sequence[str], outputs: Sequence[str], name: str) -> None:
         matrix = np.asarray(matrix, dtype=float)
         if matrix.shape != (len(outputs), len(inputs)):
-            raise ValueError(f"MatrixGain {name}: matrix of shape {matrix.shape} does not map {len(inputs)} inputs to {len(outputs)} outputs")
+            raise ValueError(
+                f"MatrixGain {name}: matrix of shape {matrix.shape} does not map {len(inputs)} inputs to {len(outputs)} outputs"
+            )
         self.name = name
         self.input_names = tuple(inputs)
         self.output_names = tuple(outputs)

@@ -120,9 +120,7 @@ def step_count(start: float, stop: float, step: float) -> int:
         raise InputError(f"time: expected finite start, stop and step, found (stop - start) / step = {ratio!r}")
     n = round(ratio)
     if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
-        raise InputError(
-            f"time: expected stop - start to be a positive multiple of step, found (stop - start) / step = {ratio:.12g}"
-        )
+        raise InputError(f"time: expected stop - start to be a positive multiple of step, found (stop - start) / step = {ratio:.12g}")
     return n
 
 
@@ -352,9 +350,7 @@ class Master:
         values = rows[:, 1:]
         if not np.isfinite(values).all():
             bad_row, bad_column = np.argwhere(~np.isfinite(values))[0]
-            raise SimulationError(
-                f"diverged: {self.columns[bad_column]} is not finite at t = {float(rows[bad_row, 0])!r}"
-            )
+            raise SimulationError(f"diverged: {self.columns[bad_column]} is not finite at t = {float(rows[bad_row, 0])!r}")
         magnitude = np.abs(values)
         if (magnitude > self.divergence_limit).any():
             bad_row, bad_column = np.argwhere(magnitude > self.divergence_limit)[0]

@@ -33,8 +33,12 @@ def package_versions() -> dict[str, str]:
     import cosim
 
     return {
-        "cosim": cosim.__version__, "fmpy": fmpy.__version__, "numpy": numpy.__version__,
-        "scipy": scipy.__version__, "pandas": pandas.__version__, "python": platform.python_version(),
+        "cosim": cosim.__version__,
+        "fmpy": fmpy.__version__,
+        "numpy": numpy.__version__,
+        "scipy": scipy.__version__,
+        "pandas": pandas.__version__,
+        "python": platform.python_version(),
     }
 
 

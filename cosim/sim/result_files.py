@@ -49,10 +49,7 @@ __all__ = [
 # The writer uses full precision, so the reader must not lose the last ulp: before pandas 3.1
 # only the "round_trip" converter guarantees that; from 3.1 every converter does and the option
 # is deprecated.
-_EXACT_FLOATS: dict[str, Any] = (
-    {} if tuple(int(p) for p in pd.__version__.split(".")[:2]) >= (3, 1)
-    else {"float_precision": "round_trip"}
-)
+_EXACT_FLOATS: dict[str, Any] = {} if tuple(int(p) for p in pd.__version__.split(".")[:2]) >= (3, 1) else {"float_precision": "round_trip"}
 
 
 @dataclass
@@ -99,9 +96,7 @@ class Result:
     def column(self, signal: str) -> np.ndarray:
         """The samples of ``signal``; a :class:`ResultError` naming the file if it was not recorded."""
         if signal not in self.data.columns:
-            raise ResultError(
-                f"{self.path}: no column '{signal}' (found: {', '.join(self.data.columns)})"
-            )
+            raise ResultError(f"{self.path}: no column '{signal}' (found: {', '.join(self.data.columns)})")
         return self.data[signal].to_numpy()
 
 
@@ -227,13 +222,10 @@ def load_result(path: str | PathLike[str]) -> Result:
     if repeated:
         raise ResultError(f"{path}: column name repeated in the header: {', '.join(repeated)}")
     if "time" not in header:
-        raise ResultError(
-            f"{path}: no 'time' column; expected 'time' first, found: {', '.join(header)}"
-        )
+        raise ResultError(f"{path}: no 'time' column; expected 'time' first, found: {', '.join(header)}")
     if header[0] != "time":
         raise ResultError(
-            f"{path}: column 'time' must be the first column, found at position "
-            f"{header.index('time') + 1} after '{header[0]}'"
+            f"{path}: column 'time' must be the first column, found at position {header.index('time') + 1} after '{header[0]}'"
         )
 
     try:
@@ -288,9 +280,7 @@ def _as_float64(raw: pd.DataFrame, path: Path) -> pd.DataFrame:
             bad_rows = np.flatnonzero(values.isna() & raw[col].notna())
             # A boolean column converts without NaN; its first row is as good a witness as any.
             bad = int(bad_rows[0]) if bad_rows.size else 0
-            raise ResultError(
-                f"{path}: column '{col}' is not a number at row {bad} (found {raw[col].iloc[bad]!r})"
-            )
+            raise ResultError(f"{path}: column '{col}' is not a number at row {bad} (found {raw[col].iloc[bad]!r})")
     return raw.astype(np.float64)
 
 
@@ -303,16 +293,12 @@ def _check_values(data: pd.DataFrame, path: Path) -> None:
         row, col = int(bad_rows[0]), int(bad_cols[0])
         where = "" if col == 0 else f" (t = {t[row]:.10g})"
         raise ResultError(
-            f"{path}: column '{data.columns[col]}' is not finite at row {row}{where}: "
-            f"{values[row, col]} (empty cell or nan/inf)"
+            f"{path}: column '{data.columns[col]}' is not finite at row {row}{where}: {values[row, col]} (empty cell or nan/inf)"
         )
     steps = np.diff(t)
     if np.any(steps <= 0.0):
         row = int(np.flatnonzero(steps <= 0.0)[0]) + 1
-        raise ResultError(
-            f"{path}: column 'time' is not strictly increasing at row {row} "
-            f"(t = {t[row]:.10g} after {t[row - 1]:.10g})"
-        )
+        raise ResultError(f"{path}: column 'time' is not strictly increasing at row {row} (t = {t[row]:.10g} after {t[row - 1]:.10g})")
 
 
 def _load_metadata(path: Path) -> dict[str, Any]:
@@ -322,14 +308,9 @@ def _load_metadata(path: Path) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
         meta = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ResultError(
-            f"{path}: malformed metadata JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
-        ) from exc
+        raise ResultError(f"{path}: malformed metadata JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from exc
     except (UnicodeDecodeError, ValueError) as exc:
         raise ResultError(f"{path}: malformed metadata JSON: {exc}") from exc
     if not isinstance(meta, dict):
-        raise ResultError(
-            f"{path}: metadata JSON must be an object, found {type(meta).__name__}"
-        )
+        raise ResultError(f"{path}: metadata JSON must be an object, found {type(meta).__name__}")
     return meta
-

@@ -218,10 +218,7 @@ def exosystem_from_components(
     if not (is_integer(max_states) and max_states >= 2):
         problems.append(f"max_states: expected an integer >= 2, found {max_states!r}")
     elif 2 * l > max_states:
-        problems.append(
-            f"spectrum.components: expected at most {max_states // 2} components (max_states = "
-            f"{max_states}), found {l}"
-        )
+        problems.append(f"spectrum.components: expected at most {max_states // 2} components (max_states = {max_states}), found {l}")
     gain = np.asarray(gain, dtype=float)
     if gain.shape != (4, l):
         problems.append(f"gain: expected shape (4, {l}), found {gain.shape}")

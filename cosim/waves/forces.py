@@ -61,11 +61,7 @@ def constant_gain_matrix(gains: Any, attenuation: Any, *, where: str = "gains") 
 
 
 def _is_gain_list(gains: Any) -> bool:
-    return (
-        isinstance(gains, (list, tuple, np.ndarray))
-        and len(gains) == 4
-        and all(is_number(v) for v in gains)
-    )
+    return isinstance(gains, (list, tuple, np.ndarray)) and len(gains) == 4 and all(is_number(v) for v in gains)
 
 
 def long_wave_gain_matrix(
@@ -141,7 +137,7 @@ def long_wave_gain_matrix(
     load = np.array([RHO_SEAWATER * volume - c["Z_wdot"], -c["M_wdot"] if added_mass_moment else 0.0])
     # [F_w, F_q] per unit a_z; a_z per unit v_j is -omega_j^2 a_j.
     response = np.linalg.solve(mass, load)
-    acceleration = -np.asarray(omega, dtype=float) ** 2 * np.asarray(attenuation, dtype=float)
+    acceleration = -(np.asarray(omega, dtype=float) ** 2) * np.asarray(attenuation, dtype=float)
     gain = np.zeros((4, acceleration.size))
     gain[0:2, :] = np.outer(response, acceleration)
     return gain

@@ -263,5 +263,10 @@ def exosystem_from_spectrum(
         raise InputError(problems)
     return exosystem_from_sea_state(
         parse_sea_state(spec, max_states=max_states, where=where),
-        depth=depth, speed=speed, heading=heading, coefficients=coefficients, max_states=max_states, where=where,
+        depth=depth,
+        speed=speed,
+        heading=heading,
+        coefficients=coefficients,
+        max_states=max_states,
+        where=where,
     )

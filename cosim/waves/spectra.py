@@ -131,9 +131,7 @@ def _pierson_moskowitz(omega: np.ndarray, hs: float, tp: float) -> np.ndarray:
     return np.where(positive, s, 0.0)
 
 
-def jonswap_spectrum(
-    omega: Any, *, hs: float, tp: float, gamma: float = DEFAULT_GAMMA, where: str = "spectrum"
-) -> np.ndarray:
+def jonswap_spectrum(omega: Any, *, hs: float, tp: float, gamma: float = DEFAULT_GAMMA, where: str = "spectrum") -> np.ndarray:
     r"""JONSWAP spectrum, the Pierson-Moskowitz spectrum with a peak enhancement.
 
     .. math::
@@ -307,8 +305,7 @@ def discretise_spectrum(
     total = float(cumulative[-1])
     if not total > 0:
         raise InputError(
-            f"{where}.omega: the spectrum has no energy in [{lo:g}, {hi:g}] rad/s; widen the range "
-            "towards the peak frequency 2 pi / Tp"
+            f"{where}.omega: the spectrum has no energy in [{lo:g}, {hi:g}] rad/s; widen the range towards the peak frequency 2 pi / Tp"
         )
 
     if bins == "equal_width":

@@ -163,8 +163,11 @@ class DaskExecutor:
         }
         with dask.config.set(settings):
             self._cluster = LocalCluster(
-                n_workers=self.local_workers, threads_per_worker=1, processes=True,
-                dashboard_address=None, silence_logs=logging.ERROR,
+                n_workers=self.local_workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
             )
         self.client = Client(self._cluster)
         return self

@@ -103,9 +103,7 @@ class LocalPool:
 
     def _spawn(self) -> _Worker:
         parent_end, child_end = self._context.Pipe(duplex=True)
-        process = self._context.Process(
-            target=_worker_main, args=(child_end, _log_levels()), name="cosim-batch-worker", daemon=True
-        )
+        process = self._context.Process(target=_worker_main, args=(child_end, _log_levels()), name="cosim-batch-worker", daemon=True)
         process.start()
         child_end.close()  # so that the worker's death reads as EOF here
         worker = _Worker(process, parent_end)
