@@ -23,22 +23,18 @@ DISTURBANCES: tuple[str, ...] = ("F_w", "F_q", "F_theta", "F_z")
 #: Plant parameters that set the initial state, in state order.
 INITIAL_STATES: tuple[str, ...] = ("w0", "q0", "theta0", "z0")
 
-#: Every contract signal: name -> (causality, unit). Units are spelled as the FMUs declare them
-#: in their modelDescription.xml (``m/s2``, not ``m/s^2``).
+#: Units of the states, in state order; an initial state has its state's unit.
+STATE_UNITS: tuple[str, ...] = ("m/s", "rad/s", "rad", "m")
+#: Units of the disturbances: each is added to a state derivative, so it carries the state's
+#: unit per second (spelled as the FMUs declare them in modelDescription.xml: ``m/s2``).
+DISTURBANCE_UNITS: tuple[str, ...] = ("m/s2", "rad/s2", "rad/s", "m/s")
+
+#: Every contract signal: name -> (causality, unit), in the order inputs, outputs, parameters.
 CONTRACT: dict[str, tuple[Causality, str]] = {
-    "delta_s": ("input", "rad"),
-    "F_w": ("input", "m/s2"),
-    "F_q": ("input", "rad/s2"),
-    "F_theta": ("input", "rad/s"),
-    "F_z": ("input", "m/s"),
-    "w": ("output", "m/s"),
-    "q": ("output", "rad/s"),
-    "theta": ("output", "rad"),
-    "z": ("output", "m"),
-    "w0": ("parameter", "m/s"),
-    "q0": ("parameter", "rad/s"),
-    "theta0": ("parameter", "rad"),
-    "z0": ("parameter", "m"),
+    FIN: ("input", "rad"),
+    **{name: ("input", unit) for name, unit in zip(DISTURBANCES, DISTURBANCE_UNITS)},
+    **{name: ("output", unit) for name, unit in zip(STATES, STATE_UNITS)},
+    **{name: ("parameter", unit) for name, unit in zip(INITIAL_STATES, STATE_UNITS)},
 }
 
 #: Unit of every contract signal and of the result file's ``time`` column.

@@ -50,14 +50,7 @@ def real_scalar(value: Any, *, minimum: float | None = None, inclusive: bool = F
     return number
 
 
-def number_problem(
-    value: Any,
-    key: str,
-    *,
-    low: float | None = None,
-    high: float | None = None,
-    low_inclusive: bool = False,
-) -> str | None:
+def number_problem(value: Any, key: str, *, low: float | None = None, high: float | None = None, low_inclusive: bool = False) -> str | None:
     """The problem with a number read from a file, as ``key: expected ..., found ...``, or None.
 
     With both bounds the range is closed, ``[low, high]``; with ``low`` alone it is open unless

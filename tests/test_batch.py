@@ -306,7 +306,7 @@ def test_a_batch_writes_runs_and_a_summary_of_headline_metrics(tmp_path, capsys)
             assert row[key] == pytest.approx(expected[key], rel=1e-12), key
     assert list(summary["controller.alpha"]) == [0.3, 0.6, 0.3, 0.6]
     # The report reads the same table: fixed columns, dotted parameters, numeric metrics.
-    from cosim.post import report
+    from cosim.post import batch_summary as report
 
     assert report.swept_parameters(summary) == ["controller.type", "controller.alpha"]
     assert report.metric_columns(summary, ["controller.type", "controller.alpha"]) == list(HEADLINE_METRICS)

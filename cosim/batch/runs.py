@@ -182,7 +182,7 @@ def load_batch(path: Path | str) -> Batch:
         once, each naming the batch file, the run and the dotted key.
     """
     from cosim.scenario import validate
-    from cosim.sim.closed_loop import prepare
+    from cosim.sim.prepare import prepare
     from cosim.yaml_files import read_yaml
 
     path = Path(path)

@@ -82,6 +82,8 @@ BATCH_SCHEMA: dict[str, Any] = {
 }
 
 
+# A chain of (validator, where) -> message cases, like the scenario schema's own special cases:
+# each file's wording for its particular keys, both handed to the one describe_errors.
 def _batch_special(error: jsonschema.ValidationError, path: list[Any]) -> list[str] | None:
     """The batch file's own wording, where the general one of :func:`describe_errors` is vague."""
     where = dotted(path)

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
+from cosim.post.batch_summary import SUMMARY_FIXED
 from cosim.post.metrics import HEADLINE_METRICS
 from cosim.sim.result_files import atomic_write, result_paths
 
@@ -17,9 +18,6 @@ if TYPE_CHECKING:
     from cosim.batch.runs import Batch
 
 __all__ = ["SUMMARY_FIXED", "summary_frame", "write_summary"]
-
-#: Columns every summary row starts with, before the varied keys and the metrics (cosim.post.report relies on them).
-SUMMARY_FIXED: tuple[str, ...] = ("run_id", "name", "status", "error", "wall_time_s", "csv")
 
 
 def summary_frame(batch: Batch, records: Mapping[str, Any]) -> pd.DataFrame:

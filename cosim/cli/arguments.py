@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from cosim.errors import InputError
 from cosim.numbers import positive_integer, positive_number
 
-__all__ = ["parse_assignments", "positive_float_type", "positive_int_type"]
+__all__ = ["add_command", "parse_assignments", "positive_float_type", "positive_int_type"]
 
 
 def parse_assignments(items: Sequence[str] | None, option: str, *, kind: str = "number") -> dict[str, Any]:
@@ -71,3 +71,16 @@ def _argparse_type(check: Any) -> Any:
 positive_float_type = _argparse_type(positive_number)
 #: argparse ``type=`` for a whole number >= 1.
 positive_int_type = _argparse_type(positive_integer)
+
+
+def add_command(commands: Any, name: str, handler: Callable[[argparse.Namespace], int], *, summary: str) -> Any:
+    """Add subcommand ``name``, run by ``handler``: ``summary`` in ``cosim --help``, the handler's
+    docstring as the description of its own ``--help`` (so every command has one).
+
+    Returns the subcommand's parser, for its arguments.
+    """
+    if not handler.__doc__:
+        raise TypeError(f"{handler.__name__}: a command handler's docstring is its --help description")
+    parser = commands.add_parser(name, help=summary, description=" ".join(handler.__doc__.split()))
+    parser.set_defaults(handler=handler)
+    return parser

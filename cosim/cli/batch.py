@@ -14,7 +14,7 @@ import sys
 import time
 from typing import Any, TextIO
 
-from cosim.cli.arguments import positive_int_type
+from cosim.cli.arguments import add_command, positive_int_type
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
 __all__ = ["register"]
@@ -22,12 +22,7 @@ __all__ = ["register"]
 
 def register(subparsers: Any) -> None:
     """Add the ``batch`` subcommand to the ``cosim`` parser's subparsers."""
-    parser = subparsers.add_parser(
-        "batch",
-        help="run a batch: a base scenario by sweep, zip, cases and Monte Carlo",
-        description="Expand a batch file into runs, validate every run, then run those not complete "
-        "yet; write one CSV + JSON per run and summary.csv into the batch's output.dir.",
-    )
+    parser = add_command(subparsers, "batch", _cmd_batch, summary="run a batch: a base scenario by sweep, zip, cases and Monte Carlo")
     parser.add_argument("batch", metavar="BATCH.yaml")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=positive_int_type, metavar="N", help="local worker processes (default: all cores)")
@@ -38,7 +33,6 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--force", action="store_true", help="run every run again, also those complete on disk")
     parser.add_argument("--dry-run", action="store_true", help="expand and validate, list the runs, run nothing")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar: plain log lines")
-    parser.set_defaults(handler=_cmd_batch)
 
 
 class _Display:
@@ -129,6 +123,8 @@ def _executor(args: argparse.Namespace) -> Any:
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
+    """Expand a batch file into runs, validate every run, then run those not complete yet; write one
+    CSV + JSON per run and summary.csv into the batch's output.dir."""
     from cosim.batch.loop import run_batch
     from cosim.batch.runs import load_batch
 

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cosim.cli.arguments import parse_assignments, positive_float_type
+from cosim.cli.arguments import add_command, parse_assignments, positive_float_type
 from cosim.errors import EXIT_OK, InputError
 
 __all__ = ["register"]
@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
+    """Build the FMUs of fmus/ (AuvLinear, AuvNonlinear, WaveExosystem) from their C sources."""
     from cosim.fmu.build import build_all
 
     for path in build_all(Path(args.out) if args.out else None):
@@ -35,6 +36,7 @@ def _cmd_build_fmus(args: argparse.Namespace) -> int:
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
+    """Show what an FMU offers, to write a scenario's plant.map."""
     from cosim.fmu.inspect import describe_fmu, format_description
     from cosim.fmu.ref import find_fmu_file
 
@@ -130,6 +132,8 @@ def format_linearization(lin: Any, control: Any, *, full: bool = False) -> str:
 
 
 def _cmd_linearize(args: argparse.Namespace) -> int:
+    """Linearise a plant FMU (outputs w, q, theta, z; inputs delta_s, F_w..F_z; initial-state
+    parameters w0..z0, or mapped names) by finite differences about a trim point."""
     from cosim.fmu.linearize import linearize_fmu
     from cosim.fmu.ref import locate_fmu
 
@@ -161,31 +165,18 @@ def register(subparsers: Any) -> None:
     """Add ``build-fmus``, ``inspect`` and ``linearize`` to the ``cosim`` command."""
     from cosim.fmu.linearize import DEFAULT_EPSILON, DEFAULT_TAU
 
-    build = subparsers.add_parser(
-        "build-fmus",
-        help="build every FMU of fmus/ into .fmu files",
-        description="Build the FMUs of fmus/ (AuvLinear, AuvNonlinear, WaveExosystem) from their C sources.",
-    )
+    build = add_command(subparsers, "build-fmus", _cmd_build_fmus, summary="build every FMU of fmus/ into .fmu files")
     build.add_argument("--out", metavar="DIR", help="output directory (default: the build cache)")
-    build.set_defaults(handler=_cmd_build_fmus)
 
-    inspect = subparsers.add_parser(
-        "inspect",
-        help="show an FMU's interface: kinds, capabilities, variables with units and start values",
-        description="Show what an FMU offers, to write a scenario's plant.map.",
+    inspect = add_command(
+        subparsers, "inspect", _cmd_inspect, summary="show an FMU's interface: kinds, capabilities, variables with units and start values"
     )
     inspect.add_argument("fmu", metavar="FMU", help="an .fmu file or a built-in FMU name")
     inspect.add_argument("--all", action="store_true", help="list every indexed variable instead of one line per array")
     inspect.add_argument("--json", action="store_true", help="print the description as JSON")
-    inspect.set_defaults(handler=_cmd_inspect)
 
-    linearize = subparsers.add_parser(
-        "linearize",
-        help="linearise a plant FMU about a trim point: A, B and their controllability",
-        description=(
-            "Linearise a plant FMU (outputs w, q, theta, z; inputs delta_s, F_w..F_z; initial-state "
-            "parameters w0..z0, or mapped names) by finite differences about a trim point."
-        ),
+    linearize = add_command(
+        subparsers, "linearize", _cmd_linearize, summary="linearise a plant FMU about a trim point: A, B and their controllability"
     )
     linearize.add_argument("plant", metavar="PLANT", help="an .fmu file or a built-in FMU name")
     linearize.add_argument("--map", action="append", metavar="CONTRACT=NAME", help="the FMU's name of a contract variable (repeatable)")
@@ -204,4 +195,3 @@ def register(subparsers: Any) -> None:
     )
     linearize.add_argument("--full", action="store_true", help="print every number to full precision")
     linearize.add_argument("--json", action="store_true", help="print the result as JSON")
-    linearize.set_defaults(handler=_cmd_linearize)

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from cosim.cli.arguments import add_command
 from cosim.errors import EXIT_OK, ResultError
 
 __all__ = ["register"]
@@ -39,6 +40,9 @@ def _run_metrics(result, args: argparse.Namespace) -> dict[str, object]:
 
 
 def _cmd_metrics(args: argparse.Namespace) -> int:
+    """Metrics of result CSVs, from the files alone: per signal IAE, ISE, ITAE, RMS, max, settling
+    time; fin effort and saturation; the paper's weighted cost J and the average cost (Q, R,
+    alpha from the metadata)."""
     import pandas as pd
 
     from cosim.post.tables import format_table, metrics_table
@@ -61,6 +65,7 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
+    """Overlay the signals of result CSVs, one panel per signal, into a PNG, SVG or PDF."""
     from cosim.post.plots import plot_results
     from cosim.sim.result_files import load_results
 
@@ -72,6 +77,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    """Write report.md and report.html of a batch directory from its summary.csv and run CSVs: metrics
+    against the swept parameters, time histories, failed runs."""
     from cosim.post.report import write_report
 
     path = write_report(Path(args.batch_dir), out_dir=Path(args.out) if args.out else None)
@@ -81,7 +88,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 def register(commands: Any) -> None:
     """Add ``metrics``, ``plot`` and ``report`` to the ``cosim`` command."""
-    metrics = commands.add_parser("metrics", help="metrics of result CSVs (IAE, RMS, settling, fin effort, quadratic cost)")
+    metrics = add_command(
+        commands, "metrics", _cmd_metrics, summary="metrics of result CSVs (IAE, RMS, settling, fin effort, quadratic cost)"
+    )
     metrics.add_argument("csv", nargs="+", metavar="CSV")
     metrics.add_argument("--signals", help="comma-separated signals (default: w,q,theta,z,delta_s present)")
     metrics.add_argument("--from", dest="t_from", type=float, metavar="T", help="window start [s]")
@@ -92,16 +101,13 @@ def register(commands: Any) -> None:
     metrics.add_argument("--q-diag", type=float, nargs=4, metavar=("QW", "QQ", "QTHETA", "QZ"), help="diagonal Q (default: metadata)")
     metrics.add_argument("--r", type=float, help="R (default: metadata)")
     metrics.add_argument("--format", choices=["table", "csv", "json", "markdown"], default="table")
-    metrics.set_defaults(handler=_cmd_metrics)
 
-    plot = commands.add_parser("plot", help="overlay result CSVs, one panel per signal")
+    plot = add_command(commands, "plot", _cmd_plot, summary="overlay result CSVs, one panel per signal")
     plot.add_argument("csv", nargs="+", metavar="CSV")
     plot.add_argument("--signals", help="comma-separated signals (default: w,q,theta,z,delta_s)")
     plot.add_argument("-o", "--output", default="plot.png", metavar="FILE", help="PNG, SVG or PDF (default plot.png)")
     plot.add_argument("--title")
-    plot.set_defaults(handler=_cmd_plot)
 
-    report = commands.add_parser("report", help="summary plots and a Markdown/HTML page for a batch directory")
+    report = add_command(commands, "report", _cmd_report, summary="summary plots and a Markdown/HTML page for a batch directory")
     report.add_argument("batch_dir", metavar="BATCH_DIR")
-    report.add_argument("--out", metavar="DIR", help="where to write (default BATCH_DIR/report)")
-    report.set_defaults(handler=_cmd_report)
+    report.add_argument("--out", metavar="DIR", help="where to write (default BATCH_DIR itself)")

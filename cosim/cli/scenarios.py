@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from cosim.cli.arguments import add_command
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
 __all__ = ["register"]
@@ -16,8 +17,10 @@ SHOWN_METRICS = ("iae_z", "rms_z", "max_abs_z", "max_abs_theta", "rms_delta_s", 
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    """Check scenario files: schema, shapes, the controller design, the FMUs and the plant map. Nothing
+    runs."""
     from cosim.scenario import load_scenario
-    from cosim.sim.closed_loop import prepare
+    from cosim.sim.prepare import prepare
 
     for file in args.scenarios:
         prepared = prepare(load_scenario(file))
@@ -31,8 +34,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    """Run scenarios in closed loop and write each one's CSV and metadata JSON (output.csv of the
+    scenario)."""
     from cosim.scenario import load_scenario
-    from cosim.sim.closed_loop import prepare, run_prepared
+    from cosim.sim.closed_loop import run_prepared
+    from cosim.sim.prepare import prepare
     from cosim.sim.result_files import write_result
 
     status = EXIT_OK
@@ -64,6 +70,8 @@ def _print_headline(csv_file: Path) -> None:
 
 
 def _cmd_waves(args: argparse.Namespace) -> int:
+    """Draw the sea state of a scenario's disturbance.spectrum: the spectrum, the components and a
+    force sample."""
     from cosim.post.sea_state_figure import plot_waves
     from cosim.scenario import load_scenario
 
@@ -86,28 +94,13 @@ def _cmd_waves(args: argparse.Namespace) -> int:
 
 def register(commands: Any) -> None:
     """Add ``validate``, ``run`` and ``waves`` to the ``cosim`` command."""
-    validate = commands.add_parser(
-        "validate",
-        help="check scenario files without running them",
-        description="Check scenario files: schema, shapes, the controller design, the FMUs and the plant map. Nothing runs.",
-    )
+    validate = add_command(commands, "validate", _cmd_validate, summary="check scenario files without running them")
     validate.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml")
-    validate.set_defaults(handler=_cmd_validate)
 
-    run = commands.add_parser(
-        "run",
-        help="run scenarios and write CSV + metadata JSON",
-        description="Run scenarios in closed loop and write each one's CSV and metadata JSON (output.csv of the scenario).",
-    )
+    run = add_command(commands, "run", _cmd_run, summary="run scenarios and write CSV + metadata JSON")
     run.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml")
     run.add_argument("-o", "--output", metavar="PATH", help="CSV path (one scenario) or directory (several)")
-    run.set_defaults(handler=_cmd_run)
 
-    waves = commands.add_parser(
-        "waves",
-        help="plot a scenario's sea state: spectrum, components, force sample",
-        description="Draw the sea state of a scenario's disturbance.spectrum: the spectrum, the components and a force sample.",
-    )
+    waves = add_command(commands, "waves", _cmd_waves, summary="plot a scenario's sea state: spectrum, components, force sample")
     waves.add_argument("scenario", metavar="SCENARIO.yaml")
     waves.add_argument("-o", "--output", default="waves.png", metavar="FILE", help="the image (default waves.png)")
-    waves.set_defaults(handler=_cmd_waves)

@@ -61,13 +61,7 @@ def _format_shape(shape: Sequence[int | None]) -> str:
     return "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
 
 
-def as_matrix(
-    value: Any,
-    name: str,
-    *,
-    shape: tuple[int | None, int | None] | None = None,
-    kind: str = "matrix",
-) -> np.ndarray:
+def as_matrix(value: Any, name: str, *, shape: tuple[int | None, int | None] | None = None, kind: str = "matrix") -> np.ndarray:
     """Convert ``value`` to a finite, real, 2-D float array, checking its shape.
 
     Parameters
@@ -122,13 +116,7 @@ def as_matrix(
     return np.ascontiguousarray(array, dtype=float)
 
 
-def as_vector(
-    value: Any,
-    name: str,
-    *,
-    length: int | None = None,
-    complex_allowed: bool = False,
-) -> np.ndarray:
+def as_vector(value: Any, name: str, *, length: int | None = None, complex_allowed: bool = False) -> np.ndarray:
     """Convert ``value`` to a finite 1-D array (real, or complex if allowed), checking its length.
 
     Raises
@@ -309,12 +297,7 @@ def _check_full_rank(
 
 
 def check_controllable(
-    A: np.ndarray,
-    B: np.ndarray,
-    *,
-    names: tuple[str, str] = ("A", "B"),
-    reason: str = "",
-    tol: float | None = None,
+    A: np.ndarray, B: np.ndarray, *, names: tuple[str, str] = ("A", "B"), reason: str = "", tol: float | None = None
 ) -> None:
     """Check that (A, B) is controllable (rank of the controllability matrix equal to n).
 
@@ -327,12 +310,7 @@ def check_controllable(
 
 
 def check_observable(
-    A: np.ndarray,
-    C: np.ndarray,
-    *,
-    names: tuple[str, str] = ("A", "C"),
-    reason: str = "",
-    tol: float | None = None,
+    A: np.ndarray, C: np.ndarray, *, names: tuple[str, str] = ("A", "C"), reason: str = "", tol: float | None = None
 ) -> None:
     """Check that (A, C) is observable, by the staircase on the dual pair (A^T, C^T).
 
@@ -357,13 +335,10 @@ def _check_stable_modes(
         )
 
 
+# check_stabilisable and check_detectable are one check (_check_stable_modes) on a pair and on
+# its dual; their signatures and docstrings alike are the public face of that duality.
 def check_stabilisable(
-    A: np.ndarray,
-    B: np.ndarray,
-    *,
-    names: tuple[str, str] = ("A", "B"),
-    reason: str = "",
-    tol: float | None = None,
+    A: np.ndarray, B: np.ndarray, *, names: tuple[str, str] = ("A", "B"), reason: str = "", tol: float | None = None
 ) -> None:
     """Check that every uncontrollable eigenvalue of (A, B) has negative real part.
 
@@ -376,12 +351,7 @@ def check_stabilisable(
 
 
 def check_detectable(
-    A: np.ndarray,
-    C: np.ndarray,
-    *,
-    names: tuple[str, str] = ("A", "C"),
-    reason: str = "",
-    tol: float | None = None,
+    A: np.ndarray, C: np.ndarray, *, names: tuple[str, str] = ("A", "C"), reason: str = "", tol: float | None = None
 ) -> None:
     """Check that every unobservable eigenvalue of (A, C) has negative real part.
 
@@ -426,14 +396,7 @@ def check_no_imaginary_axis_modes(
         )
 
 
-def check_disjoint_spectra(
-    first: np.ndarray,
-    second: np.ndarray,
-    *,
-    names: tuple[str, str],
-    reason: str = "",
-    rtol: float = 1e-8,
-) -> None:
+def check_disjoint_spectra(first: np.ndarray, second: np.ndarray, *, names: tuple[str, str], reason: str = "", rtol: float = 1e-8) -> None:
     """Check that two spectra have no common point (to ``rtol`` relative to their size).
 
     A Sylvester equation ``X P + P Y = C`` has a unique solution if and only if eig(X) and

@@ -174,6 +174,13 @@ def _covariance(value: Any, name: str, size: int, *, definite: bool) -> np.ndarr
     return check_positive_semidefinite(M, name)
 
 
+def _noise_covariances(process_noise: Any, measurement_noise: Any, G: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """W (q x q, positive semidefinite) and V (p x p, positive definite) of a Kalman design."""
+    W = _covariance(process_noise, "process_noise", G.shape[0], definite=False)
+    V = _covariance(measurement_noise, "measurement_noise", H.shape[0], definite=True)
+    return W, V
+
+
 def _continuous_poles(poles: Any, q: int) -> np.ndarray:
     poles = as_vector(poles, "poles", length=q, complex_allowed=True)
     unstable = poles[poles.real >= 0.0]
@@ -329,9 +336,7 @@ def kalman_observer_gain(G: Any, H: Any, *, process_noise: Any, measurement_nois
         or a Riccati residual above the tolerance.
     """
     G, H = _exosystem(G, H)
-    q, p = G.shape[0], H.shape[0]
-    W = _covariance(process_noise, "process_noise", q, definite=False)
-    V = _covariance(measurement_noise, "measurement_noise", p, definite=True)
+    W, V = _noise_covariances(process_noise, measurement_noise, G, H)
     _check_noise_excites_marginal_modes(G, W, discrete=False)
     # No output compression here: with V positive definite the full H is well posed (H^T V^-1 H
     # is merely singular), and compressing would discard information when V correlates the
@@ -456,11 +461,11 @@ def discrete_kalman_observer(G: Any, H: Any, *, h: float, process_noise: Any, me
         Bad operands, lost observability, unexcited marginal modes, or a residual above the
         tolerance.
     """
+    # The same steps as kalman_observer_gain, on the sampled exosystem: the discrete Riccati
+    # equation replaces the continuous one, and the gain formula differs.
     G, H = _exosystem(G, H)
     h = as_scalar(h, "h")
-    q, p = G.shape[0], H.shape[0]
-    W = _covariance(process_noise, "process_noise", q, definite=False)
-    V = _covariance(measurement_noise, "measurement_noise", p, definite=True)
+    W, V = _noise_covariances(process_noise, measurement_noise, G, H)
     Phi = _sampled_exosystem(G, H, h)
     _check_noise_excites_marginal_modes(Phi, W, discrete=True)
     try:

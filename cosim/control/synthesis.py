@@ -116,12 +116,12 @@ class Design:
     K: np.ndarray
     K_xi: np.ndarray
     P: np.ndarray | None
-    P_xi: np.ndarray | None
-    Pi: np.ndarray | None
-    Gamma: np.ndarray | None
     alpha: float
     closed_loop_eigenvalues: np.ndarray
     residuals: dict[str, float] = field(default_factory=dict)
+    P_xi: np.ndarray | None = None
+    Pi: np.ndarray | None = None
+    Gamma: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name in ("K", "K_xi", "P", "P_xi", "Pi", "Gamma", "closed_loop_eigenvalues"):
@@ -172,14 +172,7 @@ def _exosystem_operands(G: Any, H: Any, n: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def _solve_riccati(
-    A: np.ndarray,
-    B: np.ndarray,
-    Q: np.ndarray,
-    R: np.ndarray,
-    alpha: float,
-    *,
-    require_controllable: bool,
-    residual_tol: float,
+    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, alpha: float, *, require_controllable: bool, residual_tol: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Solve the alpha-shifted ARE; return P, K, eig(A - B K) sorted, and the residual."""
     n = A.shape[0]
@@ -222,13 +215,7 @@ def _check_residual(equation: str, residual: float, tol: float) -> None:
 
 
 def solve_francis(
-    A: Any,
-    B: Any,
-    C: Any,
-    G: Any,
-    H: Any,
-    *,
-    residual_tol: float = RESIDUAL_TOL,
+    A: Any, B: Any, C: Any, G: Any, H: Any, *, residual_tol: float = RESIDUAL_TOL
 ) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
     """Solve the Francis regulator equations for Pi (n, nxi) and Gamma (m, nxi).
 
@@ -373,30 +360,12 @@ def design_lqr(
         q = G.shape[0]
     P, K, eigenvalues, residual = _solve_riccati(A, B, Q, R, alpha, require_controllable=require_controllable, residual_tol=residual_tol)
     return Design(
-        kind="lqr",
-        K=K,
-        K_xi=np.zeros((m, q)),
-        P=P,
-        P_xi=None,
-        Pi=None,
-        Gamma=None,
-        alpha=alpha,
-        closed_loop_eigenvalues=eigenvalues,
-        residuals={"riccati": residual},
+        kind="lqr", K=K, K_xi=np.zeros((m, q)), P=P, alpha=alpha, closed_loop_eigenvalues=eigenvalues, residuals={"riccati": residual}
     )
 
 
 def design_odrc(
-    A: Any,
-    B: Any,
-    Q: Any,
-    R: Any,
-    *,
-    alpha: float,
-    G: Any,
-    H: Any,
-    require_controllable: bool = True,
-    residual_tol: float = RESIDUAL_TOL,
+    A: Any, B: Any, Q: Any, R: Any, *, alpha: float, G: Any, H: Any, require_controllable: bool = True, residual_tol: float = RESIDUAL_TOL
 ) -> Design:
     """Optimal disturbance rejection control (paper Theorem 1, eq. 10-12).
 
@@ -470,8 +439,6 @@ def design_odrc(
         K_xi=K_xi,
         P=P,
         P_xi=P_xi,
-        Pi=None,
-        Gamma=None,
         alpha=alpha,
         closed_loop_eigenvalues=eigenvalues,
         residuals={"riccati": riccati, "sylvester": sylvester},
@@ -542,7 +509,6 @@ def design_regulator(
         K=K,
         K_xi=-(Gamma + K @ Pi),
         P=P,
-        P_xi=None,
         Pi=Pi,
         Gamma=Gamma,
         alpha=alpha,

@@ -189,11 +189,7 @@ def _names(values: Sequence[str], allowed: Sequence[str], what: str) -> tuple[st
 
 
 def _initial_state_signals(
-    mapping: PlantMapping,
-    description: Any,
-    path: Path,
-    states: Sequence[str],
-    source: str,
+    mapping: PlantMapping, description: Any, path: Path, states: Sequence[str], source: str
 ) -> dict[str, MappedSignal]:
     """The initial-state parameter of every state: mapped, contract-named or guessed from the output name."""
     variables = {v.name: v for v in description.modelVariables}
@@ -512,12 +508,7 @@ def linearize_fmu(
 
 
 def _check_initial_state(
-    y0: np.ndarray,
-    x: np.ndarray,
-    outputs: Sequence[MappedSignal],
-    initial: Mapping[str, MappedSignal],
-    source: str,
-    epsilon: float,
+    y0: np.ndarray, x: np.ndarray, outputs: Sequence[MappedSignal], initial: Mapping[str, MappedSignal], source: str, epsilon: float
 ) -> None:
     """The outputs at the start must be the initial state just set, or the map is wrong."""
     for k, signal in enumerate(outputs):

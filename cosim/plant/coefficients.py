@@ -68,9 +68,7 @@ def default_coefficients_path() -> Path:
 
 
 def load_coefficients(
-    source: Mapping[str, Any] | str | Path | None = None,
-    *,
-    required: Mapping[str, str] = LINEAR_COEFFICIENTS,
+    source: Mapping[str, Any] | str | Path | None = None, *, required: Mapping[str, str] = LINEAR_COEFFICIENTS
 ) -> dict[str, float]:
     """Read hydrodynamic coefficients into a flat ``{name: value}`` dictionary.
 

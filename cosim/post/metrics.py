@@ -31,6 +31,7 @@ from scipy.integrate import trapezoid
 
 from cosim.contract import FIN, STATES
 from cosim.errors import ResultError
+from cosim.numbers import real_scalar
 from cosim.sim.result_files import Result, metadata_path
 
 __all__ = [
@@ -257,19 +258,14 @@ def _fin_limit(result: Result, fin_limit: float | None) -> float | None:
         fin_limit = result.metadata["fin_limit"]
         if fin_limit is None:
             return None  # recorded as "no limit": the fin never saturates
-    value = float(fin_limit)
-    if not (math.isfinite(value) and value > 0.0):
+    value = real_scalar(fin_limit, minimum=0.0)
+    if value is None:
         raise ResultError(f"{result.path}: fin_limit must be a positive angle [rad], got {fin_limit!r}")
     return value
 
 
 def fin_metrics(
-    result: Result,
-    *,
-    t_from: float | None = None,
-    t_to: float | None = None,
-    fin_limit: float | None = None,
-    signal: str = FIN_SIGNAL,
+    result: Result, *, t_from: float | None = None, t_to: float | None = None, fin_limit: float | None = None, signal: str = FIN_SIGNAL
 ) -> dict[str, float]:
     r"""Effort and activity of the fin, treated as the zero-order-hold input it is.
 
@@ -404,13 +400,7 @@ def _quadratic_costs(result: Result, win: slice, Q: np.ndarray, R: np.ndarray, a
 
 
 def cost_metrics(
-    result: Result,
-    *,
-    Q: Any = None,
-    R: Any = None,
-    alpha: float | None = None,
-    t_from: float | None = None,
-    t_to: float | None = None,
+    result: Result, *, Q: Any = None, R: Any = None, alpha: float | None = None, t_from: float | None = None, t_to: float | None = None
 ) -> dict[str, float]:
     r"""The paper's discounted quadratic cost and the undiscounted average cost.
 
@@ -467,12 +457,9 @@ def cost_metrics(
 
 
 def _alpha(result: Result, value: Any) -> float:
-    try:
-        alpha = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ResultError(f"{result.path}: alpha must be a number, got {value!r}") from exc
-    if not math.isfinite(alpha):
-        raise ResultError(f"{result.path}: alpha must be finite, got {value!r}")
+    alpha = real_scalar(value)
+    if alpha is None:
+        raise ResultError(f"{result.path}: alpha must be a finite number, got {value!r}")
     return alpha
 
 

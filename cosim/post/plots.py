@@ -159,13 +159,7 @@ def _require_columns(summary: pd.DataFrame, names: Iterable[str], what: str) -> 
         )
 
 
-def sweep_figure(
-    summary: pd.DataFrame,
-    *,
-    metric: str,
-    parameter: str,
-    parameters: Sequence[str] | None = None,
-) -> Figure:
+def sweep_figure(summary: pd.DataFrame, *, metric: str, parameter: str, parameters: Sequence[str] | None = None) -> Figure:
     """One metric against one swept parameter, one line per combination of the others.
 
     Only runs with ``status == "complete"`` (when there is a status column) and a finite metric
@@ -228,11 +222,7 @@ def sweep_figure(
 
 
 def plot_metric_sweeps(
-    summary: pd.DataFrame,
-    *,
-    metrics: Sequence[str],
-    parameters: Sequence[str],
-    out_dir: str | PathLike[str],
+    summary: pd.DataFrame, *, metrics: Sequence[str], parameters: Sequence[str], out_dir: str | PathLike[str]
 ) -> list[Path]:
     """Every metric against every swept parameter, one PNG each (see :func:`sweep_figure`).
 

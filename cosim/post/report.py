@@ -1,14 +1,8 @@
 """A Markdown and HTML report of a batch directory, from its ``summary.csv`` and run CSVs.
 
-Which summary columns are what (the rule, so that a reader of the report can check it):
-
-* Fixed columns, written for every run: :data:`cosim.batch.summary.SUMMARY_FIXED` (``run_id, name, status, error,
-  wall_time_s, csv``).
-* Swept parameters: every other column whose name contains a ``.``. Swept keys are dotted
-  scenario keys (``controller.alpha``), and no metric name contains a dot, so the rule needs
-  neither the column order nor the run metadata. Parameters that take a single value are listed
-  as fixed settings and not plotted against. ``write_report(parameters=...)`` overrides the rule.
-* Metrics: the remaining columns that are numeric.
+Which summary columns are parameters and which are metrics is the rule of
+:mod:`cosim.post.batch_summary`; parameters that take a single value are listed as fixed settings
+and not plotted against, and ``write_report(parameters=...)`` overrides the rule.
 """
 
 from __future__ import annotations
@@ -22,20 +16,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from cosim.batch.summary import SUMMARY_FIXED
 from cosim.errors import ResultError
+from cosim.post.batch_summary import metric_columns, read_summary, swept_parameters
 from cosim.post.metrics import HEADLINE_METRICS
 from cosim.post.plots import plot_metric_sweeps, plot_results
 from cosim.post.tables import markdown_table
 from cosim.sim.result_files import load_results
 
-__all__ = [
-    "REPORT_METRICS",
-    "metric_columns",
-    "read_summary",
-    "swept_parameters",
-    "write_report",
-]
+__all__ = ["REPORT_METRICS", "write_report"]
 
 #: Metrics plotted against the parameters by default (those the summary has): depth and pitch
 #: error, fin effort, and the two costs that tell the alpha story.
@@ -53,45 +41,6 @@ REPORT_METRICS: tuple[str, ...] = (
 )
 #: Runs above this count get no overlaid time-history figure: the curves would be unreadable.
 MAX_OVERLAY_RUNS = 12
-
-
-def read_summary(batch_dir: str | PathLike[str]) -> pd.DataFrame:
-    """Read ``<batch_dir>/summary.csv``.
-
-    Raises
-    ------
-    ResultError
-        If the file is missing, empty, unreadable or has no run rows.
-    """
-    path = Path(batch_dir) / "summary.csv"
-    if not path.is_file():
-        raise ResultError(f"{path}: batch summary not found")
-    try:
-        summary = pd.read_csv(path)
-    except pd.errors.EmptyDataError as exc:
-        raise ResultError(f"{path}: empty file, expected a header and one row per run") from exc
-    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise ResultError(f"{path}: not a readable CSV file ({exc})") from exc
-    if summary.empty:
-        raise ResultError(f"{path}: no runs, only a header")
-    return summary
-
-
-def swept_parameters(summary: pd.DataFrame) -> list[str]:
-    """The swept-parameter columns of a summary: non-fixed columns with a ``.`` in the name."""
-    return [c for c in summary.columns if c not in SUMMARY_FIXED and "." in str(c)]
-
-
-def metric_columns(summary: pd.DataFrame, parameters: Sequence[str]) -> list[str]:
-    """The metric columns of a summary: numeric columns that are neither fixed nor parameters."""
-    return [
-        c
-        for c in summary.columns
-        if c not in SUMMARY_FIXED
-        and c not in parameters
-        and pd.api.types.is_numeric_dtype(summary[c])
-        and not pd.api.types.is_bool_dtype(summary[c])
-    ]
 
 
 def _rel(target: Path, start: Path) -> str:

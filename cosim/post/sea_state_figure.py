@@ -57,13 +57,7 @@ def plot_waves(
     from matplotlib.figure import Figure
 
     exo = exosystem_from_spectrum(
-        spec,
-        depth=depth,
-        speed=speed,
-        heading=heading,
-        coefficients=coefficients,
-        max_states=max_states,
-        where=where,
+        spec, depth=depth, speed=speed, heading=heading, coefficients=coefficients, max_states=max_states, where=where
     )
     sea = parse_sea_state(spec, max_states=max_states, where=where)
     hs, tp = sea.hs, sea.tp

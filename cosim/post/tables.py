@@ -99,12 +99,7 @@ def _json_value(value: Any) -> Any:
     return value
 
 
-def format_table(
-    df: pd.DataFrame,
-    fmt: Literal["table", "csv", "json", "markdown"] = "table",
-    *,
-    float_format: str = "%.6g",
-) -> str:
+def format_table(df: pd.DataFrame, fmt: Literal["table", "csv", "json", "markdown"] = "table", *, float_format: str = "%.6g") -> str:
     """Render a metrics table as text.
 
     Parameters

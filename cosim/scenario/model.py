@@ -16,6 +16,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from cosim.time_grid import step_count
 from cosim.waves.sea_state import SeaState
 
 __all__ = [
@@ -39,6 +40,14 @@ def _frozen_array(value: Any) -> np.ndarray:
     return array
 
 
+def _freeze_arrays(instance: Any, *names: str) -> None:
+    """Replace the named fields of a frozen dataclass by read-only float arrays (None stays None)."""
+    for name in names:
+        value = getattr(instance, name)
+        if value is not None:
+            object.__setattr__(instance, name, _frozen_array(value))
+
+
 def _own_mapping(value: Mapping[str, Any] | None) -> dict[str, Any]:
     # A private copy: the dataclass is frozen, its mappings are not shared with the caller. (Not a
     # MappingProxyType, which does not pickle: prepared runs travel to worker processes.)
@@ -55,8 +64,6 @@ class TimeGrid:
 
     @property
     def steps(self) -> int:
-        from cosim.sim.master import step_count
-
         return step_count(self.start, self.stop, self.step)
 
 
@@ -106,10 +113,7 @@ class DisturbanceSpec:
     heading: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("G", "H", "xi0"):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, _frozen_array(value))
+        _freeze_arrays(self, "G", "H", "xi0")
 
 
 @dataclass(frozen=True)
@@ -149,10 +153,7 @@ class DesignModelSpec:
     epsilon: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("A", "B"):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, _frozen_array(value))
+        _freeze_arrays(self, "A", "B")
         object.__setattr__(self, "at", _own_mapping(self.at))
 
 
@@ -176,10 +177,7 @@ class ControllerSpec:
     design_disturbance: DisturbanceSpec | None = None
 
     def __post_init__(self) -> None:
-        for name in ("Q", "R"):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, _frozen_array(value))
+        _freeze_arrays(self, "Q", "R")
 
     @property
     def feedforward(self) -> Literal["none", "ideal", "observer"]:

@@ -16,6 +16,7 @@ import numpy as np
 from cosim.contract import MAX_EXOSYSTEM_STATES
 from cosim.errors import InputError
 from cosim.scenario.schema import dotted
+from cosim.time_grid import step_count
 
 __all__ = ["semantic_problems"]
 
@@ -53,8 +54,6 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
     time = data.get("time", {})
     start, stop, step = time.get("start", 0.0), time.get("stop"), time.get("step")
     if all(isinstance(v, (int, float)) for v in (start, stop, step)) and step > 0:
-        from cosim.sim.master import step_count
-
         try:
             step_count(start, stop, step)
         except InputError as error:

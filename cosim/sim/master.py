@@ -14,14 +14,14 @@ nothing. Rows are recorded into a preallocated array.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
 import numpy as np
 
-from cosim.errors import CosimError, InputError, SimulationError
+from cosim.errors import CosimError, SimulationError
+from cosim.time_grid import step_count
 
 Algorithm = Literal["jacobi", "gauss-seidel"]
 
@@ -102,26 +102,6 @@ class RunResult:
         import pandas as pd
 
         return pd.DataFrame(self.data, columns=self.columns)
-
-
-def step_count(start: float, stop: float, step: float) -> int:
-    """The number of steps n with t_0 + n h = t_stop, refusing a stop time off the grid.
-
-    Raises
-    ------
-    InputError
-        A step that is not a finite number > 0, or (stop - start) / step not a whole number >= 1
-        (to 1e-9 relative).
-    """
-    if not (step > 0 and math.isfinite(step)):
-        raise InputError(f"time.step: expected a finite number > 0 but found {step}")
-    ratio = (stop - start) / step
-    if not math.isfinite(ratio):
-        raise InputError(f"time: expected finite start, stop and step, found (stop - start) / step = {ratio!r}")
-    n = round(ratio)
-    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
-        raise InputError(f"time: expected stop - start to be a positive multiple of step, found (stop - start) / step = {ratio:.12g}")
-    return n
 
 
 class Master:

@@ -12,8 +12,8 @@ from cosim.contract import UNITS
 from cosim.control.observer import observer_to_dict
 
 if TYPE_CHECKING:
-    from cosim.sim.closed_loop import Prepared
     from cosim.sim.master import RunResult
+    from cosim.sim.prepare import Prepared
 
 __all__ = ["RESULT_FORMAT", "package_versions", "run_metadata"]
 

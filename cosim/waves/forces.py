@@ -65,11 +65,7 @@ def _is_gain_list(gains: Any) -> bool:
 
 
 def long_wave_gain_matrix(
-    omega: Any,
-    attenuation: Any,
-    *,
-    coefficients: Mapping[str, Any] | str | Path | None = None,
-    added_mass_moment: bool = False,
+    omega: Any, attenuation: Any, *, coefficients: Mapping[str, Any] | str | Path | None = None, added_mass_moment: bool = False
 ) -> np.ndarray:
     r"""Channel gains of the long-wave heave force model (``docs/sea-states.md``).
 

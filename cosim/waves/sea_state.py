@@ -171,6 +171,12 @@ def parse_sea_state(spec: Any, *, max_states: int = MAX_EXOSYSTEM_STATES, where:
     )
 
 
+def _placement_problems(depth: Any, speed: Any, heading: Any) -> list[str]:
+    """Problems with where the vehicle meets the waves: its depth, and speed and heading together."""
+    problems = [p for p in [number_problem(depth, "depth", low=0.0, low_inclusive=True)] if p] if depth is not None else []
+    return problems + encounter_problems(speed, heading)
+
+
 def exosystem_from_sea_state(
     sea: SeaState,
     *,
@@ -215,10 +221,7 @@ def exosystem_from_sea_state(
     InputError
         Listing every problem of the keyword arguments at once.
     """
-    problems: list[str] = []
-    if depth is not None:
-        problems += [p for p in [number_problem(depth, "depth", low=0.0, low_inclusive=True)] if p]
-    problems += encounter_problems(speed, heading)
+    problems = _placement_problems(depth, speed, heading)
     if problems:
         raise InputError(problems)
     components = discretise_spectrum(
@@ -232,6 +235,8 @@ def exosystem_from_sea_state(
     return exosystem_from_components(components, gain, speed=speed, heading=heading, max_states=max_states)
 
 
+# The same keyword arguments as exosystem_from_sea_state, on purpose: this is its front door for
+# a plain mapping, so that both checks (the mapping's and the arguments') are reported at once.
 def exosystem_from_spectrum(
     spec: Mapping[str, Any],
     *,
@@ -255,18 +260,10 @@ def exosystem_from_spectrum(
     """
     if not (is_integer(max_states) and max_states >= 2):
         raise InputError(f"max_states: expected an integer >= 2, found {max_states!r}")
-    problems = sea_state_mapping_problems(spec, max_states=max_states, where=where)
-    if depth is not None:
-        problems += [p for p in [number_problem(depth, "depth", low=0.0, low_inclusive=True)] if p]
-    problems += encounter_problems(speed, heading)
+    problems = sea_state_mapping_problems(spec, max_states=max_states, where=where) + _placement_problems(depth, speed, heading)
     if problems:
         raise InputError(problems)
+    sea = parse_sea_state(spec, max_states=max_states, where=where)
     return exosystem_from_sea_state(
-        parse_sea_state(spec, max_states=max_states, where=where),
-        depth=depth,
-        speed=speed,
-        heading=heading,
-        coefficients=coefficients,
-        max_states=max_states,
-        where=where,
+        sea, depth=depth, speed=speed, heading=heading, coefficients=coefficients, max_states=max_states, where=where
     )

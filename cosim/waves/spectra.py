@@ -143,21 +143,8 @@ def jonswap_spectrum(omega: Any, *, hs: float, tp: float, gamma: float = DEFAULT
     (1 - 0.287 ln gamma) keeps the zeroth moment near :math:`H_s^2 / 16` only approximately:
     within 1 % for 1 <= gamma <= 7 and 3.6 % at gamma = 10 (checked in tests/test_waves.py).
 
-    Parameters
-    ----------
-    omega
-        Frequencies [rad/s]; S = 0 at omega <= 0.
-    hs, tp
-        Significant wave height [m] and peak period [s], both > 0.
-    gamma
-        Peak enhancement factor in [1, 10]; gamma = 1 is Pierson-Moskowitz.
-    where
-        Dotted name of the spectrum in error messages.
-
-    Returns
-    -------
-    numpy.ndarray
-        S(omega) [m^2 s / rad], the shape of ``omega``.
+    Parameters and result as :func:`pierson_moskowitz_spectrum`, and ``gamma``, the peak
+    enhancement factor in [1, 10] (gamma = 1 is Pierson-Moskowitz).
     """
     problems = sea_state_problems(hs, tp, gamma, where=where)
     if problems:
@@ -213,12 +200,7 @@ class WaveComponents:
 
 
 def _integrate(
-    spectrum: Callable[[np.ndarray], np.ndarray],
-    a: np.ndarray,
-    b: np.ndarray,
-    *,
-    moment: int = 0,
-    panels: int = 64,
+    spectrum: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, *, moment: int = 0, panels: int = 64
 ) -> np.ndarray:
     r"""Spectral moments :math:`\int_a^b \omega^n S(\omega)\, d\omega` for arrays of bins."""
     a = np.atleast_1d(np.asarray(a, dtype=float))

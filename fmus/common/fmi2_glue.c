@@ -107,15 +107,6 @@ static int check_range(Instance *inst, const char *function, const VarInfo *info
     return 1;
 }
 
-/* The inputs at time t of the current step (declared in integrator.h): u(t) = u_k + du_k (t - t_k), first-order
- * interpolation when the master has set input derivatives, zero-order hold otherwise. */
-void cosim_inputs_at(const Instance *inst, double t, double *u) {
-    for (int i = 0; i < N_INPUTS; i++) {
-        fmi2ValueReference vr = INPUT_VRS[i];
-        u[i] = inst->s.real[vr] + inst->s.real_derivative[vr] * (t - inst->s.time);
-    }
-}
-
 static void update_outputs(Instance *inst) {
     double u[N_INPUTS > 0 ? N_INPUTS : 1];
     cosim_inputs_at(inst, inst->s.time, u);

@@ -11,6 +11,15 @@
 
 #include "integrator.h"
 
+/* u(t) = u_k + du_k (t - t_k): first-order interpolation when the master has set input derivatives,
+ * zero-order hold otherwise. The integrator evaluates it inside the step; the glue at its start. */
+void cosim_inputs_at(const Instance *inst, double t, double *u) {
+    for (int i = 0; i < N_INPUTS; i++) {
+        fmi2ValueReference vr = INPUT_VRS[i];
+        u[i] = inst->s.real[vr] + inst->s.real_derivative[vr] * (t - inst->s.time);
+    }
+}
+
 static int all_finite(const double *x, int n) {
     for (int i = 0; i < n; i++)
         if (!isfinite(x[i])) return 0;

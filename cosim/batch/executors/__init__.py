@@ -27,7 +27,8 @@ import pandas as pd
 
 from cosim.errors import CosimError
 from cosim.post.metrics import headline_metrics
-from cosim.sim.closed_loop import Prepared, run_prepared
+from cosim.sim.closed_loop import run_prepared
+from cosim.sim.prepare import Prepared
 from cosim.sim.result_files import Result, csv_text
 
 __all__ = ["Executor", "RunRecord", "RunTask", "death_reason", "default_workers", "run_task"]

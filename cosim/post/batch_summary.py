@@ -1,0 +1,64 @@
+"""Reading a batch's ``summary.csv``, and the rule that tells its columns apart.
+
+* Fixed columns, written for every run: :data:`SUMMARY_FIXED`.
+* Swept parameters: every other column whose name contains a ``.``. Swept keys are dotted
+  scenario keys (``controller.alpha``), and no metric name contains a dot, so the rule needs
+  neither the column order nor the run metadata.
+* Metrics: the remaining columns that are numeric.
+
+The batch runner writes the file (:mod:`cosim.batch.summary`); reports read it from here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from os import PathLike
+from pathlib import Path
+
+import pandas as pd
+
+from cosim.errors import ResultError
+
+__all__ = ["SUMMARY_FIXED", "metric_columns", "read_summary", "swept_parameters"]
+
+#: Columns every summary row starts with, before the varied keys and the metrics.
+SUMMARY_FIXED: tuple[str, ...] = ("run_id", "name", "status", "error", "wall_time_s", "csv")
+
+
+def read_summary(batch_dir: str | PathLike[str]) -> pd.DataFrame:
+    """Read ``<batch_dir>/summary.csv``.
+
+    Raises
+    ------
+    ResultError
+        If the file is missing, empty, unreadable or has no run rows.
+    """
+    path = Path(batch_dir) / "summary.csv"
+    if not path.is_file():
+        raise ResultError(f"{path}: batch summary not found")
+    try:
+        summary = pd.read_csv(path)
+    except pd.errors.EmptyDataError as exc:
+        raise ResultError(f"{path}: empty file, expected a header and one row per run") from exc
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise ResultError(f"{path}: not a readable CSV file ({exc})") from exc
+    if summary.empty:
+        raise ResultError(f"{path}: no runs, only a header")
+    return summary
+
+
+def swept_parameters(summary: pd.DataFrame) -> list[str]:
+    """The swept-parameter columns of a summary: non-fixed columns with a ``.`` in the name."""
+    return [c for c in summary.columns if c not in SUMMARY_FIXED and "." in str(c)]
+
+
+def metric_columns(summary: pd.DataFrame, parameters: Sequence[str]) -> list[str]:
+    """The metric columns of a summary: numeric columns that are neither fixed nor parameters."""
+    return [
+        c
+        for c in summary.columns
+        if c not in SUMMARY_FIXED
+        and c not in parameters
+        and pd.api.types.is_numeric_dtype(summary[c])
+        and not pd.api.types.is_bool_dtype(summary[c])
+    ]
