@@ -59,7 +59,7 @@ OUTPUTS = ("heave_velocity", "pitch_rate", "pitch_deg", "depth")
 #: Initial-state parameters, same order (pitch in degrees).
 INITIAL_STATES = ("heave_velocity_0", "pitch_rate_0", "pitch_deg_0", "depth_0")
 
-#: The plant.map that connects this FMU to the contract (SPEC.md section 2).
+#: The plant.map that connects this FMU to the contract (docs/contract.md).
 CONTRACT_MAP = {
     "delta_s": "fin_angle",
     "F_w": "heave_force_acc",

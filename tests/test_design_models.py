@@ -60,8 +60,8 @@ def test_remus_model_matches_hand_linearisation(raw, u):
 
 def test_remus_model_at_two_metres_per_second_spec_numbers():
     A, B = remus_model(u=2.0)
-    assert A[0, 1] == pytest.approx(0.7851, abs=5e-5)  # SPEC: "A12 is 0.7851 when it is"
-    # SPEC: M^-1 [Z_uu_delta, M_uu_delta] = [-0.125, -0.709], times u^2 = 4.
+    assert A[0, 1] == pytest.approx(0.7851, abs=5e-5)  # docs/method.md: "A12 is 0.7851 when it is"
+    # docs/method.md: M^-1 [Z_uu_delta, M_uu_delta] = [-0.125, -0.709], times u^2 = 4.
     np.testing.assert_allclose(B[:2, 0] / 4.0, [-0.125, -0.709], atol=5e-4)
     assert A[1, 2] < 0.0  # hydrostatic moment restores pitch
 
@@ -102,7 +102,7 @@ def test_remus_model_is_controllable_and_designable():
 
 def test_paper_slips_reproduce_eq31_state_matrix():
     A, B = paper_slips_model(u=2.0)
-    # SPEC's numbers for the slipped linearisation.
+    # The numbers docs/method.md gives for the slipped linearisation.
     assert A[0, 0] == pytest.approx(-1.0425, abs=5e-5)
     assert A[0, 1] == pytest.approx(0.8647, abs=5e-5)
     assert A[1, 0] == pytest.approx(6.0039, abs=5e-5)

@@ -18,7 +18,7 @@ H = 0.01
 STATES = ["w", "q", "theta", "z"]
 FORCES = ["F_w", "F_q", "F_theta", "F_z"]
 CASE_2 = {"G[1,1]": -0.2, "G[1,2]": 2.3, "G[2,1]": -2.1, "G[2,2]": -0.4}
-# The paper's case (1) state feedback, K for Q = I, R = 1, alpha = 0.5 (SPEC section 1).
+# The paper's case (1) state feedback, K for Q = I, R = 1, alpha = 0.5 (docs/method.md).
 K_PAPER = np.array([-6.149321, -8.18931, -19.630701, 4.302381])
 
 

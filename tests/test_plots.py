@@ -12,9 +12,9 @@ import pytest
 from matplotlib.figure import Figure
 
 from cosim.errors import ResultError
+from cosim.post.batch_summary import metric_columns, swept_parameters
 from cosim.post.metrics import headline_metrics
 from cosim.post.plots import plot_metric_sweeps, plot_results, sweep_figure
-from cosim.post.batch_summary import metric_columns, swept_parameters
 from cosim.post.report import write_report
 from cosim.sim.result_files import Result, load_result
 

@@ -26,7 +26,7 @@ from cosim.control.synthesis import (
 )
 from cosim.errors import SynthesisError
 
-# Paper eq. 31 and section 4 (SPEC section 1).
+# Paper eq. 31 and section 4 (docs/method.md).
 A = np.array(
     [
         [-1.040, 0.865, -0.020, 0.0],
@@ -44,7 +44,7 @@ R = np.eye(1)
 ALPHA = 0.5
 C_DEPTH = np.array([[0.0, 0.0, 0.0, 1.0]])
 
-# SPEC reference values (6 significant digits).
+# Reference values of docs/method.md (6 significant digits).
 K_REF = np.array([[-6.149321, -8.18931, -19.630701, 4.302381]])
 EIG_REF = np.array([-3.393048, -2.59032, -1.046533 - 0.308002j, -1.046533 + 0.308002j])
 K_XI_REF_1 = np.array([[-19.379655, 2.802179]])
@@ -63,7 +63,7 @@ def _sorted(eigenvalues: np.ndarray) -> np.ndarray:
     return eigenvalues[np.lexsort((eigenvalues.imag, eigenvalues.real))]
 
 
-# --- reference numbers of the SPEC ----------------------------------------------------------
+# --- reference numbers of docs/method.md ----------------------------------------------------------
 
 
 def test_case1_gains_match_spec_reference():
@@ -169,7 +169,7 @@ def test_regulator_drives_depth_to_zero_under_persistent_wave():
 
 
 def test_odrc_feedforward_leaves_a_steady_depth_error():
-    # SPEC: LQ feedforward does not give zero steady depth error; the regulator does.
+    # docs/method.md: LQ feedforward does not give zero steady depth error; the regulator does.
     design = design_odrc(A, B, Q, R, alpha=ALPHA, G=G1, H=H)
     times = np.linspace(35.0, 35.0 + 2 * np.pi, 25)
     depth = _closed_loop_states(design, G1, times)[:, 3]
@@ -208,11 +208,23 @@ def test_design_arrays_are_read_only():
         design.alpha = 1.0  # type: ignore[misc]
 
 
-def test_inputs_are_not_aliased():
-    A_user = A.copy()
-    design = design_lqr(A_user, B, Q, R, alpha=ALPHA)
-    A_user[0, 0] = 100.0
-    np.testing.assert_allclose(design.K, K_REF, rtol=1e-6)
+def test_designs_leave_the_callers_matrices_alone_and_return_read_only_gains():
+    # A design may symmetrise Q or shift A by alpha: on copies, never in the caller's arrays.
+    Q_user = np.array([[1.0, 1e-12, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])  # symmetric to 1e-12
+    operands = {"A": A.copy(), "B": B.copy(), "Q": Q_user, "R": np.array([[1.0]]), "G": G1.copy(), "H": H.copy()}
+    before = {k: v.copy() for k, v in operands.items()}
+    o = operands
+    designs = [
+        design_lqr(o["A"], o["B"], o["Q"], o["R"], alpha=ALPHA, G=o["G"], H=o["H"]),
+        design_odrc(o["A"], o["B"], o["Q"], o["R"], alpha=ALPHA, G=o["G"], H=o["H"]),
+        design_regulator(o["A"], o["B"], o["Q"], o["R"], alpha=ALPHA, G=o["G"], H=o["H"], C=[[0, 0, 0, 1]]),
+    ]
+    for name, value in operands.items():
+        assert np.array_equal(value, before[name]), f"{name} was modified by a design"
+    for design in designs:
+        for gain in (design.K, design.K_xi, design.P):
+            with pytest.raises(ValueError, match="read-only"):
+                gain[0, 0] = 1.0
 
 
 def test_stabilisable_but_uncontrollable_plant_is_accepted_when_asked():

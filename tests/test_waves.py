@@ -39,7 +39,7 @@ GAINS = [1.1, 0.8, 1.3, 1.5]  # paper section 4
 
 
 def sea(**changes):
-    """The SPEC section 5 example sea state with the paper's gains, with ``changes`` applied."""
+    """The docs/sea-states.md example sea state with the paper's gains, with ``changes`` applied."""
     spec = {
         "type": "jonswap",
         "Hs": 2.0,
@@ -79,7 +79,7 @@ def test_pierson_moskowitz_m0_is_hs_squared_over_16(hs, tp):
 
 
 def test_pierson_moskowitz_matches_the_a_b_form():
-    # SPEC: the same as A w^-5 exp(-B w^-4), A = 487 Hs^2/Tp^4, B = 1949/Tp^4 (rounded constants).
+    # docs/sea-states.md: the same as A w^-5 exp(-B w^-4), A = 487 Hs^2/Tp^4, B = 1949/Tp^4 (rounded constants).
     hs, tp = 2.0, 9.0
     omega = np.linspace(0.2, 3.0, 200)
     a, b = 487 * hs**2 / tp**4, 1949 / tp**4

@@ -263,7 +263,8 @@ def controllable_subspace(A: np.ndarray, B: np.ndarray, *, tol: float | None = N
     """
     n = A.shape[0]
     if tol is None:
-        scale = max(np.linalg.norm(A, 1), np.linalg.norm(B, 1), 1.0)
+        # The 1-norm of an (n, 0) matrix is 0; numpy before 2.2 raises on the empty reduction.
+        scale = max(float(np.linalg.norm(A, 1)) if A.size else 0.0, float(np.linalg.norm(B, 1)) if B.size else 0.0, 1.0)
         tol = n * n * _EPS * scale
     A_rest, B_rest = A, B
     rank = 0

@@ -282,7 +282,7 @@ def solve_francis(
     Gamma = solution[n * q :].reshape((m, q), order="F")
     residuals = {
         "francis": relative_residual(Pi @ G - A @ Pi - B @ Gamma - H, Pi @ G, A @ Pi, B @ Gamma, H),
-        "francis_output": _scaled_norm(C @ Pi, np.linalg.norm(C) * np.linalg.norm(Pi)),
+        "francis_output": _scaled_norm(C @ Pi, float(np.linalg.norm(C) * np.linalg.norm(Pi))),
     }
     _check_residual("Francis equation Pi G = A Pi + B Gamma + H", residuals["francis"], residual_tol)
     _check_residual("Francis equation C Pi = 0", residuals["francis_output"], residual_tol)
