@@ -1,4 +1,4 @@
-# Monte Carlo over irregular seas: one JONSWAP sea state (SPEC section 5), 8 components, with
+# Monte Carlo over irregular seas: one JONSWAP sea state (docs/sea-states.md), 8 components, with
 # the component phases drawn from 40 spectrum seeds. The ODRC knows the sea state (its G and H)
 # but not the phases: a Kalman observer estimates the 16 exosystem states.
 description: JONSWAP Hs 2 m, Tp 9 s, LQR vs ODRC over 40 random phase sets
