@@ -5,12 +5,12 @@ from __future__ import annotations
 import copy
 import math
 
+import fmpy.fmi2
 import numpy as np
 import pytest
 import yaml
 from foreign_vehicle import CONTRACT_MAP
 
-import cosim.fmu.slave
 from cosim.cli import EXIT_BAD_INPUT, main
 from cosim.errors import InputError
 from cosim.scenario import validate
@@ -103,7 +103,7 @@ def test_mapping_errors_are_clear_and_come_before_any_instantiation(foreign_vehi
     def no_instances(*args, **kwargs):
         raise AssertionError("an FMU was instantiated before the map was checked")
 
-    monkeypatch.setattr(cosim.fmu.slave, "FMU2Slave", no_instances)
+    monkeypatch.setattr(fmpy.fmi2, "FMU2Slave", no_instances)
     data = foreign(PAPER, foreign_vehicle_fmu)
     change(data["plant"]["map"])
     path = tmp_path / "swap.yaml"

@@ -407,7 +407,8 @@ def cache_dir() -> Path:
     return Path(configured) if configured else Path.home() / ".cache" / "auv-cosim" / "fmus"
 
 
-def _cmake() -> str:
+def cmake_executable() -> str:
+    """The cmake of the `cmake` wheel (a dependency of fmpy) beside the interpreter, else the PATH's."""
     # The cmake wheel that fmpy depends on puts cmake beside the interpreter.
     beside = Path(sys.executable).parent / "cmake"
     found = str(beside) if beside.exists() else shutil.which("cmake")
@@ -442,8 +443,8 @@ def compile_binary(unzipdir: Path) -> None:
 
         source_dir = Path(fmpy.__file__).parent / "c-code"
         for command in (
-            [_cmake(), "-S", str(source_dir), "-B", str(build_dir)],
-            [_cmake(), "--build", str(build_dir), "--target", "install", "--config", "Release"],
+            [cmake_executable(), "-S", str(source_dir), "-B", str(build_dir)],
+            [cmake_executable(), "--build", str(build_dir), "--target", "install", "--config", "Release"],
         ):
             done = subprocess.run(command, capture_output=True, text=True)
             if done.returncode != 0:

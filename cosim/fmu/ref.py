@@ -19,7 +19,7 @@ from cosim.errors import InputError
 if TYPE_CHECKING:
     from fmpy.model_description import ModelDescription
 
-__all__ = ["FmuLocator", "FmuRef", "find_fmu_file", "load_model_description", "locate_fmu", "sha256_file"]
+__all__ = ["FMI_VERSIONS", "FmuLocator", "FmuRef", "binary_path", "find_fmu_file", "load_model_description", "locate_fmu", "sha256_file"]
 
 
 def sha256_file(path: Path) -> str:
@@ -31,14 +31,49 @@ def sha256_file(path: Path) -> str:
     return digest.hexdigest()
 
 
+#: The FMI versions the workbench runs.
+FMI_VERSIONS = ("2.0", "3.0")
+
+
+def binary_path(description: ModelDescription) -> str:
+    """Where, inside the archive, this platform's binary of a Co-Simulation FMU must be."""
+    import fmpy
+
+    folder = fmpy.platform_tuple if description.fmiVersion.startswith("3") else fmpy.platform
+    suffix = {"linux": ".so", "darwin": ".dylib", "win32": ".dll"}.get(fmpy.system, ".so")
+    return f"binaries/{folder}/{description.coSimulation.modelIdentifier}{suffix}"
+
+
+def _binary_problem(path: Path, description: ModelDescription) -> str | None:
+    import zipfile
+
+    expected = binary_path(description)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+    except (OSError, zipfile.BadZipFile) as error:
+        return f"not a readable FMU archive ({error})"
+    if expected in names:
+        return None
+    folders = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]})
+    has = f"it has binaries for {', '.join(folders)}" if folders else "it has no binaries"
+    sources = (
+        " and C sources (rebuild it with fmpy.build.build_platform_binary)"
+        if any(n.startswith("sources/") and n.endswith(".c") for n in names)
+        else ""
+    )
+    return f"no binary for this platform: expected {expected}; {has}{sources}"
+
+
 def load_model_description(path: Path, *, what: str | None = None) -> ModelDescription:
-    """Read an FMU's model description and check that it is FMI 2.0 Co-Simulation.
+    """Read an FMU's model description and check that this machine can run it as Co-Simulation.
 
     Raises
     ------
     InputError
-        The file is not a readable FMU, or not of a kind the workbench runs; the message starts
-        with ``what`` (default the path).
+        The file is not a readable FMU, its FMI version is not 2.0 or 3.0, it has no
+        Co-Simulation interface, or no binary for this platform; the message starts with
+        ``what`` (default the path).
     """
     from fmpy import read_model_description
 
@@ -47,10 +82,13 @@ def load_model_description(path: Path, *, what: str | None = None) -> ModelDescr
         description = read_model_description(str(path), validate=False)
     except Exception as error:  # FMPy raises bare exceptions for unreadable archives
         raise InputError(f"{where}: not a readable FMU ({error})") from error
-    if description.fmiVersion != "2.0":
-        raise InputError(f"{where}: expected an FMI 2.0 FMU but found FMI {description.fmiVersion}")
+    if description.fmiVersion not in FMI_VERSIONS:
+        raise InputError(f"{where}: FMI {description.fmiVersion} is not supported; expected an FMI 2.0 or 3.0 Co-Simulation FMU")
     if description.coSimulation is None:
         raise InputError(f"{where}: expected a Co-Simulation FMU but it supports only Model Exchange")
+    problem = _binary_problem(path, description)
+    if problem:
+        raise InputError(f"{where}: {problem}")
     return description
 
 

@@ -1,110 +1,92 @@
-"""A thin co-simulation slave over FMPy's FMI 2.0 bindings.
+"""One FMU instance as a co-simulation component, over FMPy (FMI 2.0 and 3.0 Co-Simulation).
 
-:class:`FmuSlave` resolves variable names to value references once, drives the standard
-lifecycle (instantiate, setupExperiment, start values, enter/exit initialisation, doStep...,
-terminate, freeInstance), captures the FMU's log messages, and checks every fmi2 status in
-one place (:meth:`FmuSlave._check`). The per-step calls go straight to FMPy's ctypes function
-pointers with preallocated arrays bound to the master's signal buffers, so a step costs three
-foreign calls and no allocation.
+:class:`FmuSlave` resolves variable names to value references once and checks them (existence,
+causality, type), drives the standard lifecycle (instantiate, setup experiment with the FMU's
+tolerance, start values, enter/exit initialisation, doStep..., terminate, freeInstance), keeps
+the FMU's own log messages (:mod:`cosim.fmu.messages`) and checks every status in one place
+(:meth:`FmuSlave._check`), putting the FMU's own words into every failure. The per-step calls go
+straight to the FMU's exported functions (:mod:`cosim.fmu.api`) with preallocated arrays bound to
+the master's signal buffers: a step of a plant with only real ports costs three foreign calls
+and no allocation. Integer and Boolean ports are carried as numbers.
 """
 
 from __future__ import annotations
 
 import ctypes
 import logging
-from collections import deque
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+import shutil
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fmpy import extract
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2Boolean,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    fmi2Component,
-    fmi2Real,
-    fmi2Status,
-    fmi2ValueReference,
-)
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from cosim.errors import FMUError
-from cosim.fmu.ref import load_model_description
+from cosim.fmu.api import TERMINATE_REQUESTED, Fmi2Api, Fmi3Api, api_for, port_kind
+from cosim.fmu.messages import MessageLog, register
+from cosim.fmu.ref import FmuRef, load_model_description
+
+__all__ = ["STATUS_NAMES", "FmuSlave"]
 
 logger = logging.getLogger(__name__)
 
-STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
-_LOG_LEVELS = {0: logging.DEBUG, 1: logging.WARNING, 2: logging.WARNING, 3: logging.ERROR, 4: logging.CRITICAL}
-_libc = ctypes.CDLL(None)
-_libc.calloc.restype = ctypes.c_void_p
-_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-_libc.free.argtypes = [ctypes.c_void_p]
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+#: Causalities the master may read as outputs.
+READABLE = ("output", "local")
 
 
-@dataclass(frozen=True)
-class LogMessage:
-    """One message an FMU passed to the logger callback."""
-
-    instance: str
-    status: str
-    category: str
-    message: str
-
-    def __str__(self) -> str:
-        return f"[{self.status}] {self.instance}: {self.message}"
-
-
-def _foreign_function(dll: ctypes.CDLL, name: str, *argtypes: Any) -> Any:
-    """A fresh ctypes pointer to an exported FMI function, typed here (not FMPy's cached one)."""
-    function = dll[name]
-    function.argtypes = list(argtypes)
-    function.restype = fmi2Status
-    return function
+def _article(word: str) -> str:
+    return "an" if word[:1].lower() in "aeiou" else "a"
 
 
 class FmuSlave:
-    """One FMU instance as a co-simulation component with named real inputs and outputs.
+    """One FMU instance as a co-simulation component with named inputs and outputs.
 
     Parameters
     ----------
-    path
-        The ``.fmu`` file.
+    fmu
+        The FMU: its :class:`~cosim.fmu.ref.FmuRef`, or the path of the ``.fmu`` file.
     name
         Instance name, also used in messages.
     inputs, outputs
-        The FMU's own variable names of the real inputs that the master sets and the real
-        outputs it reads, in the order of the master's buffers.
+        The FMU's own variable names of the inputs the master sets (causality input) and the
+        outputs it reads (causality output or local), in the order of the master's buffers.
+        Real, Integer, Enumeration and Boolean variables (FMI 3.0: Float64, Int32, Boolean).
     start_values
         Values set before initialisation, by the FMU's variable name.
     scales
         Unit conversions by FMU variable name: FMU value = scale * master value (e.g. 180/pi
         for a pitch the FMU gives in degrees). Inputs are scaled before they are set, outputs
         divided after they are read.
+    tolerance
+        The tolerance passed to the FMU's solver, if it has one; default the FMU's own
+        DefaultExperiment tolerance (none if it declares none).
+    description
+        The model description, when the caller has read it already.
     """
 
     feedthrough = False  # outputs at t_k depend on the state only (no direct feedthrough)
 
     def __init__(
         self,
-        path: Path | str,
+        fmu: FmuRef | Path | str,
         *,
         name: str,
         inputs: Sequence[str] = (),
         outputs: Sequence[str] = (),
         start_values: Mapping[str, Any] | None = None,
         scales: Mapping[str, float] | None = None,
+        tolerance: float | None = None,
         description: ModelDescription | None = None,
     ) -> None:
-        self.path = Path(path)
+        if isinstance(fmu, FmuRef):
+            self.path, description = fmu.path, description or fmu.description
+        else:
+            self.path = Path(fmu)
         self.name = name
         self.description = description or load_model_description(self.path)
+        self.fmi_version = self.description.fmiVersion
         self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.description.modelVariables}
         self.input_names = tuple(inputs)
         self.output_names = tuple(outputs)
@@ -115,123 +97,139 @@ class FmuSlave:
             raise FMUError(f"{self.path.name}: scales given for {sorted(unknown)}, which are not inputs or outputs here")
         self._input_scale = np.array([scales.get(n, 1.0) for n in self.input_names])
         self._output_scale = np.array([1.0 / scales.get(n, 1.0) for n in self.output_names])
-        self.messages: deque[LogMessage] = deque(maxlen=1000)
-        for label, names in (("input", self.input_names), ("output", self.output_names)):
-            for variable_name in names:
-                self._real_variable(variable_name, label)
-        self._fmu: FMU2Slave | None = None
+        found = [self._port_problem(n, "input") for n in self.input_names] + [self._port_problem(n, "output") for n in self.output_names]
+        problems = [p for p in found if p]
+        if problems:
+            raise FMUError("\n".join(problems))
+        self._input_kinds = [port_kind(self.variables[n], self.fmi_version) for n in self.input_names]
+        self._output_kinds = [port_kind(self.variables[n], self.fmi_version) for n in self.output_names]
+        experiment = self.description.defaultExperiment
+        self.tolerance = tolerance if tolerance is not None else (experiment.tolerance if experiment is not None else None)
+        self.log = MessageLog(name)
+        self._log_id = register(self.log)
+        self._api: Fmi2Api | Fmi3Api | None = None
         self._instantiated = False
         self._unzipdir: str | None = None
-        self._callbacks = self._make_callbacks()
+        self._experiment: tuple[float, float | None] = (0.0, None)
+        #: How :meth:`restart` re-initialises: ``fmi2Reset``/``fmi3Reset``, or ``new instance`` once that failed.
+        self.reinitialisation = ("fmi3" if self.fmi_version.startswith("3") else "fmi2") + "Reset"
 
     # ------------------------------------------------------------------ variables
 
-    def _real_variable(self, name: str, role: str) -> ScalarVariable:
+    def _port_problem(self, name: str, role: str) -> str | None:
+        """Why ``name`` cannot be an input (or output) of the master, or None."""
+        where = f"{self.name} ({self.path.name})"
         variable = self.variables.get(name)
         if variable is None:
-            raise FMUError(f"{self.path.name}: no variable named {name!r}")
-        if variable.type != "Real":
-            raise FMUError(f"{self.path.name}: {role} {name!r} must be Real but is {variable.type}")
-        return variable
+            return f"{where}: no variable named {name!r}"
+        wanted = ("input",) if role == "input" else READABLE
+        if variable.causality not in wanted:
+            expected = " or ".join(wanted)
+            return f"{where}: {role} {name!r} must have causality {expected}, but it is {_article(variable.causality)} {variable.causality}"
+        if role == "input" and variable.variability in ("constant", "fixed"):
+            return f"{where}: input {name!r} is {variable.variability} and cannot be set during the run"
+        if port_kind(variable, self.fmi_version) is None:
+            kinds = "Float64, Int32 or Boolean" if self.fmi_version.startswith("3") else "Real, Integer, Enumeration or Boolean"
+            return f"{where}: {role} {name!r} is {_article(variable.type)} {variable.type}; the master connects {kinds} variables"
+        return None
 
     def value_reference(self, name: str) -> int:
         """The value reference of a variable, by name."""
         if name not in self.variables:
             raise FMUError(f"{self.path.name}: no variable named {name!r}")
-        return self.variables[name].valueReference
+        return int(self.variables[name].valueReference)
 
-    # ------------------------------------------------------------------ logging and statuses
+    def default_input(self, port: str) -> float:
+        """The value an unconnected input keeps: its start value, in the master's units (0 if none)."""
+        variable = self.variables[port]
+        index = self.input_names.index(port)
+        start = self.start_values.get(port, variable.start)
+        if start is None:
+            return 0.0
+        if isinstance(start, str):
+            start = start.strip().lower() in ("true", "1") if variable.type == "Boolean" else float(start)
+        return float(start) / float(self._input_scale[index])
 
-    def _make_callbacks(self) -> fmi2CallbackFunctions:
-        from fmpy.logging import addLoggerProxy
+    # ------------------------------------------------------------------ statuses
 
-        def on_message(environment, instance_name, status, category, message) -> None:
-            entry = LogMessage(
-                instance=(instance_name or b"").decode("utf-8", "replace"),
-                status=STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status),
-                category=(category or b"").decode("utf-8", "replace"),
-                message=(message or b"").decode("utf-8", "replace"),
-            )
-            self.messages.append(entry)
-            logger.log(_LOG_LEVELS.get(status, logging.ERROR), "%s", entry)
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(on_message)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
-        # FMPy's C proxy formats the variadic message before it reaches Python.
-        addLoggerProxy(ctypes.byref(callbacks))
-        return callbacks
+    def _status_name(self, status: int | str) -> str:
+        prefix = self._api.prefix if self._api is not None else ("fmi3" if self.fmi_version.startswith("3") else "fmi2")
+        if isinstance(status, int) and 0 <= status < len(STATUS_NAMES):
+            return prefix + STATUS_NAMES[status]
+        return str(status)
 
     def _failure(self, function: str, status: int | str) -> FMUError:
-        label = STATUS_NAMES[status] if isinstance(status, int) and 0 <= status < len(STATUS_NAMES) else str(status)
-        recent = [m.message for m in self.messages if m.status in ("fmi2Error", "fmi2Fatal", "fmi2Discard", "fmi2Warning")]
-        detail = f": {recent[-1]}" if recent else ""
-        error = FMUError(f"{self.name} ({self.path.name}): {function} returned {label}{detail}")
+        if status == TERMINATE_REQUESTED:
+            text = f"{self.name} ({self.path.name}): {function} asked to terminate the simulation"
+            label = "terminateSimulation"
+        else:
+            label = self._status_name(status)
+            text = f"{self.name} ({self.path.name}): {function} returned {label}"
+        reason = self.log.reason()
+        error = FMUError(f"{text}: {reason}" if reason else text)
         error.status = label  # type: ignore[attr-defined]
         return error
 
     def _check(self, function: str, status: int) -> None:
-        """The one place where a status is judged: Error, Fatal and Discard stop the run."""
+        """The one place where a status is judged: Discard, Error, Fatal (and a requested stop) end the run."""
         if status > 1:
             raise self._failure(function, status)
 
-    def _lifecycle(self, function: str, call: Any, *args: Any) -> Any:
-        # FMPy's high-level calls raise on a failing status; convert in one place.
+    def _lifecycle(self, function: str, call: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+        # FMPy's high-level calls raise on a failing status; turn that into the one failure type.
+        from fmpy.fmi1 import FMICallException
+
+        self.log.mark()
         try:
-            return call(*args)
+            return call(*args, **kwargs)
         except FMICallException as error:
-            raise self._failure(function, error.status) from None
+            raise self._failure(f"{self._api.prefix if self._api else 'fmi'}{function}", error.status) from None
 
     # ------------------------------------------------------------------ lifecycle
 
     def setup(self, start_time: float, stop_time: float | None = None) -> None:
-        """Instantiate, set up the experiment, set start values and initialise."""
-        self._unzipdir = extract(str(self.path))
-        self._fmu = FMU2Slave(
-            guid=self.description.guid,
-            unzipDirectory=self._unzipdir,
-            modelIdentifier=self.description.coSimulation.modelIdentifier,
-            instanceName=self.name,
-        )
+        """Instantiate, set up the experiment, set start values and initialise.
+
+        On failure the instance is freed and its extracted files removed before the error is
+        raised: nothing is left behind.
+        """
         try:
-            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+            self._open(start_time, stop_time)
+        except BaseException:
+            self.terminate()
+            raise
+
+    def _open(self, start_time: float, stop_time: float | None) -> None:
+        from fmpy import extract
+
+        self._unzipdir = str(extract(str(self.path)))
+        api = api_for(self.description, self._unzipdir, self.name)
+        self._api = api
+        self.log.mark()
+        try:
+            api.instantiate(self._log_id)
         except Exception as error:
-            raise FMUError(f"{self.name} ({self.path.name}): fmi2Instantiate failed{self._last_message()}") from error
+            reason = self.log.reason() or str(error)
+            raise FMUError(f"{self.name} ({self.path.name}): {api.prefix}Instantiate failed: {reason}") from None
         self._instantiated = True
-        fmu = self._fmu
-        self._lifecycle("fmi2SetupExperiment", fmu.setupExperiment, None, start_time, stop_time)
+        self._experiment = (start_time, stop_time)
+        self._lifecycle("SetupExperiment", api.setup, start_time, stop_time, self.tolerance)
         for name, value in self.start_values.items():
             self.set_start_value(name, value)
-        self._lifecycle("fmi2EnterInitializationMode", fmu.enterInitializationMode)
-        self._lifecycle("fmi2ExitInitializationMode", fmu.exitInitializationMode)
-        values = (fmi2Component, ctypes.POINTER(fmi2ValueReference), ctypes.c_size_t, ctypes.POINTER(fmi2Real))
-        self._get_real = _foreign_function(fmu.dll, "fmi2GetReal", *values)
-        self._set_real = _foreign_function(fmu.dll, "fmi2SetReal", *values)
-        self._do_step = _foreign_function(fmu.dll, "fmi2DoStep", fmi2Component, fmi2Real, fmi2Real, fmi2Boolean)
-        self._component = fmu.component
-        self._input_vrs = (fmi2ValueReference * max(1, len(self.input_names)))(*[self.value_reference(n) for n in self.input_names])
-        self._output_vrs = (fmi2ValueReference * max(1, len(self.output_names)))(*[self.value_reference(n) for n in self.output_names])
-
-    def _last_message(self) -> str:
-        return f": {self.messages[-1].message}" if self.messages else ""
+        self._lifecycle("EnterInitializationMode", api.enter_initialization)
+        self._lifecycle("ExitInitializationMode", api.exit_initialization)
 
     def set_start_value(self, name: str, value: Any) -> None:
         """Set one start value by name, converting it to the variable's type."""
-        assert self._fmu is not None
+        assert self._api is not None
         variable = self.variables.get(name)
         if variable is None:
             raise FMUError(f"{self.path.name}: no variable named {name!r}")
-        vr = [variable.valueReference]
-        setters = {
-            "Real": (self._fmu.setReal, float),
-            "Integer": (self._fmu.setInteger, int),
-            "Enumeration": (self._fmu.setInteger, int),
-            "Boolean": (self._fmu.setBoolean, bool),
-            "String": (self._fmu.setString, str),
-        }
-        setter, convert = setters[variable.type]
-        self._lifecycle(f"fmi2Set{variable.type} of {name!r}", setter, vr, [convert(value)])
+        kind = port_kind(variable, self.fmi_version) or ("string" if variable.type == "String" else None)
+        if kind is None:
+            raise FMUError(f"{self.name} ({self.path.name}): cannot set {name!r}, {_article(variable.type)} {variable.type}")
+        convert = {"real": float, "integer": int, "boolean": bool, "string": str}[kind]
+        self._lifecycle(f"Set{variable.type} of {name!r}", self._api.set_values, kind, [variable.valueReference], [convert(value)])
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
         """Bind the master's buffers: inputs are read from, outputs written to, at every step."""
@@ -239,145 +237,232 @@ class FmuSlave:
             raise TypeError("the buffers must be float64 arrays")
         if not (inputs.flags.c_contiguous and outputs.flags.c_contiguous):
             raise TypeError("the buffers must be contiguous")
-        self._inputs = inputs
-        self._outputs = outputs
-        self._inputs_pointer = inputs.ctypes.data_as(ctypes.POINTER(fmi2Real))
-        self._outputs_pointer = outputs.ctypes.data_as(ctypes.POINTER(fmi2Real))
-        self._make_hot_path()
+        self._inputs, self._outputs = inputs, outputs
+        read, step = self._hot_path(inputs, outputs)
+        self.read, self.step = read, step  # type: ignore[method-assign,assignment]
 
     def read(self, time: float) -> None:
         """Read the outputs at the current communication point into the bound buffer."""
-        self._read(time)
+        raise FMUError(f"{self.name}: read before bind")
 
     def step(self, time: float, step_size: float) -> None:
         """Set the bound inputs and advance over [time, time + step_size]."""
-        self._step(time, step_size)
+        raise FMUError(f"{self.name}: step before bind")
 
-    def _make_hot_path(self) -> None:
+    # ------------------------------------------------------------------ the hot path
+
+    def _typed_array(self, kind: str, n: int) -> Any:
+        assert self._api is not None
+        return (self._api.c_type(kind) * max(1, n))()
+
+    def _value_call(self, function: Any, vrs: Any, n: int, values: Any) -> Callable[[], int]:
+        """f() -> status of one get or set of ``n`` values, with FMI 3.0's extra count."""
+        component = self._api.component if self._api else None
+        if self.fmi_version.startswith("3"):
+            return lambda: function(component, vrs, n, values, n)
+        return lambda: function(component, vrs, n, values)
+
+    def _hot_path(self, inputs: np.ndarray, outputs: np.ndarray) -> tuple[Callable[[float], None], Callable[[float, float], None]]:
         # The per-step calls as closures over local names: attribute look-ups cost as much as
         # the foreign calls themselves at this scale.
-        component, check = self._component, self._check
-        get_real, set_real, do_step = self._get_real, self._set_real, self._do_step
-        output_vrs, n_out, outputs = self._output_vrs, len(self.output_names), self._outputs_pointer
-        input_vrs, n_in, inputs = self._input_vrs, len(self.input_names), self._inputs_pointer
-        output_buffer, output_scale = self._outputs, self._output_scale
-        scale_outputs = bool((output_scale != 1.0).any())
-        input_buffer, input_scale = self._inputs, self._input_scale
-        scale_inputs = bool((input_scale != 1.0).any())
-        if scale_inputs:  # the FMU reads a scaled copy; the master's buffer keeps master units
-            scaled_inputs = np.zeros_like(input_buffer)
-            inputs = scaled_inputs.ctypes.data_as(ctypes.POINTER(fmi2Real))
-            self._scaled_inputs = scaled_inputs  # keep the memory alive
-        multiply = np.multiply
+        api = self._api
+        assert api is not None
+        check = self._check
+        prefix = api.prefix
+        do_step = api.step_function()
+        vr = ctypes.c_uint
+        all_real = all(k == "real" for k in self._input_kinds + self._output_kinds)
+        step_name, get_name, set_name = f"{prefix}DoStep", f"{prefix}Get", f"{prefix}Set"
 
-        # Specialised closures, so that the common case (no scaling) tests no flag per step.
-        def read_outputs(time: float) -> None:
-            status = get_real(component, output_vrs, n_out, outputs)
+        if all_real:
+            get_real, set_real = api.value_functions("real")
+            n_out, n_in = len(self.output_names), len(self.input_names)
+            out_vrs = (vr * max(1, n_out))(*[self.value_reference(n) for n in self.output_names])
+            in_vrs = (vr * max(1, n_in))(*[self.value_reference(n) for n in self.input_names])
+            output_scale, input_scale = self._output_scale, self._input_scale
+            scale_outputs, scale_inputs = bool((output_scale != 1.0).any()), bool((input_scale != 1.0).any())
+            source = np.zeros_like(inputs) if scale_inputs else inputs  # the FMU reads a scaled copy
+            self._scaled_inputs = source  # keep the memory alive
+            get_outputs = self._value_call(get_real, out_vrs, n_out, outputs.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+            set_inputs = self._value_call(set_real, in_vrs, n_in, source.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+            multiply = np.multiply
+
+            def read_outputs(time: float) -> None:
+                status = get_outputs()
+                if status > 1:
+                    check(get_name + "Real", status)
+
+            def read_scaled(time: float) -> None:
+                read_outputs(time)
+                multiply(outputs, output_scale, out=outputs)
+
+            def read_nothing(time: float) -> None:
+                pass
+
+            def step_with_inputs(time: float, step_size: float) -> None:
+                status = set_inputs()
+                if status > 1:
+                    check(set_name + "Real", status)
+                status = do_step(time, step_size)
+                if status > 1:
+                    check(step_name, status)
+
+            def step_scaled(time: float, step_size: float) -> None:
+                multiply(inputs, input_scale, out=source)
+                step_with_inputs(time, step_size)
+
+            def step_without_inputs(time: float, step_size: float) -> None:
+                status = do_step(time, step_size)
+                if status > 1:
+                    check(step_name, status)
+
+            read = read_nothing if not n_out else read_scaled if scale_outputs else read_outputs
+            step = step_without_inputs if not n_in else step_scaled if scale_inputs else step_with_inputs
+            return read, step
+        return self._mixed_hot_path(inputs, outputs, do_step)
+
+    def _mixed_hot_path(self, inputs: np.ndarray, outputs: np.ndarray, do_step: Callable[[float, float], int]) -> tuple[Any, Any]:
+        """The general case: ports of several kinds, each kind gathered into its own C array."""
+        api = self._api
+        assert api is not None
+        check = self._check
+        readers: list[Callable[[], None]] = []
+        writers: list[Callable[[], None]] = []
+        for kind in ("real", "integer", "boolean"):
+            get, put = api.value_functions(kind)
+            out_index = [i for i, k in enumerate(self._output_kinds) if k == kind]
+            in_index = [i for i, k in enumerate(self._input_kinds) if k == kind]
+            if out_index:
+                readers.append(self._kind_reader(kind, get, out_index, outputs, check))
+            if in_index:
+                writers.append(self._kind_writer(kind, put, in_index, inputs, check))
+
+        def read(time: float) -> None:
+            for reader in readers:
+                reader()
+
+        def step(time: float, step_size: float) -> None:
+            for writer in writers:
+                writer()
+            status = do_step(time, step_size)
             if status > 1:
-                check("fmi2GetReal", status)
+                check(f"{api.prefix}DoStep", status)
 
-        def read_scaled(time: float) -> None:
-            read_outputs(time)
-            multiply(output_buffer, output_scale, out=output_buffer)
+        return read, step
 
-        def read_nothing(time: float) -> None:
-            pass
+    def _kind_reader(self, kind: str, get: Any, index: list[int], outputs: np.ndarray, check: Any) -> Callable[[], None]:
+        assert self._api is not None
+        vrs = (ctypes.c_uint * len(index))(*[self.value_reference(self.output_names[i]) for i in index])
+        values = self._typed_array(kind, len(index))
+        call = self._value_call(get, vrs, len(index), values)
+        positions = np.array(index, dtype=np.intp)
+        scale = self._output_scale[positions]
+        function = f"{self._api.prefix}Get{'Real' if kind == 'real' else kind.capitalize()}"
 
-        def step_with_inputs(time: float, step_size: float) -> None:
-            status = set_real(component, input_vrs, n_in, inputs)
+        def reader() -> None:
+            status = call()
             if status > 1:
-                check("fmi2SetReal", status)
-            status = do_step(component, time, step_size, 1)
+                check(function, status)
+            outputs[positions] = np.ctypeslib.as_array(values)[: len(positions)] * scale
+
+        return reader
+
+    def _kind_writer(self, kind: str, put: Any, index: list[int], inputs: np.ndarray, check: Any) -> Callable[[], None]:
+        assert self._api is not None
+        vrs = (ctypes.c_uint * len(index))(*[self.value_reference(self.input_names[i]) for i in index])
+        values = self._typed_array(kind, len(index))
+        view = np.ctypeslib.as_array(values)
+        call = self._value_call(put, vrs, len(index), values)
+        positions = np.array(index, dtype=np.intp)
+        scale = self._input_scale[positions]
+        function = f"{self._api.prefix}Set{'Real' if kind == 'real' else kind.capitalize()}"
+
+        def writer() -> None:
+            signal = inputs[positions] * scale
+            if kind == "integer":
+                view[: len(positions)] = np.rint(signal)
+            elif kind == "boolean":
+                view[: len(positions)] = signal != 0.0
+            else:
+                view[: len(positions)] = signal
+            status = call()
             if status > 1:
-                check("fmi2DoStep", status)
+                check(function, status)
 
-        def step_scaled(time: float, step_size: float) -> None:
-            multiply(input_buffer, input_scale, out=scaled_inputs)
-            step_with_inputs(time, step_size)
-
-        def step_without_inputs(time: float, step_size: float) -> None:
-            status = do_step(component, time, step_size, 1)
-            if status > 1:
-                check("fmi2DoStep", status)
-
-        read = read_nothing if not n_out else read_scaled if scale_outputs else read_outputs
-        step = step_without_inputs if not n_in else step_scaled if scale_inputs else step_with_inputs
-        self._read, self._step = read, step
-        self.read, self.step = read, step  # type: ignore[method-assign]
+        return writer
 
     # ------------------------------------------------------------------ outside the hot path
 
-    reinitialisation = "fmi2Reset"  # how restart() re-initialises; "new instance" once reset failed
-
     def restart(self, start_values: Mapping[str, Any], start_time: float = 0.0) -> None:
-        """Re-initialise with other start values: fmi2Reset, or a new instance if it fails."""
+        """Re-initialise with other start values: fmi2Reset / fmi3Reset, or a new instance if it fails."""
         self.start_values = dict(start_values)
-        if self._fmu is None:
+        if self._api is None:
             self.setup(start_time)
             return
-        fmu = self._fmu
-        if self.reinitialisation == "fmi2Reset":
+        api = self._api
+        if self.reinitialisation.endswith("Reset"):
             try:
-                self._lifecycle("fmi2Reset", fmu.reset)
+                self._lifecycle("Reset", api.reset)
             except FMUError:
                 self.reinitialisation = "new instance"
-        if self.reinitialisation != "fmi2Reset":
+        if self.reinitialisation == "new instance":
             self.terminate()
             self.setup(start_time)
             return
-        self._lifecycle("fmi2SetupExperiment", fmu.setupExperiment, None, start_time, None)
+        self._lifecycle("SetupExperiment", api.setup, start_time, None, self.tolerance)
         for name, value in self.start_values.items():
             self.set_start_value(name, value)
-        self._lifecycle("fmi2EnterInitializationMode", fmu.enterInitializationMode)
-        self._lifecycle("fmi2ExitInitializationMode", fmu.exitInitializationMode)
+        self._lifecycle("EnterInitializationMode", api.enter_initialization)
+        self._lifecycle("ExitInitializationMode", api.exit_initialization)
 
     def set_reals(self, names: Sequence[str], values: Sequence[float]) -> None:
         """Set real variables by name (outside the hot path)."""
-        assert self._fmu is not None
+        assert self._api is not None
         if names:
             vrs = [self.value_reference(n) for n in names]
-            self._lifecycle("fmi2SetReal", self._fmu.setReal, vrs, [float(v) for v in values])
+            self._lifecycle("SetReal", self._api.set_values, "real", vrs, [float(v) for v in values])
+
+    def get_real(self, names: Sequence[str]) -> list[float]:
+        """Values of real variables by name (outside the hot path)."""
+        assert self._api is not None
+        return [float(v) for v in self._lifecycle("GetReal", self._api.get_values, "real", [self.value_reference(n) for n in names])]
 
     def do_step(self, time: float, step_size: float, *, state_restored_later: bool = False) -> None:
         """One doStep outside the hot path; ``state_restored_later`` passes
         noSetFMUStatePriorToCurrentPoint = false, for probing steps that are undone."""
-        assert self._fmu is not None
-        self._lifecycle("fmi2DoStep", self._fmu.doStep, time, step_size, not state_restored_later)
+        assert self._api is not None
+        self._lifecycle("DoStep", self._api.do_step, time, step_size, state_restored_later=state_restored_later)
 
     def save_state(self) -> Any:
-        """fmi2GetFMUstate: a handle to free with :meth:`free_state`."""
-        assert self._fmu is not None
-        return self._lifecycle("fmi2GetFMUstate", self._fmu.getFMUstate)
+        """Get the FMU state: a handle to free with :meth:`free_state`."""
+        assert self._api is not None
+        return self._lifecycle("GetFMUstate", self._api.get_state)
 
     def restore_state(self, state: Any) -> None:
-        assert self._fmu is not None
-        self._lifecycle("fmi2SetFMUstate", self._fmu.setFMUstate, state)
+        assert self._api is not None
+        self._lifecycle("SetFMUstate", self._api.set_state, state)
 
     def free_state(self, state: Any) -> None:
-        if self._fmu is not None:
-            self._lifecycle("fmi2FreeFMUstate", self._fmu.freeFMUstate, state)
+        if self._api is not None:
+            self._lifecycle("FreeFMUstate", self._api.free_state, state)
 
-    def get_real(self, names: Sequence[str]) -> list[float]:
-        """Values of real variables by name (outside the hot path)."""
-        assert self._fmu is not None
-        return list(self._lifecycle("fmi2GetReal", self._fmu.getReal, [self.value_reference(n) for n in names]))
+    @property
+    def api(self) -> Fmi2Api | Fmi3Api | None:
+        """The version API of the running instance (None before :meth:`setup`)."""
+        return self._api
 
     def terminate(self) -> None:
-        """Terminate and free the instance; safe to call after a failure."""
-        fmu, self._fmu = self._fmu, None
-        if fmu is None:
-            return
+        """Terminate and free the instance and remove its extracted files; safe after any failure."""
+        api, self._api = self._api, None
         try:
-            if self._instantiated:
+            if api is not None and self._instantiated:
                 try:
-                    fmu.terminate()
-                except FMICallException:
-                    pass  # an instance in the error state may refuse; it is freed all the same
-                fmu.freeInstance()
+                    api.terminate()
+                except Exception:
+                    pass
+                api.free()
         finally:
             self._instantiated = False
             if self._unzipdir:
-                import shutil
-
                 shutil.rmtree(self._unzipdir, ignore_errors=True)
                 self._unzipdir = None

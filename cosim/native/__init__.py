@@ -1,0 +1,119 @@
+"""The workbench's own native library, compiled on first use like the FMUs.
+
+It holds what Python cannot do at the speed or in the way needed: the FMI 2.0 logger proxy
+(:func:`fmi2_logger`, which formats the variadic message) and, in :mod:`cosim.native.engine`, the
+compiled stepping loop. The C sources beside this file are built with CMake (from the ``cmake``
+package fmpy depends on) and gcc into the build cache, keyed by a hash of the sources, so editing
+them rebuilds the library and a fresh clone builds it once.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import BuildError
+
+__all__ = ["LOG_SINK", "fmi2_logger", "library", "linear_output", "set_log_sink"]
+
+_SOURCES = Path(__file__).resolve().parent
+_library: ctypes.CDLL | None = None
+
+#: The signature of the one Python function every FMU message reaches:
+#: (environment, instance name, status, category, formatted message).
+LOG_SINK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
+
+
+def _common_dir() -> Path:
+    from cosim.fmu.build import COMMON_DIR, sources_root
+
+    return sources_root() / COMMON_DIR
+
+
+def _source_files() -> list[Path]:
+    shared = [_common_dir() / "linear_block.h"]
+    return sorted(_SOURCES.glob("*.c")) + sorted(_SOURCES.glob("*.h")) + [_SOURCES / "CMakeLists.txt", *shared]
+
+
+def _build_key() -> str:
+    digest = hashlib.sha256(f"{sys.platform} {platform.machine()}\n".encode())
+    for path in _source_files():
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
+def _build(target: Path) -> None:
+    from cosim.fmu.build import cmake_executable
+
+    cmake = cmake_executable()
+    with tempfile.TemporaryDirectory(prefix="cosim-native-") as temp:
+        build = Path(temp) / "build"
+        for command in (
+            [cmake, "-S", str(_SOURCES), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release", f"-DCOSIM_FMU_COMMON={_common_dir()}"],
+            [cmake, "--build", str(build), "--config", "Release"],
+        ):
+            done = subprocess.run(command, capture_output=True, text=True)
+            if done.returncode != 0:
+                raise BuildError(f"building the native library failed:\n{done.stdout[-4000:]}\n{done.stderr[-4000:]}")
+        built = next(build.rglob("libcosim_native.*"), None)
+        if built is None:
+            raise BuildError(f"building the native library gave no libcosim_native in {build}")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial = target.with_name(f".{target.name}.{os.getpid()}.partial")
+        shutil.copy2(built, partial)
+        os.replace(partial, target)  # atomic: concurrent builders (batch workers) agree on the file
+
+
+def library() -> ctypes.CDLL:
+    """The native library of this process, built first if its sources changed."""
+    global _library
+    if _library is None:
+        from cosim.fmu.build import cache_dir
+
+        suffix = ".dylib" if sys.platform == "darwin" else ".dll" if sys.platform == "win32" else ".so"
+        target = cache_dir() / f"native-{_build_key()}" / f"libcosim_native{suffix}"
+        if not target.is_file():
+            _build(target)
+        lib = ctypes.CDLL(str(target))
+        lib.cosim_set_log_sink.argtypes = [LOG_SINK]
+        lib.cosim_set_log_sink.restype = None
+        lib.cosim_linear_output.argtypes = [
+            ctypes.c_void_p,
+            ctypes.c_size_t,
+            ctypes.c_size_t,
+            ctypes.c_void_p,
+            ctypes.c_void_p,
+            ctypes.c_double,
+        ]
+        lib.cosim_linear_output.restype = None
+        _library = lib
+    return _library
+
+
+def fmi2_logger() -> int:
+    """The address of the FMI 2.0 logger proxy, for ``fmi2CallbackFunctions.logger``."""
+    return ctypes.cast(library().cosim_fmi2_logger, ctypes.c_void_p).value or 0
+
+
+def set_log_sink(sink: object) -> None:
+    """Register the Python function (a :data:`LOG_SINK`) that receives every formatted message.
+
+    The caller keeps ``sink`` alive for the life of the process; it is registered once.
+    """
+    library().cosim_set_log_sink(sink)
+
+
+def linear_output() -> Any:
+    """``f(M, rows, cols, v, out, limit)``: out = M v, saturated at |out| <= limit (no limit: NaN).
+
+    M, v and out are addresses of float64 arrays (``array.ctypes.data``); M is row-major.
+    """
+    return library().cosim_linear_output
