@@ -14,6 +14,7 @@ nothing. Rows are recorded into a preallocated array.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
@@ -112,8 +113,9 @@ class Master:
     components
         The components; their order is the Gauss-Seidel order.
     connections
-        Output-to-input connections; inputs left unconnected keep the values of
-        ``input_values`` (default 0).
+        Output-to-input connections. An input left unconnected keeps the value of
+        ``input_values``, else the component's own start value (``default_input(port)``, as
+        an FMU slave gives it), else 0.
     start, stop, step
         Experiment times; t_k = start + k step.
     algorithm
@@ -121,7 +123,8 @@ class Master:
     record_every
         Record every m-th communication point (the last one always).
     divergence_limit
-        A recorded signal beyond this magnitude, or not finite, stops the run.
+        A recorded signal beyond this magnitude stops the run; None (the default) stops only on
+        a value that is not finite, since what is large depends on the system.
     """
 
     def __init__(
@@ -134,7 +137,7 @@ class Master:
         step: float,
         algorithm: Algorithm = "jacobi",
         record_every: int = 1,
-        divergence_limit: float = 1e6,
+        divergence_limit: float | None = None,
         input_values: Mapping[str, float] | None = None,
     ) -> None:
         if algorithm not in ("jacobi", "gauss-seidel"):
@@ -147,7 +150,7 @@ class Master:
         self.steps = step_count(self.start, self.stop, self.step_size)
         self.algorithm = algorithm
         self.record_every = int(record_every)
-        self.divergence_limit = float(divergence_limit)
+        self.divergence_limit = math.inf if divergence_limit is None else float(divergence_limit)
         self.warnings: list[str] = []
         self._resolve(dict(input_values or {}))
 
@@ -189,9 +192,12 @@ class Master:
                     index.append(1 + offsets[by_target[target]])
                 else:
                     index.append(1 + len(self.columns) + len(constants))
-                    constants.append(float(input_values.get(target, 0.0)))
-                    if target not in input_values:
-                        self.warnings.append(f"input {target} is not connected; it stays 0")
+                    value = input_values.get(target)
+                    if value is None:
+                        default = getattr(component, "default_input", None)
+                        value = float(default(port)) if default is not None else 0.0
+                        self.warnings.append(f"input {target} is not connected; it keeps {value:g}")
+                    constants.append(float(value))
             indices.append(index)
         # All input buffers are views of one array, so that the inputs of every stateful
         # component are gathered with one take per step (Jacobi).
@@ -280,7 +286,7 @@ class Master:
         last_checked = 0
         try:
             for k in range(n + 1):
-                t = start + k * h
+                t = start + k * h  # from k, never accumulated
                 for read in reads:
                     read(t)
                 for read, index, buffer in feedthrough:
@@ -296,18 +302,22 @@ class Master:
                         last_checked = row
                 if k == n:
                     break
+                # The step to the next grid point, t_k+1 - t_k: the last one ends exactly at the stop
+                # time (t_k + h can overshoot it by an ulp, which FMUs that check stopTime refuse).
+                t_next = start + (k + 1) * h
+                h_k = t_next - t
                 if gauss_seidel:
                     # Each component steps with the outputs of those stepped before it at t_k+1.
                     for step, read, gather, buffer in steps:
                         if gather is not None:
                             take(gather, out=buffer, mode="wrap")
-                        step(t, h)
-                        read(t + h)
+                        step(t, h_k)
+                        read(t_next)
                 else:
                     # Jacobi: every stateful component's inputs at t_k in one gather, then the steps.
                     take(stateful_index, out=stateful_inputs, mode="wrap")
                     for step in step_calls:
-                        step(t, h)
+                        step(t, h_k)
         finally:
             # Rows recorded so far and steps completed, for a run that stops early.
             self._progress = (row, k)

@@ -6,6 +6,7 @@
  * so x(t_k + h) is the first rows of expm(M h) z_k, which is cached per step size. Other models
  * use classical RK4 with an internal step bounded by max_internal_step.
  */
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -105,7 +106,9 @@ int cosim_advance(Instance *inst, double h) {
     int nx = model_state_count(inst);
     int n = augmented_dimension(nx);
     double z[D], x[NX_MAX];
-    if (inst->s.cached_h != h) prepare(inst, h, nx);
+    /* Masters step with t_k+1 - t_k, which differs from the nominal step by an ulp or two: the
+     * propagator of a step that close is the cached one to rounding, so it is not recomputed. */
+    if (fabs(inst->s.cached_h - h) > 8.0 * DBL_EPSILON * h) prepare(inst, h, nx);
     memcpy(z, inst->s.x, sizeof(double) * nx);
     for (int j = 0; j < N_INPUTS; j++) {
         z[nx + j] = inst->s.real[INPUT_VRS[j]];
