@@ -152,6 +152,8 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
         epsilon=args.epsilon,
         use_fmu_state=False if args.reinitialise else None,
         source=plant.name,
+        map_key="--map",
+        parameters_key="--param",
     )
     control = lin.controllability(tol=args.rank_tol)
     if args.json:

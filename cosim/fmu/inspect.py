@@ -307,10 +307,10 @@ def _variable_row(v: dict[str, Any], columns: Sequence[str]) -> list[str]:
 
 def _contract_lines(d: dict[str, Any]) -> list[str]:
     """How this FMU meets the plant contract, and a suggested plant.map (for FMUs with inputs)."""
-    from cosim.plant.mapping import CONVERSIONS, UNIT_ALIASES
+    from cosim.plant.mapping import CONVERSIONS, normalized_unit
 
     def unit_of(v: dict[str, Any]) -> str | None:
-        return UNIT_ALIASES.get(v["unit"], v["unit"])
+        return normalized_unit(v["unit"])
 
     by_name = {v["name"]: v for v in d["variables"]}
     rows, suggestions = [], []

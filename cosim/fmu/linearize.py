@@ -251,6 +251,8 @@ def linearize_fmu(
     use_fmu_state: bool | None = None,
     start_time: float = 0.0,
     source: str | None = None,
+    map_key: str = "plant.map",
+    parameters_key: str = "plant.parameters",
 ) -> Linearization:
     """Linearise a plant FMU about a trim point by finite differences of its state derivative.
 
@@ -295,6 +297,9 @@ def linearize_fmu(
         Time of the trim point.
     source
         Prefix of error messages (default the FMU's file name).
+    map_key, parameters_key
+        How messages name ``name_map`` and ``parameters``: the scenario keys by default; the
+        command line passes ``--map`` and ``--param``.
 
     Returns
     -------
@@ -356,6 +361,8 @@ def linearize_fmu(
         parameters=parameters,
         source=source,
         with_disturbance=any(i in DISTURBANCES for i in used_inputs),
+        map_key=map_key,
+        parameters_key=parameters_key,
     )
     input_signals = {mapping.fin.contract: mapping.fin} | {s.contract: s for s in mapping.disturbances}
     missing = [i for i in used_inputs if i not in input_signals]

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -36,17 +37,50 @@ CONVERSIONS = {
     ("m", "cm"): 100.0,
     ("m", "mm"): 1000.0,
 }
-UNIT_ALIASES = {"m/s^2": "m/s2", "rad/s^2": "rad/s2", "deg/s^2": "deg/s2", "degree": "deg", "degrees": "deg"}
+#: Spellings of the contract's units by other exporters (pint, as PythonFMU writes them: ``radian``,
+#: ``meter / second ** 2``; Modelica's ``deg``), word by word.
+UNIT_WORDS = {
+    "meter": "m",
+    "meters": "m",
+    "metre": "m",
+    "metres": "m",
+    "centimeter": "cm",
+    "millimeter": "mm",
+    "radian": "rad",
+    "radians": "rad",
+    "degree": "deg",
+    "degrees": "deg",
+    "second": "s",
+    "seconds": "s",
+}
+#: Whole spellings that word substitution does not cover.
+UNIT_ALIASES = {"m/s^2": "m/s2", "rad/s^2": "rad/s2", "deg/s^2": "deg/s2"}
+_REAL_TYPES = ("Real", "Float64")  # FMI 2.0 and 3.0 names of a double
 
 
-def _unit(text: str | None) -> str | None:
-    return UNIT_ALIASES.get(text, text) if text else None
+def normalized_unit(text: str | None) -> str | None:
+    """A unit in the contract's spelling: ``radian / second`` is ``rad/s``, ``meter / second ** 2`` is ``m/s2``."""
+    if not text:
+        return None
+    words = re.split(r"(\s*[/*]\s*|\s+)", text.strip())
+    spelled = "".join(UNIT_WORDS.get(w, w) for w in words)
+    spelled = re.sub(r"\s+", "", spelled).replace("**", "").replace("^", "")
+    return UNIT_ALIASES.get(text.strip(), spelled)
+
+
+def _at(where: str, key: str) -> str:
+    """A map entry in a message: ``plant.map.theta`` in a scenario, ``--map theta`` on the command line."""
+    return f"{where} {key}" if where.startswith("-") else f"{where}.{key}"
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1].lower() in "aeiou" else "a"
 
 
 def variable_unit(variable: ScalarVariable) -> str | None:
     """The unit an FMU declares for a variable, directly or through its declared type."""
     unit = variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
-    return _unit(unit)
+    return normalized_unit(unit)
 
 
 @dataclass(frozen=True)
@@ -106,14 +140,14 @@ def _entry(key: str, value: Any, where: str, problems: list[str]) -> tuple[str |
     if isinstance(value, Mapping):
         unknown = set(value) - {"name", "scale", "unit"}
         if unknown or not isinstance(value.get("name"), str):
-            problems.append(f"{where}.{key}: expected a variable name or {{name: ..., unit: ... | scale: ...}}, found {dict(value)!r}")
+            problems.append(f"{_at(where, key)}: expected a variable name or {{name: ..., unit: ... | scale: ...}}, found {dict(value)!r}")
             return None, None, None
         scale = value.get("scale")
         if scale is not None and not (is_number(scale) and scale != 0):
-            problems.append(f"{where}.{key}.scale: expected a finite non-zero number, found {scale!r}")
+            problems.append(f"{_at(where, key)}.scale: expected a finite non-zero number, found {scale!r}")
             scale = None
-        return value["name"], scale, _unit(value.get("unit"))
-    problems.append(f"{where}.{key}: expected a variable name, a mapping or null, found {value!r}")
+        return value["name"], scale, normalized_unit(value.get("unit"))
+    problems.append(f"{_at(where, key)}: expected a variable name, a mapping or null, found {value!r}")
     return None, None, None
 
 
@@ -133,6 +167,27 @@ def _value_problems(key: str, variable: ScalarVariable, value: Any) -> list[str]
     return []
 
 
+def _shared_variables(
+    fin: MappedSignal | None,
+    states: list[MappedSignal | None],
+    disturbances: list[MappedSignal],
+    matrix: dict[str, Any],
+    where: str,
+) -> list[str]:
+    """Two contract signals on one FMU variable: the CSV would repeat it and one scale serve two."""
+    users: dict[str, list[str]] = {}
+    for signal in [fin, *states, *disturbances]:
+        if signal is not None:
+            users.setdefault(signal.name, []).append(signal.contract)
+    for name in matrix:
+        users.setdefault(name, []).append(f"disturbance_inputs.{name}")
+    return [
+        f"{where}: {', '.join(contracts)} are all mapped onto the FMU variable {name!r}; each contract signal needs its own variable"
+        for name, contracts in users.items()
+        if len(contracts) > 1
+    ]
+
+
 def resolve_plant_map(
     description: ModelDescription,
     *,
@@ -142,6 +197,8 @@ def resolve_plant_map(
     disturbance_inputs: Mapping[str, Any] | None = None,
     source: str,
     with_disturbance: bool,
+    map_key: str = "plant.map",
+    parameters_key: str = "plant.parameters",
 ) -> PlantMapping:
     """Check ``plant.map``, ``plant.disturbance_inputs`` and ``plant.parameters`` against an FMU.
 
@@ -157,6 +214,9 @@ def resolve_plant_map(
         The scenario file (or a label) that messages start with.
     with_disturbance
         Whether the scenario has a wave disturbance (the F_* inputs are then mapped).
+    map_key, parameters_key
+        How messages name the map and the parameters: the scenario keys by default, the
+        command-line options (``--map``, ``--param``) for ``cosim linearize``.
 
     Raises
     ------
@@ -172,39 +232,41 @@ def resolve_plant_map(
     start_values = dict(parameters or {})
     problems: list[str] = []
     warnings: list[str] = []
-    where = "plant.map"
+    where = map_key
     contract_names = (FIN,) + STATES + DISTURBANCES + INITIAL_STATES
     for key in raw_map:
         if key not in contract_names:
             problems.append(
-                f"{where}.{key}: not a contract name{_closest(key, list(contract_names))}; expected one of {', '.join(contract_names)}"
+                f"{_at(where, key)}: not a contract name{_closest(key, list(contract_names))}; expected one of {', '.join(contract_names)}"
             )
 
     def resolve(contract: str, causality: str, *, required: bool) -> MappedSignal | None:
         present = contract in raw_map
         name, scale, unit = _entry(contract, raw_map.get(contract, contract), where, problems)
         if name is None:
-            if present:
-                return None  # explicitly unmapped
+            if present and raw_map[contract] is None and contract in (FIN, *STATES):
+                # Only a wave channel may be left out: the loop needs the fin and every state.
+                problems.append(f"{_at(where, contract)}: null, but the controller needs it: map it to the FMU's {causality}")
             return None
         variable = variables.get(name)
         if variable is None:
             if required or present:
                 available = sorted(by_causality.get(causality, []))
                 problems.append(
-                    f"{where}.{contract}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}; "
+                    f"{_at(where, contract)}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}; "
                     f"its {causality}s are {_listing(available)}"
                 )
             return None
-        if variable.causality != causality or variable.type != "Real":
-            problems.append(f"{where}.{contract}: {name!r} must be a Real {causality} but is a {variable.type} {variable.causality}")
+        if variable.causality != causality or variable.type not in _REAL_TYPES:
+            kind = f"{variable.type} {variable.causality}"
+            problems.append(f"{_at(where, contract)}: {name!r} must be a Real {causality} but is {_article(kind)} {kind}")
             return None
         if causality == "parameter" and variable.variability not in ("fixed", "tunable"):
-            problems.append(f"{where}.{contract}: {name!r} must be a fixed or tunable parameter but is {variable.variability}")
+            problems.append(f"{_at(where, contract)}: {name!r} must be a fixed or tunable parameter but is {variable.variability}")
         declared = variable_unit(variable)
         expected = CONTRACT[contract][1]
         if unit is not None and declared is not None and unit != declared:
-            problems.append(f"{where}.{contract}: the map says unit {unit!r} but the FMU declares {declared!r} for {name!r}")
+            problems.append(f"{_at(where, contract)}: the map says unit {unit!r} but the FMU declares {declared!r} for {name!r}")
         fmu_unit = unit or declared
         if scale is None:
             if fmu_unit is None or fmu_unit == expected:
@@ -212,13 +274,13 @@ def resolve_plant_map(
             elif (expected, fmu_unit) in CONVERSIONS:
                 if unit is None:  # declared by the FMU only: a conversion the user must ask for
                     problems.append(
-                        f"{where}.{contract}: the FMU declares unit {fmu_unit!r} for {name!r} but the contract expects "
+                        f"{_at(where, contract)}: the FMU declares unit {fmu_unit!r} for {name!r} but the contract expects "
                         f"{expected!r}; declare the conversion: {contract}: {{name: {name}, unit: {fmu_unit}}}"
                     )
                 scale = CONVERSIONS[(expected, fmu_unit)]
             else:
                 problems.append(
-                    f"{where}.{contract}: unit {fmu_unit!r} of {name!r} does not match the contract's {expected!r} "
+                    f"{_at(where, contract)}: unit {fmu_unit!r} of {name!r} does not match the contract's {expected!r} "
                     f"and there is no known conversion; give an explicit scale (FMU value = scale * contract value)"
                 )
                 scale = 1.0
@@ -230,7 +292,7 @@ def resolve_plant_map(
     if with_disturbance:
         for channel in DISTURBANCES:
             if channel in raw_map and raw_map[channel] is None:
-                warnings.append(f"plant.map.{channel} is null: the wave channel {channel} is not connected to the plant")
+                warnings.append(f"{_at(where, channel)} is null: the wave channel {channel} is not connected to the plant")
                 continue
             if matrix and channel not in raw_map:
                 continue  # the matrix drives the FMU's inputs instead
@@ -240,7 +302,7 @@ def resolve_plant_map(
     for name, row in matrix.items():
         key = f"plant.disturbance_inputs.{name}"
         variable = variables.get(name)
-        if variable is None or variable.causality != "input" or variable.type != "Real":
+        if variable is None or variable.causality != "input" or variable.type not in _REAL_TYPES:
             available = sorted(by_causality.get("input", []))
             problems.append(f"{key}: expected a Real input of {fmu_name}{_closest(name, available)}; its inputs are {_listing(available)}")
         if not (isinstance(row, (list, tuple)) and len(row) == 4 and all(is_number(c) for c in row)):
@@ -256,11 +318,13 @@ def resolve_plant_map(
     for name in start_values:
         variable = variables.get(name)
         if variable is None:
-            problems.append(f"plant.parameters.{name}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}")
+            problems.append(f"{parameters_key}.{name}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}")
         elif variable.causality not in ("parameter", "input") or variable.variability == "constant":
-            problems.append(f"plant.parameters.{name}: {name!r} is a {variable.variability} {variable.causality} and cannot be set")
+            kind = f"{variable.variability} {variable.causality}"
+            problems.append(f"{parameters_key}.{name}: {name!r} is {_article(kind)} {kind} and cannot be set")
         else:
-            problems += _value_problems(f"plant.parameters.{name}", variable, start_values[name])
+            problems += _value_problems(f"{parameters_key}.{name}", variable, start_values[name])
+    problems += _shared_variables(fin, states, disturbances, matrix, where)
     if problems:
         raise InputError([f"{source}: {p}" for p in problems])
     assert fin is not None and all(s is not None for s in states)

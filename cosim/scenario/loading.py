@@ -73,12 +73,15 @@ def _disturbance(block: dict[str, Any], key: str) -> DisturbanceSpec:
     if "spectrum" in block:
         return DisturbanceSpec(
             fmu=block.get("fmu", "WaveExosystem"),
+            tolerance=block.get("tolerance"),
             sea_state=parse_sea_state(block["spectrum"], where=f"{key}.spectrum"),
             depth=block.get("depth"),
             speed=block.get("speed"),
             heading=block.get("heading"),
         )
-    return DisturbanceSpec(fmu=block.get("fmu", "WaveExosystem"), G=block["G"], H=block["H"], xi0=block["xi0"])
+    return DisturbanceSpec(
+        fmu=block.get("fmu", "WaveExosystem"), tolerance=block.get("tolerance"), G=block["G"], H=block["H"], xi0=block.get("xi0")
+    )
 
 
 def _observer(spec: Any) -> ObserverSpec | None:
@@ -120,7 +123,7 @@ def _controller(block: dict[str, Any], plant: dict[str, Any]) -> ControllerSpec:
         "observer": _observer(block.get("observer")),
         "fin_limit": block.get("fin_limit"),
         "designed_for_other_sea": designed_for_other_sea,
-        "design_disturbance": _disturbance(designed, "controller.design_disturbance") if designed else None,
+        "design_disturbance": _disturbance(designed, "controller.design_disturbance") if designed is not None else None,
     }
     if kind == "none":
         return ControllerSpec(type="none", **common)
@@ -144,6 +147,7 @@ def typed(resolved: dict[str, Any], *, source: str) -> Scenario:
         time=TimeGrid(float(time["start"]), float(time["stop"]), float(time["step"])),
         plant=PlantSpec(
             fmu=plant["fmu"],
+            tolerance=plant.get("tolerance"),
             parameters=plant["parameters"],
             name_map=plant["map"],
             disturbance_inputs=plant.get("disturbance_inputs") or {},

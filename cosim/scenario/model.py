@@ -75,6 +75,8 @@ class PlantSpec:
     ----------
     fmu
         A built-in model name or an absolute path to an ``.fmu``.
+    tolerance
+        The tolerance passed to the FMU's own solver; None: its DefaultExperiment tolerance.
     parameters
         Start values by the FMU's variable names.
     name_map
@@ -84,6 +86,7 @@ class PlantSpec:
     """
 
     fmu: str
+    tolerance: float | None = None
     parameters: Mapping[str, Any] = field(default_factory=dict)
     name_map: Mapping[str, Any] = field(default_factory=dict)
     disturbance_inputs: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
@@ -104,6 +107,7 @@ class DisturbanceSpec:
     """
 
     fmu: str = "WaveExosystem"
+    tolerance: float | None = None
     G: np.ndarray | None = None
     H: np.ndarray | None = None
     xi0: np.ndarray | None = None

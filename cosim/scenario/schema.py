@@ -31,6 +31,7 @@ DISTURBANCE = {
     "additionalProperties": False,
     "properties": {
         "fmu": {"type": "string", "minLength": 1},
+        "tolerance": {"type": "number", "exclusiveMinimum": 0},
         "G": MATRIX,
         "H": MATRIX,
         "xi0": VECTOR,
@@ -64,6 +65,8 @@ SCHEMA: dict[str, Any] = {
             "required": ["fmu"],
             "properties": {
                 "fmu": {"type": "string", "minLength": 1},
+                # For an FMU with its own solver; default its DefaultExperiment tolerance.
+                "tolerance": {"type": "number", "exclusiveMinimum": 0},
                 "parameters": {"type": "object", "additionalProperties": {"type": ["number", "boolean", "string"]}},
                 "map": {
                     "type": "object",

@@ -71,9 +71,14 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
                 _expect_shape(problems, "controller.design_model.A", model["A"], (4, 4))
             if "B" in model:
                 _expect_shape(problems, "controller.design_model.B", model["B"], (4, 1))
-            chosen = [k for k in ("A", "model", "coefficients") if k in model]
+            # A coefficient file goes with the REMUS linearisation, alone or as model: remus.
+            chosen = [
+                k
+                for k in ("A", "model", "coefficients")
+                if k in model and not (k == "model" and model[k] == "remus" and "coefficients" in model)
+            ]
             if len(chosen) > 1:
-                problems.append(f"controller.design_model: expected one of A/B, model or coefficients, found {chosen}")
+                problems.append(f"controller.design_model: expected one of A/B, model or coefficients (with model: remus), found {chosen}")
             if "u" in model and not (model.get("model") == "remus" or "coefficients" in model):
                 problems.append("controller.design_model.u: only used with model: remus or coefficients")
             for key in ("at", "tau", "epsilon"):
@@ -88,7 +93,11 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
             if not isinstance(disturbance, dict):
                 problems.append("controller.design_disturbance: needs a disturbance section to run in")
             designed = controller["design_disturbance"]
-            nxi = _disturbance_problems(problems, designed, "controller.design_disturbance") if designed else None
+            nxi = (
+                _disturbance_problems(problems, designed, "controller.design_disturbance", needs_initial_state=False)
+                if designed is not None
+                else None
+            )
             if designed is None and kind in ("odrc", "regulator"):
                 problems.append(f"controller.design_disturbance: null (no feedforward) contradicts controller.type {kind}; use lqr")
             if designed is not None and observer == "ideal":
@@ -109,12 +118,14 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
                 problems.append(
                     f"controller.observer.poles: expected {nxi} poles (one per exosystem state) but found {len(observer['poles'])}"
                 )
+            if "kalman" in observer and "method" in observer:
+                problems.append("controller.observer.method: only used with poles (the Kalman gain is designed on the sampled exosystem)")
             if nxi is not None and "xi0" in observer and len(observer["xi0"]) != nxi:
                 problems.append(f"controller.observer.xi0: expected {nxi} values but found {len(observer['xi0'])}")
     return problems
 
 
-def _disturbance_problems(problems: list[str], disturbance: Any, key: str) -> int | None:
+def _disturbance_problems(problems: list[str], disturbance: Any, key: str, *, needs_initial_state: bool = True) -> int | None:
     """Shape problems of a disturbance block; returns its number of states when known."""
     nxi = None
     if not isinstance(disturbance, dict):
@@ -123,9 +134,10 @@ def _disturbance_problems(problems: list[str], disturbance: Any, key: str) -> in
     if has_matrices and "spectrum" in disturbance:
         problems.append(f"{key}: expected either G, H, xi0 or spectrum, not both")
     elif has_matrices:
-        for name in ("G", "H", "xi0"):
+        # A sea designed for needs no initial state: only G and H go into the synthesis.
+        for name in ("G", "H", "xi0") if needs_initial_state else ("G", "H"):
             if name not in disturbance:
-                problems.append(f"{key}.{name}: required with G, H, xi0")
+                problems.append(f"{key}.{name}: required with G, H{', xi0' if needs_initial_state else ''}")
         G_shape = _shape(disturbance.get("G"))
         if G_shape and len(G_shape) == 2:
             nxi = G_shape[0]

@@ -58,6 +58,7 @@ def build_components(prepared: Prepared) -> tuple[list[Component], list[Connecti
         outputs=state_names,
         start_values=scenario.plant.parameters,
         scales=mapping.scales(),
+        tolerance=scenario.plant.tolerance,
         description=prepared.plant.description,
     )
     components: list[Component] = [plant]
@@ -74,6 +75,7 @@ def build_components(prepared: Prepared) -> tuple[list[Component], list[Connecti
             name="waves",
             outputs=list(DISTURBANCES) + xi_names,
             start_values=_wave_parameters(exo.G, exo.H, exo.xi0),
+            tolerance=scenario.disturbance.tolerance if scenario.disturbance is not None else None,
             description=prepared.waves.description,
         )
         components.insert(0, waves)  # before the plant: with Gauss-Seidel the plant sees F at t_k+1
@@ -107,7 +109,8 @@ def build_components(prepared: Prepared) -> tuple[list[Component], list[Connecti
                 outputs=hat_names,
                 initial=None if initial is None else np.array(initial),
             )
-            components.append(observer)
+            # First in the Gauss-Seidel order: the discrete observer samples F_k, before the waves step.
+            components.insert(0, observer)
             connections += [Connection(f"waves.{d}", f"observer.{d}") for d in DISTURBANCES]
             connections += [Connection(f"observer.{h}", f"controller.{x}") for h, x in zip(hat_names, feedforward)]
             columns.update({f"observer.{h}": h for h in hat_names})

@@ -65,8 +65,9 @@ class Prepared:
 def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbance") -> Exosystem:
     """G, H, xi0 of a disturbance block, explicit or built from a sea state."""
     if disturbance.sea_state is None:
-        assert disturbance.G is not None and disturbance.H is not None and disturbance.xi0 is not None
-        return Exosystem(disturbance.G, disturbance.H, disturbance.xi0)
+        assert disturbance.G is not None and disturbance.H is not None
+        xi0 = disturbance.xi0 if disturbance.xi0 is not None else np.zeros(disturbance.G.shape[0])  # a design-only sea
+        return Exosystem(disturbance.G, disturbance.H, xi0)
     from cosim.waves.sea_state import exosystem_from_sea_state
 
     try:
