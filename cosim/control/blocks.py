@@ -2,14 +2,39 @@
 
 They have the same step interface as an FMU slave (:class:`cosim.sim.master.Component`), so the
 master treats them alike. Both precompute their matrices so a step is one matrix-vector
-product into a preallocated buffer.
+product into a preallocated buffer, computed by the native library's linear block
+(``fmus/common/linear_block.h``): the compiled stepping loop and an exported controller FMU use
+the same function, so every engine gives the same bits.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
+
+
+def bound_product(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray, limit: float | None = None) -> Callable[[], None]:
+    """``f()`` that sets ``out = matrix @ vector`` (saturated at ``|out| <= limit``) in place.
+
+    The arrays are float64 and C-contiguous and must outlive ``f``; ``out`` must not share
+    memory with ``vector``.
+    """
+    from cosim.native import linear_output
+
+    for name, array in (("matrix", matrix), ("vector", vector), ("out", out)):
+        if array.dtype != np.float64 or not array.flags.c_contiguous:
+            raise TypeError(f"bound_product: {name} must be a contiguous float64 array")
+    rows, cols = matrix.shape
+    if vector.shape != (cols,) or out.shape != (rows,):
+        raise ValueError(f"bound_product: a {matrix.shape} matrix maps {cols} values to {rows}, found {vector.shape} -> {out.shape}")
+    function = linear_output()
+    arguments = (matrix.ctypes.data, rows, cols, vector.ctypes.data, out.ctypes.data, float("nan") if limit is None else float(limit))
+
+    def product() -> None:
+        function(*arguments)
+
+    return product
 
 
 class StateFeedbackController:
@@ -59,30 +84,22 @@ class StateFeedbackController:
         self.input_names = tuple(state_inputs) + tuple(feedforward_inputs)
         self.output_names: tuple[str, ...] = (output,)
         # One product with the sign folded in: u = [-K, -K_xi] [x; xi].
-        self._gain = -np.hstack([K, K_xi])
+        self.matrix = np.ascontiguousarray(-np.hstack([K, K_xi]))
         self.limit = limit
 
     def setup(self, start_time: float, stop_time: float | None) -> None:
         pass
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
-        self._inputs, self._outputs = inputs, outputs
-        if self.limit is None:  # the common case as one call: this runs every step
-            gain, dot = self._gain, np.dot
+        product = bound_product(self.matrix, inputs, outputs, self.limit)
 
-            def read(time: float) -> None:
-                dot(gain, inputs, out=outputs)
+        def read(time: float) -> None:
+            product()
 
-            self.read = read  # type: ignore[method-assign]
+        self.read = read  # type: ignore[method-assign]
 
     def read(self, time: float) -> None:
-        np.dot(self._gain, self._inputs, out=self._outputs)
-        if self.limit is not None:
-            value = self._outputs[0]
-            if value > self.limit:
-                self._outputs[0] = self.limit
-            elif value < -self.limit:
-                self._outputs[0] = -self.limit
+        raise RuntimeError(f"{self.name}: read before bind")
 
     def step(self, time: float, step_size: float) -> None:
         pass
@@ -130,9 +147,9 @@ class DiscreteObserverBlock:
         self.name = name
         self.input_names = tuple(inputs)
         self.output_names = tuple(outputs)
-        self._matrix = np.hstack([Phi - L @ H, L])
+        self.matrix = np.ascontiguousarray(np.hstack([Phi - L @ H, L]))
         self._n = n
-        self._initial = np.zeros(n) if initial is None else np.asarray(initial, dtype=float).copy()
+        self.initial = np.zeros(n) if initial is None else np.asarray(initial, dtype=float).copy()
         self._stacked = np.zeros(n + len(inputs))
 
     def setup(self, start_time: float, stop_time: float | None) -> None:
@@ -142,16 +159,21 @@ class DiscreteObserverBlock:
         # The estimate lives in the output buffer itself: the master gathers every input before
         # any component steps, so updating it in step() is safe and saves a copy per step.
         self._inputs, self._outputs = inputs, outputs
-        outputs[:] = self._initial
+        outputs[:] = self.initial
+        product, stacked, n = bound_product(self.matrix, self._stacked, outputs), self._stacked, self._n
+
+        def step(time: float, step_size: float) -> None:
+            stacked[:n] = outputs
+            stacked[n:] = inputs
+            product()
+
+        self.step = step  # type: ignore[method-assign]
 
     def read(self, time: float) -> None:
         pass  # the outputs already hold xi_hat[k]
 
     def step(self, time: float, step_size: float) -> None:
-        stacked = self._stacked
-        stacked[: self._n] = self._outputs
-        stacked[self._n :] = self._inputs
-        np.dot(self._matrix, stacked, out=self._outputs)
+        raise RuntimeError(f"{self.name}: step before bind")
 
     def terminate(self) -> None:
         pass

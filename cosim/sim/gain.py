@@ -29,16 +29,23 @@ class MatrixGain:
         self.name = name
         self.input_names = tuple(inputs)
         self.output_names = tuple(outputs)
-        self._matrix = matrix
+        self.matrix = np.ascontiguousarray(matrix)
 
     def setup(self, start_time: float, stop_time: float | None) -> None:
         pass
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
-        self._inputs, self._outputs = inputs, outputs
+        from cosim.control.blocks import bound_product
+
+        product = bound_product(self.matrix, inputs, outputs)
+
+        def read(time: float) -> None:
+            product()
+
+        self.read = read  # type: ignore[method-assign]
 
     def read(self, time: float) -> None:
-        np.dot(self._matrix, self._inputs, out=self._outputs)
+        raise RuntimeError(f"{self.name}: read before bind")
 
     def step(self, time: float, step_size: float) -> None:
         pass
