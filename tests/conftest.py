@@ -69,3 +69,26 @@ def foreign_vehicle_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from foreign_vehicle import build_foreign_vehicle
 
     return build_foreign_vehicle(tmp_path_factory.mktemp("foreign"))
+
+
+@pytest.fixture(scope="session")
+def fmi3_paths() -> dict[str, Path]:
+    """The project's FMUs built as FMI 3.0 Co-Simulation FMUs, by model name."""
+    return {name: ensure_fmu(name, fmi_version="3.0") for name in model_names()}
+
+
+@pytest.fixture(scope="session")
+def zoo(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The FMUs of tests/fmu_zoo.py (PythonFMU and PythonFMU3), built once for the session."""
+    from fmu_zoo import MODELS_2, MODELS_3, build_zoo_fmu
+
+    out = tmp_path_factory.mktemp("zoo")
+    return {name: build_zoo_fmu(name, out) for name in [*MODELS_2, *MODELS_3]}
+
+
+@pytest.fixture(scope="session")
+def foreign_vehicle3_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The foreign vehicle as an FMI 3.0 FMU (PythonFMU3), built once."""
+    from foreign_vehicle3 import build_foreign_vehicle3
+
+    return build_foreign_vehicle3(tmp_path_factory.mktemp("foreign3"))

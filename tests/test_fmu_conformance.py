@@ -23,7 +23,8 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 from fmu_support import LogCapture, Slave
 
-from cosim.fmu.build import build_fmu, load_model, model_guid, model_names, source_hash, sources_root
+from cosim.fmu.build import build_fmu, model_guid, model_names, source_hash, sources_root
+from cosim.fmu.model_table import load_model
 
 MODELS = model_names()  # every model in fmus/, so that a new model is checked too
 PAPER_A = np.array([[-1.040, 0.865, -0.020, 0.0], [6.000, -0.681, 0.708, 0.0], [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, -2.0, 0.0]])
@@ -84,7 +85,7 @@ def test_archive_holds_binary_and_sources(fmu_paths: dict[str, Path], name: str)
     assert f"binaries/linux64/{name}.so" in names
     assert {"sources/model_vars.h", "sources/cosim_fmu.h", "sources/integrator.h"} <= names
     listed = set(re.findall(r'<File name="([^"]+)"', md_text))
-    assert listed == {"fmi2_glue.c", "integrator.c", "model.c", "model_table.c"}
+    assert listed == {"core.c", "fmi2_glue.c", "integrator.c", "model.c", "model_table.c"}
     assert {f"sources/{f}" for f in listed} <= names
     assert md.fmiVersion == "2.0" and md.modelExchange is None
     assert md.coSimulation.modelIdentifier == name

@@ -24,10 +24,11 @@ if TYPE_CHECKING:
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
-    """Build the FMUs of fmus/ (AuvLinear, AuvNonlinear, WaveExosystem) from their C sources."""
+    """Build the FMUs of fmus/ (AuvLinear, AuvNonlinear, WaveExosystem) from their C sources, as FMI 2.0 or 3.0
+    Co-Simulation FMUs."""
     from cosim.fmu.build import build_all
 
-    for path in build_all(Path(args.out) if args.out else None):
+    for path in build_all(Path(args.out) if args.out else None, fmi_version=args.fmi_version):
         print(path)
     return EXIT_OK
 
@@ -169,6 +170,7 @@ def register(subparsers: Any) -> None:
 
     build = add_command(subparsers, "build-fmus", _cmd_build_fmus, summary="build every FMU of fmus/ into .fmu files")
     build.add_argument("--out", metavar="DIR", help="output directory (default: the build cache)")
+    build.add_argument("--fmi-version", choices=["2", "3"], default="2", help="FMI 2.0 or 3.0 Co-Simulation (default 2)")
 
     inspect = add_command(
         subparsers, "inspect", _cmd_inspect, summary="show an FMU's interface: kinds, capabilities, variables with units and start values"

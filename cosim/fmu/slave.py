@@ -104,7 +104,8 @@ class FmuSlave:
         self._input_kinds = [port_kind(self.variables[n], self.fmi_version) for n in self.input_names]
         self._output_kinds = [port_kind(self.variables[n], self.fmi_version) for n in self.output_names]
         experiment = self.description.defaultExperiment
-        self.tolerance = tolerance if tolerance is not None else (experiment.tolerance if experiment is not None else None)
+        declared = experiment.tolerance if experiment is not None else None
+        self.tolerance = float(tolerance) if tolerance is not None else (float(declared) if declared is not None else None)
         self.log = MessageLog(name)
         self._log_id = register(self.log)
         self._api: Fmi2Api | Fmi3Api | None = None

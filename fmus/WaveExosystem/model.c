@@ -54,7 +54,7 @@ void model_linear_system(const Instance *inst, double *a, double *b) {
         for (int j = 0; j < n; j++) a[i * LIN_DIM_MAX + j] = G(i, j);
 }
 
-int model_output_derivative(const Instance *inst, fmi2ValueReference vr, int order, double *value) {
+int model_output_derivative(const Instance *inst, ValueReference vr, int order, double *value) {
     double v[NX_MAX];
     derivative_of_state(inst, order, v);
     if (vr >= VR_F_w && vr <= VR_F_z) {

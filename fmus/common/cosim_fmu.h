@@ -1,8 +1,10 @@
 /*
- * Shared, model-independent FMI 2.0 Co-Simulation layer.
+ * Shared, model-independent FMI Co-Simulation layer, for FMI 2.0 and 3.0 alike.
  *
- * The glue (fmi2_glue.c) implements every fmi2* entry point, the legal call sequence, argument
- * checks, logging and the integrator. A model supplies only:
+ * core.c holds everything that does not depend on the FMI version: the legal call sequence,
+ * argument checks, values, FMU states, the step; integrator.c integrates. A thin glue per version
+ * (fmi2_glue.c or fmi3_glue.c, one of them per build) maps the standard's entry points onto it.
+ * A model supplies only:
  *   - model.yaml: its variable table, from which the build generates model_vars.h and
  *     modelDescription.xml (so value references and the GUID cannot drift between C and XML);
  *   - model.c: the functions declared at the end of this header.
@@ -11,10 +13,9 @@
 #define COSIM_FMU_H
 
 #include <stddef.h>
-#include "fmi2Functions.h"
 #include "model_vars.h" /* generated: identifier, GUID, value references, variable table */
 
-/* Only the fmi2* entry points are exported: internal names must not clash with other libraries
+/* Only the fmi* entry points are exported: internal names must not clash with other libraries
  * loaded in the host process. */
 #if defined(__GNUC__) && !defined(_WIN32)
 #define COSIM_INTERNAL __attribute__((visibility("hidden")))
@@ -40,6 +41,11 @@ typedef enum {
 
 typedef enum { TYPE_REAL, TYPE_INTEGER } VarType;
 
+typedef unsigned int ValueReference;
+
+/* The statuses of both FMI versions, which number them alike. */
+typedef enum { STATUS_OK, STATUS_WARNING, STATUS_DISCARD, STATUS_ERROR, STATUS_FATAL } Status;
+
 typedef struct {
     const char *name;
     VarType type;
@@ -59,7 +65,7 @@ typedef enum {
     MODE_ERROR = 1 << 4
 } Mode;
 
-/* Everything that fmi2GetFMUstate saves: plain data without pointers, so saving, restoring and
+/* Everything that an FMU state (fmi2GetFMUstate, fmi3GetFMUState) saves: plain data without pointers, so saving, restoring and
  * serialising are byte copies and replay is bit-identical. */
 typedef struct {
     Mode mode;
@@ -78,9 +84,17 @@ typedef struct {
 #endif
 } ModelState;
 
-typedef struct {
+struct Instance;
+/* How a finished message reaches the host: the version's logger, called by the glue. */
+typedef void (*MessageSink)(struct Instance *inst, Status status, const char *category, const char *text);
+
+typedef struct Instance {
     ModelState s;
-    fmi2CallbackFunctions callbacks;
+    MessageSink emit;
+    void *host_environment;     /* the host's componentEnvironment / instanceEnvironment */
+    void (*host_logger)(void);  /* the host's logger, cast back to its type by the glue */
+    void *(*allocate)(size_t count, size_t size);
+    void (*release)(void *memory);
     char *instance_name;
     int logging_on;
     int log_calls;
@@ -96,7 +110,7 @@ COSIM_INTERNAL extern const VarInfo VARS[N_VARS];
 
 /* ---- Supplied by each model (model.c) ---- */
 
-/* Called by fmi2ExitInitializationMode: check parameters that cannot be checked one by one, set
+/* Called when initialisation ends (fmi2/fmi3ExitInitializationMode): check parameters that cannot be checked one by one, set
  * the initial state. Return 0, or non-zero with a message written into inst->message. */
 COSIM_INTERNAL int model_initialize(Instance *inst);
 
@@ -118,7 +132,7 @@ COSIM_INTERNAL void model_derivatives(const Instance *inst, const double *x, con
 #if MAX_OUTPUT_DERIVATIVE_ORDER > 0
 /* The order-th time derivative of output vr at the current time. Return 0, or non-zero when the
  * variable has no derivative. */
-COSIM_INTERNAL int model_output_derivative(const Instance *inst, fmi2ValueReference vr, int order, double *value);
+COSIM_INTERNAL int model_output_derivative(const Instance *inst, ValueReference vr, int order, double *value);
 #endif
 
 /* ---- Provided by the glue for model code ---- */

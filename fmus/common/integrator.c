@@ -16,7 +16,7 @@
  * zero-order hold otherwise. The integrator evaluates it inside the step; the glue at its start. */
 void cosim_inputs_at(const Instance *inst, double t, double *u) {
     for (int i = 0; i < N_INPUTS; i++) {
-        fmi2ValueReference vr = INPUT_VRS[i];
+        ValueReference vr = INPUT_VRS[i];
         u[i] = inst->s.real[vr] + inst->s.real_derivative[vr] * (t - inst->s.time);
     }
 }

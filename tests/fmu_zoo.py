@@ -1,0 +1,240 @@
+"""FMUs the way other exporters write them, built at test time with PythonFMU (FMI 2.0) and PythonFMU3.
+
+Each model is a few lines of Python that stand for a behaviour seen in FMUs from other tools: a
+strict stop-time check (20-sim), a solver that uses the tolerance it is given (OpenModelica),
+an input with a start value that must not be overwritten with 0, Integer and Boolean ports
+(the FMI standard's reference FMUs), an instantiation that fails for a reason only the FMU
+knows, an FMU that reports errors with messages. Nothing here is committed as a binary: the
+session fixtures of conftest.py build them into a temporary folder.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import textwrap
+from pathlib import Path
+
+# ------------------------------------------------------------------ FMI 2.0 (pythonfmu)
+
+STRICT_STOP = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+
+
+class StrictStop(Fmi2Slave):
+    """y' = 1, and like 20-sim it refuses any step that ends after the declared stop time."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = 0.0
+        self.stop = None
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.stop = stop_time
+
+    def do_step(self, current_time, step_size):
+        end = current_time + step_size
+        if self.stop is not None and end > self.stop:
+            self.log(f"StrictStop: the step to t = {end!r} ends after the stop time {self.stop!r}", status=Fmi2Status.error)
+            return False
+        self.y += step_size
+        return True
+'''
+
+TOLERANCE = '''
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+
+class ToleranceProbe(Fmi2Slave):
+    """Reports the tolerance the master passed in fmi2SetupExperiment (-1: none)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, tolerance=1e-7)
+        self.tolerance_seen = -1.0
+        self.register_variable(Real("tolerance_seen", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.tolerance_seen = -1.0 if tolerance is None else float(tolerance)
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+INPUT_START = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+
+
+class Reciprocal(Fmi2Slave):
+    """y = 1 / u with the input's start value u = 2: a master that forces u to 0 breaks it."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u = 2.0
+        self.y = 0.5
+        self.register_variable(Real("u", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous))
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+
+    def do_step(self, current_time, step_size):
+        if self.u == 0.0:
+            self.log("Reciprocal: u = 0, y = 1 / u is undefined", status=Fmi2Status.error)
+            return False
+        self.y = 1.0 / self.u
+        return True
+'''
+
+DISCRETE_PORTS = '''
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+
+
+class Counter(Fmi2Slave):
+    """Integer and Boolean ports, as the reference FMUs Stair and Resource have them.
+
+    count (Integer output) counts the steps plus the Integer input `extra`; even (Boolean output)
+    says whether count is even; `enable` (Boolean input) stops the counting when false; level
+    (Real output) = count / 2.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.count = 0
+        self.even = True
+        self.extra = 0
+        self.enable = True
+        self.level = 0.0
+        self.register_variable(Integer("count", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete))
+        self.register_variable(Boolean("even", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete))
+        self.register_variable(Real("level", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+        self.register_variable(Integer("extra", causality=Fmi2Causality.input, variability=Fmi2Variability.discrete))
+        self.register_variable(Boolean("enable", causality=Fmi2Causality.input, variability=Fmi2Variability.discrete))
+
+    def do_step(self, current_time, step_size):
+        if self.enable:
+            self.count += 1 + self.extra
+        self.even = self.count % 2 == 0
+        self.level = self.count / 2.0
+        return True
+'''
+
+BROKEN_IMPORT = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+
+class NeedsPint(Fmi2Slave):
+    """Fails when instantiated, as an exported FMU whose Python dependency is missing."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = 0.0
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+        import a_module_this_machine_does_not_have  # noqa: F401
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+FAILING_STEP = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+
+
+class FailsAt(Fmi2Slave):
+    """y' = 1 until t = fail_at, where its doStep returns fmi2Error with a message of its own."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = 0.0
+        self.fail_at = 0.05
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+        self.register_variable(Real("fail_at", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
+
+    def do_step(self, current_time, step_size):
+        if current_time >= self.fail_at - 1e-12:
+            self.log(f"FailsAt: the valve jammed at t = {current_time:.2f}", status=Fmi2Status.error)
+            return False
+        self.y += step_size
+        return True
+'''
+
+# ------------------------------------------------------------------ FMI 3.0 (pythonfmu3)
+
+DISCRETE_PORTS_3 = '''
+from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32
+
+
+class Counter3(Fmi3Slave):
+    """The FMI 3.0 twin of Counter: Int32 and Boolean ports, a Float64 output, a start value on the input."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.time = 0.0
+        self.count = 0
+        self.even = True
+        self.extra = 0
+        self.enable = True
+        self.level = 0.0
+        self.gain = 0.5
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous))
+        self.register_variable(Int32("count", causality=Fmi3Causality.output, variability=Fmi3Variability.discrete))
+        self.register_variable(Boolean("even", causality=Fmi3Causality.output, variability=Fmi3Variability.discrete))
+        self.register_variable(Float64("level", causality=Fmi3Causality.output, variability=Fmi3Variability.continuous))
+        self.register_variable(Int32("extra", causality=Fmi3Causality.input, variability=Fmi3Variability.discrete))
+        self.register_variable(Boolean("enable", causality=Fmi3Causality.input, variability=Fmi3Variability.discrete))
+        self.register_variable(Float64("gain", causality=Fmi3Causality.input, variability=Fmi3Variability.continuous))
+
+    def do_step(self, current_time, step_size):
+        if self.enable:
+            self.count += 1 + self.extra
+        self.even = self.count % 2 == 0
+        self.level = self.count * self.gain
+        self.time = current_time + step_size
+        return True
+'''
+
+MODELS_2 = {
+    "StrictStop": STRICT_STOP,
+    "ToleranceProbe": TOLERANCE,
+    "Reciprocal": INPUT_START,
+    "Counter": DISCRETE_PORTS,
+    "NeedsPint": BROKEN_IMPORT,
+    "FailsAt": FAILING_STEP,
+}
+MODELS_3 = {"Counter3": DISCRETE_PORTS_3}
+#: Modules that exist only while a model is built: the builder instantiates the class once, and
+#: PythonFMU bundles only the script, so inside the FMU the import fails.
+BUILD_ONLY_MODULES = {"NeedsPint": "a_module_this_machine_does_not_have"}
+
+
+def build_zoo_fmu(name: str, out_dir: Path) -> Path:
+    """Build one model of :data:`MODELS_2` or :data:`MODELS_3` into ``out_dir/<name>.fmu``."""
+    if name in MODELS_2:
+        from pythonfmu.builder import FmuBuilder
+
+        source = MODELS_2[name]
+    else:
+        from pythonfmu3.builder import FmuBuilder  # type: ignore[no-redef]
+
+        source = MODELS_3[name]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"zoo-{name}-") as temp:
+        script = Path(temp) / f"{name.lower()}_model.py"
+        script.write_text(textwrap.dedent(source))
+        helper = BUILD_ONLY_MODULES.get(name)
+        if helper:
+            (Path(temp) / f"{helper}.py").write_text("")
+        try:
+            built = Path(FmuBuilder.build_FMU(script, dest=out_dir))
+        finally:
+            # The builder imports the script from its directory and leaves both behind.
+            sys.modules.pop(script.stem, None)
+            if helper:
+                sys.modules.pop(helper, None)
+            while temp in sys.path:
+                sys.path.remove(temp)
+    target = out_dir / f"{name}.fmu"
+    if built != target:
+        built.replace(target)
+    return target
