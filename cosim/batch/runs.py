@@ -158,12 +158,15 @@ def _strip_source(line: str, source: str) -> str:
 def run_id(scenario: Mapping[str, Any], fmu_sha256: Mapping[str, str]) -> str:
     """The stable id of a run: sha256 of its resolved scenario and FMU contents.
 
-    The output path is left out (the same run written elsewhere is the same run), and FMU
+    The output path and the engine are left out (the same run written elsewhere, or stepped by
+    the other engine, is the same run), and FMU
     paths count by file name and content, not by where the file lies.
     """
     identity = copy.deepcopy(dict(scenario))
     if isinstance(identity.get("output"), dict):
         identity["output"].pop("csv", None)
+    if isinstance(identity.get("master"), dict):
+        identity["master"].pop("engine", None)  # every engine gives the same bits
     for section in ("plant", "disturbance"):
         block = identity.get(section)
         if isinstance(block, dict) and str(block.get("fmu", "")).endswith(".fmu"):

@@ -37,9 +37,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     """Run scenarios in closed loop and write each one's CSV and metadata JSON (output.csv of the
     scenario)."""
     from cosim.scenario import load_scenario
-    from cosim.sim.closed_loop import run_prepared
+    from cosim.sim.closed_loop import run_to_files
     from cosim.sim.prepare import prepare
-    from cosim.sim.result_files import write_result
 
     status = EXIT_OK
     for file in args.scenarios:
@@ -47,26 +46,33 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if args.output:
             output = Path(args.output)
             scenario = scenario.with_output(output if len(args.scenarios) == 1 else output / scenario.output.csv.name)
-        outcome = run_prepared(prepare(scenario))
+        outcome = run_to_files(prepare(scenario))
         result = outcome.result
-        csv_file, json_file = write_result(scenario.output.csv, outcome.columns, result.data, outcome.metadata)
+        assert outcome.files is not None
+        csv_file, json_file = outcome.files
         if result.status == "complete":
             print(f"{scenario.name}: complete, {result.steps} steps in {outcome.metadata['wall_time_s']:.3f} s")
             print(f"  wrote {csv_file}\n  and   {json_file}")
-            _print_headline(csv_file)
+            _print_headline(outcome, csv_file)
         else:
             print(f"{scenario.name}: INCOMPLETE after {result.steps} steps: {result.reason}", file=sys.stderr)
             print(f"  wrote the rows so far to {csv_file}", file=sys.stderr)
+            if result.interrupted:
+                raise KeyboardInterrupt  # the rows are kept; the scenarios after this one do not run
             status = EXIT_RUN_FAILED
     return status
 
 
-def _print_headline(csv_file: Path) -> None:
+def _print_headline(outcome: Any, csv_file: Path) -> None:
+    # From the columns the run kept in memory: the same numbers as from the file (it reads back
+    # bit-identical), without reading it again.
     from cosim.post.metrics import headline_metrics
-    from cosim.sim.result_files import load_result
+    from cosim.sim.result_files import Result
 
-    metrics = headline_metrics(load_result(csv_file))
-    print("  " + "  ".join(f"{k} {metrics[k]:.6g}" for k in SHOWN_METRICS if k in metrics))
+    metrics = headline_metrics(Result(outcome.to_frame(), outcome.metadata, csv_file))
+    shown = [f"{k} {metrics[k]:.6g}" for k in SHOWN_METRICS if k in metrics and metrics[k] == metrics[k]]
+    if shown:
+        print("  " + "  ".join(shown))
 
 
 def _cmd_waves(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ the same function, so every engine gives the same bits.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -107,6 +108,14 @@ class StateFeedbackController:
     def terminate(self) -> None:
         pass
 
+    def native_unsupported(self) -> str | None:
+        return None
+
+    def native_part(self) -> Any:
+        from cosim.native.engine import output_block
+
+        return output_block(self.matrix, self.limit)
+
 
 class DiscreteObserverBlock:
     """Discrete disturbance observer ``xi_hat[k+1] = Phi xi_hat[k] + L (F[k] - H xi_hat[k])``.
@@ -177,3 +186,11 @@ class DiscreteObserverBlock:
 
     def terminate(self) -> None:
         pass
+
+    def native_unsupported(self) -> str | None:
+        return None
+
+    def native_part(self) -> Any:
+        from cosim.native.engine import state_block
+
+        return state_block(self.matrix, len(self.input_names))

@@ -70,6 +70,14 @@ class _Api:
         """The C type an array of ``kind`` values holds."""
         return _C_TYPES[self.version[0]][kind]
 
+    def value_function_names(self, kind: str) -> tuple[str, str]:
+        """The standard's names of the getter and setter of ``kind`` values (``fmi3GetFloat64``, ...)."""
+        return (_FMI3_VALUES if self.version.startswith("3") else _FMI2_VALUES)[kind]
+
+    @property
+    def step_function_name(self) -> str:
+        return f"{self.prefix}DoStep"
+
     def _typed(self, function: str, argtypes: Sequence[Any]) -> Any:
         # A fresh pointer (dll[name], not FMPy's cached attribute), so FMPy's argtypes stay its own.
         pointer = self.fmu.dll[function]

@@ -269,11 +269,11 @@ class FmuSlave:
         api = self._api
         assert api is not None
         check = self._check
-        prefix = api.prefix
         do_step = api.step_function()
         vr = ctypes.c_uint
         all_real = all(k == "real" for k in self._input_kinds + self._output_kinds)
-        step_name, get_name, set_name = f"{prefix}DoStep", f"{prefix}Get", f"{prefix}Set"
+        step_name = api.step_function_name
+        get_name, set_name = api.value_function_names("real")
 
         if all_real:
             get_real, set_real = api.value_functions("real")
@@ -291,7 +291,7 @@ class FmuSlave:
             def read_outputs(time: float) -> None:
                 status = get_outputs()
                 if status > 1:
-                    check(get_name + "Real", status)
+                    check(get_name, status)
 
             def read_scaled(time: float) -> None:
                 read_outputs(time)
@@ -303,7 +303,7 @@ class FmuSlave:
             def step_with_inputs(time: float, step_size: float) -> None:
                 status = set_inputs()
                 if status > 1:
-                    check(set_name + "Real", status)
+                    check(set_name, status)
                 status = do_step(time, step_size)
                 if status > 1:
                     check(step_name, status)
@@ -347,7 +347,7 @@ class FmuSlave:
                 writer()
             status = do_step(time, step_size)
             if status > 1:
-                check(f"{api.prefix}DoStep", status)
+                check(api.step_function_name, status)
 
         return read, step
 
@@ -358,7 +358,7 @@ class FmuSlave:
         call = self._value_call(get, vrs, len(index), values)
         positions = np.array(index, dtype=np.intp)
         scale = self._output_scale[positions]
-        function = f"{self._api.prefix}Get{'Real' if kind == 'real' else kind.capitalize()}"
+        function = self._api.value_function_names(kind)[0]
 
         def reader() -> None:
             status = call()
@@ -376,7 +376,7 @@ class FmuSlave:
         call = self._value_call(put, vrs, len(index), values)
         positions = np.array(index, dtype=np.intp)
         scale = self._input_scale[positions]
-        function = f"{self._api.prefix}Set{'Real' if kind == 'real' else kind.capitalize()}"
+        function = self._api.value_function_names(kind)[1]
 
         def writer() -> None:
             signal = inputs[positions] * scale
@@ -391,6 +391,45 @@ class FmuSlave:
                 check(function, status)
 
         return writer
+
+    # ------------------------------------------------------------------ the compiled loop
+
+    def native_unsupported(self) -> str | None:
+        """Why the compiled loop cannot run this FMU (it carries real ports only), or None."""
+        kinds = sorted({str(k) for k in self._input_kinds + self._output_kinds if k != "real"})
+        if kinds:
+            return f"{self.name} ({self.path.name}) has {' and '.join(kinds)} ports, which only the Python loop converts"
+        return None
+
+    def native_part(self) -> Any:
+        """This bound instance as the compiled loop sees it (:class:`cosim.native.engine.NativePart`)."""
+        from cosim.native.engine import KIND_FMI2, KIND_FMI3, NativePart
+
+        api = self._api
+        assert api is not None and self.native_unsupported() is None
+        get_name, set_name = api.value_function_names("real")
+        inputs, outputs = self._input_scale, self._output_scale
+        return NativePart(
+            kind=KIND_FMI3 if self.fmi_version.startswith("3") else KIND_FMI2,
+            n_in=len(self.input_names),
+            n_out=len(self.output_names),
+            instance=int(api.component),  # FMPy returns the instance as the integer of a c_void_p
+            get_values=api.address(get_name),
+            set_values=api.address(set_name),
+            do_step=api.address(api.step_function_name),
+            in_vrs=np.array([self.value_reference(n) for n in self.input_names] or [0], dtype=np.uint32),
+            out_vrs=np.array([self.value_reference(n) for n in self.output_names] or [0], dtype=np.uint32),
+            in_scale=np.ascontiguousarray(inputs) if (inputs != 1.0).any() else None,
+            out_scale=np.ascontiguousarray(outputs) if (outputs != 1.0).any() else None,
+            keep=[api],
+        )
+
+    def native_failure(self, call: str, status: int) -> FMUError:
+        """The failure of a call the compiled loop made: ``get``, ``set`` or ``step``."""
+        assert self._api is not None
+        get_name, set_name = self._api.value_function_names("real")
+        function = {"get": get_name, "set": set_name, "step": self._api.step_function_name}[call]
+        return self._failure(function, status)
 
     # ------------------------------------------------------------------ outside the hot path
 

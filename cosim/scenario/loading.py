@@ -60,6 +60,7 @@ def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
     master = resolved.setdefault("master", {})
     master.setdefault("algorithm", "jacobi")
     master.setdefault("divergence_limit", 1e6)
+    master.setdefault("engine", "auto")
     output = resolved.setdefault("output", {})
     output.setdefault("csv", f"results/{resolved['name']}.csv")
     output["csv"] = str((base_dir / output["csv"]).resolve())
@@ -155,7 +156,11 @@ def typed(resolved: dict[str, Any], *, source: str) -> Scenario:
         disturbance=_disturbance(disturbance, "disturbance") if isinstance(disturbance, dict) else None,
         controller=_controller(resolved["controller"], plant),
         master=MasterSpec(**resolved["master"]),
-        output=OutputSpec(csv=Path(output["csv"]), every=int(output["every"])),
+        output=OutputSpec(
+            csv=Path(output["csv"]),
+            every=int(output["every"]),
+            signals=tuple(s for s in output["signals"] if s != "time") if output.get("signals") else None,
+        ),
         source=source,
         document=resolved,
     )

@@ -195,12 +195,16 @@ class ControllerSpec:
 class MasterSpec:
     algorithm: Literal["jacobi", "gauss-seidel"] = "jacobi"
     divergence_limit: float = 1e6
+    #: ``auto``: the compiled loop when every component allows it; ``native`` or ``python`` to insist.
+    engine: Literal["auto", "native", "python"] = "auto"
 
 
 @dataclass(frozen=True)
 class OutputSpec:
     csv: Path
     every: int = 1
+    #: The columns written after ``time``, in this order; None: every column the run records.
+    signals: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)

@@ -146,6 +146,7 @@ SCHEMA: dict[str, Any] = {
             "properties": {
                 "algorithm": {"enum": ["jacobi", "gauss-seidel"]},
                 "divergence_limit": {"type": "number", "exclusiveMinimum": 0},
+                "engine": {"enum": ["auto", "native", "python"]},
             },
         },
         "output": {
@@ -154,6 +155,8 @@ SCHEMA: dict[str, Any] = {
             "properties": {
                 "csv": {"type": "string", "minLength": 1},
                 "every": {"type": "integer", "minimum": 1},
+                # The columns to write after time (default: all); which exist depends on the run.
+                "signals": {"type": "array", "items": {"type": "string", "minLength": 1}, "minItems": 1, "uniqueItems": True},
             },
         },
     },

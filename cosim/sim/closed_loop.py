@@ -2,13 +2,15 @@
 
 This is where the vehicle meets the generic master: :func:`build_components` turns a
 :class:`~cosim.sim.prepare.Prepared` scenario into components and connections, and
-:func:`run_prepared` runs them and names the recorded columns with contract names.
+:func:`run_prepared` runs them and names the recorded columns with contract names, in memory;
+:func:`run_to_files` writes the result file as the rows come.
 """
 
 from __future__ import annotations
 
 import time as wallclock
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,8 +23,10 @@ from cosim.sim.gain import MatrixGain
 from cosim.sim.master import Component, Connection, Master, RunResult
 from cosim.sim.metadata import run_metadata
 from cosim.sim.prepare import Prepared, prepare
+from cosim.sim.recording import MemoryRows, SelectedColumns
+from cosim.sim.result_files import ResultWriter
 
-__all__ = ["Outcome", "Prepared", "build_components", "prepare", "run_prepared", "run_scenario"]
+__all__ = ["KEPT_IN_MEMORY", "Outcome", "Prepared", "build_components", "prepare", "run_prepared", "run_scenario", "run_to_files"]
 
 
 def _wave_parameters(G: np.ndarray, H: np.ndarray, xi0: np.ndarray) -> dict[str, Any]:
@@ -64,7 +68,6 @@ def build_components(prepared: Prepared) -> tuple[list[Component], list[Connecti
     components: list[Component] = [plant]
     connections: list[Connection] = []
     columns = {f"plant.{m.name}": m.contract for m in mapping.states}
-    columns["controller.delta_s"] = FIN
     exo = prepared.exosystem
     nxi = 0 if exo is None else exo.G.shape[0]
     xi_names = [f"xi[{i + 1}]" for i in range(nxi)]
@@ -96,6 +99,7 @@ def build_components(prepared: Prepared) -> tuple[list[Component], list[Connecti
         gain_ff = design.K_xi if feedforward else np.zeros((1, 0))
         block = StateFeedbackController(design.K, gain_ff, state_inputs=STATES, feedforward_inputs=feedforward, limit=controller.fin_limit)
         components.append(block)
+        columns["controller.delta_s"] = FIN
         connections += [Connection(f"plant.{m.name}", f"controller.{m.contract}") for m in mapping.states]
         connections.append(Connection("controller.delta_s", f"plant.{mapping.fin.name}"))
         if feedforward and prepared.observer is not None:
@@ -119,27 +123,37 @@ def build_components(prepared: Prepared) -> tuple[list[Component], list[Connecti
     return components, connections, columns
 
 
+#: The columns a streamed run also keeps in memory (those of them it writes): what the
+#: headline metrics read, a few MB however long the run.
+KEPT_IN_MEMORY = (*STATES, FIN)
+
+
 @dataclass
 class Outcome:
-    """A finished run: the recorded rows under their CSV names (``time`` first) and the metadata."""
+    """A finished run: its rows under the result's column names (``time`` first) and the metadata.
+
+    A run written as it went (:func:`run_to_files`) keeps only the :data:`KEPT_IN_MEMORY`
+    columns in ``result``; ``files`` are the CSV and JSON it wrote.
+    """
 
     result: RunResult
     metadata: dict[str, Any]
+    files: tuple[Path, Path] | None = None
 
     @property
     def columns(self) -> list[str]:
-        """The CSV columns, ``time`` first: the columns of ``result.data``."""
+        """The columns of ``result.data``, ``time`` first."""
         return self.result.columns
 
     def to_frame(self) -> Any:
-        """The rows as a pandas DataFrame under the CSV's column names."""
+        """The rows as a pandas DataFrame under the result's column names."""
         return self.result.to_frame()
 
 
-def run_prepared(prepared: Prepared) -> Outcome:
-    """Run a prepared scenario through the master."""
+def _master(prepared: Prepared) -> tuple[Master, dict[str, str]]:
     scenario = prepared.scenario
     components, connections, names = build_components(prepared)
+    assert sorted(names.values()) == sorted(prepared.columns), "Prepared.columns and build_components disagree"
     master = Master(
         components,
         connections,
@@ -149,17 +163,50 @@ def run_prepared(prepared: Prepared) -> Outcome:
         algorithm=scenario.master.algorithm,
         record_every=scenario.output.every,
         divergence_limit=scenario.master.divergence_limit,
+        engine=scenario.master.engine,
     )
+    return master, names
+
+
+def _selection(master: Master, names: dict[str, str], wanted: list[str]) -> list[int]:
+    """The positions in a recorded row (``[t, master columns...]``) of the ``wanted`` result columns."""
+    position = {names[column]: 1 + i for i, column in enumerate(master.columns) if column in names}
+    return [0 if name == "time" else position[name] for name in wanted]
+
+
+def run_prepared(prepared: Prepared) -> Outcome:
+    """Run a prepared scenario through the master, every written column kept in memory."""
+    master, names = _master(prepared)
+    columns = prepared.written_columns
+    memory = MemoryRows()
     began = wallclock.perf_counter()
-    result = master.run()
+    result = master.run(SelectedColumns([(_selection(master, names, columns), memory)]))
     elapsed = wallclock.perf_counter() - began
-    # CSV order: states, fin, forces, exosystem, estimate (the order of `names`).
-    order = list(names)
-    signals = result.signals
-    keep = sorted((i for i, c in enumerate(signals) if c in names), key=lambda i: order.index(signals[i]))
-    result.data = result.data[:, [0] + [1 + i for i in keep]]
-    result.columns = ["time"] + [names[signals[i]] for i in keep]
+    result.columns, result.data = columns, memory.array(len(columns))
     return Outcome(result, run_metadata(prepared, result, elapsed))
+
+
+def run_to_files(prepared: Prepared) -> Outcome:
+    """Run a prepared scenario, writing its result CSV as the rows come (``output.csv``).
+
+    Memory stays bounded however long the run: the CSV is written block by block and only the
+    :data:`KEPT_IN_MEMORY` columns stay in memory (for the headline metrics). A run that stops
+    early still writes its rows, as the incomplete result; an exception (Ctrl-C) leaves the
+    result paths as they were.
+    """
+    master, names = _master(prepared)
+    columns = prepared.written_columns
+    kept = ["time", *(c for c in columns if c in KEPT_IN_MEMORY)]
+    memory = MemoryRows()
+    with ResultWriter(prepared.scenario.output.csv, columns) as writer:
+        sink = SelectedColumns([(_selection(master, names, columns), writer), (_selection(master, names, kept), memory)])
+        began = wallclock.perf_counter()
+        result = master.run(sink)
+        elapsed = wallclock.perf_counter() - began
+        result.columns, result.data = kept, memory.array(len(kept))
+        metadata = run_metadata(prepared, result, elapsed, columns=columns)
+        files = writer.finish(metadata)
+    return Outcome(result, metadata, files)
 
 
 def run_scenario(scenario: Scenario) -> Outcome:

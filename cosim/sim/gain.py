@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -52,3 +53,11 @@ class MatrixGain:
 
     def terminate(self) -> None:
         pass
+
+    def native_unsupported(self) -> str | None:
+        return None
+
+    def native_part(self) -> Any:
+        from cosim.native.engine import output_block
+
+        return output_block(self.matrix)

@@ -21,7 +21,8 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 
-from cosim.errors import CosimError, SimulationError
+from cosim.errors import CosimError
+from cosim.sim.recording import BLOCK_ROWS, MemoryRows, RowSink, divergence
 from cosim.time_grid import step_count
 
 Algorithm = Literal["jacobi", "gauss-seidel"]
@@ -84,6 +85,10 @@ class RunResult:
     reason: str | None = None
     steps: int = 0
     warnings: list[str] = field(default_factory=list)
+    engine: str = "python"
+    engine_reason: str = ""
+    rows: int = 0  # rows recorded (all of them in data, unless they went to a sink)
+    interrupted: bool = False  # stopped by Ctrl-C (KeyboardInterrupt): the caller should stop too
 
     @property
     def signals(self) -> list[str]:
@@ -124,7 +129,13 @@ class Master:
         Record every m-th communication point (the last one always).
     divergence_limit
         A recorded signal beyond this magnitude stops the run; None (the default) stops only on
-        a value that is not finite, since what is large depends on the system.
+        a value that is not finite, since what is large depends on the system. The recorded rows
+        end at the first row that diverged.
+    engine
+        ``"native"``: the compiled loop (:mod:`cosim.native.engine`), which runs FMUs and the
+        project's linear blocks with the same semantics and bits as this one; ``"python"``: the
+        loop here, which also runs any Python component; ``"auto"`` (default): native when every
+        component allows it. :attr:`RunResult.engine` says which ran and why.
     """
 
     def __init__(
@@ -139,6 +150,7 @@ class Master:
         record_every: int = 1,
         divergence_limit: float | None = None,
         input_values: Mapping[str, float] | None = None,
+        engine: Literal["native", "python", "auto"] = "auto",
     ) -> None:
         if algorithm not in ("jacobi", "gauss-seidel"):
             raise CosimError(f"algorithm: expected 'jacobi' or 'gauss-seidel' but found {algorithm!r}")
@@ -151,6 +163,9 @@ class Master:
         self.algorithm = algorithm
         self.record_every = int(record_every)
         self.divergence_limit = math.inf if divergence_limit is None else float(divergence_limit)
+        if engine not in ("native", "python", "auto"):
+            raise CosimError(f"engine: expected 'native', 'python' or 'auto' but found {engine!r}")
+        self.engine = engine
         self.warnings: list[str] = []
         self._resolve(dict(input_values or {}))
 
@@ -243,14 +258,44 @@ class Master:
 
     # ------------------------------------------------------------------ running
 
-    def run(self) -> RunResult:
-        """Set up every component, run to the stop time and terminate, whatever happens."""
-        rows = self.steps // self.record_every + 1 + (1 if self.steps % self.record_every else 0)
-        data = np.empty((rows, 1 + len(self.columns)))
+    def native_reason(self) -> str | None:
+        """Why the compiled loop cannot run these components, or None when it can."""
+        for component in self.components:
+            check = getattr(component, "native_unsupported", None)
+            if check is None:
+                return f"{component.name} is a Python component ({type(component).__name__}); the compiled loop runs FMUs and the project's linear blocks"
+            reason = check()
+            if reason:
+                return reason
+        return None
+
+    def _engine(self) -> tuple[str, str]:
+        """The engine that will run, and why."""
+        if self.engine == "python":
+            return "python", "asked for (engine: python)"
+        reason = self.native_reason()
+        if reason is None:
+            return "native", "asked for (engine: native)" if self.engine == "native" else "every component runs in the compiled loop"
+        if self.engine == "native":
+            raise CosimError(f"engine: native is not possible: {reason}")
+        return "python", reason
+
+    def run(self, sink: RowSink | None = None) -> RunResult:
+        """Set up every component, run to the stop time and terminate, whatever happens.
+
+        Parameters
+        ----------
+        sink
+            Where the recorded rows go, block by block; by default they are kept in memory and
+            returned in :attr:`RunResult.data` (with a sink, ``data`` holds no rows).
+        """
+        memory = MemoryRows() if sink is None else None
+        target: RowSink = sink if sink is not None else memory  # type: ignore[assignment]
+        engine, why = self._engine()
         started: list[Component] = []
         status: Literal["complete", "incomplete"] = "incomplete"
         reason: str | None = None
-        row = k = 0
+        interrupted = False
         self._progress = (0, 0)  # rows recorded, steps completed: what a failed run reports
         try:
             for component, _, _ in self._wiring:
@@ -259,20 +304,36 @@ class Master:
             for component, _, buffer in self._wiring:
                 offset = self._offsets[f"{component.name}.{component.output_names[0]}"] if component.output_names else 0
                 component.bind(inputs=buffer, outputs=self.signals[offset : offset + len(component.output_names)])
-            row, k = self._loop(data)
-            status = "complete"
+            loop = self._native_loop if engine == "native" else self._python_loop
+            reason = loop(target)
+            status = "complete" if reason is None else "incomplete"
         except (CosimError, FloatingPointError) as error:
             reason = str(error)
-            row, k = self._progress
+        except KeyboardInterrupt:
+            # Ctrl-C: stop now and return what was recorded, so the caller can keep it.
+            interrupted = True
+            reason = f"interrupted (Ctrl-C) after {self._progress[1]} steps"
         finally:
             for component in reversed(started):
                 try:
                     component.terminate()
                 except CosimError as error:
                     reason = reason or f"terminate failed: {error}"
-        return RunResult(["time", *self.columns], data[:row], status, reason, k, list(self.warnings))
+        rows, steps = self._progress
+        columns = ["time", *self.columns]
+        data = memory.array(len(columns)) if memory is not None else np.empty((0, len(columns)))
+        return RunResult(
+            columns, data, status, reason, steps, list(self.warnings), engine=engine, engine_reason=why, rows=rows, interrupted=interrupted
+        )
 
-    def _loop(self, data: np.ndarray) -> tuple[int, int]:
+    def _divergence_message(self, row: np.ndarray, column: int) -> str:
+        name, value, t = self.columns[column - 1], row[column], float(row[0])
+        if not math.isfinite(value):
+            return f"diverged: {name} is not finite at t = {t!r}"
+        return f"diverged: |{name}| = {abs(value):.6g} exceeds the divergence limit {self.divergence_limit:.6g} at t = {t!r}"
+
+    def _python_loop(self, sink: RowSink) -> str | None:
+        """The loop in Python: None when it reaches the stop time, else why it stopped."""
         vector, row_values = self._vector, self._row
         take = vector.take  # mode="wrap" skips the bounds-check buffering of take(out=...)
         reads = [c.read for c, _, _ in self._stateful]
@@ -280,10 +341,32 @@ class Master:
         steps = [(c.step, c.read, index if len(index) else None, buffer) for c, index, buffer in self._stateful]
         step_calls = [c.step for c, _, _ in self._stateful]
         stateful_index, stateful_inputs = self._stateful_index, self._stateful_inputs
-        start, h, n, every = self.start, self.step_size, self.steps, self.record_every
+        start, h, n, every, limit = self.start, self.step_size, self.steps, self.record_every, self.divergence_limit
         gauss_seidel = self.algorithm == "gauss-seidel"
-        row = k = recorded_k = 0
-        last_checked = 0
+        block = np.empty((min(BLOCK_ROWS, n // every + 2), 1 + len(self.columns)))
+        points = np.empty(block.shape[0], dtype=np.int64)  # the k of each row in the block
+        count = checked = total = 0
+        k = 0
+
+        def flush(upto: int) -> None:
+            nonlocal count, checked, total
+            if upto:
+                sink.write(block[:upto])
+            total += upto
+            count = checked = 0
+
+        def first_divergence() -> int | None:
+            # Rows are checked in groups (vectorised); the first bad row ends the recording.
+            nonlocal checked
+            values = block[checked:count, 1:]
+            bad = ~np.isfinite(values)
+            if math.isfinite(limit):
+                bad |= np.abs(values) > limit
+            found = np.flatnonzero(bad.any(axis=1))
+            first = None if not found.size else checked + int(found[0])
+            checked = count
+            return first
+
         try:
             for k in range(n + 1):
                 t = start + k * h  # from k, never accumulated
@@ -293,13 +376,19 @@ class Master:
                     take(index, out=buffer, mode="wrap")
                     read(t)
                 if every == 1 or k % every == 0 or k == n:
-                    data[row] = row_values
-                    row += 1
-                    recorded_k = k
-                    if row - last_checked >= 64 or k == n:
-                        self._fill_times(data, last_checked, row, recorded_k)
-                        self._check_divergence(data[last_checked:row])
-                        last_checked = row
+                    block[count] = row_values
+                    block[count, 0] = t
+                    points[count] = k
+                    count += 1
+                    if count - checked >= 64 or count == len(block) or k == n:
+                        bad = first_divergence()
+                        if bad is not None:
+                            row = block[bad].copy()
+                            k = int(points[bad])
+                            flush(bad + 1)
+                            return self._divergence_message(row, divergence(row, limit) or 1)
+                        if count == len(block):
+                            flush(count)
                 if k == n:
                     break
                 # The step to the next grid point, t_k+1 - t_k: the last one ends exactly at the stop
@@ -318,33 +407,56 @@ class Master:
                     take(stateful_index, out=stateful_inputs, mode="wrap")
                     for step in step_calls:
                         step(t, h_k)
+            flush(count)
+            k = n
+            return None
+        except BaseException:
+            # The rows recorded so far are kept; the checked ones end at the first bad row.
+            bad = first_divergence()
+            if bad is not None:
+                k = int(points[bad])
+            flush(count if bad is None else bad + 1)
+            raise
         finally:
-            # Rows recorded so far and steps completed, for a run that stops early.
-            self._progress = (row, k)
-            self._fill_times(data, 0, row, recorded_k)
-        return row, n
+            self._progress = (total, k)
 
-    def _fill_times(self, data: np.ndarray, first: int, last: int, last_step: int) -> None:
-        """Write t = start + k h into recorded rows [first, last), the last taken at step last_step.
+    def _native_loop(self, sink: RowSink) -> str | None:
+        """The loop in compiled code (cosim/native/engine.c): the same semantics, the same bits."""
+        from cosim.native.engine import NativeLoop
 
-        The loop leaves the time column alone (nothing reads the time from the signal vector)
-        and fills it in blocks from the integer step index of each row: row r is step
-        r * record_every, except the final row, which is the last step.
-        """
-        steps = np.arange(first, last) * self.record_every
-        if last > first:
-            steps[-1] = last_step
-        data[first:last, 0] = self.start + steps * self.step_size
-
-    def _check_divergence(self, rows: np.ndarray) -> None:
-        values = rows[:, 1:]
-        if not np.isfinite(values).all():
-            bad_row, bad_column = np.argwhere(~np.isfinite(values))[0]
-            raise SimulationError(f"diverged: {self.columns[bad_column]} is not finite at t = {float(rows[bad_row, 0])!r}")
-        magnitude = np.abs(values)
-        if (magnitude > self.divergence_limit).any():
-            bad_row, bad_column = np.argwhere(magnitude > self.divergence_limit)[0]
-            raise SimulationError(
-                f"diverged: |{self.columns[bad_column]}| = {magnitude[bad_row, bad_column]:.6g} exceeds "
-                f"the divergence limit {self.divergence_limit:.6g} at t = {float(rows[bad_row, 0])!r}"
-            )
+        parts = [component.native_part() for component, _, _ in self._wiring]  # type: ignore[attr-defined]
+        position = {id(c): i for i, (c, _, _) in enumerate(self._wiring)}
+        loop = NativeLoop(
+            parts,
+            out_offsets=[1 + self._offsets[f"{c.name}.{c.output_names[0]}"] if c.output_names else 0 for c, _, _ in self._wiring],
+            in_indices=[index for _, index, _ in self._wiring],
+            stateful=[position[id(c)] for c, _, _ in self._stateful],
+            feedthrough=[position[id(c)] for c, _, _ in self._feedthrough],
+            vector=self._vector,
+            n_recorded=1 + len(self.columns),
+            start=self.start,
+            step=self.step_size,
+            steps=self.steps,
+            every=self.record_every,
+            gauss_seidel=self.algorithm == "gauss-seidel",
+            divergence_limit=self.divergence_limit,
+        )
+        block = np.empty((min(BLOCK_ROWS, self.steps // self.record_every + 2), 1 + len(self.columns)))
+        total = steps = 0
+        try:
+            while True:
+                outcome = loop.run(block)
+                if outcome.rows:
+                    sink.write(block[: outcome.rows])
+                total += outcome.rows
+                steps = self.steps if outcome.state == "done" else outcome.k
+                if outcome.state == "full":
+                    continue
+                if outcome.state == "done":
+                    return None
+                if outcome.state == "diverged":
+                    return self._divergence_message(block[outcome.rows - 1], outcome.column)
+                component = self._wiring[outcome.component][0]
+                raise component.native_failure(outcome.call, outcome.status)  # type: ignore[attr-defined]
+        finally:
+            self._progress = (total, steps)

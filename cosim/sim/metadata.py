@@ -42,8 +42,11 @@ def package_versions() -> dict[str, str]:
     }
 
 
-def run_metadata(prepared: Prepared, result: RunResult, elapsed: float) -> dict[str, Any]:
-    """The metadata of one run of ``prepared`` that ended as ``result`` after ``elapsed`` s."""
+def run_metadata(prepared: Prepared, result: RunResult, elapsed: float, *, columns: list[str] | None = None) -> dict[str, Any]:
+    """The metadata of one run of ``prepared`` that ended as ``result`` after ``elapsed`` s.
+
+    ``columns`` are the result file's columns (default ``result.columns``).
+    """
     scenario = prepared.scenario
     controller = scenario.controller
     design = prepared.design
@@ -77,9 +80,15 @@ def run_metadata(prepared: Prepared, result: RunResult, elapsed: float) -> dict[
         "source": scenario.source,
         "design": design_info,
         "fin_limit": controller.fin_limit,
-        "units": {c: UNITS.get(c, "1") for c in result.columns},
+        "rows": result.rows,
+        "units": {c: UNITS.get(c, "1") for c in (columns or result.columns)},
         "fmus": fmus,
-        "master": {"algorithm": scenario.master.algorithm, "step": scenario.time.step},
+        "master": {
+            "algorithm": scenario.master.algorithm,
+            "step": scenario.time.step,
+            "engine": result.engine,
+            "engine_reason": result.engine_reason,
+        },
         "warnings": mapping.warnings + result.warnings,
         "plant_map": {
             "fin": vars(mapping.fin),

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.contract import DEPTH_ROW
+from cosim.contract import DEPTH_ROW, DISTURBANCES, FIN
 from cosim.control.observer import (
     DiscreteObserver,
     discrete_kalman_observer,
@@ -60,6 +60,35 @@ class Prepared:
     @property
     def source(self) -> str:
         return self.scenario.source
+
+    @property
+    def columns(self) -> list[str]:
+        """Every signal the run records, in the result's standard order (``time`` not included).
+
+        The plant states, the fin angle (when there is a controller), the wave forces and the
+        exosystem state (when there are waves) and the observer's estimate (when the control law
+        uses it): what :func:`cosim.sim.closed_loop.build_components` connects.
+        """
+        columns = [m.contract for m in self.plant_map.states]
+        if self.design is not None:
+            columns.append(FIN)
+        if self.exosystem is not None:
+            columns += [*DISTURBANCES, *(f"xi[{i + 1}]" for i in range(self.exosystem.G.shape[0]))]
+        if self.estimates:
+            columns += [f"xi_hat[{i + 1}]" for i in range(self.estimates)]
+        return columns
+
+    @property
+    def estimates(self) -> int:
+        """How many observer states the control law reads (0: no observer in the loop)."""
+        if self.design is None or self.observer is None or self.scenario.controller.type == "lqr":
+            return 0
+        return int(self.design.K_xi.shape[1])
+
+    @property
+    def written_columns(self) -> list[str]:
+        """The result's columns: ``time``, then ``output.signals`` (default all of :attr:`columns`)."""
+        return ["time", *(self.scenario.output.signals or self.columns)]
 
 
 def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbance") -> Exosystem:
@@ -198,4 +227,19 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu) -> Prepared:
     waves = None
     if scenario.disturbance is not None:
         waves = locate(scenario.disturbance.fmu, what=f"{source}: disturbance.fmu")
-    return Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info)
+    prepared = Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info)
+    _check_signals(prepared)
+    return prepared
+
+
+def _check_signals(prepared: Prepared) -> None:
+    """Every name in ``output.signals`` must be a column this run records."""
+    wanted = prepared.scenario.output.signals or ()
+    recorded = prepared.columns
+    problems = [
+        f"{prepared.source}: output.signals[{i}]: {name!r} is not recorded by this run; expected some of {', '.join(recorded)}"
+        for i, name in enumerate(wanted)
+        if name not in recorded
+    ]
+    if problems:
+        raise InputError(problems)

@@ -20,13 +20,14 @@ the row.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import pandas as pd
@@ -36,6 +37,7 @@ from cosim.errors import ResultError
 
 __all__ = [
     "Result",
+    "ResultWriter",
     "atomic_write",
     "csv_text",
     "load_result",
@@ -133,18 +135,93 @@ def atomic_write(path: Path, content: str | bytes | Callable[[Path], None]) -> N
         partial.unlink(missing_ok=True)
 
 
-def csv_text(columns: list[str], data: np.ndarray) -> str:
-    """The CSV of ``data`` under ``columns`` (``time`` first), every float round-trip exact.
+def _csv_names(columns: list[str]) -> list[str]:
+    if len(set(columns)) != len(columns) or not columns or columns[0] != "time":
+        raise ValueError(f"result columns: expected 'time' first and no name twice, found {columns}")
+    return columns
 
-    Rows are formatted with one ``%``-format per row (``%.17g``), four times faster than pandas'
-    to_csv and byte-identical to it; pandas writes the file only when a value is NaN, which it
-    leaves empty.
+
+def _write_rows(handle: BinaryIO, columns: list[str], rows: np.ndarray, *, header: bool = False) -> None:
+    # polars formats in compiled code with the shortest text that reads back to the same float
+    # (as Python's repr: 0.1, 3.0, 1e-7, NaN). Never float_precision=: it turns to fixed point.
+    # Imported here, not at module level: a process that forks workers must not have started
+    # polars' thread pool first.
+    import polars as pl
+
+    frame = pl.DataFrame([pl.Series(name, column) for name, column in zip(columns, np.ascontiguousarray(rows.T))])
+    frame.write_csv(handle, include_header=header)
+
+
+def csv_text(columns: list[str], data: np.ndarray) -> str:
+    """The CSV of ``data`` under ``columns`` (``time`` first), as the result writer writes it."""
+    handle = io.BytesIO()
+    _write_rows(handle, _csv_names(list(columns)), np.asarray(data, dtype=np.float64).reshape(-1, len(columns)), header=True)
+    return handle.getvalue().decode("utf-8")
+
+
+class ResultWriter:
+    """A result written as its rows arrive: a :class:`~cosim.sim.recording.RowSink` to a hidden file.
+
+    Rows go, block by block, to ``.<name>.<pid>.partial`` beside the result, so memory stays
+    one block however long the run. :meth:`finish` flushes the file to disk and renames it to
+    the complete or incomplete result path (:func:`result_paths`), then writes the JSON; leaving
+    the ``with`` block without :meth:`finish` (an exception) removes the partial file, so an
+    earlier result is never touched by a run that did not finish writing.
+
+    Parameters
+    ----------
+    csv_path
+        The scenario's ``output.csv``.
+    columns
+        ``time`` first, then the recorded signals.
     """
-    if np.isnan(data).any():
-        frame = pd.DataFrame(data, columns=list(columns))
-        return frame.to_csv(index=False, float_format="%.17g", lineterminator="\n")
-    row = ",".join(["%.17g"] * data.shape[1])
-    return "\n".join([",".join(columns)] + [row % tuple(values) for values in data.tolist()]) + "\n"
+
+    def __init__(self, csv_path: Path, columns: list[str]) -> None:
+        self.csv_path = Path(csv_path)
+        self.columns = _csv_names(list(columns))
+        self.rows = 0
+        self.csv_path.parent.mkdir(parents=True, exist_ok=True)
+        self._partial = self.csv_path.with_name(f".{self.csv_path.name}.{os.getpid()}.partial")
+        self._handle: BinaryIO | None = open(self._partial, "wb")  # noqa: SIM115 - closed in finish/abort
+        _write_rows(self._handle, self.columns, np.empty((0, len(self.columns))), header=True)
+
+    def write(self, rows: np.ndarray) -> None:
+        """Append a block of rows (``len(columns)`` columns)."""
+        assert self._handle is not None, "ResultWriter: write after finish"
+        if rows.ndim != 2 or rows.shape[1] != len(self.columns):
+            raise ValueError(f"ResultWriter: expected rows of {len(self.columns)} columns, found shape {rows.shape}")
+        if len(rows):
+            _write_rows(self._handle, self.columns, rows)
+            self.rows += len(rows)
+
+    def finish(self, metadata: Mapping[str, Any]) -> tuple[Path, Path]:
+        """Put the CSV in place (complete or incomplete, from ``metadata["status"]``), then the JSON."""
+        assert self._handle is not None, "ResultWriter: finish twice"
+        handle, self._handle = self._handle, None
+        with handle:
+            handle.flush()
+            os.fsync(handle.fileno())
+        complete = metadata.get("status") == "complete"
+        csv_file, json_file = result_paths(self.csv_path, complete=complete)
+        os.replace(self._partial, csv_file)
+        atomic_write(json_file, metadata_text(metadata))
+        if complete:  # an earlier failure of the same scenario is superseded
+            for stale in result_paths(self.csv_path, complete=False):
+                stale.unlink(missing_ok=True)
+        return csv_file, json_file
+
+    def abort(self) -> None:
+        """Drop the partial file; the result paths are left as they were."""
+        if self._handle is not None:
+            self._handle.close()
+            self._handle = None
+        self._partial.unlink(missing_ok=True)
+
+    def __enter__(self) -> ResultWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.abort()
 
 
 def _json_default(value: Any) -> Any:
@@ -164,21 +241,21 @@ def metadata_text(metadata: Mapping[str, Any]) -> str:
     return json.dumps(metadata, indent=2, default=_json_default, allow_nan=True) + "\n"
 
 
+#: Rows per block when an in-memory result is written.
+_WRITE_BLOCK = 8192
+
+
 def write_result(csv_path: Path, columns: list[str], data: np.ndarray, metadata: Mapping[str, Any]) -> tuple[Path, Path]:
-    """Write CSV and JSON (each atomically) and return their paths.
+    """Write an in-memory result: CSV and JSON, each atomically, and return their paths.
 
     ``columns`` name the columns of ``data``, ``time`` first. The JSON is written last, so a
     CSV without its JSON is recognisably unfinished; a complete run removes an earlier
     incomplete result of the same scenario.
     """
-    complete = metadata.get("status") == "complete"
-    csv_file, json_file = result_paths(Path(csv_path), complete=complete)
-    atomic_write(csv_file, csv_text(columns, data))
-    atomic_write(json_file, metadata_text(metadata))
-    if complete:  # an earlier failure of the same scenario is superseded
-        for stale in result_paths(Path(csv_path), complete=False):
-            stale.unlink(missing_ok=True)
-    return csv_file, json_file
+    with ResultWriter(Path(csv_path), columns) as writer:
+        for first in range(0, len(data), _WRITE_BLOCK):
+            writer.write(data[first : first + _WRITE_BLOCK])
+        return writer.finish(metadata)
 
 
 # ------------------------------------------------------------------------------------ reading

@@ -1,0 +1,237 @@
+/*
+ * The compiled stepping loop: the master's sampled-data loop (cosim/sim/master.py) over FMUs and
+ * the project's linear blocks, with the same arithmetic and the same order of every operation,
+ * so that both give the same bits.
+ *
+ * At t_k = start + k h (from the integer k) every stateful component's outputs are read, the
+ * feedthrough blocks are evaluated in dependency order, the row is recorded (and checked for
+ * divergence), then every stateful component steps over [t_k, t_k+1] with h_k = t_k+1 - t_k:
+ * Jacobi gathers every input first, Gauss-Seidel gathers, steps and reads one component at a
+ * time. The loop fills a caller's buffer of rows and returns when it is full, so the caller can
+ * write the rows out and call again: memory stays bounded however long the run.
+ *
+ * FMU calls go straight to the FMUs' own exported functions. A status above Warning (or an FMI
+ * 3.0 request to terminate) stops the loop and is reported with the component and the call, for
+ * the caller to explain with the FMU's own messages.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "linear_block.h"
+
+enum { KIND_FMI2 = 0, KIND_FMI3 = 1, KIND_OUTPUT_BLOCK = 2, KIND_STATE_BLOCK = 3 };
+enum { CALL_GET = 0, CALL_SET = 1, CALL_STEP = 2 };
+enum { RUN_DONE = 0, RUN_BUFFER_FULL = 1, RUN_FAILED = 2, RUN_DIVERGED = 3 };
+#define TERMINATE_REQUESTED 9
+
+typedef int (*fmi2_values)(void *, const unsigned int *, size_t, double *);
+typedef int (*fmi2_set_values)(void *, const unsigned int *, size_t, const double *);
+typedef int (*fmi2_step)(void *, double, double, int);
+typedef int (*fmi3_values)(void *, const unsigned int *, size_t, double *, size_t);
+typedef int (*fmi3_set_values)(void *, const unsigned int *, size_t, const double *, size_t);
+typedef int (*fmi3_step)(void *, double, double, _Bool, _Bool *, _Bool *, _Bool *, double *);
+
+/* One component. The layout is mirrored by ctypes in cosim/native/engine.py. */
+typedef struct {
+    int32_t kind;
+    int32_t n_in;
+    int32_t n_out;
+    int32_t out_offset;     /* its outputs are vector[out_offset .. out_offset + n_out) */
+    const int64_t *in_index; /* its inputs are gathered from vector[in_index[i]] */
+    double *in_buffer;      /* n_in: the gathered inputs (scaled in place for an FMU) */
+    const double *in_scale; /* FMU: FMU value = scale * master value; NULL: all 1 */
+    const double *out_scale; /* FMU: master value = FMU value * out_scale; NULL: all 1 */
+    void *instance;         /* FMU: the fmi2Component / fmi3Instance */
+    void *get_values;       /* FMU: fmi2GetReal / fmi3GetFloat64 */
+    void *set_values;       /* FMU: fmi2SetReal / fmi3SetFloat64 */
+    void *do_step;          /* FMU: fmi2DoStep / fmi3DoStep */
+    const unsigned int *in_vrs;
+    const unsigned int *out_vrs;
+    const double *matrix;   /* block: rows = n_out, cols = n_in (output) or n_out + n_in (state) */
+    double limit;           /* output block: |y| <= limit when limit > 0 */
+    double *stacked;        /* state block: n_out + n_in scratch for [x; u] */
+} EngineComponent;
+
+typedef struct {
+    int32_t n_components;
+    int32_t n_stateful;
+    int32_t n_feedthrough;
+    int32_t n_recorded;      /* columns of a row: time and every output */
+    EngineComponent *components;
+    const int32_t *stateful;     /* component indices in Gauss-Seidel order */
+    const int32_t *feedthrough;  /* component indices in dependency order */
+    double *vector;              /* [t, outputs..., constants...] */
+    double start;
+    double h;
+    int64_t n;                   /* steps */
+    int64_t every;               /* record every m-th point and the last */
+    int32_t gauss_seidel;
+    double divergence_limit;     /* inf: only non-finite values stop the run */
+    /* progress, kept between calls */
+    int64_t k;                   /* the next point to process */
+    int32_t failed_component;
+    int32_t failed_call;
+    int32_t failed_status;
+    int32_t diverged_column;     /* recorded column (1-based) that diverged */
+} EnginePlan;
+
+static int read_outputs(EngineComponent *c, double *vector) {
+    double *out = vector + c->out_offset;
+    int status = 0;
+    if (c->n_out > 0) {
+        if (c->kind == KIND_FMI2)
+            status = ((fmi2_values)c->get_values)(c->instance, c->out_vrs, (size_t)c->n_out, out);
+        else
+            status = ((fmi3_values)c->get_values)(c->instance, c->out_vrs, (size_t)c->n_out, out, (size_t)c->n_out);
+        if (status > 1) return status;
+        if (c->out_scale)
+            for (int i = 0; i < c->n_out; i++) out[i] = out[i] * c->out_scale[i];
+    }
+    return 0;
+}
+
+static void gather(EngineComponent *c, const double *vector) {
+    for (int i = 0; i < c->n_in; i++) c->in_buffer[i] = vector[c->in_index[i]];
+}
+
+/* Step a gathered component over [t, t + h]: 0, or the failing call and status. */
+static int step_component(EngineComponent *c, double *vector, double t, double h, int *call) {
+    int status = 0;
+    switch (c->kind) {
+    case KIND_FMI2:
+    case KIND_FMI3:
+        if (c->n_in > 0) {
+            if (c->in_scale)
+                for (int i = 0; i < c->n_in; i++) c->in_buffer[i] = c->in_buffer[i] * c->in_scale[i];
+            *call = CALL_SET;
+            if (c->kind == KIND_FMI2)
+                status = ((fmi2_set_values)c->set_values)(c->instance, c->in_vrs, (size_t)c->n_in, c->in_buffer);
+            else
+                status = ((fmi3_set_values)c->set_values)(c->instance, c->in_vrs, (size_t)c->n_in, c->in_buffer, (size_t)c->n_in);
+            if (status > 1) return status;
+        }
+        *call = CALL_STEP;
+        if (c->kind == KIND_FMI2) {
+            status = ((fmi2_step)c->do_step)(c->instance, t, h, 1);
+        } else {
+            _Bool event = 0, terminate = 0, early = 0;
+            double last = 0.0;
+            status = ((fmi3_step)c->do_step)(c->instance, t, h, 1, &event, &terminate, &early, &last);
+            if (status <= 1 && terminate) status = TERMINATE_REQUESTED;
+        }
+        return status > 1 ? status : 0;
+    case KIND_STATE_BLOCK: {
+        /* x[k+1] = M [x[k]; u[k]]: the state is the block's outputs. */
+        double *x = vector + c->out_offset;
+        memcpy(c->stacked, x, sizeof(double) * (size_t)c->n_out);
+        memcpy(c->stacked + c->n_out, c->in_buffer, sizeof(double) * (size_t)c->n_in);
+        cosim_matvec(c->matrix, (size_t)c->n_out, (size_t)(c->n_out + c->n_in), c->stacked, x);
+        return 0;
+    }
+    default:
+        return 0;
+    }
+}
+
+static int fail(EnginePlan *plan, int component, int call, int status) {
+    plan->failed_component = component;
+    plan->failed_call = call;
+    plan->failed_status = status;
+    return RUN_FAILED;
+}
+
+/* The recorded row, checked: 0, or the first column (1-based) that is not finite or too large. */
+static int diverged(const EnginePlan *plan, const double *row) {
+    for (int j = 1; j < plan->n_recorded; j++)
+        if (!isfinite(row[j])) return j;
+    for (int j = 1; j < plan->n_recorded; j++)
+        if (fabs(row[j]) > plan->divergence_limit) return j;
+    return 0;
+}
+
+/*
+ * Run from plan->k until the end, a failure, a divergence or a full buffer. Rows go to
+ * rows[0 .. capacity) (n_recorded doubles each); *written tells how many this call wrote.
+ */
+int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *written) {
+    double *vector = plan->vector;
+    EngineComponent *components = plan->components;
+    int64_t count = 0;
+    *written = 0;
+    for (int64_t k = plan->k; k <= plan->n; k++) {
+        int recorded = plan->every == 1 || k % plan->every == 0 || k == plan->n;
+        if (recorded && count == capacity) {
+            plan->k = k; /* resume here: nothing of point k is done yet */
+            *written = count;
+            return RUN_BUFFER_FULL;
+        }
+        double t = plan->start + (double)k * plan->h;
+        for (int s = 0; s < plan->n_stateful; s++) {
+            EngineComponent *c = &components[plan->stateful[s]];
+            if (c->kind == KIND_FMI2 || c->kind == KIND_FMI3) {
+                int status = read_outputs(c, vector);
+                if (status) {
+                    plan->k = k;
+                    *written = count;
+                    return fail(plan, plan->stateful[s], CALL_GET, status);
+                }
+            }
+        }
+        for (int f = 0; f < plan->n_feedthrough; f++) {
+            EngineComponent *c = &components[plan->feedthrough[f]];
+            gather(c, vector);
+            cosim_matvec(c->matrix, (size_t)c->n_out, (size_t)c->n_in, c->in_buffer, vector + c->out_offset);
+            cosim_saturate(vector + c->out_offset, (size_t)c->n_out, c->limit);
+        }
+        if (recorded) {
+            double *row = rows + count * plan->n_recorded;
+            memcpy(row, vector, sizeof(double) * (size_t)plan->n_recorded);
+            row[0] = t;
+            count++;
+            int column = diverged(plan, row);
+            if (column) {
+                plan->k = k;
+                plan->diverged_column = column;
+                *written = count;
+                return RUN_DIVERGED;
+            }
+        }
+        if (k == plan->n) break;
+        /* The step to the next grid point: the last one ends exactly at the stop time. */
+        double t_next = plan->start + (double)(k + 1) * plan->h;
+        double h_k = t_next - t;
+        if (plan->gauss_seidel) {
+            for (int s = 0; s < plan->n_stateful; s++) {
+                int index = plan->stateful[s];
+                EngineComponent *c = &components[index];
+                int call = CALL_STEP;
+                gather(c, vector);
+                int status = step_component(c, vector, t, h_k, &call);
+                if (status == 0 && (c->kind == KIND_FMI2 || c->kind == KIND_FMI3)) {
+                    call = CALL_GET;
+                    status = read_outputs(c, vector);
+                }
+                if (status) {
+                    plan->k = k;
+                    *written = count;
+                    return fail(plan, index, call, status);
+                }
+            }
+        } else {
+            for (int s = 0; s < plan->n_stateful; s++) gather(&components[plan->stateful[s]], vector);
+            for (int s = 0; s < plan->n_stateful; s++) {
+                int call = CALL_STEP;
+                int status = step_component(&components[plan->stateful[s]], vector, t, h_k, &call);
+                if (status) {
+                    plan->k = k;
+                    *written = count;
+                    return fail(plan, plan->stateful[s], call, status);
+                }
+            }
+        }
+    }
+    plan->k = plan->n + 1;
+    *written = count;
+    return RUN_DONE;
+}

@@ -1,0 +1,227 @@
+"""The compiled stepping loop (``engine.c``), driven from Python.
+
+A component that the loop can run describes itself as a :class:`NativePart`: an FMU by its
+instance and exported functions, a linear block by its matrix. :class:`NativeLoop` lays the parts
+out as the C structures, keeps every array they point to alive, and runs the loop a buffer of
+rows at a time (:meth:`NativeLoop.run`), so the caller can write each buffer out before the next.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cosim.native import library
+
+__all__ = [
+    "CALL_NAMES",
+    "KIND_FMI2",
+    "KIND_FMI3",
+    "KIND_OUTPUT_BLOCK",
+    "KIND_STATE_BLOCK",
+    "NativeLoop",
+    "NativePart",
+    "Outcome",
+    "output_block",
+    "state_block",
+]
+
+KIND_FMI2, KIND_FMI3, KIND_OUTPUT_BLOCK, KIND_STATE_BLOCK = 0, 1, 2, 3
+RUN_DONE, RUN_BUFFER_FULL, RUN_FAILED, RUN_DIVERGED = 0, 1, 2, 3
+#: The calls of a failure report: get outputs, set inputs, step.
+CALL_NAMES = ("get", "set", "step")
+
+
+@dataclass
+class NativePart:
+    """One component as the compiled loop sees it.
+
+    FMUs (``KIND_FMI2``, ``KIND_FMI3``) give their instance, the addresses of their get/set of
+    reals and doStep, value references and scales (None: all 1). Blocks give their matrix:
+    ``KIND_OUTPUT_BLOCK`` computes y = M u (saturated at ``limit``) when read, ``KIND_STATE_BLOCK``
+    steps x = M [x; u].
+    """
+
+    kind: int
+    n_in: int
+    n_out: int
+    instance: int = 0
+    get_values: int = 0
+    set_values: int = 0
+    do_step: int = 0
+    in_vrs: np.ndarray | None = None
+    out_vrs: np.ndarray | None = None
+    in_scale: np.ndarray | None = None
+    out_scale: np.ndarray | None = None
+    matrix: np.ndarray | None = None
+    limit: float = math.nan
+    keep: list[Any] = field(default_factory=list)  # objects the addresses belong to
+
+
+class _Component(ctypes.Structure):
+    _fields_ = [
+        ("kind", ctypes.c_int32),
+        ("n_in", ctypes.c_int32),
+        ("n_out", ctypes.c_int32),
+        ("out_offset", ctypes.c_int32),
+        ("in_index", ctypes.c_void_p),
+        ("in_buffer", ctypes.c_void_p),
+        ("in_scale", ctypes.c_void_p),
+        ("out_scale", ctypes.c_void_p),
+        ("instance", ctypes.c_void_p),
+        ("get_values", ctypes.c_void_p),
+        ("set_values", ctypes.c_void_p),
+        ("do_step", ctypes.c_void_p),
+        ("in_vrs", ctypes.c_void_p),
+        ("out_vrs", ctypes.c_void_p),
+        ("matrix", ctypes.c_void_p),
+        ("limit", ctypes.c_double),
+        ("stacked", ctypes.c_void_p),
+    ]
+
+
+class _Plan(ctypes.Structure):
+    _fields_ = [
+        ("n_components", ctypes.c_int32),
+        ("n_stateful", ctypes.c_int32),
+        ("n_feedthrough", ctypes.c_int32),
+        ("n_recorded", ctypes.c_int32),
+        ("components", ctypes.POINTER(_Component)),
+        ("stateful", ctypes.c_void_p),
+        ("feedthrough", ctypes.c_void_p),
+        ("vector", ctypes.c_void_p),
+        ("start", ctypes.c_double),
+        ("h", ctypes.c_double),
+        ("n", ctypes.c_int64),
+        ("every", ctypes.c_int64),
+        ("gauss_seidel", ctypes.c_int32),
+        ("divergence_limit", ctypes.c_double),
+        ("k", ctypes.c_int64),
+        ("failed_component", ctypes.c_int32),
+        ("failed_call", ctypes.c_int32),
+        ("failed_status", ctypes.c_int32),
+        ("diverged_column", ctypes.c_int32),
+    ]
+
+
+@dataclass
+class Outcome:
+    """How one call of :meth:`NativeLoop.run` ended: ``done``, ``full``, ``failed`` or ``diverged``."""
+
+    state: str
+    rows: int
+    k: int  # the point the loop stopped at (the failed step, the diverged row's point)
+    component: int = -1
+    call: str = ""
+    status: int = 0
+    column: int = 0
+
+
+def output_block(matrix: np.ndarray, limit: float | None = None) -> NativePart:
+    """A feedthrough block y = M u, saturated at ``|y| <= limit`` (None: not saturated)."""
+    rows, cols = matrix.shape
+    return NativePart(KIND_OUTPUT_BLOCK, n_in=cols, n_out=rows, matrix=matrix, limit=math.nan if limit is None else float(limit))
+
+
+def state_block(matrix: np.ndarray, n_in: int) -> NativePart:
+    """A state block x[k+1] = M [x[k]; u[k]] whose outputs are its state x."""
+    return NativePart(KIND_STATE_BLOCK, n_in=n_in, n_out=matrix.shape[0], matrix=matrix)
+
+
+def _address(array: np.ndarray | None) -> int | None:
+    return None if array is None else int(array.ctypes.data)
+
+
+class NativeLoop:
+    """The compiled loop over parts bound to one signal vector.
+
+    Parameters
+    ----------
+    parts
+        One per component, in the master's component order.
+    out_offsets
+        Where each component's outputs start in ``vector``.
+    in_indices
+        The ``vector`` positions each component's inputs are gathered from.
+    stateful, feedthrough
+        Component indices: stepped (Gauss-Seidel order) and evaluated (dependency order).
+    vector
+        The master's signal vector ``[t, outputs..., constants...]``.
+    n_recorded
+        Columns of a recorded row: time and every output.
+    """
+
+    def __init__(
+        self,
+        parts: Sequence[NativePart],
+        *,
+        out_offsets: Sequence[int],
+        in_indices: Sequence[np.ndarray],
+        stateful: Sequence[int],
+        feedthrough: Sequence[int],
+        vector: np.ndarray,
+        n_recorded: int,
+        start: float,
+        step: float,
+        steps: int,
+        every: int,
+        gauss_seidel: bool,
+        divergence_limit: float,
+    ) -> None:
+        self._lib = library()
+        self._lib.cosim_engine_run.argtypes = [ctypes.POINTER(_Plan), ctypes.c_void_p, ctypes.c_int64, ctypes.POINTER(ctypes.c_int64)]
+        self._lib.cosim_engine_run.restype = ctypes.c_int
+        self._keep: list[Any] = [vector]
+        components = (_Component * max(1, len(parts)))()
+        for i, part in enumerate(parts):
+            index = np.ascontiguousarray(in_indices[i], dtype=np.int64)
+            buffer = np.zeros(max(1, part.n_in))
+            stacked = np.zeros(max(1, part.n_in + part.n_out)) if part.kind == KIND_STATE_BLOCK else None
+            arrays = [index, buffer, stacked, part.in_vrs, part.out_vrs, part.in_scale, part.out_scale, part.matrix]
+            self._keep += [a for a in arrays if a is not None] + part.keep
+            c = components[i]
+            c.kind, c.n_in, c.n_out, c.out_offset = part.kind, part.n_in, part.n_out, int(out_offsets[i])
+            c.in_index, c.in_buffer = _address(index), _address(buffer)
+            c.in_scale, c.out_scale = _address(part.in_scale), _address(part.out_scale)
+            c.instance, c.get_values, c.set_values, c.do_step = (
+                part.instance or None,
+                part.get_values or None,
+                part.set_values or None,
+                part.do_step or None,
+            )
+            c.in_vrs, c.out_vrs, c.matrix = _address(part.in_vrs), _address(part.out_vrs), _address(part.matrix)
+            c.limit, c.stacked = part.limit, _address(stacked)
+        order = np.array(list(stateful) or [0], dtype=np.int32), np.array(list(feedthrough) or [0], dtype=np.int32)
+        self._keep += [components, *order]
+        plan = _Plan()
+        plan.n_components, plan.n_stateful, plan.n_feedthrough, plan.n_recorded = len(parts), len(stateful), len(feedthrough), n_recorded
+        plan.components = components
+        plan.stateful, plan.feedthrough, plan.vector = _address(order[0]), _address(order[1]), _address(vector)
+        plan.start, plan.h, plan.n, plan.every = float(start), float(step), int(steps), int(every)
+        plan.gauss_seidel, plan.divergence_limit, plan.k = int(gauss_seidel), float(divergence_limit), 0
+        self._plan = plan
+        self.n_recorded = n_recorded
+
+    def run(self, rows: np.ndarray) -> Outcome:
+        """Continue the loop, writing rows into ``rows`` (capacity x n_recorded, C-contiguous)."""
+        if rows.dtype != np.float64 or not rows.flags.c_contiguous or rows.shape[1] != self.n_recorded:
+            raise ValueError(f"rows: expected a contiguous float64 array of {self.n_recorded} columns")
+        written = ctypes.c_int64(0)
+        state = self._lib.cosim_engine_run(ctypes.byref(self._plan), rows.ctypes.data, rows.shape[0], ctypes.byref(written))
+        plan = self._plan
+        names = {RUN_DONE: "done", RUN_BUFFER_FULL: "full", RUN_FAILED: "failed", RUN_DIVERGED: "diverged"}
+        outcome = Outcome(names[state], int(written.value), int(plan.k))
+        if state == RUN_FAILED:
+            outcome.component, outcome.call, outcome.status = (
+                int(plan.failed_component),
+                CALL_NAMES[plan.failed_call],
+                int(plan.failed_status),
+            )
+        elif state == RUN_DIVERGED:
+            outcome.column = int(plan.diverged_column)
+        return outcome

@@ -1,0 +1,219 @@
+"""The compiled stepping loop (cosim/native/engine.c) against the Python master: the same bits.
+
+Every scenario in scenarios/ (and the first and last run of every batch) is run by both
+engines from the same prepared loop; the recorded rows must agree bit for bit, and so must how
+a run ends: complete, stopped by a failing FMU (with the FMU's own message), or diverged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.batch.runs import load_batch
+from cosim.errors import CosimError, InputError
+from cosim.fmu.slave import FmuSlave
+from cosim.scenario import load_scenario, validate
+from cosim.sim.closed_loop import build_components, run_prepared
+from cosim.sim.master import Connection, Master, RunResult
+from cosim.sim.prepare import Prepared, prepare
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+SINGLE = sorted(p for p in SCENARIOS.rglob("*.yaml") if "base:" not in p.read_text())
+BATCHES = sorted(p for p in SCENARIOS.rglob("*.yaml") if "base:" in p.read_text())
+
+
+def _run(prepared: Prepared, engine: str, **master: object) -> RunResult:
+    scenario = prepared.scenario
+    components, connections, _ = build_components(prepared)
+    options: dict[str, object] = {
+        "start": scenario.time.start,
+        "stop": scenario.time.stop,
+        "step": scenario.time.step,
+        "algorithm": scenario.master.algorithm,
+        "record_every": scenario.output.every,
+        "divergence_limit": scenario.master.divergence_limit,
+        **master,
+    }
+    return Master(components, connections, engine=engine, **options).run()  # type: ignore[arg-type]
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
+
+
+def _assert_engines_agree(prepared: Prepared, **master: object) -> tuple[RunResult, RunResult]:
+    python = _run(prepared, "python", **master)
+    native = _run(prepared, "native", **master)
+    assert (python.engine, native.engine) == ("python", "native")
+    assert python.columns == native.columns
+    assert (native.status, native.reason, native.steps, native.rows) == (python.status, python.reason, python.steps, python.rows)
+    assert _same_bits(python.data, native.data), f"max |difference| {np.max(np.abs(python.data - native.data))}"
+    return python, native
+
+
+def _prepared(path: Path, foreign_vehicle_fmu: Path) -> Prepared:
+    scenario = load_scenario(path)
+    if "ForeignVehicle" in str(scenario.plant.fmu):  # the swap-in example names a file built by hand
+        document = dict(scenario.document)
+        document["plant"] = {**document["plant"], "fmu": str(foreign_vehicle_fmu)}
+        scenario = validate(document, source=str(path), base_dir=path.parent)
+    return prepare(scenario)
+
+
+@pytest.mark.parametrize("path", SINGLE, ids=lambda p: str(p.relative_to(SCENARIOS)))
+def test_every_scenario_gives_the_same_bits_in_both_engines(path, foreign_vehicle_fmu):
+    python, _ = _assert_engines_agree(_prepared(path, foreign_vehicle_fmu))
+    assert python.status == "complete"
+
+
+@pytest.mark.parametrize("path", BATCHES, ids=lambda p: str(p.relative_to(SCENARIOS)))
+def test_the_runs_of_every_batch_give_the_same_bits_in_both_engines(path):
+    runs = load_batch(path).runs
+    for run in {id(r): r for r in (runs[0], runs[-1])}.values():
+        _assert_engines_agree(run.prepared)
+
+
+@pytest.fixture(scope="module")
+def paper_case1() -> Prepared:
+    return prepare(load_scenario(SCENARIOS / "paper" / "paper-case1-odrc.yaml"))
+
+
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+@pytest.mark.parametrize("every", [1, 7])
+def test_coupling_and_decimation_agree(paper_case1, algorithm, every):
+    python, _ = _assert_engines_agree(paper_case1, algorithm=algorithm, record_every=every)
+    assert python.rows == len(range(0, 3001, every)) + (3000 % every != 0)
+
+
+def test_long_runs_cross_many_row_buffers(paper_case1):
+    # 20 000 rows: the compiled loop returns every 4096 rows and resumes where it stopped.
+    python, _ = _assert_engines_agree(paper_case1, stop=200.0)
+    assert python.rows == 20001
+
+
+@pytest.mark.parametrize("every", [1, 3])
+def test_a_divergence_ends_both_at_the_same_row(zoo, every):
+    # StrictStop's y = t crosses the limit 0.5 after t = 0.5; the row that crossed is the last.
+    def run(engine: str) -> RunResult:
+        ramp = FmuSlave(zoo["StrictStop"], name="ramp", outputs=["y"])
+        master = Master([ramp], [], start=0.0, stop=1.0, step=0.01, record_every=every, divergence_limit=0.5, engine=engine)  # type: ignore[arg-type]
+        return master.run()
+
+    python, native = run("python"), run("native")
+    assert native.reason == python.reason and python.reason is not None
+    assert python.reason.startswith("diverged: |ramp.y| = ") and "exceeds the divergence limit 0.5" in python.reason
+    assert native.rows == python.rows and _same_bits(native.data, python.data)
+    assert python.data[-1, 1] > 0.5 >= python.data[:-1, 1].max()
+
+
+def test_a_failing_fmu_stops_both_with_its_own_message(zoo, wave_fmu):
+    def run(engine: str) -> RunResult:
+        waves = FmuSlave(wave_fmu, name="waves", outputs=["F_w"])
+        fails = FmuSlave(zoo["FailsAt"], name="plant", outputs=["y"])
+        return Master([waves, fails], [], start=0.0, stop=0.2, step=0.01, engine=engine).run()  # type: ignore[arg-type]
+
+    python, native = run("python"), run("native")
+    assert native.reason == python.reason == "plant (FailsAt.fmu): fmi2DoStep returned fmi2Discard: FailsAt: the valve jammed at t = 0.05"
+    assert native.steps == python.steps == 5 and _same_bits(native.data, python.data)
+
+
+def test_fmi3_fmus_run_in_the_compiled_loop(fmi3_paths):
+    def run(engine: str) -> RunResult:
+        waves = FmuSlave(fmi3_paths["WaveExosystem"], name="waves", outputs=["F_w", "xi[1]"])
+        plant = FmuSlave(fmi3_paths["AuvLinear"], name="plant", inputs=["F_w"], outputs=["w", "z"])
+        return Master([waves, plant], [Connection("waves.F_w", "plant.F_w")], start=0.0, stop=5.0, step=0.01, engine=engine).run()  # type: ignore[arg-type]
+
+    python, native = run("python"), run("native")
+    assert native.engine == "native" and native.status == "complete"
+    assert _same_bits(native.data, python.data)
+
+
+def test_auto_falls_back_to_python_and_says_why(zoo, paper_case1):
+    counter = FmuSlave(zoo["Counter"], name="c", inputs=["extra", "enable"], outputs=["count"])
+    result = Master([counter], [], start=0.0, stop=0.1, step=0.01).run()
+    assert (
+        result.engine == "python"
+        and result.engine_reason == "c (Counter.fmu) has boolean and integer ports, which only the Python loop converts"
+    )
+    master = run_prepared(paper_case1).metadata["master"]
+    assert (master["engine"], master["engine_reason"]) == ("native", "every component runs in the compiled loop")
+
+
+def test_native_refuses_what_it_cannot_run():
+    class Doubler:
+        name, input_names, output_names, feedthrough = "d", (), ("y",), False
+
+        def setup(self, start_time, stop_time): ...
+        def bind(self, *, inputs, outputs): ...
+        def read(self, time): ...
+        def step(self, time, step_size): ...
+        def terminate(self): ...
+
+    with pytest.raises(CosimError, match=r"engine: native is not possible: d is a Python component \(Doubler\)"):
+        Master([Doubler()], [], start=0.0, stop=0.1, step=0.01, engine="native").run()
+
+
+def test_the_scenario_key_chooses_the_engine(paper_case1):
+    document = dict(paper_case1.scenario.document)
+    document["master"] = {**document["master"], "engine": "python"}
+    scenario = validate(document, source="s.yaml", base_dir=Path("."))
+    outcome = run_prepared(prepare(scenario))
+    assert outcome.metadata["master"]["engine"] == "python"
+    assert outcome.metadata["master"]["engine_reason"] == "asked for (engine: python)"
+    document["master"]["engine"] = "compiled"
+    with pytest.raises(InputError, match=r"master\.engine: expected one of auto, native, python but found 'compiled'"):
+        validate(document, source="s.yaml", base_dir=Path("."))
+
+
+def test_an_interrupt_keeps_the_rows_recorded_so_far(paper_case1):
+    components, connections, _ = build_components(paper_case1)
+
+    class CtrlC:
+        """A Python component whose step at t = 1 is interrupted, as by Ctrl-C."""
+
+        name, input_names, output_names, feedthrough = "ctrl_c", (), (), False
+
+        def setup(self, start_time, stop_time): ...
+        def bind(self, *, inputs, outputs): ...
+        def read(self, time): ...
+        def terminate(self): ...
+
+        def step(self, time, step_size):
+            if time >= 1.0 - 1e-9:
+                raise KeyboardInterrupt
+
+    master = Master([*components, CtrlC()], connections, start=0.0, stop=30.0, step=0.01)
+    result = master.run()
+    assert result.interrupted and result.status == "incomplete" and result.reason == "interrupted (Ctrl-C) after 100 steps"
+    assert result.rows == 101 and result.time[-1] == pytest.approx(1.0)
+
+
+def test_output_signals_choose_the_columns_in_their_order(paper_case1):
+    document = dict(paper_case1.scenario.document)
+    document["output"] = {**document["output"], "signals": ["z", "time", "xi_hat[2]", "delta_s"]}
+    outcome = run_prepared(prepare(validate(document, source="s.yaml", base_dir=Path("."))))
+    assert outcome.columns == ["time", "z", "xi_hat[2]", "delta_s"]
+    full = run_prepared(paper_case1)
+    assert _same_bits(outcome.result.data, full.result.data[:, [full.columns.index(c) for c in outcome.columns]])
+
+
+def test_output_signals_name_only_recorded_columns(paper_case1):
+    document = dict(paper_case1.scenario.document)
+    document["output"] = {**document["output"], "signals": ["z", "xi_hat[3]"]}
+    with pytest.raises(InputError) as caught:
+        prepare(validate(document, source="s.yaml", base_dir=Path(".")))
+    assert caught.value.problems == [
+        "s.yaml: output.signals[1]: 'xi_hat[3]' is not recorded by this run; expected some of "
+        "w, q, theta, z, delta_s, F_w, F_q, F_theta, F_z, xi[1], xi[2], xi_hat[1], xi_hat[2]"
+    ]
+
+
+def test_prepared_columns_match_what_the_loop_records(paper_case1):
+    # Prepared.columns is computed without building the loop; run_prepared checks they agree.
+    lqr = dataclasses.replace(paper_case1.scenario, controller=dataclasses.replace(paper_case1.scenario.controller, type="lqr"))
+    assert prepare(lqr).columns == ["w", "q", "theta", "z", "delta_s", "F_w", "F_q", "F_theta", "F_z", "xi[1]", "xi[2]"]
+    assert run_prepared(paper_case1).columns == ["time", *paper_case1.columns]
