@@ -138,3 +138,36 @@ def test_console_script_has_no_traceback_on_error(tmp_path):
     done = subprocess.run([sys.executable, "-m", "cosim.cli", "validate", str(path)], capture_output=True, text=True)
     assert done.returncode == EXIT_BAD_INPUT
     assert "Traceback" not in done.stderr and str(path) in done.stderr
+
+
+HEAVY = ("numpy", "scipy", "pandas", "polars", "fmpy", "matplotlib")
+
+
+def _modules_after(code: str) -> set[str]:
+    """Every module a fresh interpreter has imported after running ``code`` (its stdout silenced)."""
+    probe = f"import contextlib, io, sys\nwith contextlib.redirect_stdout(io.StringIO()):\n    {code}\nprint(' '.join(sys.modules))"
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return set(done.stdout.split())
+
+
+def _imported(modules: set[str], *names: str) -> set[str]:
+    return {n for n in names if n in modules}
+
+
+def test_help_and_argument_errors_import_nothing_heavy():
+    # cosim --help and a wrong option answer at once: none of the scientific stack is imported.
+    for argv in (["--help"], ["run", "--no-such-option"], ["batch"]):
+        loaded = _modules_after(f"from cosim.cli import main\n    try: main({argv!r})\n    except SystemExit: pass")
+        assert "cosim.cli" in loaded and not _imported(loaded, *HEAVY), argv
+
+
+def test_a_run_imports_only_what_it_uses(tmp_path):
+    # The paper's case with its observer placement remembered: no pandas (headline metrics from
+    # memory), no scipy.signal, scipy.optimize or scipy.integrate, no matplotlib.
+    paper = Path(__file__).resolve().parents[1] / "scenarios" / "paper" / "paper-case1-odrc.yaml"
+    run = f"from cosim.cli import main; main(['run', {str(paper)!r}, '-o', {str(tmp_path / 'a.csv')!r}])"
+    _modules_after(run)  # the first run remembers the placement
+    loaded = _modules_after(run)
+    assert _imported(loaded, "numpy", "scipy.linalg", "polars", "fmpy") == {"numpy", "scipy.linalg", "polars", "fmpy"}
+    assert not _imported(loaded, "pandas", "matplotlib", "scipy.signal", "scipy.optimize", "scipy.integrate")

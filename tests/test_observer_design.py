@@ -296,3 +296,24 @@ def test_noise_on_one_marginal_mode_only_is_enough_for_a_rotating_wave():
     # The rotation couples the two states, so noise on one of them reaches both modes.
     K_o = kalman_observer_gain(G1, H, process_noise=np.diag([1.0, 0.0]), measurement_noise=1.0)
     assert np.max(np.linalg.eigvals(G1 - K_o @ H).real) < 0.0
+
+
+def test_a_remembered_placement_is_the_placement_bit_for_bit(tmp_path, monkeypatch):
+    # The gain is remembered on disk by its exact inputs; found again, damaged or absent, it is
+    # the gain scipy.signal.place_poles gives.
+    from cosim.control.observer import _computed_place_dual, _place_dual
+
+    monkeypatch.setenv("COSIM_FMU_CACHE", str(tmp_path))
+    Phi = scipy.linalg.expm(G2 * 0.05)
+    targets = np.exp(np.array([-2.0, -3.0]) * 0.05)
+    direct = _computed_place_dual(Phi, H, targets)
+    first = _place_dual(Phi, H, targets)
+    (entry,) = (tmp_path / "remembered").iterdir()
+    again = _place_dual(Phi, H, targets)
+    entry.write_bytes(b"not an array")
+    damaged = _place_dual(Phi, H, targets)
+    for gain in (first, again, damaged):
+        assert np.array_equal(gain.view(np.uint64), direct.view(np.uint64))
+    other = _place_dual(Phi, H, np.exp(np.array([-2.0, -4.0]) * 0.05))  # other inputs: another entry
+    assert len(list((tmp_path / "remembered").iterdir())) == 2
+    assert not np.array_equal(other, direct)

@@ -166,7 +166,7 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
 
 def register(subparsers: Any) -> None:
     """Add ``build-fmus``, ``inspect`` and ``linearize`` to the ``cosim`` command."""
-    from cosim.fmu.linearize import DEFAULT_EPSILON, DEFAULT_TAU
+    from cosim.fmu.differences import DEFAULT_EPSILON, DEFAULT_TAU
 
     build = add_command(subparsers, "build-fmus", _cmd_build_fmus, summary="build every FMU of fmus/ into .fmu files")
     build.add_argument("--out", metavar="DIR", help="output directory (default: the build cache)")

@@ -69,7 +69,7 @@ def _print_headline(outcome: Any, csv_file: Path) -> None:
     from cosim.post.metrics import headline_metrics
     from cosim.sim.result_files import Result
 
-    metrics = headline_metrics(Result(outcome.to_frame(), outcome.metadata, csv_file))
+    metrics = headline_metrics(Result.from_arrays(outcome.columns, outcome.result.data, outcome.metadata, csv_file))
     shown = [f"{k} {metrics[k]:.6g}" for k in SHOWN_METRICS if k in metrics and metrics[k] == metrics[k]]
     if shown:
         print("  " + "  ".join(shown))

@@ -50,9 +50,8 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-import scipy.optimize
-import scipy.signal
 
+from cosim.cache import remembered_array
 from cosim.control.checks import (
     as_matrix,
     as_scalar,
@@ -223,17 +222,30 @@ def _compress_output(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _match_spectra(achieved: np.ndarray, requested: np.ndarray) -> float:
     """Largest relative distance between the two spectra after an optimal pairing."""
+    from scipy.optimize import linear_sum_assignment  # a quarter of a second to import: only here
+
     distance = np.abs(achieved[:, None] - requested[None, :])
-    rows, cols = scipy.optimize.linear_sum_assignment(distance)
+    rows, cols = linear_sum_assignment(distance)
     scale = np.maximum(np.abs(requested[cols]), 1.0)
     return float(np.max(distance[rows, cols] / scale))
 
 
 def _place_dual(F: np.ndarray, H: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """Gain L (q, p) with eig(F - L H) = targets, by pole placement on the dual (F^T, H^T)."""
+    """Gain L (q, p) with eig(F - L H) = targets, by pole placement on the dual (F^T, H^T).
+
+    Remembered on disk by its exact inputs (:func:`cosim.cache.remembered_array`): scipy.signal
+    takes longer to import than the paper's whole run, and a gain found again is the same bits.
+    Only a gain that passed the accuracy check below is remembered.
+    """
+    return remembered_array("place-dual", [F, H, np.asarray(targets, dtype=complex)], lambda: _computed_place_dual(F, H, targets))
+
+
+def _computed_place_dual(F: np.ndarray, H: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    from scipy.signal import place_poles
+
     U_r, H_r = _compress_output(H)
     try:
-        result = scipy.signal.place_poles(F.T, H_r.T, targets)
+        result = place_poles(F.T, H_r.T, targets)
     except ValueError as exc:
         raise SynthesisError(f"observer pole placement failed: {exc}") from exc
     L = result.gain_matrix.T @ U_r.T

@@ -4,5 +4,6 @@
 - :mod:`cosim.fmu.slave`: one FMU instance as a co-simulation component over FMPy;
 - :mod:`cosim.fmu.build`: the FMUs of ``fmus/`` built from their C sources;
 - :mod:`cosim.fmu.inspect`: what an FMU offers, for writing a ``plant.map``;
-- :mod:`cosim.fmu.linearize`: a plant FMU's A, B by finite differences.
+- :mod:`cosim.fmu.linearize`: a plant FMU's A, B by finite differences (step sizes in
+  :mod:`cosim.fmu.differences`).
 """

@@ -24,6 +24,7 @@ import uuid
 import zipfile
 from pathlib import Path
 
+from cosim.cache import cache_dir
 from cosim.errors import BuildError
 from cosim.fmu import generate
 from cosim.fmu.model_table import ModelSpec, load_model
@@ -33,7 +34,6 @@ __all__ = [
     "FMI_VERSIONS",
     "build_all",
     "build_fmu",
-    "cache_dir",
     "cmake_executable",
     "ensure_fmu",
     "model_guid",
@@ -99,12 +99,6 @@ def model_guid(spec: ModelSpec, root: Path, fmi_version: str = "2.0") -> str:
 
 
 # ---------------------------------------------------------------------------- building
-
-
-def cache_dir() -> Path:
-    """Where built FMUs are kept: ``$COSIM_FMU_CACHE`` or ``~/.cache/auv-cosim/fmus``."""
-    configured = os.environ.get("COSIM_FMU_CACHE")
-    return Path(configured) if configured else Path.home() / ".cache" / "auv-cosim" / "fmus"
 
 
 def cmake_executable() -> str:

@@ -76,7 +76,7 @@ def library() -> ctypes.CDLL:
     """The native library of this process, built first if its sources changed."""
     global _library
     if _library is None:
-        from cosim.fmu.build import cache_dir
+        from cosim.cache import cache_dir
 
         suffix = ".dylib" if sys.platform == "darwin" else ".dll" if sys.platform == "win32" else ".so"
         target = cache_dir() / f"native-{_build_key()}" / f"libcosim_native{suffix}"

@@ -6,7 +6,7 @@ interpolated, so the integrals cover [first sample in the window, last sample in
 Two integration rules are used, because the contract records two kinds of signal:
 
 * States (``w, q, theta, z``) and every other signal are continuous in time and integrate with
-  the trapezoidal rule, :func:`scipy.integrate.trapezoid`, error O(h^2).
+  the trapezoidal rule, :func:`numpy.trapezoid`, error O(h^2).
 * The fin angle ``delta_s`` is a zero-order-hold input: row k holds the value applied over
   [t_k, t_{k+1}) (``docs/results.md``). Its integrals are exact sums over the steps,
   :math:`\int u\,dt = \sum_k u_k (t_{k+1} - t_k)`; the trapezoidal rule would smear each jump
@@ -23,16 +23,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
-from scipy.integrate import trapezoid
 
 from cosim.contract import FIN, STATES
 from cosim.errors import ResultError
 from cosim.numbers import real_scalar
 from cosim.sim.result_files import Result, metadata_path
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+# numpy's trapezoid is scipy.integrate.trapezoid (the same formula, the same bits) without the
+# third of a second scipy.integrate takes to import.
+trapezoid = np.trapezoid
 
 __all__ = [
     "DEFAULT_SIGNALS",
@@ -175,10 +180,10 @@ def _one_signal(t: np.ndarray, y: np.ndarray, *, held: bool, band: float | None)
 
 def _select_signals(result: Result, signals: Sequence[str] | str | None) -> list[str]:
     if signals is None:
-        chosen = [s for s in DEFAULT_SIGNALS if s in result.data.columns]
+        chosen = [s for s in DEFAULT_SIGNALS if s in result.signals]
         return chosen or result.signals
     chosen = [signals] if isinstance(signals, str) else list(signals)
-    missing = [s for s in chosen if s not in result.data.columns]
+    missing = [s for s in chosen if not result.has(s)]
     if missing:
         raise ResultError(f"{result.path}: no column {', '.join(repr(s) for s in missing)} (found: {', '.join(result.signals)})")
     return chosen
@@ -237,17 +242,21 @@ def signal_metrics(
         Index ``signal``; columns ``unit`` and :data:`SIGNAL_METRICS`. ``attrs["window"]`` holds
         the (first, last) sample times used.
     """
+    import pandas as pd
+
     names = _select_signals(result, signals)
     win = _window(result, t_from, t_to)
-    t = result.time[win]
-    rows = []
-    for name in names:
-        y = result.column(name)[win]
-        metrics = _one_signal(t, y, held=name in HELD_SIGNALS, band=_band_for(name, band, result))
-        rows.append({"signal": name, "unit": result.unit(name), **metrics})
+    rows = [{"signal": name, "unit": result.unit(name), **metrics} for name, metrics in _signal_rows(result, names, win, band).items()]
     table = pd.DataFrame(rows, columns=["signal", "unit", *SIGNAL_METRICS]).set_index("signal")
+    t = result.time[win]
     table.attrs["window"] = (float(t[0]), float(t[-1]))
     return table
+
+
+def _signal_rows(result: Result, names: Sequence[str], win: slice, band: float | Mapping[str, float] | None) -> dict[str, dict[str, float]]:
+    """:data:`SIGNAL_METRICS` of each signal over the window, by name."""
+    t = result.time[win]
+    return {name: _one_signal(t, result.column(name)[win], held=name in HELD_SIGNALS, band=_band_for(name, band, result)) for name in names}
 
 
 def _fin_limit(result: Result, fin_limit: float | None) -> float | None:
@@ -364,7 +373,7 @@ def _state_and_input(result: Result, win: slice) -> tuple[np.ndarray, np.ndarray
     t = result.time[win]
     x = np.column_stack([result.column(s)[win] for s in STATE_SIGNALS])
     # An uncontrolled run may not record a fin: it applies none.
-    u = result.column(FIN_SIGNAL)[win] if FIN_SIGNAL in result.data.columns else np.zeros_like(t)
+    u = result.column(FIN_SIGNAL)[win] if FIN_SIGNAL in result.signals else np.zeros_like(t)
     return t, x, u
 
 
@@ -490,18 +499,13 @@ def headline_metrics(
         As for :func:`cost_metrics` and :func:`fin_metrics`.
     """
     out = dict.fromkeys(HEADLINE_METRICS, math.nan)
-    win_table = signal_metrics(
-        result,
-        [s for s in ("z", "theta", "w", "q") if s in result.data.columns],
-        t_from=t_from,
-        t_to=t_to,
-    )
-    for signal, row in win_table.iterrows():
+    recorded = [s for s in ("z", "theta", "w", "q") if result.has(s)]
+    for signal, row in _signal_rows(result, recorded, _window(result, t_from, t_to), None).items():
         for metric in SIGNAL_METRICS:
             key = f"{metric}_{signal}"
             if key in out:
                 out[key] = float(row[metric])
-    if FIN_SIGNAL in result.data.columns:
+    if FIN_SIGNAL in result.signals:
         fin = fin_metrics(result, t_from=t_from, t_to=t_to, fin_limit=fin_limit)
         out.update(
             rms_delta_s=fin["rms_angle"],
@@ -513,7 +517,7 @@ def headline_metrics(
         )
     q_value = _design_value(result, "Q", Q)
     r_value = _design_value(result, "R", R)
-    states_present = all(s in result.data.columns for s in STATE_SIGNALS)
+    states_present = all(s in result.signals for s in STATE_SIGNALS)
     if q_value is not None and r_value is not None and states_present:
         alpha_value = _design_value(result, "alpha", alpha)
         costs = _quadratic_costs(

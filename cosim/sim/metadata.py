@@ -22,24 +22,21 @@ RESULT_FORMAT = "auv-cosim-result/1"
 
 
 def package_versions() -> dict[str, str]:
-    """The versions of the packages a result depends on."""
+    """The versions of the packages a result depends on (from their installed metadata, so that
+    recording them imports none of them)."""
     import platform
-
-    import fmpy
-    import numpy
-    import pandas
-    import scipy
+    from importlib.metadata import PackageNotFoundError, version
 
     import cosim
 
-    return {
-        "cosim": cosim.__version__,
-        "fmpy": fmpy.__version__,
-        "numpy": numpy.__version__,
-        "scipy": scipy.__version__,
-        "pandas": pandas.__version__,
-        "python": platform.python_version(),
-    }
+    versions = {"cosim": cosim.__version__}
+    for package in ("fmpy", "numpy", "scipy", "pandas", "polars"):
+        try:
+            versions[package] = version(package)
+        except PackageNotFoundError:
+            versions[package] = "not installed"
+    versions["python"] = platform.python_version()
+    return versions
 
 
 def run_metadata(prepared: Prepared, result: RunResult, elapsed: float, *, columns: list[str] | None = None) -> dict[str, Any]:

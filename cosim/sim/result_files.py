@@ -24,16 +24,17 @@ import io
 import json
 import os
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
-import pandas as pd
 
 from cosim.contract import UNITS
 from cosim.errors import ResultError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "Result",
@@ -48,13 +49,14 @@ __all__ = [
     "write_result",
 ]
 
-# The writer uses full precision, so the reader must not lose the last ulp: before pandas 3.1
-# only the "round_trip" converter guarantees that; from 3.1 every converter does and the option
-# is deprecated.
-_EXACT_FLOATS: dict[str, Any] = {} if tuple(int(p) for p in pd.__version__.split(".")[:2]) >= (3, 1) else {"float_precision": "round_trip"}
+
+def _exact_floats(pd: Any) -> dict[str, Any]:
+    # The writer writes every float exactly, so the reader must not lose the last ulp: before
+    # pandas 3.1 only the "round_trip" converter guarantees that; from 3.1 every converter does
+    # and the option is deprecated.
+    return {} if tuple(int(p) for p in pd.__version__.split(".")[:2]) >= (3, 1) else {"float_precision": "round_trip"}
 
 
-@dataclass
 class Result:
     """One run's time series and metadata, as loaded from its CSV and JSON.
 
@@ -66,11 +68,35 @@ class Result:
         The parsed metadata JSON, or ``{}`` when the run has none.
     path
         The CSV file the data came from.
+
+    :meth:`from_arrays` makes one from a run still in memory without pandas: the metrics read
+    columns through :meth:`column`, and :attr:`data` builds the DataFrame on first use.
     """
 
-    data: pd.DataFrame
-    metadata: dict[str, Any] = field(default_factory=dict)
-    path: Path = field(default_factory=lambda: Path("<memory>"))
+    def __init__(self, data: pd.DataFrame | None = None, metadata: dict[str, Any] | None = None, path: Path | None = None) -> None:
+        self._frame = data
+        self._columns: list[str] = [] if data is None else [str(c) for c in data.columns]
+        self._values: np.ndarray | None = None
+        self.metadata: dict[str, Any] = {} if metadata is None else metadata
+        self.path: Path = Path("<memory>") if path is None else Path(path)
+
+    @classmethod
+    def from_arrays(
+        cls, columns: list[str], values: np.ndarray, metadata: dict[str, Any] | None = None, path: Path | None = None
+    ) -> Result:
+        """A result from rows in memory: ``values`` is rows x ``len(columns)`` float64, ``time`` first."""
+        result = cls(None, metadata, path)
+        result._columns, result._values = list(columns), np.asarray(values, dtype=np.float64)
+        return result
+
+    @property
+    def data(self) -> pd.DataFrame:
+        """The rows as a float64 DataFrame (``time`` first)."""
+        if self._frame is None:
+            import pandas as pd
+
+            self._frame = pd.DataFrame(self._values, columns=self._columns)
+        return self._frame
 
     @property
     def name(self) -> str:
@@ -81,12 +107,16 @@ class Result:
     @property
     def time(self) -> np.ndarray:
         """The ``time`` column [s]."""
-        return self.data["time"].to_numpy()
+        return self.column("time")
 
     @property
     def signals(self) -> list[str]:
         """The recorded signal names (every column but ``time``), in file order."""
-        return [c for c in self.data.columns if c != "time"]
+        return [c for c in self._columns if c != "time"]
+
+    def has(self, signal: str) -> bool:
+        """Whether ``signal`` was recorded."""
+        return signal in self._columns
 
     def unit(self, signal: str) -> str:
         """The unit of ``signal``: metadata ``units`` first, then the contract's, else ``""``."""
@@ -96,10 +126,13 @@ class Result:
         return UNITS.get(signal, "")
 
     def column(self, signal: str) -> np.ndarray:
-        """The samples of ``signal``; a :class:`ResultError` naming the file if it was not recorded."""
-        if signal not in self.data.columns:
-            raise ResultError(f"{self.path}: no column '{signal}' (found: {', '.join(self.data.columns)})")
-        return self.data[signal].to_numpy()
+        """The samples of ``signal`` (contiguous); a :class:`ResultError` naming the file if it was not recorded."""
+        if signal not in self._columns:
+            raise ResultError(f"{self.path}: no column '{signal}' (found: {', '.join(self._columns)})")
+        if self._frame is not None:
+            return self._frame[signal].to_numpy()
+        assert self._values is not None
+        return np.ascontiguousarray(self._values[:, self._columns.index(signal)])
 
 
 # ------------------------------------------------------------------------------------ writing
@@ -305,8 +338,10 @@ def load_result(path: str | PathLike[str]) -> Result:
             f"{path}: column 'time' must be the first column, found at position {header.index('time') + 1} after '{header[0]}'"
         )
 
+    import pandas as pd
+
     try:
-        raw = pd.read_csv(path, **_EXACT_FLOATS)
+        raw = pd.read_csv(path, **_exact_floats(pd))
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
         raise ResultError(f"{path}: not a readable CSV file ({exc})") from exc
     if len(raw) < 2:
@@ -350,6 +385,8 @@ def _read_header(path: Path) -> list[str]:
 
 
 def _as_float64(raw: pd.DataFrame, path: Path) -> pd.DataFrame:
+    import pandas as pd
+
     raw.columns = [str(c).strip() for c in raw.columns]
     for col in raw.columns:
         if not (pd.api.types.is_float_dtype(raw[col]) or pd.api.types.is_integer_dtype(raw[col])):

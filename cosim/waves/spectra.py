@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
 
 from cosim.errors import InputError
 from cosim.numbers import is_integer, is_number, number_problem
@@ -296,6 +295,8 @@ def discretise_spectrum(
         d_omega = np.diff(edges)
         amplitude = np.sqrt(2.0 * spectrum(omega) * d_omega)
     else:
+        from scipy.optimize import brentq  # here: scipy.optimize is a quarter of a second to import
+
         edges = np.empty(l + 1)
         edges[0], edges[-1] = lo, hi
         for i in range(1, l):

@@ -34,7 +34,7 @@ __all__ = ["DaskExecutor", "FmuCache", "cached_fmu", "run_on_dask_worker", "work
 def worker_fmu_cache() -> Path:
     """Where a worker keeps FMUs received by content: ``$COSIM_WORKER_FMU_CACHE``, else the FMU
     build cache's ``by-sha256`` directory."""
-    from cosim.fmu.build import cache_dir
+    from cosim.cache import cache_dir
 
     configured = os.environ.get("COSIM_WORKER_FMU_CACHE")
     return Path(configured) if configured else cache_dir() / "by-sha256"

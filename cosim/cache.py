@@ -1,0 +1,57 @@
+"""Where the workbench keeps what it builds or computes once per machine.
+
+``$COSIM_FMU_CACHE`` (default ``~/.cache/auv-cosim/fmus``) holds the built FMUs, the native
+library and the remembered pole placements (:mod:`cosim.control.observer`), each under a key
+that changes with everything it depends on, so an entry is never stale: it is found again or
+not at all.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["cache_dir", "remembered_array"]
+
+
+def cache_dir() -> Path:
+    """The cache directory: ``$COSIM_FMU_CACHE`` or ``~/.cache/auv-cosim/fmus``."""
+    configured = os.environ.get("COSIM_FMU_CACHE")
+    return Path(configured) if configured else Path.home() / ".cache" / "auv-cosim" / "fmus"
+
+
+def remembered_array(kind: str, inputs: Sequence[np.ndarray], compute: Callable[[], np.ndarray]) -> np.ndarray:
+    """``compute()``, remembered on disk under the exact bytes of ``inputs``.
+
+    For a deterministic computation whose import costs more than the run it serves (the
+    observer's pole placement imports scipy.signal, half a second): the key covers ``kind``,
+    every input's dtype, shape and bytes, the numpy and scipy versions and the machine, so an
+    entry gives the bits the computation would. An entry that cannot be read is computed again;
+    a cache that cannot be written is not used.
+    """
+    import platform
+    from importlib.metadata import version
+
+    digest = hashlib.sha256(f"{kind}\n{version('numpy')} {version('scipy')} {platform.machine()} {sys.platform}\n".encode())
+    for array in inputs:
+        digest.update(f"{array.dtype.str}{array.shape}".encode() + np.ascontiguousarray(array).tobytes())
+    path = cache_dir() / "remembered" / f"{kind}-{digest.hexdigest()[:32]}.npy"
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError):
+        pass
+    value = np.asarray(compute())
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(partial, "wb") as handle:
+            np.save(handle, value, allow_pickle=False)
+        os.replace(partial, path)
+    except OSError:
+        partial.unlink(missing_ok=True)
+    return value
