@@ -260,11 +260,13 @@ def generate_header(spec: ModelSpec, guid: str) -> str:
         f"#define N_INTEGER {len(integers)}",
         f"#define N_INTEGER_ALLOC {max(1, len(integers))}",
         f"#define N_VARS {len(spec.variables)}",
-        f"#define NX_MAX {spec.states}",
+        f"#define NX_MAX {max(1, spec.states)}",  # C has no zero-length arrays: a discrete model has no state
         f"#define N_INPUTS {len(inputs)}",
         f"#define CAN_INTERPOLATE_INPUTS {int(spec.can_interpolate_inputs)}",
         f"#define MAX_OUTPUT_DERIVATIVE_ORDER {spec.max_output_derivative_order}",
     ]
+    if spec.integrator == "discrete":
+        lines.append("#define MODEL_DISCRETE 1")
     if spec.integrator == "exact_linear":
         lines.append("#define MODEL_LINEAR 1")
         factor = 2 if spec.can_interpolate_inputs else 1

@@ -106,7 +106,11 @@ COSIM_INTERNAL int model_state_count(const Instance *inst);
 /* Write the outputs from the state x and the inputs u (indexed by INPUT_* of model_vars.h). */
 COSIM_INTERNAL void model_outputs(Instance *inst, const double *u);
 
-#ifdef MODEL_LINEAR
+#if defined(MODEL_DISCRETE)
+/* A discrete-time model (no continuous state): update the state over one communication step of
+ * size h with the inputs held. Return 0, or non-zero with a message written into inst->message. */
+COSIM_INTERNAL int model_discrete_step(Instance *inst, double h);
+#elif defined(MODEL_LINEAR)
 /* x' = A x + B u: A is nx x nx and B nx x N_INPUTS, both row-major with leading dimension
  * LIN_DIM_MAX. Called once per step size; parameters are fixed after initialisation. */
 COSIM_INTERNAL void model_linear_system(const Instance *inst, double *A, double *B);

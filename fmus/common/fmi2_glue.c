@@ -552,8 +552,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return fmi2Error;
     }
     inst->s.time = currentCommunicationPoint;
+    inst->message[0] = '\0';
     if (cosim_advance(inst, communicationStepSize) != 0) {
-        log_error(inst, "fmi2DoStep: the state is no longer finite at t = %.16g; the model diverged.", end);
+        /* A model that refuses the step says why (a discrete model's step size); else it diverged. */
+        if (inst->message[0]) log_error(inst, "fmi2DoStep: %s", inst->message);
+        else log_error(inst, "fmi2DoStep: the state is no longer finite at t = %.16g; the model diverged.", end);
         inst->s.mode = MODE_ERROR;
         return fmi2Error;
     }

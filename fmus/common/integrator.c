@@ -3,8 +3,9 @@
  *
  * Linear models (MODEL_LINEAR) are propagated exactly: with the inputs u(t) = u_k + du_k (t - t_k)
  * the augmented system z = [x; u; du], z' = [[A, B, 0], [0, 0, I], [0, 0, 0]] z is autonomous,
- * so x(t_k + h) is the first rows of expm(M h) z_k, which is cached per step size. Other models
- * use classical RK4 with an internal step bounded by max_internal_step.
+ * so x(t_k + h) is the first rows of expm(M h) z_k, which is cached per step size. Discrete-time
+ * models (MODEL_DISCRETE) update their own state. Other models use classical RK4 with an internal
+ * step bounded by max_internal_step.
  */
 #include <float.h>
 #include <math.h>
@@ -27,7 +28,11 @@ static int all_finite(const double *x, int n) {
     return 1;
 }
 
-#ifdef MODEL_LINEAR
+#if defined(MODEL_DISCRETE)
+
+int cosim_advance(Instance *inst, double h) { return model_discrete_step(inst, h); }
+
+#elif defined(MODEL_LINEAR)
 
 #define D LIN_DIM_MAX
 
