@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from cosim.sim.master import RunResult
     from cosim.sim.prepare import Prepared
 
-__all__ = ["RESULT_FORMAT", "package_versions", "run_metadata"]
+__all__ = ["RESULT_FORMAT", "design_metadata", "package_versions", "run_metadata"]
 
 #: The ``format`` field of every result JSON.
 RESULT_FORMAT = "auv-cosim-result/1"
@@ -42,29 +42,37 @@ def package_versions() -> dict[str, str]:
     }
 
 
+def design_metadata(prepared: Prepared) -> dict[str, Any] | None:
+    """The design of a prepared scenario as plain data (gains, eigenvalues, residuals, Q, R, alpha,
+    design model, observer); None without a controller."""
+    controller = prepared.scenario.controller
+    design = prepared.design
+    if design is None:
+        return None
+    assert controller.Q is not None and controller.R is not None
+    design_info = design.to_dict()
+    design_info.update(
+        {
+            "Q": controller.Q.tolist(),
+            "R": controller.R.tolist(),
+            "alpha": controller.alpha,
+            "design_model": prepared.design_model,
+            "feedforward": controller.feedforward,
+        }
+    )
+    if prepared.observer is not None:
+        design_info["observer"] = observer_to_dict(prepared.observer)
+    return design_info
+
+
 def run_metadata(prepared: Prepared, result: RunResult, elapsed: float) -> dict[str, Any]:
     """The metadata of one run of ``prepared`` that ended as ``result`` after ``elapsed`` s."""
     scenario = prepared.scenario
     controller = scenario.controller
-    design = prepared.design
     fmus = {"plant": {"path": str(prepared.plant.path), "sha256": prepared.plant.sha256}}
     if prepared.waves is not None:
         fmus["disturbance"] = {"path": str(prepared.waves.path), "sha256": prepared.waves.sha256}
-    design_info: dict[str, Any] | None = None
-    if design is not None:
-        assert controller.Q is not None and controller.R is not None
-        design_info = design.to_dict()
-        design_info.update(
-            {
-                "Q": controller.Q.tolist(),
-                "R": controller.R.tolist(),
-                "alpha": controller.alpha,
-                "design_model": prepared.design_model,
-                "feedforward": controller.feedforward,
-            }
-        )
-        if prepared.observer is not None:
-            design_info["observer"] = observer_to_dict(prepared.observer)
+    design_info = design_metadata(prepared)
     mapping = prepared.plant_map
     return {
         "format": RESULT_FORMAT,

@@ -56,6 +56,7 @@ class Prepared:
     design_model: dict[str, Any]
     observer: DiscreteObserver | None
     wave_info: dict[str, Any] = field(default_factory=dict)
+    design_plant: tuple[np.ndarray, np.ndarray] | None = None  # the design model's A, B
 
     @property
     def source(self) -> str:
@@ -184,11 +185,13 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu) -> Prepared:
     H = designed_for.H if designed_for is not None else None
     design = observer = None
     model_info: dict[str, Any] = {}
+    design_plant = None
     try:
         if controller.type != "none":
             assert controller.design_model is not None
             A, B, model_info = _design_model(controller.design_model, scenario.plant, plant_fmu, source)
             design = _synthesise(controller, A, B, G, H)
+            design_plant = (A, B)
             if G is not None and H is not None:
                 observer = _observer(controller, G, H, scenario.time.step)
     except InputError as error:
@@ -198,4 +201,4 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu) -> Prepared:
     waves = None
     if scenario.disturbance is not None:
         waves = locate(scenario.disturbance.fmu, what=f"{source}: disturbance.fmu")
-    return Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info)
+    return Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info, design_plant)
