@@ -1,0 +1,10 @@
+"""SSP 1.0 (System Structure and Parameterization): the closed loop as a standard system, and any
+standard system of Co-Simulation FMUs in the workbench's master (``docs/ssp.md``).
+
+One module per job: :mod:`~cosim.ssp.schema` (namespaces and validation against the SSP 1.0 XML
+schemas), :mod:`~cosim.ssp.model` (a system structure in typed form), :mod:`~cosim.ssp.reading`
+(an ``.ssp`` archive or ``.ssd`` file into that form, checked against its FMUs),
+:mod:`~cosim.ssp.writing` (that form into an SSD and an archive), :mod:`~cosim.ssp.export` (a
+scenario into an archive: plant, waves and the controller FMU) and :mod:`~cosim.ssp.running` (a
+system through :class:`cosim.sim.master.Master`).
+"""

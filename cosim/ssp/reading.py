@@ -1,0 +1,456 @@
+"""An SSP 1.0 system (``.ssp`` archive or ``.ssd`` file) into typed form, checked against its FMUs.
+
+The SSD is validated against the SSP 1.0 schemas (:mod:`cosim.ssp.schema`), then read by
+namespace, whatever prefixes it uses. Everything is checked before any FMU is instantiated, and
+every problem is reported at once, each naming the file, the line, the element and what was
+expected: component sources (FMI 2.0 or 3.0 Co-Simulation FMUs with a binary for this machine),
+connectors (the FMU has the variable, with that causality and type), parameter bindings (inline
+or ``.ssv`` files; every name must be a parameter or input of the FMU, where the standard would
+silently ignore it), connections (one output to one input, each input driven once) and the
+default experiment (the step size from the Open Simulation Platform's annotation).
+
+What the workbench does not run is refused by name: nested systems, signal dictionaries,
+parameter mappings, connections to the system's own connectors, transformations other than
+``ssc:LinearTransformation``, connector kinds other than input, output and parameter, value types
+other than Real, Integer and Boolean, and unit conversions between connectors (``docs/ssp.md``).
+"""
+
+from __future__ import annotations
+
+import difflib
+import tempfile
+import urllib.parse
+import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import InputError
+from cosim.fmu.ref import FmuRef, load_model_description, sha256_file
+from cosim.plant.mapping import normalized_unit
+from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
+from cosim.ssp.schema import NAMESPACES, OSP, parse_xml, qualified, schema_problems
+from cosim.ssp.writing import SSD_NAME
+
+__all__ = ["SSP_SUFFIXES", "open_system", "read_ssd"]
+
+#: The files ``cosim run`` reads as SSP systems.
+SSP_SUFFIXES = (".ssp", ".ssd")
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
+OSP_ANNOTATION = "com.opensimulationplatform"
+#: FMU variable types (FMI 2.0 and 3.0) that carry each SSP type.
+FMU_TYPES = {"Real": ("Real", "Float64"), "Integer": ("Integer", "Enumeration", "Int32"), "Boolean": ("Boolean",), "String": ("String",)}
+_CONNECTOR_CAUSALITY = {"input": ("input",), "output": ("output",), "parameter": ("parameter", "structuralParameter")}
+_SSC_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+
+
+def _local(tag: Any) -> str:
+    return str(tag).rpartition("}")[2]
+
+
+def _namespace(tag: Any) -> str:
+    text = str(tag)
+    return text[1:].partition("}")[0] if text.startswith("{") else ""
+
+
+def _prefixed(tag: Any) -> str:
+    """``{ssd namespace}Component`` as ``ssd:Component``, for messages."""
+    for prefix, namespace in NAMESPACES.items():
+        if _namespace(tag) == namespace:
+            return f"{prefix}:{_local(tag)}"
+    return _local(tag)
+
+
+def _closest(name: str, names: list[str]) -> str:
+    close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
+    return f" (closest: {', '.join(close)})" if close else ""
+
+
+@dataclass
+class _Reader:
+    """One SSD being read: where messages point, and the problems found so far."""
+
+    ssd: Path
+    what: str
+    problems: list[str] = field(default_factory=list)
+
+    def at(self, element: Any) -> str:
+        return f"{self.what} line {element.sourceline}"
+
+    def problem(self, element: Any, text: str) -> None:
+        self.problems.append(f"{self.at(element)}: {text}")
+
+    def resolve(self, element: Any, uri: str, what: str) -> Path | None:
+        """A relative (or file:) URI of the SSD as a path; other schemes are a problem."""
+        parsed = urllib.parse.urlparse(uri)
+        if parsed.scheme not in ("", "file") or parsed.netloc not in ("", "localhost"):
+            self.problem(element, f"{what} {uri!r}: expected a path relative to the SSD (or a file: URI), found scheme {parsed.scheme!r}")
+            return None
+        path = Path(urllib.parse.unquote(parsed.path))
+        return path if path.is_absolute() else (self.ssd.parent / path)
+
+
+# ---------------------------------------------------------------------------- parameters
+
+
+def _parameter_set(reader: _Reader, parameter_set: Any, *, prefix: str) -> list[tuple[Any, Parameter]]:
+    """The parameters of one ``ssv:ParameterSet`` element, with the binding's prefix on each name."""
+    found = []
+    for element in parameter_set.iterfind(f"{qualified('ssv:Parameters')}/{qualified('ssv:Parameter')}"):
+        name = prefix + element.get("name")
+        value = next((child for child in element if _namespace(child.tag) == NAMESPACES["ssv"]), None)
+        kind = _local(value.tag) if value is not None else ""
+        if value is None or kind not in FMU_TYPES:
+            reader.problem(
+                element,
+                f"ssv:Parameter {name!r}: ssv:{kind or '?'} values are not supported; expected ssv:Real, ssv:Integer, ssv:Boolean or ssv:String",
+            )
+            continue
+        text = value.get("value")
+        converted: float | int | bool | str = (
+            float(text)
+            if kind == "Real"
+            else int(text)
+            if kind == "Integer"
+            else text.strip() in ("true", "1")
+            if kind == "Boolean"
+            else text
+        )
+        found.append((element, Parameter(name, kind, converted)))  # type: ignore[arg-type]
+    return found
+
+
+def _bindings(reader: _Reader, owner: Any, *, where: str) -> list[tuple[Any, Parameter]]:
+    """Every parameter bound by the ``ssd:ParameterBindings`` of a component or system, in order."""
+    found: list[tuple[Any, Parameter]] = []
+    for binding in owner.iterfind(f"{qualified('ssd:ParameterBindings')}/{qualified('ssd:ParameterBinding')}"):
+        label = f"{where}: ssd:ParameterBinding"
+        kind = binding.get("type", PARAMETER_SET_TYPE)
+        if kind != PARAMETER_SET_TYPE:
+            reader.problem(binding, f"{label}: type {kind!r} is not supported; expected {PARAMETER_SET_TYPE}")
+            continue
+        if binding.find(qualified("ssd:ParameterMapping")) is not None:
+            reader.problem(binding, f"{label}: ssd:ParameterMapping is not supported; give the parameters under the FMU's own names")
+            continue
+        prefix = binding.get("prefix", "")
+        source = binding.get("source")
+        if source is None:
+            inline = binding.find(f"{qualified('ssd:ParameterValues')}/{qualified('ssv:ParameterSet')}")
+            if inline is None:
+                reader.problem(binding, f"{label}: expected a source attribute or an inline ssv:ParameterSet in ssd:ParameterValues")
+                continue
+            found += _parameter_set(reader, inline, prefix=prefix)
+            continue
+        if binding.get("sourceBase", "SSD") != "SSD":
+            reader.problem(binding, f"{label}: sourceBase 'component' is not supported; expected a parameter file relative to the SSD")
+            continue
+        path = reader.resolve(binding, source, f"{label} source")
+        if path is None:
+            continue
+        if not path.is_file():
+            reader.problem(binding, f"{label}: parameter file {source!r} not found (looked for {path})")
+            continue
+        sub = _Reader(path, f"{reader.what} -> {source}")
+        document = parse_xml(path.read_bytes(), what=sub.what)
+        problems = schema_problems(document, what=sub.what)
+        root = document.getroot()
+        if not problems and root.tag != qualified("ssv:ParameterSet"):
+            problems = [f"{sub.what}: expected an ssv:ParameterSet document, found {_prefixed(root.tag)}"]
+        if problems:
+            reader.problems += problems
+            continue
+        found += _parameter_set(sub, root, prefix=prefix)
+        reader.problems += sub.problems
+    return found
+
+
+def _check_parameters(reader: _Reader, where: str, fmu: FmuRef, bound: list[tuple[Any, Parameter]]) -> None:
+    variables = {v.name: v for v in fmu.description.modelVariables}
+    for element, parameter in bound:
+        variable = variables.get(parameter.name)
+        label = f"{where}: parameter {parameter.name!r}"
+        if variable is None:
+            settable = [v.name for v in fmu.description.modelVariables if v.causality in ("parameter", "input")]
+            reader.problem(element, f"{label}: {fmu.name} has no variable of that name{_closest(parameter.name, settable)}")
+        elif variable.causality not in ("parameter", "structuralParameter", "input") or variable.variability == "constant":
+            reader.problem(
+                element, f"{label}: expected a parameter or input of {fmu.name}, found a {variable.variability} {variable.causality}"
+            )
+        elif variable.type not in FMU_TYPES[parameter.type]:
+            reader.problem(element, f"{label}: an ssv:{parameter.type} value for the {variable.type} variable of {fmu.name}")
+
+
+# ---------------------------------------------------------------------------- components
+
+
+def _fmu(reader: _Reader, element: Any, name: str) -> FmuRef | None:
+    label = f"ssd:Component {name!r}"
+    kind = element.get("type", FMU_TYPE)
+    if kind != FMU_TYPE:
+        reader.problem(element, f"{label}: type {kind!r} is not supported; expected an FMU ({FMU_TYPE})")
+        return None
+    if element.get("implementation", "any") == "ModelExchange":
+        reader.problem(element, f"{label}: implementation 'ModelExchange' is not supported; expected CoSimulation or any")
+        return None
+    source = element.get("source")
+    path = reader.resolve(element, source, f"{label} source")
+    if path is None:
+        return None
+    if not path.is_file():
+        reader.problem(element, f"{label}: FMU {source!r} not found (looked for {path})")
+        return None
+    try:
+        description = load_model_description(path, what=f"{reader.at(element)}: {label} source {source!r}")
+    except InputError as error:
+        reader.problems += error.problems
+        return None
+    return FmuRef(path, sha256_file(path), description)
+
+
+def _connector(reader: _Reader, element: Any, where: str, fmu: FmuRef | None) -> Connector | None:
+    name, kind = element.get("name"), element.get("kind")
+    label = f"{where}: ssd:Connector {name!r}"
+    if kind not in _CONNECTOR_CAUSALITY:
+        reader.problem(element, f"{label}: kind {kind!r} is not supported; expected input, output or parameter")
+        return None
+    typed = next((child for child in element if _namespace(child.tag) == NAMESPACES["ssc"] and _local(child.tag) in _SSC_TYPES), None)
+    variable = None
+    if fmu is not None:
+        variable = next((v for v in fmu.description.modelVariables if v.name == name), None)
+        if variable is None:
+            candidates = [v.name for v in fmu.description.modelVariables if v.causality in _CONNECTOR_CAUSALITY[kind]]
+            reader.problem(element, f"{label}: {fmu.name} has no variable of that name{_closest(name, candidates)}")
+            return None
+        if variable.causality not in _CONNECTOR_CAUSALITY[kind]:
+            reader.problem(element, f"{label}: kind {kind!r} but {name!r} of {fmu.name} is a {variable.causality}")
+            return None
+    if typed is not None:
+        value_type = _local(typed.tag)
+    elif variable is not None:  # SSP 1.0 lets the type default to the FMU's
+        value_type = next((t for t, names in FMU_TYPES.items() if variable.type in names), variable.type)
+    else:
+        return None
+    if value_type not in ("Real", "Integer", "Boolean"):
+        reader.problem(element, f"{label}: ssc:{value_type} connectors are not supported; expected ssc:Real, ssc:Integer or ssc:Boolean")
+        return None
+    if variable is not None and variable.type not in FMU_TYPES[value_type]:
+        reader.problem(element, f"{label}: ssc:{value_type} but {name!r} of {fmu.name if fmu else ''} is {variable.type}")
+        return None
+    unit = typed.get("unit") if typed is not None else None
+    if variable is not None and unit is None:
+        unit = variable.unit or (variable.declaredType.unit if variable.declaredType is not None else None)
+    return Connector(name, kind, value_type, unit)  # type: ignore[arg-type]
+
+
+def _component(reader: _Reader, element: Any) -> tuple[str, FmuRef | None, list[Connector], list[tuple[Any, Parameter]]]:
+    """The name, FMU, connectors and bound parameters of one ssd:Component."""
+    name = element.get("name")
+    fmu = _fmu(reader, element, name)
+    where = f"ssd:Component {name!r}"
+    connectors = []
+    seen: set[str] = set()
+    for node in element.iterfind(f"{qualified('ssd:Connectors')}/{qualified('ssd:Connector')}"):
+        connector = _connector(reader, node, where, fmu)
+        if connector is None:
+            continue
+        if connector.name in seen:
+            reader.problem(node, f"{where}: ssd:Connector {connector.name!r} is declared twice")
+            continue
+        seen.add(connector.name)
+        connectors.append(connector)
+    return name, fmu, connectors, _bindings(reader, element, where=where)
+
+
+# ---------------------------------------------------------------------------- connections
+
+
+def _transformation(reader: _Reader, element: Any, label: str) -> LinearTransformation | None:
+    for child in element:
+        if _namespace(child.tag) != NAMESPACES["ssc"]:
+            continue
+        if _local(child.tag) == "LinearTransformation":
+            return LinearTransformation(float(child.get("factor", 1.0)), float(child.get("offset", 0.0)))
+        reader.problem(child, f"{label}: ssc:{_local(child.tag)} is not supported; expected ssc:LinearTransformation or none")
+    return None
+
+
+def _connections(reader: _Reader, system: Any, components: dict[str, list[Connector]]) -> list[Connection]:
+    connections = []
+    driven: dict[str, str] = {}
+    for element in system.iterfind(f"{qualified('ssd:Connections')}/{qualified('ssd:Connection')}"):
+        ends = [(element.get("startElement"), element.get("startConnector")), (element.get("endElement"), element.get("endConnector"))]
+        label = "ssd:Connection " + " -> ".join(f"{e}.{c}" if e else c for e, c in ends)
+        if any(e is None for e, _ in ends):
+            reader.problem(
+                element, f"{label}: connections to the system's own connectors are not supported; expected startElement and endElement"
+            )
+            continue
+        found = []
+        for component, connector in ends:
+            if component not in components:
+                reader.problem(element, f"{label}: no component {component!r}{_closest(component, list(components))}")
+                break
+            declared = next((c for c in components[component] if c.name == connector), None)
+            if declared is None:
+                names = [c.name for c in components[component]]
+                reader.problem(element, f"{label}: {component!r} has no connector {connector!r}{_closest(connector, names)}")
+                break
+            found.append((f"{component}.{connector}", declared))
+        if len(found) != 2:
+            continue
+        kinds = sorted(c.kind for _, c in found)
+        if kinds != ["input", "output"]:
+            reader.problem(
+                element, f"{label}: expected one output and one input connector, found {found[0][1].kind} and {found[1][1].kind}"
+            )
+            continue
+        # SSP's start and end say nothing about the direction: the kinds do.
+        (source, out), (target, into) = sorted(found, key=lambda f: f[1].kind != "output")
+        transformation = _transformation(reader, element, label)
+        if out.type != into.type:
+            reader.problem(element, f"{label}: connects an ssc:{out.type} output to an ssc:{into.type} input; expected the same type")
+            continue
+        if transformation is not None and out.type != "Real":
+            reader.problem(element, f"{label}: ssc:LinearTransformation applies to Real connectors only, found {out.type}")
+            continue
+        suppressed = element.get("suppressUnitConversion", "false") in ("true", "1")
+        if out.unit and into.unit and normalized_unit(out.unit) != normalized_unit(into.unit) and not suppressed:
+            reader.problem(
+                element,
+                f"{label}: unit {out.unit!r} to unit {into.unit!r}: unit conversion is not supported; "
+                f'give an ssc:LinearTransformation and suppressUnitConversion="true"',
+            )
+            continue
+        if target in driven:
+            reader.problem(element, f"{label}: input {target} is already driven by {driven[target]}")
+            continue
+        driven[target] = source
+        connections.append(Connection(source, target, transformation, suppressed))
+    return connections
+
+
+def _experiment(reader: _Reader, root: Any) -> Experiment:
+    element = root.find(qualified("ssd:DefaultExperiment"))
+    if element is None:
+        return Experiment()
+    step = None
+    for annotation in element.iterfind(f"{qualified('ssd:Annotations')}/{qualified('ssc:Annotation')}"):
+        if annotation.get("type") != OSP_ANNOTATION:
+            continue  # annotations a tool does not know are to be ignored
+        algorithm = annotation.find(f"{{{OSP}}}Algorithm/{{{OSP}}}FixedStepAlgorithm")
+        if algorithm is None or algorithm.get("baseStepSize") is None:
+            reader.problem(
+                annotation, "ssc:Annotation com.opensimulationplatform: expected osp:Algorithm/osp:FixedStepAlgorithm with baseStepSize"
+            )
+            continue
+        try:
+            step = float(algorithm.get("baseStepSize"))
+        except ValueError:
+            reader.problem(algorithm, f"osp:FixedStepAlgorithm: baseStepSize {algorithm.get('baseStepSize')!r} is not a number")
+    stop = element.get("stopTime")
+    return Experiment(float(element.get("startTime", 0.0)), float(stop) if stop is not None else None, step)
+
+
+# ---------------------------------------------------------------------------- the system
+
+
+def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None) -> SystemStructure:
+    """Read and check one SSD file and everything it refers to.
+
+    Parameters
+    ----------
+    ssd
+        The ``.ssd`` file; FMUs and parameter files resolve against its directory.
+    source
+        What to record as the system's source (default the SSD's path).
+    what
+        How messages name the SSD (default its path).
+
+    Raises
+    ------
+    InputError
+        Every problem at once, one line each, naming the file, line and element.
+    """
+    ssd = Path(ssd)
+    what = what or str(ssd)
+    if not ssd.is_file():
+        raise InputError(f"{what}: file not found")
+    document = parse_xml(ssd.read_bytes(), what=what)
+    problems = schema_problems(document, what=what)
+    if problems:
+        raise InputError([*problems, f"{what}: expected an SSP 1.0 SystemStructureDescription (the SSP 1.0 schemas)"])
+    reader = _Reader(ssd, what)
+    root = document.getroot()
+    system = root.find(qualified("ssd:System"))
+    parts: dict[str, tuple[str, FmuRef | None, list[Connector], list[tuple[Any, Parameter]]]] = {}
+    for element in system.iterfind(f"{qualified('ssd:Elements')}/*"):
+        if element.tag != qualified("ssd:Component"):
+            reader.problem(
+                element,
+                f"{_prefixed(element.tag)} {element.get('name')!r}: nested systems and signal dictionaries are not supported; expected ssd:Component",
+            )
+            continue
+        name, fmu, connectors, bound = _component(reader, element)
+        if name in parts:
+            reader.problem(element, f"ssd:Component {name!r}: the name is used twice")
+            continue
+        parts[name] = (element.get("source"), fmu, connectors, bound)
+    # A system's bindings name component.variable and take precedence over the components' own.
+    for element, parameter in _bindings(reader, system, where=f"ssd:System {system.get('name')!r}"):
+        component, _, variable = parameter.name.partition(".")
+        if component not in parts or not variable:
+            reader.problem(
+                element, f"ssv:Parameter {parameter.name!r} of the system: expected component.variable with a component of {sorted(parts)}"
+            )
+            continue
+        parts[component][3].append((element, Parameter(variable, parameter.type, parameter.value)))
+    for name, (_, fmu, _, bound) in parts.items():
+        if fmu is not None:
+            _check_parameters(reader, f"ssd:Component {name!r}", fmu, bound)
+    connections = _connections(reader, system, {name: part[2] for name, part in parts.items()})
+    experiment = _experiment(reader, root)
+    if reader.problems:
+        raise InputError(reader.problems)
+    components = tuple(
+        Component(name, source, tuple(connectors), tuple(p for _, p in bound), fmu)
+        for name, (source, fmu, connectors, bound) in parts.items()
+    )
+    return SystemStructure(
+        name=root.get("name"),
+        components=components,
+        connections=tuple(connections),
+        experiment=experiment,
+        description=system.get("description", ""),
+        source=source or str(ssd),
+        ssd=ssd,
+    )
+
+
+@contextmanager
+def open_system(path: Path | str) -> Iterator[SystemStructure]:
+    """Read an ``.ssp`` archive (extracted for the duration) or an ``.ssd`` file.
+
+    Raises
+    ------
+    InputError
+        A missing or unreadable file, an archive without ``SystemStructure.ssd``, or any problem
+        :func:`read_ssd` finds.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    if path.suffix.lower() == ".ssd":
+        yield read_ssd(path)
+        return
+    with tempfile.TemporaryDirectory(prefix="cosim-ssp-") as temp:
+        try:
+            with zipfile.ZipFile(path) as archive:
+                if SSD_NAME not in archive.namelist():
+                    raise InputError(f"{path}: no {SSD_NAME} in the archive; expected an SSP 1.0 archive")
+                archive.extractall(temp)  # zipfile keeps every member inside temp
+        except zipfile.BadZipFile as error:
+            raise InputError(f"{path}: not an SSP archive (a zip file): {error}") from None
+        yield read_ssd(Path(temp) / SSD_NAME, source=str(path), what=f"{path}: {SSD_NAME}")
