@@ -1,0 +1,150 @@
+"""A scenario's closed loop as an SSP 1.0 archive: components ``plant``, ``waves``, ``controller``.
+
+The archive holds ``SystemStructure.ssd`` and ``resources/plant.fmu``, ``resources/waves.fmu``
+(absent without a disturbance) and ``resources/controller.fmu`` (the scenario's design,
+:mod:`cosim.control.controller_fmu`). The SSD binds the scenario's start values (the plant's
+``plant.parameters``, the exosystem's n, G, H, xi0, and the controller's delay choice and initial
+state), connects
+
+    waves.F_*   -> plant (the mapped inputs) and controller.F_*
+    plant.w..z  -> controller.w, q, theta, z
+    controller.delta_s -> plant (the mapped fin)
+    waves.xi[i] -> controller.xi[i]                (ideal feedforward only)
+
+with an ``ssc:LinearTransformation`` where ``plant.map`` converts units, and gives the
+scenario's start and stop time with its step in the Open Simulation Platform's annotation.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cosim.contract import DISTURBANCES, FIN, STATES
+from cosim.control.controller_fmu import SampledLaw, export_controller
+from cosim.errors import InputError
+from cosim.sim.prepare import Prepared
+from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
+from cosim.ssp.writing import write_ssp
+
+__all__ = ["ExportedStudy", "export_study", "study_system"]
+
+#: Where each component's FMU lies in the archive.
+RESOURCES = {"plant": "resources/plant.fmu", "waves": "resources/waves.fmu", "controller": "resources/controller.fmu"}
+_SSP_TYPES = {
+    "Real": "Real",
+    "Float64": "Real",
+    "Integer": "Integer",
+    "Int32": "Integer",
+    "Enumeration": "Integer",
+    "Boolean": "Boolean",
+    "String": "String",
+}
+
+
+@dataclass(frozen=True)
+class ExportedStudy:
+    """An archive written by :func:`export_study`: its system, the controller's law and design record."""
+
+    path: Path
+    system: SystemStructure
+    law: SampledLaw
+    record: dict[str, Any]
+    warnings: list[str]
+
+
+def _parameters(values: dict[str, Any], description: Any) -> tuple[Parameter, ...]:
+    """Start values typed by the FMU's variables (the scenario's YAML does not say Real or Integer)."""
+    types = {v.name: v.type for v in description.modelVariables}
+    return tuple(Parameter(name, _SSP_TYPES.get(types[name], "Real"), value) for name, value in values.items())  # type: ignore[arg-type]
+
+
+def _scaled(scale: float) -> LinearTransformation | None:
+    return None if scale == 1.0 else LinearTransformation(factor=scale)
+
+
+def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
+    """The system of a prepared scenario whose controller FMU computes ``law``.
+
+    Raises
+    ------
+    InputError
+        ``plant.disturbance_inputs``: a sum of wave channels into one input is no SSP connection.
+    """
+    from cosim.sim.closed_loop import _wave_parameters
+
+    scenario = prepared.scenario
+    mapping = prepared.plant_map
+    if mapping.disturbance_matrix:
+        raise InputError(
+            f"{scenario.source}: plant.disturbance_inputs: an input driven by a combination of wave channels is not an SSP 1.0 "
+            "connection (one output to one input); map the channels one to one in plant.map to export"
+        )
+    plant_units = {v.name: v.unit for v in prepared.plant.description.modelVariables}
+    plant_connectors = [Connector(mapping.fin.name, "input", unit=plant_units.get(mapping.fin.name))]
+    plant_connectors += [Connector(m.name, "input", unit=plant_units.get(m.name)) for m in mapping.disturbances]
+    plant_connectors += [Connector(m.name, "output", unit=plant_units.get(m.name)) for m in mapping.states]
+    plant = Component(
+        "plant", RESOURCES["plant"], tuple(plant_connectors), _parameters(dict(scenario.plant.parameters), prepared.plant.description)
+    )
+    xi_in = [f"xi[{i + 1}]" for i in range(law.nxi)] if law.feedforward == "ideal" else []
+    controller_connectors = [Connector(name, "input") for name in (*STATES, *DISTURBANCES, *xi_in)]
+    controller_connectors += [Connector(name, "output") for name in (FIN, *[f"xi_hat[{i + 1}]" for i in range(law.nxi)])]
+    controller_parameters = [Parameter("predict", "Integer", int(law.predict))]
+    controller_parameters += [Parameter(f"x_hat0[{i + 1}]", "Real", float(v)) for i, v in enumerate(law.x_hat0)]
+    components = [plant]
+    connections = [
+        Connection(f"plant.{m.name}", f"controller.{m.contract}", _scaled(1.0 / m.scale), m.scale != 1.0) for m in mapping.states
+    ]
+    connections.append(Connection(f"controller.{FIN}", f"plant.{mapping.fin.name}", _scaled(mapping.fin.scale), mapping.fin.scale != 1.0))
+    exo = prepared.exosystem
+    if exo is not None and prepared.waves is not None:
+        xi_out = [f"xi[{i + 1}]" for i in range(exo.G.shape[0])]
+        waves = Component(
+            "waves",
+            RESOURCES["waves"],
+            tuple(Connector(name, "output") for name in (*DISTURBANCES, *xi_out)),
+            _parameters(_wave_parameters(exo.G, exo.H, exo.xi0), prepared.waves.description),
+        )
+        components.append(waves)
+        connections += [
+            Connection(f"waves.{m.contract}", f"plant.{m.name}", _scaled(m.scale), m.scale != 1.0) for m in mapping.disturbances
+        ]
+        connections += [Connection(f"waves.{d}", f"controller.{d}") for d in DISTURBANCES]
+        connections += [Connection(f"waves.{x}", f"controller.{x}") for x in xi_in]
+    components.append(Component("controller", RESOURCES["controller"], tuple(controller_connectors), tuple(controller_parameters)))
+    grid = scenario.time
+    return SystemStructure(
+        name=scenario.name,
+        components=tuple(components),
+        connections=tuple(connections),
+        experiment=Experiment(grid.start, grid.stop, grid.step),
+        description=f"scenario {scenario.name} exported by auv-cosim: plant, waves and the {scenario.controller.type} controller in closed loop",
+        source=scenario.source,
+    )
+
+
+def export_study(prepared: Prepared, out: Path, *, predict: bool = True) -> ExportedStudy:
+    """Write the closed loop of a prepared scenario as an SSP archive at ``out`` (atomically).
+
+    Raises
+    ------
+    InputError
+        No controller to export, or a plant map SSP cannot express.
+    BuildError
+        The controller FMU could not be compiled.
+    """
+    scenario = prepared.scenario
+    warnings: list[str] = []
+    if scenario.master.algorithm != "jacobi":
+        warnings.append(f"master.algorithm is {scenario.master.algorithm!r}; the archive's fixed-step masters step Jacobi")
+    with tempfile.TemporaryDirectory(prefix="cosim-export-") as temp:
+        controller = export_controller(prepared, Path(temp) / "controller.fmu", predict=predict)
+        system = study_system(prepared, controller.law)
+        files = {RESOURCES["plant"]: prepared.plant.path, RESOURCES["controller"]: controller.path}
+        if prepared.waves is not None and prepared.exosystem is not None:
+            files[RESOURCES["waves"]] = prepared.waves.path
+        path = write_ssp(Path(out), system, files)
+    return ExportedStudy(path, system, controller.law, controller.record, warnings + controller.warnings)

@@ -1,0 +1,254 @@
+"""An SSP system run by the workbench's master (``docs/ssp.md``).
+
+Each component is an :class:`~cosim.fmu.slave.FmuSlave` with the SSD's bound parameters as start
+values; each connection is a :class:`~cosim.sim.master.Connection`, through a direct-feedthrough
+block ``y = factor u + offset`` when it carries an ``ssc:LinearTransformation``. The master steps
+them with fixed-step Jacobi (every FMU steps over [t_k, t_k + h] with the outputs of t_k), the
+algorithm libcosim's fixed-step execution also uses, so the two give the same results.
+
+The result has ``time`` and one column ``component.connector`` per connector, in the SSD's order:
+an output as the FMU gives it at t_k, an input as the value it is given over [t_k, t_k + h] (its
+source's output at t_k, transformed, or its start value when unconnected), a parameter as its
+bound (or start) value.
+"""
+
+from __future__ import annotations
+
+import time as wallclock
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cosim.errors import InputError
+from cosim.fmu.slave import FmuSlave
+from cosim.sim.master import Component as MasterComponent
+from cosim.sim.master import Connection as MasterConnection
+from cosim.sim.master import Master, RunResult
+from cosim.ssp.model import Component, LinearTransformation, SystemStructure
+from cosim.time_grid import step_count
+
+__all__ = ["SSP_RESULT_FORMAT", "SystemOutcome", "TransformationBlock", "run_system", "time_grid"]
+
+#: The ``format`` field of an SSP run's metadata JSON.
+SSP_RESULT_FORMAT = "auv-cosim-ssp-result/1"
+
+
+class TransformationBlock:
+    """Direct-feedthrough block ``y = factor u + offset``: an ssc:LinearTransformation in the loop."""
+
+    feedthrough = True
+    input_names: tuple[str, ...] = ("u",)
+    output_names: tuple[str, ...] = ("y",)
+
+    def __init__(self, transformation: LinearTransformation, *, name: str) -> None:
+        self.name = name
+        self.factor, self.offset = float(transformation.factor), float(transformation.offset)
+
+    def setup(self, start_time: float, stop_time: float | None) -> None:
+        pass
+
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+        factor, offset = self.factor, self.offset
+
+        def read(time: float) -> None:
+            outputs[0] = factor * inputs[0] + offset
+
+        self.read = read  # type: ignore[method-assign]
+
+    def read(self, time: float) -> None:
+        raise RuntimeError(f"{self.name}: read before bind")
+
+    def step(self, time: float, step_size: float) -> None:
+        pass
+
+    def terminate(self) -> None:
+        pass
+
+
+def time_grid(system: SystemStructure, *, stop: float | None, step: float | None) -> tuple[float, float, float]:
+    """Start, stop and step of a run: the options, else the SSD's default experiment.
+
+    Raises
+    ------
+    InputError
+        No stop time or step size from either, or a stop time off the grid t_0 + k h.
+    """
+    experiment = system.experiment
+    start = experiment.start
+    stop = stop if stop is not None else experiment.stop
+    step = step if step is not None else experiment.step
+    problems = []
+    if stop is None:
+        problems.append(f"{system.source}: ssd:DefaultExperiment has no stopTime; give one with --stop T")
+    if step is None:
+        problems.append(
+            f"{system.source}: no step size: give one with --step H, or in ssd:DefaultExperiment's "
+            "com.opensimulationplatform annotation (osp:FixedStepAlgorithm baseStepSize)"
+        )
+    if problems:
+        raise InputError(problems)
+    assert stop is not None and step is not None
+    try:
+        step_count(start, stop, step)
+    except InputError as error:
+        raise InputError(f"{system.source}: start {start!r}, stop {stop!r}, step {step!r}: {error}") from None
+    return start, stop, step
+
+
+@dataclass
+class SystemOutcome:
+    """A finished SSP run: the rows under their CSV names (``time`` first) and the metadata."""
+
+    columns: list[str]
+    data: np.ndarray
+    result: RunResult
+    metadata: dict[str, Any]
+
+
+def _slave(component: Component) -> FmuSlave:
+    assert component.fmu is not None
+    return FmuSlave(
+        component.fmu,
+        name=component.name,
+        inputs=[c.name for c in component.connectors if c.kind == "input"],
+        outputs=[c.name for c in component.connectors if c.kind == "output"],
+        start_values=component.start_values,
+        description=component.fmu.description,
+    )
+
+
+def _wiring(
+    system: SystemStructure,
+) -> tuple[list[MasterComponent], list[MasterConnection], dict[str, tuple[str, LinearTransformation | None]]]:
+    """The master's components and connections, and the source of each connected input."""
+    components: list[MasterComponent] = [_slave(c) for c in system.components]
+    connections: list[MasterConnection] = []
+    sources: dict[str, tuple[str, LinearTransformation | None]] = {}
+    for index, connection in enumerate(system.connections):
+        sources[connection.target] = (connection.source, connection.transformation)
+        if connection.transformation is None:
+            connections.append(MasterConnection(connection.source, connection.target))
+            continue
+        block = TransformationBlock(connection.transformation, name=f"transformation {index + 1}")
+        components.append(block)
+        connections += [MasterConnection(connection.source, f"{block.name}.u"), MasterConnection(f"{block.name}.y", connection.target)]
+    return components, connections, sources
+
+
+def _columns(
+    system: SystemStructure, result: RunResult, slaves: dict[str, FmuSlave], sources: dict[str, tuple[str, LinearTransformation | None]]
+) -> tuple[list[str], np.ndarray]:
+    """``time`` and one column per connector, from the master's recorded outputs."""
+    rows = result.data.shape[0]
+    columns, values = ["time"], [result.data[:, 0]]
+    for component in system.components:
+        slave = slaves[component.name]
+        for connector in component.connectors:
+            name = f"{component.name}.{connector.name}"
+            columns.append(name)
+            if connector.kind == "output":
+                values.append(result.column(name))
+            elif name in sources:
+                source, transformation = sources[name]
+                column = result.column(source)
+                values.append(column if transformation is None else transformation.factor * column + transformation.offset)
+            elif connector.kind == "input":
+                values.append(np.full(rows, slave.default_input(connector.name)))
+            else:
+                values.append(np.full(rows, _parameter_value(slave, component, connector.name)))
+    return columns, np.column_stack(values) if rows else np.empty((0, len(columns)))
+
+
+def _parameter_value(slave: FmuSlave, component: Component, name: str) -> float:
+    value = component.start_values.get(name, slave.variables[name].start)
+    if isinstance(value, str):
+        text = value.strip().lower()
+        return float(text in ("true", "1")) if text in ("true", "false") else float(text)
+    return float(value) if value is not None else float("nan")
+
+
+def _metadata(
+    system: SystemStructure, result: RunResult, grid: tuple[float, float, float], given: dict[str, bool], elapsed: float
+) -> dict[str, Any]:
+    from cosim.sim.metadata import package_versions
+
+    components = {}
+    units: dict[str, str] = {"time": "s"}
+    for component in system.components:
+        assert component.fmu is not None
+        description = component.fmu.description
+        components[component.name] = {
+            "source": component.source,
+            "path": str(component.fmu.path),
+            "sha256": component.fmu.sha256,
+            "fmi_version": description.fmiVersion,
+            "model_name": description.modelName,
+            "description": description.description,
+            "generation_tool": description.generationTool,
+            "parameters": {p.name: p.value for p in component.parameters},
+        }
+        for connector in component.connectors:
+            units[f"{component.name}.{connector.name}"] = connector.unit or ""
+    start, stop, step = grid
+    return {
+        "format": SSP_RESULT_FORMAT,
+        "name": system.name,
+        "status": result.status,
+        "reason": result.reason,
+        "steps_completed": result.steps,
+        "wall_time_s": elapsed,
+        "source": system.source,
+        "system": {
+            "name": system.name,
+            "description": system.description,
+            "components": components,
+            "connections": [
+                {
+                    "source": c.source,
+                    "target": c.target,
+                    **({"factor": c.transformation.factor, "offset": c.transformation.offset} if c.transformation else {}),
+                }
+                for c in system.connections
+            ],
+        },
+        "experiment": {
+            "start": start,
+            "stop": stop,
+            "step": step,
+            "stop_from": "--stop" if given["stop"] else "ssd:DefaultExperiment stopTime",
+            "step_from": "--step" if given["step"] else "osp:FixedStepAlgorithm baseStepSize",
+        },
+        "master": {"algorithm": "jacobi", "step": step},
+        "units": units,
+        "warnings": list(result.warnings),
+        "versions": package_versions(),
+    }
+
+
+def run_system(system: SystemStructure, *, stop: float | None = None, step: float | None = None) -> SystemOutcome:
+    """Run a system read by :func:`cosim.ssp.reading.open_system` from its start time to ``stop``.
+
+    Parameters
+    ----------
+    system
+        The system, its FMUs located.
+    stop, step
+        Override the default experiment's stop time and the annotation's step size.
+
+    Raises
+    ------
+    InputError
+        No stop time or step size, or a grid that does not end at the stop time. A run that
+        starts and fails is not raised: its outcome says ``incomplete`` and why.
+    """
+    start, stop_time, step_size = grid = time_grid(system, stop=stop, step=step)
+    components, connections, sources = _wiring(system)
+    master = Master(components, connections, start=start, stop=stop_time, step=step_size)
+    began = wallclock.perf_counter()
+    result = master.run()
+    elapsed = wallclock.perf_counter() - began
+    slaves = {c.name: c for c in components if isinstance(c, FmuSlave)}
+    columns, data = _columns(system, result, slaves, sources)
+    metadata = _metadata(system, result, grid, {"stop": stop is not None, "step": step is not None}, elapsed)
+    return SystemOutcome(columns, data, result, metadata)
