@@ -15,7 +15,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from cosim.cli import batch, fmus, post, scenarios
+from cosim.cli import batch, export, fmus, post, scenarios
 from cosim.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, CosimError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_OK", "EXIT_RUN_FAILED", "build_parser", "main"]
@@ -24,7 +24,7 @@ __all__ = ["EXIT_BAD_INPUT", "EXIT_OK", "EXIT_RUN_FAILED", "build_parser", "main
 EXIT_INTERRUPTED = 130
 
 # The command groups, in the order their commands appear in ``cosim --help``.
-COMMAND_GROUPS = (scenarios, batch, fmus, post)
+COMMAND_GROUPS = (scenarios, batch, fmus, export, post)
 
 
 def build_parser() -> argparse.ArgumentParser:

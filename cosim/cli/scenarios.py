@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from cosim.cli.arguments import add_command
+from cosim.cli.arguments import add_command, positive_float_type
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
 __all__ = ["register"]
@@ -35,12 +35,15 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     """Run scenarios in closed loop and write each one's CSV and metadata JSON (output.csv of the
-    scenario)."""
+    scenario); or run SSP systems (.ssp, .ssd files)."""
+    from cosim.cli.export import run_systems
     from cosim.scenario import load_scenario
     from cosim.sim.closed_loop import run_prepared
     from cosim.sim.prepare import prepare
     from cosim.sim.result_files import write_result
 
+    if (systems_status := run_systems(args)) is not None:  # .ssp and .ssd files: docs/ssp.md
+        return systems_status
     status = EXIT_OK
     for file in args.scenarios:
         scenario = load_scenario(file)
@@ -100,6 +103,10 @@ def register(commands: Any) -> None:
     run = add_command(commands, "run", _cmd_run, summary="run scenarios and write CSV + metadata JSON")
     run.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml")
     run.add_argument("-o", "--output", metavar="PATH", help="CSV path (one scenario) or directory (several)")
+    run.add_argument("--stop", type=float, metavar="T", help="SSP systems only: the stop time (default the SSD's stopTime)")
+    run.add_argument(
+        "--step", type=positive_float_type, metavar="H", help="SSP systems only: the step size (default the SSD's OSP annotation)"
+    )
 
     waves = add_command(commands, "waves", _cmd_waves, summary="plot a scenario's sea state: spectrum, components, force sample")
     waves.add_argument("scenario", metavar="SCENARIO.yaml")

@@ -1,0 +1,138 @@
+"""The commands that take the loop elsewhere: ``cosim export-controller``, ``cosim export``, and
+``cosim run`` on SSP systems (``docs/ssp.md``, ``docs/cli.md``).
+
+``cosim export-controller SCENARIO.yaml -o CONTROLLER.fmu`` writes the scenario's designed
+controller and observer as an FMI 2.0 Co-Simulation FMU; ``cosim export SCENARIO.yaml -o
+STUDY.ssp`` writes the closed loop (plant, waves, controller) as an SSP 1.0 archive; ``cosim run
+STUDY.ssp`` runs any SSP 1.0 system of Co-Simulation FMUs in the workbench's master
+(:func:`run_systems`, called by ``cosim run`` for ``.ssp`` and ``.ssd`` files).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Any
+
+from cosim.cli.arguments import add_command
+from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
+
+__all__ = ["register", "run_systems"]
+
+#: ``--delay`` choices: how the exported controller meets a standard master's one-step delay.
+DELAY_CHOICES = {"predict": True, "accept": False}
+
+
+def _prepared(file: str) -> Any:
+    from cosim.scenario import load_scenario
+    from cosim.sim.prepare import prepare
+
+    return prepare(load_scenario(file))
+
+
+def _print_warnings(warnings: list[str]) -> None:
+    for warning in warnings:
+        print(f"  warning: {warning}", file=sys.stderr)
+
+
+def _cmd_export_controller(args: argparse.Namespace) -> int:
+    """Write a scenario's designed controller and observer as an FMI 2.0 Co-Simulation FMU (C, sources
+    inside): inputs w, q, theta, z and F_w .. F_z (and xi[i] for the ideal feedforward), outputs
+    delta_s and xi_hat[i], the gains and matrices as parameters, the design in its description and
+    resources/design.json."""
+    from cosim.control.controller_fmu import export_controller
+
+    prepared = _prepared(args.scenario)
+    exported = export_controller(prepared, Path(args.output), predict=DELAY_CHOICES[args.delay])
+    law = exported.law
+    print(f"{prepared.scenario.name}: wrote {exported.path}")
+    print(f"  {prepared.scenario.controller.type}, feedforward {law.feedforward}, h = {law.h:g} s, delay: {args.delay}")
+    _print_warnings(exported.warnings)
+    return EXIT_OK
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    """Write a scenario's closed loop as an SSP 1.0 archive: SystemStructure.ssd with the components
+    plant, waves and controller, their FMUs in resources/, the scenario's start values, the
+    connections and the default experiment (the step size in the Open Simulation Platform's
+    annotation), ready for libcosim or cosim run."""
+    from cosim.ssp.export import export_study
+
+    prepared = _prepared(args.scenario)
+    study = export_study(prepared, Path(args.output), predict=DELAY_CHOICES[args.delay])
+    print(f"{prepared.scenario.name}: wrote {study.path}")
+    print("  components " + ", ".join(f"{c.name} ({Path(c.source).name})" for c in study.system.components))
+    print(
+        f"  {len(study.system.connections)} connections, t = {study.system.experiment.start:g} .. {study.system.experiment.stop:g} s, h = {study.law.h:g} s, delay: {args.delay}"
+    )
+    _print_warnings(study.warnings)
+    return EXIT_OK
+
+
+def _output_path(file: Path, args: argparse.Namespace, *, several: bool) -> Path:
+    """``-o`` (a CSV for one system, a directory for several), else ``results/<stem>.csv`` beside it."""
+    if args.output is None:
+        return file.parent / "results" / f"{file.stem}.csv"
+    output = Path(args.output)
+    return output / f"{file.stem}.csv" if several else output
+
+
+def run_systems(args: argparse.Namespace) -> int | None:
+    """``cosim run`` for SSP systems: the exit code, or None when no file is one (then ``cosim run``
+    runs its scenario files, and ``--stop`` and ``--step`` are refused).
+
+    Every system is read and checked before any runs, so bad input (exit 2) runs and writes nothing.
+    """
+    from cosim.sim.result_files import write_result
+    from cosim.ssp.reading import SSP_SUFFIXES, open_system
+    from cosim.ssp.running import run_system, time_grid
+
+    files = [Path(f) for f in args.scenarios]
+    systems = [f for f in files if f.suffix.lower() in SSP_SUFFIXES]
+    if not systems:
+        given = [option for option, value in (("--stop", args.stop), ("--step", args.step)) if value is not None]
+        if given:
+            raise InputError(f"{', '.join(given)}: for SSP systems (.ssp, .ssd) only; a scenario's times are its time.stop and time.step")
+        return None
+    if len(systems) != len(files):
+        scenarios = [str(f) for f in files if f not in systems]
+        raise InputError(
+            f"cosim run: give scenario files or SSP systems (.ssp, .ssd), not both; scenario files here: {', '.join(scenarios)}"
+        )
+    status = EXIT_OK
+    with ExitStack() as stack:
+        opened = [stack.enter_context(open_system(f)) for f in files]
+        for system in opened:
+            time_grid(system, stop=args.stop, step=args.step)
+        for file, system in zip(files, opened):
+            outcome = run_system(system, stop=args.stop, step=args.step)
+            result = outcome.result
+            csv_file, json_file = write_result(
+                _output_path(file, args, several=len(files) > 1), outcome.columns, outcome.data, outcome.metadata
+            )
+            if result.status == "complete":
+                print(f"{system.name}: complete, {result.steps} steps in {outcome.metadata['wall_time_s']:.3f} s")
+                print(f"  wrote {csv_file}\n  and   {json_file}")
+            else:
+                print(f"{system.name}: INCOMPLETE after {result.steps} steps: {result.reason}", file=sys.stderr)
+                print(f"  wrote the rows so far to {csv_file}", file=sys.stderr)
+                status = EXIT_RUN_FAILED
+    return status
+
+
+def register(commands: Any) -> None:
+    """Add ``export-controller`` and ``export`` to the ``cosim`` command."""
+    delay_help = "predict: compensate the one-step delay of a standard master with the design model's prediction (default); accept: do not"
+    controller = add_command(
+        commands, "export-controller", _cmd_export_controller, summary="write a scenario's controller and observer as an FMI 2.0 CS FMU"
+    )
+    controller.add_argument("scenario", metavar="SCENARIO.yaml")
+    controller.add_argument("-o", "--output", required=True, metavar="CONTROLLER.fmu", help="the FMU to write")
+    controller.add_argument("--delay", choices=sorted(DELAY_CHOICES), default="predict", help=delay_help)
+
+    export = add_command(commands, "export", _cmd_export, summary="write a scenario's closed loop as an SSP 1.0 archive")
+    export.add_argument("scenario", metavar="SCENARIO.yaml")
+    export.add_argument("-o", "--output", required=True, metavar="STUDY.ssp", help="the archive to write")
+    export.add_argument("--delay", choices=sorted(DELAY_CHOICES), default="predict", help=delay_help)
