@@ -69,3 +69,35 @@ def foreign_vehicle_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from foreign_vehicle import build_foreign_vehicle
 
     return build_foreign_vehicle(tmp_path_factory.mktemp("foreign"))
+
+
+@pytest.fixture(scope="session")
+def studies(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """The paper's case (1) under every controller type (tests/ssp_support.py), exported once: the
+    SSP archive with the delay compensated and the controller FMU; the ODRC with observer also as
+    the archive that accepts the delay."""
+    from ssp_support import CONTROLLER_VARIANTS, Study, write_scenario
+
+    from cosim.control.controller_fmu import export_controller
+    from cosim.scenario import load_scenario
+    from cosim.sim.prepare import prepare
+    from cosim.ssp.export import export_study
+
+    root = tmp_path_factory.mktemp("studies")
+    found = {}
+    for key, document in CONTROLLER_VARIANTS.items():
+        scenario = write_scenario(root, document)
+        prepared = prepare(load_scenario(scenario))
+        predict = export_study(prepared, root / f"{key}.ssp").path
+        accept = export_study(prepared, root / f"{key}-accept.ssp", predict=False).path if key == "odrc-poles" else None
+        controller = export_controller(prepared, root / f"{key}.fmu").path
+        found[key] = Study(scenario, predict, controller, accept)
+    return found
+
+
+@pytest.fixture(scope="session")
+def spring_mass_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One mass of a coupled spring chain, an FMU from another exporter (PythonFMU); built once."""
+    from spring_mass import build_spring_mass
+
+    return build_spring_mass(tmp_path_factory.mktemp("spring-mass"))

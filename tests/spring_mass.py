@@ -1,0 +1,76 @@
+"""One mass of a spring chain as an FMU from another exporter (PythonFMU): half of a coupled system.
+
+A mass m on a spring k to the ground, coupled by a spring kc to a neighbour at position u (the
+FMU's input)::
+
+    m x'' = -k x + kc (u - x),      outputs x, v = x'.
+
+Two instances, each fed the other's x, make the classic two-mass oscillator
+``m1 x1'' = -k1 x1 + k2 (x2 - x1)``, ``m2 x2'' = -k3 x2 + k2 (x1 - x2)``. Each doStep propagates
+exactly with u held over the step: ``expm`` of the augmented system ``[x, v, u]``.
+
+This module is both the test helper (:func:`build_spring_mass`) and the FMU's model source:
+PythonFMU bundles a copy of it, which the FMU imports inside the host interpreter.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+
+class SpringMass(Fmi2Slave):
+    """A mass on a spring to the ground, coupled by a second spring to a neighbour at u."""
+
+    author = "auv-cosim test suite"
+    description = "m x'' = -k x + kc (u - x): one mass of a coupled spring chain, built with PythonFMU"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u, self.x, self.v = 0.0, 0.0, 0.0
+        self.m, self.k, self.kc, self.x0, self.v0 = 1.0, 1.0, 1.0, 0.0, 0.0
+        self.register_variable(Real("u", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous))
+        for name in ("x", "v"):
+            self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+        for name in ("m", "k", "kc", "x0", "v0"):
+            self.register_variable(Real(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
+        self._state = np.zeros(2)
+
+    def exit_initialization_mode(self):
+        self._state = np.array([self.x0, self.v0], dtype=float)
+        self.x, self.v = float(self.x0), float(self.v0)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        from scipy.linalg import expm
+
+        system = np.array([[0.0, 1.0, 0.0], [-(self.k + self.kc) / self.m, 0.0, self.kc / self.m], [0.0, 0.0, 0.0]])
+        propagated = expm(system * step_size) @ np.array([self._state[0], self._state[1], self.u])
+        self._state = propagated[:2]
+        self.x, self.v = float(self._state[0]), float(self._state[1])
+        return True
+
+
+def build_spring_mass(out_dir: Path) -> Path:
+    """Build the SpringMass FMU with PythonFMU into ``out_dir`` and return its path."""
+    from pythonfmu.builder import FmuBuilder
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="spring-mass-") as temp:
+        # A module name of its own, so the copy inside the FMU never clashes with this module.
+        script = Path(temp) / "spring_mass_model.py"
+        script.write_text(Path(__file__).read_text(encoding="utf-8"), encoding="utf-8")
+        try:
+            built = FmuBuilder.build_FMU(script, dest=temp)
+        finally:
+            sys.modules.pop(script.stem, None)
+            while temp in sys.path:
+                sys.path.remove(temp)
+        target = out_dir / "SpringMass.fmu"
+        shutil.move(str(built), target)
+    return target

@@ -1,0 +1,389 @@
+"""SSP 1.0: the exported closed loop is a valid system that libcosim and `cosim run` run alike, it is
+the scenario's own loop, and `cosim run` runs SSP systems it did not write (docs/ssp.md)."""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import fmpy.ssp
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.linalg
+from fmpy import simulate_fmu
+from fmpy.ssp.ssd import read_ssd
+from fmpy.validation import validate_fmu
+from foreign_vehicle import CONTRACT_MAP
+from lxml import etree
+from ssp_support import CONTROLLER_VARIANTS, PAPER_CASE_1, run_in_libcosim, write_scenario
+
+from cosim.cli import EXIT_BAD_INPUT, main
+from cosim.fmu.ref import sha256_file
+from cosim.scenario import load_scenario
+from cosim.sim.closed_loop import run_scenario
+from cosim.sim.prepare import prepare
+from cosim.ssp.export import export_study
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+NS = {
+    "ssd": SSD,
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": SSV,
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+SCHEMAS = Path(fmpy.ssp.__file__).parent / "schema"
+STATES = ["w", "q", "theta", "z"]
+FORCES = ["F_w", "F_q", "F_theta", "F_z"]
+
+
+def _ssd(archive: Path) -> bytes:
+    with zipfile.ZipFile(archive) as opened:
+        return opened.read("SystemStructure.ssd")
+
+
+def _cosim_run(archive: Path, out: Path, *options: str) -> pd.DataFrame:
+    assert main(["run", str(archive), "-o", str(out), *options]) == 0
+    return pd.read_csv(out)
+
+
+def _unpacked(archive: Path, directory: Path) -> Path:
+    with zipfile.ZipFile(archive) as opened:
+        opened.extractall(directory)
+    return directory / "SystemStructure.ssd"
+
+
+# ---------------------------------------------------------------------------- the exported archive
+
+
+def test_the_exported_ssd_is_valid_against_the_ssp_1_0_schemas(studies):
+    """Checked with the standard's XSDs directly (lxml), the inline parameter sets against their own."""
+    document = etree.fromstring(_ssd(studies["odrc-poles"].predict))
+    ssd_schema = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureDescription.xsd")))
+    assert ssd_schema.validate(document), ssd_schema.error_log
+    ssv_schema = etree.XMLSchema(etree.parse(str(SCHEMAS / "SystemStructureParameterValues.xsd")))
+    parameter_sets = document.findall(".//ssv:ParameterSet", NS)
+    assert len(parameter_sets) == 3
+    for parameter_set in parameter_sets:
+        assert ssv_schema.validate(etree.ElementTree(copy.deepcopy(parameter_set))), ssv_schema.error_log
+    broken = copy.deepcopy(document)
+    broken.find(".//ssd:Connector", NS).set("kind", "in")
+    assert not ssd_schema.validate(broken)  # the check can fail
+
+
+def test_the_archive_holds_the_three_fmus_and_the_scenarios_values(studies, fmu_paths):
+    archive = studies["odrc-poles"].predict
+    with zipfile.ZipFile(archive) as opened:
+        names = set(opened.namelist())
+        opened.extractall(archive.parent / "unpacked-layout")
+    assert names == {"SystemStructure.ssd", "resources/plant.fmu", "resources/waves.fmu", "resources/controller.fmu"}
+    resources = archive.parent / "unpacked-layout" / "resources"
+    assert sha256_file(resources / "plant.fmu") == sha256_file(fmu_paths["AuvLinear"])
+    assert sha256_file(resources / "waves.fmu") == sha256_file(fmu_paths["WaveExosystem"])
+    root = ET.fromstring(_ssd(archive))  # the standard library's parser, by namespace
+    components = {c.get("name"): c for c in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS)}
+    assert {name: c.get("source") for name, c in components.items()} == {
+        "plant": "resources/plant.fmu",
+        "waves": "resources/waves.fmu",
+        "controller": "resources/controller.fmu",
+    }
+
+    def bound(component: str) -> dict[str, tuple[str, str]]:
+        parameters = components[component].iterfind(".//ssv:Parameter", NS)
+        return {p.get("name"): (p[0].tag.rpartition("}")[2], p[0].get("value")) for p in parameters}
+
+    assert bound("plant") == {"theta0": ("Real", "5.0")}
+    waves = bound("waves")
+    assert waves["n"] == ("Integer", "2") and waves["G[1,2]"] == ("Real", "1.0") and waves["G[2,1]"] == ("Real", "-1.0")
+    assert waves["H[3,1]"] == ("Real", "1.3") and waves["xi0[1]"] == ("Real", "1.0")
+    assert bound("controller")["predict"] == ("Integer", "1") and bound("controller")["x_hat0[3]"] == ("Real", "5.0")
+    connections = {(c.get("startElement") + "." + c.get("startConnector"), c.get("endElement") + "." + c.get("endConnector"))
+                   for c in root.iterfind(".//ssd:Connection", NS)}  # fmt: skip
+    assert ("controller.delta_s", "plant.delta_s") in connections and ("plant.z", "controller.z") in connections
+    assert {("waves." + f, "plant." + f) for f in FORCES} | {("waves." + f, "controller." + f) for f in FORCES} <= connections
+    assert len(connections) == 13
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    assert (experiment.get("startTime"), experiment.get("stopTime")) == ("0.0", "30.0")
+    assert experiment.find(".//osp:FixedStepAlgorithm", NS).get("baseStepSize") == "0.01"
+    # FMPy's own SSP reader (which validates with the SSP 1.0 schema) reads the same structure.
+    system = read_ssd(str(archive)).system
+    assert sorted(e.name for e in system.elements) == ["controller", "plant", "waves"] and len(system.connections) == 13
+
+
+def test_the_exported_fmus_run_one_by_one_in_fmpy(studies, tmp_path):
+    resources = _unpacked(studies["odrc-poles"].predict, tmp_path).parent / "resources"
+    for name in ("plant", "waves", "controller"):
+        assert validate_fmu(str(resources / f"{name}.fmu")) == [], name
+    waves = simulate_fmu(str(resources / "waves.fmu"), stop_time=3.0, output_interval=0.01, output=["F_w"])
+    assert np.allclose(waves["F_w"], 1.1 * np.cos(waves["time"]), atol=1e-12)  # xi' = G xi of case (1)
+    plant = simulate_fmu(str(resources / "plant.fmu"), stop_time=1.0, output_interval=0.01, start_values={"z0": 2.0}, output=["z"])
+    assert np.all(plant["z"] == 2.0)  # at rest, no input: the depth stays
+    controller = simulate_fmu(str(resources / "controller.fmu"), stop_time=1.0, output_interval=0.01, output=["delta_s"])
+    assert controller["delta_s"][0] == pytest.approx(-5.0 * -19.630701, rel=1e-6)  # -K x_hat0 with theta0 = 5
+
+
+# ---------------------------------------------------------------------------- run elsewhere, run here
+
+
+def test_libcosim_and_cosim_run_agree_over_the_paper_case(studies, tmp_path):
+    """The done-when of the issue: the paper's case (1) exported, in libcosim and in `cosim run`, to 1e-9."""
+    archive = studies["odrc-poles"].predict
+    ours = _cosim_run(archive, tmp_path / "case1.csv")
+    record = {"plant": STATES, "waves": FORCES + ["xi[1]", "xi[2]"], "controller": ["delta_s", "xi_hat[1]", "xi_hat[2]"]}
+    theirs = run_in_libcosim(archive, 3000, record)
+    assert len(ours) == 3001 and ours["time"].iloc[-1] == 30.0
+    for instance, names in record.items():
+        expected = ours[[f"{instance}.{n}" for n in names]].to_numpy()[1:]  # libcosim reports t_1 .. t_N
+        scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
+        assert np.max(np.abs(theirs[instance] - expected) / scale) <= 1e-9, instance
+    assert np.max(np.abs(ours["plant.theta"])) > 4.9  # the run moved: theta0 = 5 reached the plant
+
+
+@pytest.mark.parametrize("variant", sorted(CONTROLLER_VARIANTS))
+def test_the_exported_loop_is_the_scenarios_own_loop(studies, variant, tmp_path):
+    """With the delay compensated and the plant equal to the design model, the exported loop in
+    `cosim run` reproduces the scenario's Python-block loop to rounding; the observer's estimate is
+    the same to the bit (one C function computes both)."""
+    study = studies[variant]
+    ours = _cosim_run(study.predict, tmp_path / f"{variant}.csv")
+    own = run_scenario(load_scenario(study.scenario)).to_frame()
+    assert len(ours) == len(own) == 3001
+    for name in STATES + ["delta_s"]:
+        expected = own[name].to_numpy()
+        found = ours[f"{'controller' if name == 'delta_s' else 'plant'}.{name}"].to_numpy()
+        assert np.max(np.abs(found - expected)) <= 1e-9 * max(1.0, np.max(np.abs(expected))), name
+    if "xi_hat[1]" in own:
+        assert np.array_equal(ours[["controller.xi_hat[1]", "controller.xi_hat[2]"]].to_numpy(), own[["xi_hat[1]", "xi_hat[2]"]].to_numpy())
+    limit = CONTROLLER_VARIANTS[variant]["controller"].get("fin_limit")
+    if limit:
+        assert np.max(np.abs(ours["controller.delta_s"].to_numpy())) == limit  # the limit was reached, in both loops alike
+
+
+def test_accepting_the_delay_keeps_the_depth_within_5_percent(studies, tmp_path):
+    study = studies["odrc-poles"]
+    delayed = _cosim_run(study.accept, tmp_path / "accept.csv")
+    own = run_scenario(load_scenario(study.scenario)).to_frame()
+    assert len(delayed) == len(own) == 3001
+    z = own["z"].to_numpy()
+    rms = math.sqrt(np.mean(z**2))
+    difference = math.sqrt(np.mean((delayed["plant.z"].to_numpy() - z) ** 2))
+    assert 1e-3 * rms < difference < 0.05 * rms  # a different loop, but within 5 % RMS
+    # The measurement acts one step later: the first two commands are both computed from x(t_0).
+    assert delayed["controller.delta_s"].iloc[1] != own["delta_s"].iloc[1]
+    assert np.array_equal(delayed["controller.xi_hat[1]"], own["xi_hat[1]"])  # the estimate does not depend on the control
+
+
+def test_a_plant_with_other_names_and_units_exports_through_linear_transformations(foreign_vehicle_fmu, tmp_path):
+    document = copy.deepcopy(PAPER_CASE_1)
+    document["name"] = "foreign-case1"
+    document["plant"] = {
+        "fmu": str(foreign_vehicle_fmu),
+        "parameters": {"pitch_deg_0": math.degrees(5.0)},
+        "map": {**CONTRACT_MAP, "theta": {"name": "pitch_deg", "unit": "deg"}, "theta0": {"name": "pitch_deg_0", "unit": "deg"}},
+    }
+    scenario = write_scenario(tmp_path, document)
+    archive = export_study(prepare(load_scenario(scenario)), tmp_path / "foreign.ssp").path
+    root = ET.fromstring(_ssd(archive))
+    pitch = next(c for c in root.iterfind(".//ssd:Connection", NS) if c.get("startConnector") == "pitch_deg")
+    assert float(pitch.find("ssc:LinearTransformation", NS).get("factor")) == pytest.approx(math.pi / 180, rel=1e-15)
+    assert pitch.get("suppressUnitConversion") == "true"
+    ours = _cosim_run(archive, tmp_path / "foreign.csv")
+    own = run_scenario(load_scenario(scenario)).to_frame()
+    assert len(ours) == len(own) == 3001
+    assert np.allclose(ours["plant.pitch_deg"], np.degrees(own["theta"]), rtol=1e-12, atol=1e-9)
+    assert np.allclose(ours["controller.theta"], own["theta"], rtol=1e-12, atol=1e-12)  # converted on the way
+    assert np.max(np.abs(ours["controller.delta_s"] - own["delta_s"])) <= 1e-9 * np.abs(own["delta_s"]).max()
+
+
+def test_an_unpacked_ssd_runs_like_its_archive(studies, tmp_path):
+    ssd = _unpacked(studies["odrc-poles"].predict, tmp_path / "unpacked")
+    whole = _cosim_run(studies["odrc-poles"].predict, tmp_path / "whole.csv", "--stop", "2")
+    unpacked = _cosim_run(ssd, tmp_path / "unpacked.csv", "--stop", "2")
+    assert len(whole) == 201 and whole.equals(unpacked)
+    metadata = pd.read_json(tmp_path / "unpacked.json", typ="series")
+    assert metadata["status"] == "complete" and metadata["experiment"]["stop_from"] == "--stop"
+    assert metadata["system"]["components"]["controller"]["model_name"] == "DepthController"
+
+
+# ---------------------------------------------------------------------------- a system we did not write
+
+TWO_MASSES = """<?xml version="1.0" encoding="UTF-8"?>
+<!-- Written by hand: a default namespace and other prefixes than ours, connections stated from
+     the input's side, one parameter set in its own file, no step size. -->
+<SystemStructureDescription xmlns="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:c="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:v="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="TwoMasses">
+  <System name="TwoMasses" description="m1 x1'' = -k1 x1 + k2 (x2 - x1), m2 x2'' = -k3 x2 + k2 (x1 - x2)">
+    <Elements>
+      <Component name="left" source="resources/SpringMass.fmu">
+        <Connectors>
+          <Connector name="u" kind="input"><c:Real/></Connector>
+          <Connector name="x" kind="output"/>
+          <Connector name="v" kind="output"><c:Real/></Connector>
+          <Connector name="kc" kind="parameter"><c:Real/></Connector>
+        </Connectors>
+        <ParameterBindings>
+          <ParameterBinding>
+            <ParameterValues>
+              <v:ParameterSet version="1.0" name="left">
+                <v:Parameters>
+                  <v:Parameter name="k"><v:Real value="K1"/></v:Parameter>
+                  <v:Parameter name="kc"><v:Real value="K2"/></v:Parameter>
+                  <v:Parameter name="v0"><v:Real value="1.0"/></v:Parameter>
+                </v:Parameters>
+              </v:ParameterSet>
+            </ParameterValues>
+          </ParameterBinding>
+        </ParameterBindings>
+      </Component>
+      <Component name="right" type="application/x-fmu-sharedlibrary" source="resources/SpringMass.fmu">
+        <Connectors>
+          <Connector name="u" kind="input"><c:Real/></Connector>
+          <Connector name="x" kind="output"><c:Real/></Connector>
+        </Connectors>
+        <ParameterBindings><ParameterBinding source="right.ssv"/></ParameterBindings>
+      </Component>
+    </Elements>
+    <Connections>
+      <Connection startElement="right" startConnector="u" endElement="left" endConnector="x"/>
+      <Connection startElement="left" startConnector="u" endElement="right" endConnector="x"/>
+    </Connections>
+  </System>
+  <DefaultExperiment startTime="0.0" stopTime="1.0"/>
+</SystemStructureDescription>
+"""
+RIGHT_SSV = """<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="right">
+  <ssv:Parameters>
+    <ssv:Parameter name="k"><ssv:Real value="K3"/></ssv:Parameter>
+    <ssv:Parameter name="kc"><ssv:Real value="K2"/></ssv:Parameter>
+    <ssv:Parameter name="x0"><ssv:Real value="1.0"/></ssv:Parameter>
+  </ssv:Parameters>
+</ssv:ParameterSet>
+"""
+K1, K2, K3 = 2.0, 0.5, 1.5
+
+
+@pytest.fixture
+def two_masses(spring_mass_fmu, tmp_path) -> Path:
+    """A hand-written SSP archive of two SpringMass FMUs (PythonFMU) coupled both ways."""
+    fill = {"K1": repr(K1), "K2": repr(K2), "K3": repr(K3)}
+    ssd, ssv = TWO_MASSES, RIGHT_SSV
+    for key, value in fill.items():
+        ssd, ssv = ssd.replace(f'"{key}"', f'"{value}"'), ssv.replace(f'"{key}"', f'"{value}"')
+    archive = tmp_path / "two-masses.ssp"
+    with zipfile.ZipFile(archive, "w") as opened:
+        opened.writestr("SystemStructure.ssd", ssd)
+        opened.writestr("right.ssv", ssv)
+        opened.write(spring_mass_fmu, "resources/SpringMass.fmu")
+    return archive
+
+
+def _jacobi_reference(h: float, steps: int) -> np.ndarray:
+    """Each mass over [t_k, t_k + h] with the other's position of t_k held: the closed form of a
+    harmonic oscillator under a constant force, x = x_eq + (x - x_eq) cos(wt) + v sin(wt) / w."""
+    masses = [(K1, 0.0, 1.0), (K3, 1.0, 0.0)]  # (k, x0, v0); m = 1, kc = K2
+    state = np.array([[x0, v0] for _, x0, v0 in masses])
+    rows = [state.ravel().copy()]
+    for _ in range(steps):
+        held = state[::-1, 0].copy()  # each mass sees the other's position at t_k
+        for i, (k, _, _) in enumerate(masses):
+            omega = math.sqrt(k + K2)
+            equilibrium = K2 * held[i] / (k + K2)
+            x, v = state[i]
+            state[i] = (
+                equilibrium + (x - equilibrium) * math.cos(omega * h) + v * math.sin(omega * h) / omega,
+                -(x - equilibrium) * omega * math.sin(omega * h) + v * math.cos(omega * h),
+            )
+        rows.append(state.ravel().copy())
+    return np.array(rows)  # columns x1, v1, x2, v2
+
+
+def test_a_third_party_system_runs_through_cosim_run(two_masses, tmp_path):
+    found = _cosim_run(two_masses, tmp_path / "two.csv", "--step", "0.001")
+    assert list(found.columns) == ["time", "left.u", "left.x", "left.v", "left.kc", "right.u", "right.x"]
+    reference = _jacobi_reference(0.001, 1000)
+    assert np.allclose(found[["left.x", "left.v", "right.x"]].to_numpy(), reference[:, [0, 1, 2]], rtol=0, atol=1e-12)
+    assert np.array_equal(found["left.u"], found["right.x"]) and np.all(found["left.kc"] == K2)
+    # Jacobi coupling with held inputs is first order in h: against the exact solution of the
+    # coupled system, halving the step halves the error.
+    coupled = np.array([[0, 1, 0, 0], [-(K1 + K2), 0, K2, 0], [0, 0, 0, 1], [K2, 0, -(K3 + K2), 0]])
+    exact = scipy.linalg.expm(coupled * 1.0) @ np.array([0.0, 1.0, 1.0, 0.0])
+    coarse = _cosim_run(two_masses, tmp_path / "coarse.csv", "--step", "0.002")
+    errors = [abs(frame["left.x"].iloc[-1] - exact[0]) for frame in (coarse, found)]
+    assert errors[1] < 2e-3 and errors[0] / errors[1] == pytest.approx(2.0, rel=0.05)
+
+
+# ---------------------------------------------------------------------------- bad input
+
+
+def _variant(ssd: Path, old: str, new: str, name: str) -> Path:
+    text = ssd.read_text()
+    assert old in text, old
+    path = ssd.with_name(name)
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ('endElement="plant"', 'endElement="plnat"', r"line \d+: ssd:Connection controller\.delta_s -> plnat\.delta_s: no component 'plnat' \(closest: plant\)"),
+        ('name="theta0"', 'name="theta_0"', r"ssd:Component 'plant': parameter 'theta_0': plant\.fmu has no variable of that name \(closest: theta0"),
+        ('<ssd:Connector name="z" kind="output">', '<ssd:Connector name="depth" kind="output">', r"ssd:Connector 'depth': plant\.fmu has no variable"),
+        ('source="resources/plant.fmu"', 'source="resources/missing.fmu"', r"ssd:Component 'plant': FMU 'resources/missing\.fmu' not found"),
+        ('kind="input"', 'kind="in"', r"line \d+: Element 'ssd:Connector', attribute 'kind': .*'in' is not an element of the set"),
+        ('<ssd:Elements>', '<ssd:Elements><ssd:System name="inner"/>', r"ssd:System 'inner': nested systems and signal dictionaries are not supported"),
+        ('<ssc:Real/>', '<ssc:String/>', r"ssc:String connectors are not supported"),
+        ('endConnector="F_w"/>', 'endConnector="F_w"><ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/></ssc:BooleanMappingTransformation></ssd:Connection>',
+         r"ssc:BooleanMappingTransformation is not supported"),
+        ('startElement="plant" startConnector="z" endElement="controller"', 'startElement="plant" startConnector="w" endElement="controller"',
+         r"ssd:Connection plant\.w -> controller\.z: unit 'm/s' to unit 'm': unit conversion is not supported"),
+        ('startElement="waves" startConnector="F_q" endElement="controller" endConnector="F_q"',
+         'startElement="waves" startConnector="F_w" endElement="controller" endConnector="F_w"',
+         r"ssd:Connection waves\.F_w -> controller\.F_w: input controller\.F_w is already driven by waves\.F_w"),
+        ('<ssd:Component name="waves"', '<ssd:Component name="waves" implementation="ModelExchange"', r"implementation 'ModelExchange' is not supported"),
+    ],
+)  # fmt: skip
+def test_bad_or_unsupported_ssp_content_is_refused_naming_the_element(studies, tmp_path, capsys, old, new, message):
+    ssd = _variant(_unpacked(studies["odrc-poles"].predict, tmp_path), old, new, "broken.ssd")
+    assert main(["run", str(ssd), "-o", str(tmp_path / "out" / "broken.csv")]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert str(ssd) in error and re.search(message, error), error
+    assert not (tmp_path / "out").exists()  # nothing written
+
+
+def test_a_system_without_step_or_stop_needs_the_options(studies, tmp_path, capsys):
+    ssd = _unpacked(studies["odrc-poles"].predict, tmp_path)
+    text = ssd.read_text()
+    start = text.index("<ssd:DefaultExperiment")
+    bare = ssd.with_name("bare.ssd")
+    bare.write_text(text[:start] + "</ssd:SystemStructureDescription>\n")
+    assert main(["run", str(bare)]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert "ssd:DefaultExperiment has no stopTime; give one with --stop T" in error and "no step size: give one with --step H" in error
+    assert main(["run", str(bare), "--stop", "0.105", "--step", "0.01"]) == EXIT_BAD_INPUT
+    assert "multiple of step" in capsys.readouterr().err
+    assert main(["run", str(bare), "--stop", "0.1", "--step", "0.01", "-o", str(tmp_path / "bare.csv")]) == 0
+    assert len(pd.read_csv(tmp_path / "bare.csv")) == 11
+
+
+def test_scenarios_and_systems_do_not_mix(studies, tmp_path, capsys):
+    scenario = studies["lqr"].scenario
+    assert main(["run", str(scenario), str(studies["lqr"].predict)]) == EXIT_BAD_INPUT
+    assert "give scenario files or SSP systems (.ssp, .ssd), not both" in capsys.readouterr().err
+    assert main(["run", str(scenario), "--stop", "1"]) == EXIT_BAD_INPUT
+    assert "--stop: for SSP systems (.ssp, .ssd) only" in capsys.readouterr().err
+
+
+def test_a_run_that_cannot_complete_is_exit_1_with_its_rows(studies, tmp_path, capsys):
+    """The controller is discretised for h = 0.01 s: another step is a run that starts and fails."""
+    out = tmp_path / "other-step.csv"
+    assert main(["run", str(studies["odrc-poles"].predict), "-o", str(out), "--step", "0.02"]) == 1
+    assert "discretised for communicationStepSize = 0.01" in capsys.readouterr().err
+    assert not out.exists() and len(pd.read_csv(tmp_path / "other-step.incomplete.csv")) == 1
