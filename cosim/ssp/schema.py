@@ -74,4 +74,11 @@ def schema_problems(document: Any, *, what: str) -> list[str]:
     schema = ssp_schema()
     if schema.validate(document):
         return []
-    return [f"{what}:{error.line}: {error.message}" for error in schema.error_log]
+    return [f"{what} line {error.line}: {_prefixed(error.message)}" for error in schema.error_log]
+
+
+def _prefixed(message: str) -> str:
+    """lxml's ``{namespace}Name`` in a message as ``prefix:Name``."""
+    for prefix, namespace in NAMESPACES.items():
+        message = message.replace(f"{{{namespace}}}", f"{prefix}:")
+    return message
