@@ -214,7 +214,8 @@ def test_an_unpacked_ssd_runs_like_its_archive(studies, tmp_path):
 
 TWO_MASSES = """<?xml version="1.0" encoding="UTF-8"?>
 <!-- Written by hand: a default namespace and other prefixes than ours, connections stated from
-     the input's side, one parameter set in its own file, no step size. -->
+     the input's side, one carrying a linear transformation, one parameter set in its own file, no
+     step size. -->
 <SystemStructureDescription xmlns="http://ssp-standard.org/SSP1/SystemStructureDescription"
     xmlns:c="http://ssp-standard.org/SSP1/SystemStructureCommon"
     xmlns:v="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="TwoMasses">
@@ -250,7 +251,9 @@ TWO_MASSES = """<?xml version="1.0" encoding="UTF-8"?>
       </Component>
     </Elements>
     <Connections>
-      <Connection startElement="right" startConnector="u" endElement="left" endConnector="x"/>
+      <Connection startElement="right" startConnector="u" endElement="left" endConnector="x">
+        <c:LinearTransformation factor="FACTOR" offset="OFFSET"/>
+      </Connection>
       <Connection startElement="left" startConnector="u" endElement="right" endConnector="x"/>
     </Connections>
   </System>
@@ -267,12 +270,13 @@ RIGHT_SSV = """<?xml version="1.0" encoding="UTF-8"?>
 </ssv:ParameterSet>
 """
 K1, K2, K3 = 2.0, 0.5, 1.5
+FACTOR, OFFSET = 2.0, 0.25  # the right mass feels u = FACTOR x1 + OFFSET
 
 
 @pytest.fixture
 def two_masses(spring_mass_fmu, tmp_path) -> Path:
     """A hand-written SSP archive of two SpringMass FMUs (PythonFMU) coupled both ways."""
-    fill = {"K1": repr(K1), "K2": repr(K2), "K3": repr(K3)}
+    fill = {"K1": repr(K1), "K2": repr(K2), "K3": repr(K3), "FACTOR": repr(FACTOR), "OFFSET": repr(OFFSET)}
     ssd, ssv = TWO_MASSES, RIGHT_SSV
     for key, value in fill.items():
         ssd, ssv = ssd.replace(f'"{key}"', f'"{value}"'), ssv.replace(f'"{key}"', f'"{value}"')
@@ -291,7 +295,7 @@ def _jacobi_reference(h: float, steps: int) -> np.ndarray:
     state = np.array([[x0, v0] for _, x0, v0 in masses])
     rows = [state.ravel().copy()]
     for _ in range(steps):
-        held = state[::-1, 0].copy()  # each mass sees the other's position at t_k
+        held = np.array([state[1, 0], FACTOR * state[0, 0] + OFFSET])  # the other's position at t_k
         for i, (k, _, _) in enumerate(masses):
             omega = math.sqrt(k + K2)
             equilibrium = K2 * held[i] / (k + K2)
@@ -310,10 +314,14 @@ def test_a_third_party_system_runs_through_cosim_run(two_masses, tmp_path):
     reference = _jacobi_reference(0.001, 1000)
     assert np.allclose(found[["left.x", "left.v", "right.x"]].to_numpy(), reference[:, [0, 1, 2]], rtol=0, atol=1e-12)
     assert np.array_equal(found["left.u"], found["right.x"]) and np.all(found["left.kc"] == K2)
+    assert np.array_equal(found["right.u"], FACTOR * found["left.x"] + OFFSET)
     # Jacobi coupling with held inputs is first order in h: against the exact solution of the
-    # coupled system, halving the step halves the error.
-    coupled = np.array([[0, 1, 0, 0], [-(K1 + K2), 0, K2, 0], [0, 0, 0, 1], [K2, 0, -(K3 + K2), 0]])
-    exact = scipy.linalg.expm(coupled * 1.0) @ np.array([0.0, 1.0, 1.0, 0.0])
+    # coupled system (state x1, v1, x2, v2 and the constant 1), halving the step halves the error.
+    coupled = np.zeros((5, 5))
+    coupled[0, 1] = coupled[2, 3] = 1.0
+    coupled[1, [0, 2]] = -(K1 + K2), K2
+    coupled[3, [0, 2, 4]] = K2 * FACTOR, -(K3 + K2), K2 * OFFSET
+    exact = scipy.linalg.expm(coupled * 1.0) @ np.array([0.0, 1.0, 1.0, 0.0, 1.0])
     coarse = _cosim_run(two_masses, tmp_path / "coarse.csv", "--step", "0.002")
     errors = [abs(frame["left.x"].iloc[-1] - exact[0]) for frame in (coarse, found)]
     assert errors[1] < 2e-3 and errors[0] / errors[1] == pytest.approx(2.0, rel=0.05)

@@ -22,6 +22,7 @@ import numpy as np
 
 from cosim.errors import InputError
 from cosim.fmu.slave import FmuSlave
+from cosim.sim.gain import MatrixGain
 from cosim.sim.master import Component as MasterComponent
 from cosim.sim.master import Connection as MasterConnection
 from cosim.sim.master import Master, RunResult
@@ -34,36 +35,23 @@ __all__ = ["SSP_RESULT_FORMAT", "SystemOutcome", "TransformationBlock", "run_sys
 SSP_RESULT_FORMAT = "auv-cosim-ssp-result/1"
 
 
-class TransformationBlock:
+class TransformationBlock(MatrixGain):
     """Direct-feedthrough block ``y = factor u + offset``: an ssc:LinearTransformation in the loop."""
 
-    feedthrough = True
-    input_names: tuple[str, ...] = ("u",)
-    output_names: tuple[str, ...] = ("y",)
-
     def __init__(self, transformation: LinearTransformation, *, name: str) -> None:
-        self.name = name
-        self.factor, self.offset = float(transformation.factor), float(transformation.offset)
-
-    def setup(self, start_time: float, stop_time: float | None) -> None:
-        pass
+        super().__init__(np.array([[transformation.factor]]), inputs=("u",), outputs=("y",), name=name)
+        self.offset = float(transformation.offset)
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
-        factor, offset = self.factor, self.offset
+        super().bind(inputs=inputs, outputs=outputs)
+        product, offset = self.read, self.offset
+        if offset:
 
-        def read(time: float) -> None:
-            outputs[0] = factor * inputs[0] + offset
+            def read(time: float) -> None:
+                product(time)
+                outputs[0] += offset
 
-        self.read = read  # type: ignore[method-assign]
-
-    def read(self, time: float) -> None:
-        raise RuntimeError(f"{self.name}: read before bind")
-
-    def step(self, time: float, step_size: float) -> None:
-        pass
-
-    def terminate(self) -> None:
-        pass
+            self.read = read  # type: ignore[method-assign]
 
 
 def time_grid(system: SystemStructure, *, stop: float | None, step: float | None) -> tuple[float, float, float]:
