@@ -227,110 +227,63 @@ def sampled_law(prepared: Prepared, *, predict: bool = True) -> tuple[SampledLaw
 # ---------------------------------------------------------------------------- the model
 
 
-def _matrix(name: str, value: np.ndarray, description: str, *, unit: str | None = None) -> dict[str, Any]:
-    array = np.atleast_2d(np.asarray(value, dtype=float)) if np.ndim(value) != 1 else np.asarray(value, dtype=float)
-    entry: dict[str, Any] = {
-        "name": name,
-        "shape": list(array.shape),
-        "causality": "parameter",
-        "variability": "fixed",
-        "description": description,
-        "start": array.tolist(),
-    }
-    if unit:
-        entry["unit"] = unit
-    return entry
+def _entry(name: str, causality: str, description: str, **fields: Any) -> dict[str, Any]:
+    """One variable of model.yaml (cosim.fmu.build.load_model reads it); None fields are left out."""
+    return {"name": name, "causality": causality, **{k: v for k, v in fields.items() if v is not None}, "description": description}
+
+
+def _matrix(name: str, value: np.ndarray, description: str) -> dict[str, Any]:
+    """A fixed parameter array whose start values are ``value`` (a vector, or a matrix row-major)."""
+    array = np.asarray(value, dtype=float)
+    return _entry(name, "parameter", description, shape=list(array.shape), variability="fixed", start=array.tolist())
+
+
+def _integer(name: str, value: int, description: str, *, minimum: int, maximum: int) -> dict[str, Any]:
+    return _entry(name, "parameter", description, type="Integer", variability="fixed", start=value, min=minimum, max=maximum)
 
 
 def controller_model(law: SampledLaw, *, description: str, stop_time: float, start_time: float = 0.0) -> dict[str, Any]:
-    """The ``model.yaml`` of the ``DepthController`` FMU for ``law`` (see ``fmus/DepthController/model.c``)."""
-    nxi = law.nxi
-    variables: list[dict[str, Any]] = []
-    for name, unit in zip(STATES, STATE_UNITS):
-        variables.append({"name": name, "causality": "input", "unit": unit, "start": 0.0, "description": f"measured {name}"})
-    for name, unit in zip(DISTURBANCES, DISTURBANCE_UNITS):
-        variables.append({"name": name, "causality": "input", "unit": unit, "start": 0.0, "description": f"measured wave channel {name}"})
-    if law.feedforward == "ideal":
-        variables.append({"name": "xi", "shape": [nxi], "causality": "input", "start": 0.0, "description": "true exosystem state"})
-    variables.append({"name": "delta_s", "causality": "output", "variability": "discrete", "unit": "rad", "description": "fin command"})
+    """The ``model.yaml`` of the ``DepthController`` FMU for ``law`` (see ``fmus/DepthController/model.c``).
+
+    The measurements and the wave channels are listed in contract order, as the C code reads
+    each group as one vector; the arrays that the law does not use are left out.
+    """
+    nxi, ideal = law.nxi, law.feedforward == "ideal"
+    variables = [_entry(n, "input", f"measured {n}", unit=u, start=0.0) for n, u in zip(STATES, STATE_UNITS)]
+    variables += [_entry(n, "input", f"measured wave channel {n}", unit=u, start=0.0) for n, u in zip(DISTURBANCES, DISTURBANCE_UNITS)]
+    if ideal:
+        variables.append(_entry("xi", "input", "true exosystem state", shape=[nxi], start=0.0))
+    variables.append(_entry("delta_s", "output", "fin command", variability="discrete", unit="rad"))
     if nxi:
-        variables.append(
-            {"name": "xi_hat", "shape": [nxi], "causality": "output", "variability": "discrete", "description": "exosystem state used"}
-        )
-    variables.append({"name": "x_hat", "shape": [4], "causality": "local", "variability": "discrete", "description": "plant state used"})
+        variables.append(_entry("xi_hat", "output", "exosystem state the command uses", shape=[nxi], variability="discrete"))
+    variables.append(_entry("x_hat", "local", "plant state the command uses", shape=[4], variability="discrete"))
     variables.append(_matrix("K", law.K.reshape(1, -1), "state gain, delta_s = -K x_hat - K_xi xi_hat"))
     if nxi:
         variables.append(_matrix("K_xi", law.K_xi.reshape(1, -1), "feedforward gain"))
     if law.Phi_e is not None and law.L is not None:
-        variables.append(_matrix("Phi_e", law.Phi_e, "observer update Phi - L H"))
-        variables.append(_matrix("L", law.L, "observer gain on [F_w, F_q, F_theta, F_z]"))
+        variables += [_matrix("Phi_e", law.Phi_e, "observer update Phi - L H"), _matrix("L", law.L, "observer gain on F_w .. F_z")]
     if law.Phi is not None:
         variables.append(_matrix("Phi", law.Phi, "exosystem over one step, expm(G h)"))
-    variables.append(_matrix("A_d", law.A_d, "design model sampled: state"))
-    variables.append(_matrix("B_d", law.B_d.reshape(-1, 1), "design model sampled: fin"))
-    variables.append(_matrix("E_d", law.E_d, "design model sampled: wave channels"))
-    variables.append(_matrix("x_hat0", law.x_hat0, "plant state at the start time"))
+    variables += [
+        _matrix("A_d", law.A_d, "design model sampled: state"),
+        _matrix("B_d", law.B_d.reshape(-1, 1), "design model sampled: fin"),
+        _matrix("E_d", law.E_d, "design model sampled: wave channels"),
+        _matrix("x_hat0", law.x_hat0, "plant state at the start time"),
+    ]
     if nxi:
         variables.append(_matrix("xi_hat0", law.xi_hat0, "initial exosystem estimate"))
     limit = 0.0 if law.fin_limit is None else float(law.fin_limit)
-    variables.append(
-        {
-            "name": "fin_limit",
-            "causality": "parameter",
-            "variability": "fixed",
-            "unit": "rad",
-            "start": limit,
-            "min": 0.0,
-            "description": "|delta_s| <= fin_limit; 0: no limit",
-        }
-    )
-    variables.append(
-        {
-            "name": "h",
-            "causality": "parameter",
-            "variability": "fixed",
-            "unit": "s",
-            "start": law.h,
-            "description": "the communication step the design is discretised for",
-        }
-    )
-    variables.append(
-        {
-            "name": "nxi",
-            "type": "Integer",
-            "causality": "parameter",
-            "variability": "fixed",
-            "start": nxi,
-            "min": nxi,
-            "max": nxi,
-            "description": "exosystem states used (fixed by the design)",
-        }
-    )
     code = FEEDFORWARD_CODES[law.feedforward]
-    variables.append(
-        {
-            "name": "feedforward",
-            "type": "Integer",
-            "causality": "parameter",
-            "variability": "fixed",
-            "start": code,
-            "min": code,
-            "max": code,
-            "description": "0 none (LQR), 1 observer, 2 ideal (fixed by the design)",
-        }
-    )
-    variables.append(
-        {
-            "name": "predict",
-            "type": "Integer",
-            "causality": "parameter",
-            "variability": "fixed",
-            "start": int(law.predict),
-            "min": 0,
-            "max": 1,
-            "description": "1: x_hat is the design model's one-step prediction; 0: the last measurement",
-        }
-    )
+    variables += [
+        _entry("fin_limit", "parameter", "|delta_s| <= fin_limit; 0: no limit", variability="fixed", unit="rad", start=limit, min=0.0),
+        _entry("h", "parameter", "the communication step the design is discretised for", variability="fixed", unit="s", start=law.h),
+        # The design's shape is fixed: min = max, so no master can set another.
+        _integer("nxi", nxi, "exosystem states used", minimum=nxi, maximum=nxi),
+        _integer("feedforward", code, "0 none (LQR), 1 observer, 2 ideal", minimum=code, maximum=code),
+        _integer(
+            "predict", int(law.predict), "1: x_hat is the design model's one-step prediction; 0: the last measurement", minimum=0, maximum=1
+        ),
+    ]
     return {
         "modelIdentifier": CONTROLLER_MODEL,
         "description": description,
@@ -434,12 +387,9 @@ def _law_record(law: SampledLaw) -> dict[str, Any]:
 def _description(prepared: Prepared, law: SampledLaw, scenario_sha256: str | None) -> str:
     scenario = prepared.scenario
     controller = scenario.controller
-    kind = {
-        "none": "",
-        "observer": f" with observer ({prepared.observer.kind if prepared.observer else ''})",
-        "ideal": " with ideal feedforward",
-    }
     assert prepared.design is not None
+    observer = prepared.observer.kind if prepared.observer is not None else ""
+    kind = {"none": "", "observer": f" with observer ({observer})", "ideal": " with ideal feedforward"}
     worst = max(e.real for e in prepared.design.closed_loop_eigenvalues)
     delay = "delay compensated by the design model's prediction" if law.predict else "one-step delay accepted"
     origin = f"{Path(scenario.source).name} (sha256 {scenario_sha256})" if scenario_sha256 else scenario.source

@@ -22,9 +22,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cosim.contract import DISTURBANCES, FIN, STATES
+from cosim.contract import DISTURBANCES, FIN, STATES, UNITS
 from cosim.control.controller_fmu import SampledLaw, export_controller
 from cosim.errors import InputError
+from cosim.plant.mapping import MappedSignal, normalized_unit
 from cosim.sim.prepare import Prepared
 from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
 from cosim.ssp.writing import write_ssp
@@ -61,8 +62,17 @@ def _parameters(values: dict[str, Any], description: Any) -> tuple[Parameter, ..
     return tuple(Parameter(name, _SSP_TYPES.get(types[name], "Real"), value) for name, value in values.items())  # type: ignore[arg-type]
 
 
-def _scaled(scale: float) -> LinearTransformation | None:
-    return None if scale == 1.0 else LinearTransformation(factor=scale)
+def _mapped(source: str, target: str, signal: MappedSignal, plant_unit: str | None, *, into_plant: bool) -> Connection:
+    """A connection to or from the plant's variable for a contract signal, converting its unit.
+
+    FMU value = scale * contract value, so the factor is the scale into the plant and its
+    inverse out of it. SSP would convert differing declared units once more, so wherever the
+    plant's unit is not the contract's the connection suppresses that.
+    """
+    factor = signal.scale if into_plant else 1.0 / signal.scale
+    transformation = None if signal.scale == 1.0 else LinearTransformation(factor=factor)
+    foreign_unit = plant_unit is not None and normalized_unit(plant_unit) != UNITS[signal.contract]
+    return Connection(source, target, transformation, transformation is not None or foreign_unit)
 
 
 def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
@@ -96,9 +106,11 @@ def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
     controller_parameters += [Parameter(f"x_hat0[{i + 1}]", "Real", float(v)) for i, v in enumerate(law.x_hat0)]
     components = [plant]
     connections = [
-        Connection(f"plant.{m.name}", f"controller.{m.contract}", _scaled(1.0 / m.scale), m.scale != 1.0) for m in mapping.states
+        _mapped(f"plant.{m.name}", f"controller.{m.contract}", m, plant_units.get(m.name), into_plant=False) for m in mapping.states
     ]
-    connections.append(Connection(f"controller.{FIN}", f"plant.{mapping.fin.name}", _scaled(mapping.fin.scale), mapping.fin.scale != 1.0))
+    connections.append(
+        _mapped(f"controller.{FIN}", f"plant.{mapping.fin.name}", mapping.fin, plant_units.get(mapping.fin.name), into_plant=True)
+    )
     exo = prepared.exosystem
     if exo is not None and prepared.waves is not None:
         xi_out = [f"xi[{i + 1}]" for i in range(exo.G.shape[0])]
@@ -110,7 +122,7 @@ def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
         )
         components.append(waves)
         connections += [
-            Connection(f"waves.{m.contract}", f"plant.{m.name}", _scaled(m.scale), m.scale != 1.0) for m in mapping.disturbances
+            _mapped(f"waves.{m.contract}", f"plant.{m.name}", m, plant_units.get(m.name), into_plant=True) for m in mapping.disturbances
         ]
         connections += [Connection(f"waves.{d}", f"controller.{d}") for d in DISTURBANCES]
         connections += [Connection(f"waves.{x}", f"controller.{x}") for x in xi_in]
