@@ -96,8 +96,10 @@ def studies(tmp_path_factory: pytest.TempPathFactory) -> dict:
 
 
 @pytest.fixture(scope="session")
-def spring_mass_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """One mass of a coupled spring chain, an FMU from another exporter (PythonFMU); built once."""
+def spring_mass_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
+    """One mass of a coupled spring chain, FMUs from other exporters by FMI version: 2 (PythonFMU)
+    and 3 (PythonFMU3); built once."""
     from spring_mass import build_spring_mass
 
-    return build_spring_mass(tmp_path_factory.mktemp("spring-mass"))
+    root = tmp_path_factory.mktemp("spring-mass")
+    return {version: build_spring_mass(root, fmi_version=version) for version in (2, 3)}

@@ -213,9 +213,9 @@ def test_an_unpacked_ssd_runs_like_its_archive(studies, tmp_path):
 # ---------------------------------------------------------------------------- a system we did not write
 
 TWO_MASSES = """<?xml version="1.0" encoding="UTF-8"?>
-<!-- Written by hand: a default namespace and other prefixes than ours, connections stated from
-     the input's side, one carrying a linear transformation, one parameter set in its own file, no
-     step size. -->
+<!-- Written by hand: an FMI 2.0 and an FMI 3.0 FMU, a default namespace and other prefixes than
+     ours, connections stated from the input's side, one carrying a linear transformation, one
+     parameter set in its own file, no step size. -->
 <SystemStructureDescription xmlns="http://ssp-standard.org/SSP1/SystemStructureDescription"
     xmlns:c="http://ssp-standard.org/SSP1/SystemStructureCommon"
     xmlns:v="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="TwoMasses">
@@ -242,7 +242,7 @@ TWO_MASSES = """<?xml version="1.0" encoding="UTF-8"?>
           </ParameterBinding>
         </ParameterBindings>
       </Component>
-      <Component name="right" type="application/x-fmu-sharedlibrary" source="resources/SpringMass.fmu">
+      <Component name="right" type="application/x-fmu-sharedlibrary" source="resources/SpringMass3.fmu">
         <Connectors>
           <Connector name="u" kind="input"><c:Real/></Connector>
           <Connector name="x" kind="output"><c:Real/></Connector>
@@ -274,8 +274,9 @@ FACTOR, OFFSET = 2.0, 0.25  # the right mass feels u = FACTOR x1 + OFFSET
 
 
 @pytest.fixture
-def two_masses(spring_mass_fmu, tmp_path) -> Path:
-    """A hand-written SSP archive of two SpringMass FMUs (PythonFMU) coupled both ways."""
+def two_masses(spring_mass_fmus, tmp_path) -> Path:
+    """A hand-written SSP archive of two spring masses coupled both ways: FMI 2.0 (PythonFMU) on the
+    left, FMI 3.0 (PythonFMU3) on the right."""
     fill = {"K1": repr(K1), "K2": repr(K2), "K3": repr(K3), "FACTOR": repr(FACTOR), "OFFSET": repr(OFFSET)}
     ssd, ssv = TWO_MASSES, RIGHT_SSV
     for key, value in fill.items():
@@ -284,7 +285,8 @@ def two_masses(spring_mass_fmu, tmp_path) -> Path:
     with zipfile.ZipFile(archive, "w") as opened:
         opened.writestr("SystemStructure.ssd", ssd)
         opened.writestr("right.ssv", ssv)
-        opened.write(spring_mass_fmu, "resources/SpringMass.fmu")
+        opened.write(spring_mass_fmus[2], "resources/SpringMass.fmu")
+        opened.write(spring_mass_fmus[3], "resources/SpringMass3.fmu")
     return archive
 
 
@@ -311,6 +313,8 @@ def _jacobi_reference(h: float, steps: int) -> np.ndarray:
 def test_a_third_party_system_runs_through_cosim_run(two_masses, tmp_path):
     found = _cosim_run(two_masses, tmp_path / "two.csv", "--step", "0.001")
     assert list(found.columns) == ["time", "left.u", "left.x", "left.v", "left.kc", "right.u", "right.x"]
+    metadata = pd.read_json(tmp_path / "two.json", typ="series")
+    assert {name: c["fmi_version"] for name, c in metadata["system"]["components"].items()} == {"left": "2.0", "right": "3.0"}
     reference = _jacobi_reference(0.001, 1000)
     assert np.allclose(found[["left.x", "left.v", "right.x"]].to_numpy(), reference[:, [0, 1, 2]], rtol=0, atol=1e-12)
     assert np.array_equal(found["left.u"], found["right.x"]) and np.all(found["left.kc"] == K2)
