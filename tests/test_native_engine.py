@@ -217,3 +217,44 @@ def test_prepared_columns_match_what_the_loop_records(paper_case1):
     lqr = dataclasses.replace(paper_case1.scenario, controller=dataclasses.replace(paper_case1.scenario.controller, type="lqr"))
     assert prepare(lqr).columns == ["w", "q", "theta", "z", "delta_s", "F_w", "F_q", "F_theta", "F_z", "xi[1]", "xi[2]"]
     assert run_prepared(paper_case1).columns == ["time", *paper_case1.columns]
+
+
+def test_a_subclass_that_changes_a_step_takes_the_python_loop():
+    from cosim.sim.gain import MatrixGain
+
+    class Doubled(MatrixGain):
+        def bind(self, *, inputs, outputs):
+            super().bind(inputs=inputs, outputs=outputs)
+            product = self.read
+
+            def read(time):
+                product(time)
+                outputs[:] *= 2.0
+
+            self.read = read
+
+    gain = Doubled(np.array([[1.0]]), inputs=["u"], outputs=["y"], name="g")
+    result = Master([gain], [], start=0.0, stop=0.1, step=0.01, input_values={"g.u": 3.0}).run()
+    assert result.engine == "python" and result.engine_reason == "g (Doubled) overrides bind of MatrixGain, which only the Python loop runs"
+    assert np.all(result.column("g.y") == 6.0)
+    plain = Master(
+        [MatrixGain(np.array([[1.0]]), inputs=["u"], outputs=["y"], name="g", offset=[0.5])],
+        [],
+        start=0.0,
+        stop=0.1,
+        step=0.01,
+        input_values={"g.u": 3.0},
+    ).run()
+    assert plain.engine == "native" and np.all(plain.column("g.y") == 3.5)
+
+
+def test_an_offset_gain_gives_the_same_bits_in_both_engines():
+    from cosim.sim.gain import MatrixGain
+
+    def run(engine: str) -> RunResult:
+        ramp = MatrixGain(np.array([[0.1, 0.3]]), inputs=["a", "b"], outputs=["y"], name="g", offset=[1 / 3])
+        values = {"g.a": 0.7, "g.b": -2.9}
+        return Master([ramp], [], start=0.0, stop=0.1, step=0.01, input_values=values, engine=engine).run()  # type: ignore[arg-type]
+
+    python, native = run("python"), run("native")
+    assert _same_bits(python.data, native.data) and python.column("g.y")[0] == 0.1 * 0.7 + 0.3 * -2.9 + 1 / 3

@@ -50,6 +50,7 @@ typedef struct {
     const unsigned int *out_vrs;
     const double *matrix;   /* block: rows = n_out, cols = n_in (output) or n_out + n_in (state) */
     double limit;           /* output block: |y| <= limit when limit > 0 */
+    const double *offset;   /* output block: y = M u + offset; NULL: none */
     double *stacked;        /* state block: n_out + n_in scratch for [x; u] */
 } EngineComponent;
 
@@ -181,8 +182,11 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
         for (int f = 0; f < plan->n_feedthrough; f++) {
             EngineComponent *c = &components[plan->feedthrough[f]];
             gather(c, vector);
-            cosim_matvec(c->matrix, (size_t)c->n_out, (size_t)c->n_in, c->in_buffer, vector + c->out_offset);
-            cosim_saturate(vector + c->out_offset, (size_t)c->n_out, c->limit);
+            double *y = vector + c->out_offset;
+            cosim_matvec(c->matrix, (size_t)c->n_out, (size_t)c->n_in, c->in_buffer, y);
+            if (c->offset)
+                for (int i = 0; i < c->n_out; i++) y[i] += c->offset[i];
+            cosim_saturate(y, (size_t)c->n_out, c->limit);
         }
         if (recorded) {
             double *row = rows + count * plan->n_recorded;

@@ -43,7 +43,7 @@ class NativePart:
 
     FMUs (``KIND_FMI2``, ``KIND_FMI3``) give their instance, the addresses of their get/set of
     reals and doStep, value references and scales (None: all 1). Blocks give their matrix:
-    ``KIND_OUTPUT_BLOCK`` computes y = M u (saturated at ``limit``) when read, ``KIND_STATE_BLOCK``
+    ``KIND_OUTPUT_BLOCK`` computes y = M u + offset (saturated at ``limit``) when read, ``KIND_STATE_BLOCK``
     steps x = M [x; u].
     """
 
@@ -60,6 +60,7 @@ class NativePart:
     out_scale: np.ndarray | None = None
     matrix: np.ndarray | None = None
     limit: float = math.nan
+    offset: np.ndarray | None = None
     keep: list[Any] = field(default_factory=list)  # objects the addresses belong to
 
 
@@ -81,6 +82,7 @@ class _Component(ctypes.Structure):
         ("out_vrs", ctypes.c_void_p),
         ("matrix", ctypes.c_void_p),
         ("limit", ctypes.c_double),
+        ("offset", ctypes.c_void_p),
         ("stacked", ctypes.c_void_p),
     ]
 
@@ -122,10 +124,12 @@ class Outcome:
     column: int = 0
 
 
-def output_block(matrix: np.ndarray, limit: float | None = None) -> NativePart:
-    """A feedthrough block y = M u, saturated at ``|y| <= limit`` (None: not saturated)."""
+def output_block(matrix: np.ndarray, limit: float | None = None, offset: np.ndarray | None = None) -> NativePart:
+    """A feedthrough block y = M u + offset, saturated at ``|y| <= limit`` (None: neither)."""
     rows, cols = matrix.shape
-    return NativePart(KIND_OUTPUT_BLOCK, n_in=cols, n_out=rows, matrix=matrix, limit=math.nan if limit is None else float(limit))
+    return NativePart(
+        KIND_OUTPUT_BLOCK, n_in=cols, n_out=rows, matrix=matrix, limit=math.nan if limit is None else float(limit), offset=offset
+    )
 
 
 def state_block(matrix: np.ndarray, n_in: int) -> NativePart:
@@ -182,7 +186,7 @@ class NativeLoop:
             index = np.ascontiguousarray(in_indices[i], dtype=np.int64)
             buffer = np.zeros(max(1, part.n_in))
             stacked = np.zeros(max(1, part.n_in + part.n_out)) if part.kind == KIND_STATE_BLOCK else None
-            arrays = [index, buffer, stacked, part.in_vrs, part.out_vrs, part.in_scale, part.out_scale, part.matrix]
+            arrays = [index, buffer, stacked, part.in_vrs, part.out_vrs, part.in_scale, part.out_scale, part.matrix, part.offset]
             self._keep += [a for a in arrays if a is not None] + part.keep
             c = components[i]
             c.kind, c.n_in, c.n_out, c.out_offset = part.kind, part.n_in, part.n_out, int(out_offsets[i])
@@ -195,7 +199,7 @@ class NativeLoop:
                 part.do_step or None,
             )
             c.in_vrs, c.out_vrs, c.matrix = _address(part.in_vrs), _address(part.out_vrs), _address(part.matrix)
-            c.limit, c.stacked = part.limit, _address(stacked)
+            c.limit, c.offset, c.stacked = part.limit, _address(part.offset), _address(stacked)
         order = np.array(list(stateful) or [0], dtype=np.int32), np.array(list(feedthrough) or [0], dtype=np.int32)
         self._keep += [components, *order]
         plan = _Plan()

@@ -1,4 +1,4 @@
-"""A static matrix gain as a co-simulation component: y = M u, evaluated at t_k."""
+"""A static affine gain as a co-simulation component: y = M u (+ b), evaluated at t_k."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import numpy as np
 
 
 class MatrixGain:
-    """Direct-feedthrough block ``y = M u``, e.g. wave channels onto a foreign plant's force inputs.
+    """Direct-feedthrough block ``y = M u + b``, e.g. wave channels onto a foreign plant's force
+    inputs, or an SSP connection's linear transformation.
 
     Parameters
     ----------
@@ -17,11 +18,15 @@ class MatrixGain:
         Shape (len(outputs), len(inputs)).
     inputs, outputs
         Port names.
+    offset
+        b, one per output (None: no offset). Added after the product, in both engines.
     """
 
     feedthrough = True
 
-    def __init__(self, matrix: np.ndarray, *, inputs: Sequence[str], outputs: Sequence[str], name: str) -> None:
+    def __init__(
+        self, matrix: np.ndarray, *, inputs: Sequence[str], outputs: Sequence[str], name: str, offset: Sequence[float] | None = None
+    ) -> None:
         matrix = np.asarray(matrix, dtype=float)
         if matrix.shape != (len(outputs), len(inputs)):
             raise ValueError(
@@ -31,6 +36,9 @@ class MatrixGain:
         self.input_names = tuple(inputs)
         self.output_names = tuple(outputs)
         self.matrix = np.ascontiguousarray(matrix)
+        self.offset = None if offset is None else np.ascontiguousarray(offset, dtype=float)
+        if self.offset is not None and self.offset.shape != (len(outputs),):
+            raise ValueError(f"MatrixGain {name}: offset of shape {self.offset.shape} for {len(outputs)} outputs")
 
     def setup(self, start_time: float, stop_time: float | None) -> None:
         pass
@@ -38,10 +46,12 @@ class MatrixGain:
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
         from cosim.control.blocks import bound_product
 
-        product = bound_product(self.matrix, inputs, outputs)
+        product, offset = bound_product(self.matrix, inputs, outputs), self.offset
 
         def read(time: float) -> None:
             product()
+            if offset is not None:
+                np.add(outputs, offset, out=outputs)
 
         self.read = read  # type: ignore[method-assign]
 
@@ -60,4 +70,4 @@ class MatrixGain:
     def native_part(self) -> Any:
         from cosim.native.engine import output_block
 
-        return output_block(self.matrix)
+        return output_block(self.matrix, offset=self.offset)

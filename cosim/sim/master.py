@@ -110,6 +110,11 @@ class RunResult:
         return pd.DataFrame(self.data, columns=self.columns)
 
 
+def _defined_in(kind: type, name: str) -> type:
+    """The class in ``kind``'s method resolution order that defines attribute ``name``."""
+    return next(base for base in kind.__mro__ if name in vars(base))
+
+
 class Master:
     """Fixed-step master over components and connections.
 
@@ -264,6 +269,13 @@ class Master:
             check = getattr(component, "native_unsupported", None)
             if check is None:
                 return f"{component.name} is a Python component ({type(component).__name__}); the compiled loop runs FMUs and the project's linear blocks"
+            # A subclass that changes what a step does, but not what the compiled loop is told,
+            # would be run as its parent: it takes the Python loop.
+            kind = type(component)
+            describer = _defined_in(kind, "native_part")
+            changed = [m for m in ("bind", "read", "step") if not issubclass(describer, _defined_in(kind, m))]
+            if changed:
+                return f"{component.name} ({kind.__name__}) overrides {', '.join(changed)} of {describer.__name__}, which only the Python loop runs"
             reason = check()
             if reason:
                 return reason

@@ -456,8 +456,11 @@ Status core_do_step(Instance *inst, const char *function, double t, double h) {
         return STATUS_ERROR;
     }
     inst->s.time = t;
+    inst->message[0] = '\0';
     if (cosim_advance(inst, h) != 0) {
-        log_error(inst, "%s: the state is no longer finite at t = %.16g; the model diverged.", function, end);
+        /* A model that refuses the step says why (a discrete model's step size); else it diverged. */
+        if (inst->message[0]) log_error(inst, "%s: %s", function, inst->message);
+        else log_error(inst, "%s: the state is no longer finite at t = %.16g; the model diverged.", function, end);
         inst->s.mode = MODE_ERROR;
         return STATUS_ERROR;
     }
