@@ -111,9 +111,11 @@ int cosim_advance(Instance *inst, double h) {
     int nx = model_state_count(inst);
     int n = augmented_dimension(nx);
     double z[D], x[NX_MAX];
-    /* Masters step with t_k+1 - t_k, which differs from the nominal step by an ulp or two: the
-     * propagator of a step that close is the cached one to rounding, so it is not recomputed. */
-    if (fabs(inst->s.cached_h - h) > 8.0 * DBL_EPSILON * h) prepare(inst, h, nx);
+    /* Masters step with t_k+1 - t_k, which differs from the nominal step by the rounding of
+     * t_k and t_k+1: up to a few ulps of t, i.e. 1e5 ulps of h at t = 1800 s, h = 0.01 s. The
+     * propagator of a step that close is the cached one to that same rounding, so it is not
+     * recomputed (recomputing the exponential of a 32-state sea cost 50 us a step). */
+    if (fabs(inst->s.cached_h - h) > 4.0 * DBL_EPSILON * (fabs(inst->s.time) + h)) prepare(inst, h, nx);
     memcpy(z, inst->s.x, sizeof(double) * nx);
     for (int j = 0; j < N_INPUTS; j++) {
         z[nx + j] = inst->s.real[INPUT_VRS[j]];
