@@ -239,6 +239,12 @@ def describe_errors(data: Any, schema: Mapping[str, Any], *, special: Special | 
 
 def _scenario_special(error: jsonschema.ValidationError, path: list[Any]) -> list[str] | None:
     if error.validator == "anyOf" and path[-1:] == ["observer"]:
+        # A mapping meant the mapping form: say what is wrong inside it, not that no form fits.
+        inside = [e for e in error.context or () if e.schema_path and e.schema_path[0] == 2] if isinstance(error.instance, dict) else []
+        if inside:
+            return [
+                line for e in sorted(inside, key=lambda e: [str(p) for p in e.absolute_path]) for line in _describe(e, _scenario_special)
+            ]
         return [f"{dotted(path)}: expected 'ideal', null or a mapping with poles or kalman, found {error.instance!r}"]
     if error.validator == "anyOf" and path[-1:] in (["process_noise"], ["measurement_noise"]):
         return [f"{dotted(path)}: expected a number or a matrix (a list of lists of numbers) but found {error.instance!r}"]
