@@ -27,7 +27,9 @@ def step_count(start: float, stop: float, step: float) -> int:
         raise InputError(f"time.step: expected a finite number > 0 but found {step}")
     ratio = (stop - start) / step
     if not math.isfinite(ratio):
-        raise InputError(f"time: expected finite start, stop and step, found (stop - start) / step = {ratio!r}")
+        raise InputError(
+            f"time: expected a finite number of steps, found (stop - start) / step = ({stop!r} - {start!r}) / {step!r} = {ratio!r}"
+        )
     n = round(ratio)
     if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
         raise InputError(f"time: expected stop - start to be a positive multiple of step, found (stop - start) / step = {ratio:.12g}")

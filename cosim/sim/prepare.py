@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.contract import DEPTH_ROW
+from cosim.contract import DEPTH_ROW, DISTURBANCES
 from cosim.control.observer import (
     DiscreteObserver,
     discrete_kalman_observer,
@@ -26,8 +26,9 @@ from cosim.errors import InputError
 from cosim.fmu.ref import FmuRef, locate_fmu
 from cosim.plant.mapping import PlantMapping, resolve_plant_map
 from cosim.scenario.model import ControllerSpec, DesignModelSpec, DisturbanceSpec, PlantSpec, Scenario
+from cosim.sim.result_size import size_problem
 
-__all__ = ["Exosystem", "Locator", "Prepared", "prepare"]
+__all__ = ["Exosystem", "Locator", "Prepared", "prepare", "recorded_columns"]
 
 #: Finds an FMU by what a scenario names: :func:`cosim.fmu.ref.locate_fmu`, or a batch's cache.
 Locator = Callable[..., FmuRef]
@@ -198,4 +199,23 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu) -> Prepared:
     waves = None
     if scenario.disturbance is not None:
         waves = locate(scenario.disturbance.fmu, what=f"{source}: disturbance.fmu")
-    return Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info)
+    prepared = Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info)
+    too_big = size_problem(steps=scenario.time.steps, every=scenario.output.every, columns=recorded_columns(prepared))
+    if too_big:
+        raise InputError(f"{source}: {too_big}")
+    return prepared
+
+
+def recorded_columns(prepared: Prepared) -> int:
+    """The number of CSV columns the run records: ``time``, the states, the fin, the forces and
+    exosystem states, the estimates (the columns :func:`cosim.sim.closed_loop.build_components`
+    names and the master records)."""
+    count = 1 + len(prepared.plant_map.states)
+    design = prepared.design
+    if design is not None:
+        count += 1
+    if prepared.exosystem is not None:
+        count += len(DISTURBANCES) + prepared.exosystem.G.shape[0]
+    if design is not None and prepared.scenario.controller.type != "lqr" and prepared.observer is not None:
+        count += design.K_xi.shape[1]
+    return count
