@@ -34,7 +34,7 @@ from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from cosim.errors import InputError
 
-__all__ = ["MAX_DEPTH", "MAX_EXPANDED_NODES", "MAX_FILE_BYTES", "read_yaml"]
+__all__ = ["MAX_DEPTH", "MAX_EXPANDED_NODES", "MAX_FILE_BYTES", "copy_tree", "read_yaml"]
 
 #: Largest file read; scenario, batch and coefficient files are a few kilobytes.
 MAX_FILE_BYTES = 10 * 1024 * 1024
@@ -168,12 +168,17 @@ class _Shape:
         return name if key == "(top level)" else f"{key}.{name}"
 
 
-def _unshared(value: Any) -> Any:
-    """A copy of a YAML tree in which no list or mapping appears twice (aliases expanded)."""
+def copy_tree(value: Any) -> Any:
+    """A copy of a tree of YAML values: every mapping and list new, the scalars shared.
+
+    Several times faster than ``copy.deepcopy``, which matters when a batch copies its base for
+    thousands of runs; and, unlike it, no list or mapping of the copy appears twice (aliases are
+    expanded).
+    """
     if isinstance(value, dict):
-        return {k: _unshared(v) for k, v in value.items()}
+        return {k: copy_tree(v) for k, v in value.items()}
     if isinstance(value, list):
-        return [_unshared(v) for v in value]
+        return [copy_tree(v) for v in value]
     return value
 
 
@@ -222,4 +227,4 @@ def read_yaml(path: Path) -> Any:
         raise InputError(f"{path}: invalid YAML: nested too deeply (more than {MAX_DEPTH} levels)") from None
     finally:
         loader.dispose()
-    return _unshared(data) if shape.aliased else data
+    return copy_tree(data) if shape.aliased else data

@@ -114,14 +114,14 @@ def test_monte_carlo_draws_are_reproducible_and_common_to_all_points():
             "disturbance.spectrum.seed": {"integers": [0, 1000000]},
         },
     }
-    first, again = draw_samples(mc), draw_samples(copy.deepcopy(mc))
+    first, again = list(draw_samples(mc)), list(draw_samples(copy.deepcopy(mc)))
     assert first == again
-    other = draw_samples({**mc, "seed": 8})
+    other = list(draw_samples({**mc, "seed": 8}))
     assert all(a[k] != b[k] for a, b in zip(first, other) for k in ("controller.alpha", "disturbance.xi0"))
     # Draw i depends on (seed, key, i) only: more runs keep the first draws, a new key keeps the others.
-    longer = draw_samples({**mc, "runs": 30})
+    longer = list(draw_samples({**mc, "runs": 30}))
     assert longer[:20] == first
-    fewer_keys = draw_samples({**mc, "draw": {"controller.alpha": mc["draw"]["controller.alpha"]}})
+    fewer_keys = list(draw_samples({**mc, "draw": {"controller.alpha": mc["draw"]["controller.alpha"]}}))
     assert [d["controller.alpha"] for d in fewer_keys] == [d["controller.alpha"] for d in first]
     for d in first:
         v, dv = d["disturbance.xi0"]  # v = L cos eps, v' = L w sin eps: on an ellipse

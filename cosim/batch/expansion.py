@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -19,13 +20,17 @@ from typing import Any
 from cosim.batch.keys import format_key, parse_key
 from cosim.batch.monte_carlo import draw_samples
 
-__all__ = ["SAMPLE_COLUMN", "RunSpec", "expand", "is_scalar", "parameter_keys"]
+__all__ = ["MAX_RUNS", "SAMPLE_COLUMN", "RunSpec", "expand", "is_scalar", "parameter_keys", "run_count"]
 
 #: Summary column holding the Monte Carlo draw index (dotted, so reports treat it as a parameter).
 SAMPLE_COLUMN = "monte_carlo.sample"
 
 #: A run name longer than this is shortened and made unique by a hash.
 MAX_NAME = 150
+
+#: The most runs one batch may expand to. Each run is validated and designed before anything runs
+#: and kept in memory prepared (about 10 kB), so 100,000 runs take a few minutes and about 1 GB.
+MAX_RUNS = 100_000
 
 
 @dataclass
@@ -97,6 +102,19 @@ def parameter_keys(data: Mapping[str, Any]) -> list[str]:
     if "monte_carlo" in data:
         keys.append(SAMPLE_COLUMN)
     return list(dict.fromkeys(keys))
+
+
+def run_count(data: Mapping[str, Any]) -> tuple[int, list[str]]:
+    """How many runs a checked batch mapping expands to, and the factors, without expanding it."""
+    factors = []
+    if data.get("cases"):
+        factors.append((len(data["cases"]), "cases"))
+    factors += [(len(values), f"sweep.{key}") for key, values in data.get("sweep", {}).items()]
+    if data.get("zip"):
+        factors.append((len(next(iter(data["zip"].values()))), "zip"))
+    if "monte_carlo" in data:
+        factors.append((int(data["monte_carlo"]["runs"]), "monte_carlo.runs"))
+    return math.prod(n for n, _ in factors), [f"{name} {n:,}" for n, name in factors]
 
 
 def expand(data: Mapping[str, Any], *, base_name: str) -> list[RunSpec]:

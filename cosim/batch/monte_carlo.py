@@ -14,7 +14,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -44,8 +44,8 @@ def _draw(spec: Mapping[str, Any], rng: np.random.Generator) -> Any:
     return [float(v) for L, w, e in zip(amplitude, omega, eps) for v in (L * math.cos(e), L * w * math.sin(e))]
 
 
-def draw_samples(monte_carlo: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """The Monte Carlo draws, one mapping of dotted key -> value per run.
+def draw_samples(monte_carlo: Mapping[str, Any]) -> Iterator[dict[str, Any]]:
+    """The Monte Carlo draws, one mapping of dotted key -> value per run, made as they are asked for.
 
     Draw i of a key comes from a generator seeded with (seed, hash of the key, i), so it
     depends on nothing else in the batch.
@@ -53,7 +53,5 @@ def draw_samples(monte_carlo: Mapping[str, Any]) -> list[dict[str, Any]]:
     seed = int(monte_carlo["seed"])
     draws = monte_carlo["draw"]
     words = {key: _key_words(key) for key in draws}
-    return [
-        {key: _draw(spec, np.random.default_rng([seed, *words[key], i])) for key, spec in draws.items()}
-        for i in range(int(monte_carlo["runs"]))
-    ]
+    for i in range(int(monte_carlo["runs"])):
+        yield {key: _draw(spec, np.random.default_rng([seed, *words[key], i])) for key, spec in draws.items()}

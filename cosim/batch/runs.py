@@ -13,7 +13,6 @@ the contract's own example sweeps ``controller.type: [lqr, odrc]`` over an ODRC 
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 from collections.abc import Mapping
@@ -26,6 +25,7 @@ from cosim.batch.keys import KeyPathError, get_path, kind_of, parse_key, set_pat
 from cosim.batch.schema import read_batch
 from cosim.errors import CosimError, InputError
 from cosim.fmu.ref import FmuLocator
+from cosim.yaml_files import copy_tree
 
 __all__ = ["Batch", "Run", "load_batch", "run_id"]
 
@@ -118,7 +118,7 @@ def _absolute_paths(value: Any, last: str | int, base_dir: Path) -> Any:
 
 
 def _apply(base: dict[str, Any], defaults: dict[str, Any] | None, spec: RunSpec, batch_dir: Path) -> tuple[dict[str, Any], list[str]]:
-    data = copy.deepcopy(base)
+    data = copy_tree(base)
     problems = []
     type_set = False
     for key, value in spec.overrides:
@@ -161,13 +161,13 @@ def run_id(scenario: Mapping[str, Any], fmu_sha256: Mapping[str, str]) -> str:
     The output path is left out (the same run written elsewhere is the same run), and FMU
     paths count by file name and content, not by where the file lies.
     """
-    identity = copy.deepcopy(dict(scenario))
+    identity = dict(scenario)  # only the sections changed below are copied
     if isinstance(identity.get("output"), dict):
-        identity["output"].pop("csv", None)
+        identity["output"] = {k: v for k, v in identity["output"].items() if k != "csv"}
     for section in ("plant", "disturbance"):
         block = identity.get(section)
         if isinstance(block, dict) and str(block.get("fmu", "")).endswith(".fmu"):
-            block["fmu"] = Path(block["fmu"]).name
+            identity[section] = {**block, "fmu": Path(block["fmu"]).name}
     text = json.dumps({"scenario": identity, "fmus": dict(fmu_sha256)}, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:RUN_ID_LENGTH]
 
@@ -182,7 +182,7 @@ def load_batch(path: Path | str) -> Batch:
         once, each naming the batch file, the run and the dotted key.
     """
     from cosim.scenario import validate
-    from cosim.sim.prepare import prepare
+    from cosim.sim.prepare import DesignCache, prepare
     from cosim.yaml_files import read_yaml
 
     path = Path(path)
@@ -197,13 +197,14 @@ def load_batch(path: Path | str) -> Batch:
     # Defaults of the base, so that a key left to its default can be indexed into. A base that
     # is incomplete on its own (the batch completes it) still expands, only without defaults.
     try:
-        defaults = validate(copy.deepcopy(base), source=str(base_path), base_dir=base_path.parent).document
+        defaults = validate(copy_tree(base), source=str(base_path), base_dir=base_path.parent).document
     except InputError:
         defaults = None
     output_dir = (batch_dir / data["output"]["dir"]).resolve()
     specs = expand(data, base_name=str(base.get("name", base_path.stem)))
 
     locate = FmuLocator()  # each distinct FMU is built, read and hashed once for all runs
+    designs = DesignCache()  # and each distinct controller designed once
     runs: list[Run] = []
     problems: list[tuple[str, str]] = []
     for spec in specs:
@@ -218,7 +219,7 @@ def load_batch(path: Path | str) -> Batch:
         scenario["output"] = {**output, "csv": str(csv)}
         try:
             resolved = validate(scenario, source=source, base_dir=base_path.parent)
-            prepared = prepare(resolved, locate=locate)
+            prepared = prepare(resolved, locate=locate, designs=designs)
         except InputError as error:
             problems += [(spec.name, _strip_source(p, source)) for p in error.problems]
             continue

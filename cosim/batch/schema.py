@@ -9,6 +9,7 @@ from typing import Any
 import jsonschema
 import numpy as np
 
+from cosim.batch.expansion import MAX_RUNS, run_count
 from cosim.batch.keys import format_key, kind_of, parse_key, scenario_key_problem
 from cosim.errors import InputError
 from cosim.scenario.schema import describe_errors, dotted
@@ -139,6 +140,13 @@ def _semantic_problems(data: Mapping[str, Any]) -> list[str]:
     if len(set(lengths.values())) > 1:
         shown = ", ".join(f"{k} has {n}" for k, n in lengths.items())
         problems.append(f"zip: expected lists of equal length, found {shown}")
+    else:  # counted before anything is expanded or drawn: a batch of 10^7 runs is refused at once
+        count, factors = run_count(data)
+        if count > MAX_RUNS:
+            problems.append(
+                f"the batch expands to {count:,} runs ({' x '.join(factors)}), more than the limit of {MAX_RUNS:,} runs "
+                "per batch; split it into several batch files (each with its own output.dir)"
+            )
     for key, spec in data.get("monte_carlo", {}).get("draw", {}).items():
         ((kind, args),) = spec.items()
         where = f"monte_carlo.draw.{key}.{kind}"

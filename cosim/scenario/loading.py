@@ -7,7 +7,6 @@ caught. Relative paths resolve against the scenario file's directory.
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +24,7 @@ from cosim.scenario.model import (
 )
 from cosim.scenario.schema import schema_problems
 from cosim.scenario.semantics import semantic_problems
+from cosim.yaml_files import copy_tree
 
 __all__ = ["load_scenario", "resolve", "validate"]
 
@@ -33,7 +33,7 @@ _IDENTITY_4 = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
 
 def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
     """Fill in defaults and make paths absolute, giving the mapping the metadata records."""
-    resolved = copy.deepcopy(data)
+    resolved = copy_tree(data)
     resolved["time"].setdefault("start", 0.0)
     plant = resolved["plant"]
     plant.setdefault("parameters", {})
@@ -53,7 +53,7 @@ def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
             model["model"] = "paper"
         if "coefficients" in model:
             model["coefficients"] = str((base_dir / model["coefficients"]).resolve())
-        controller.setdefault("Q", copy.deepcopy(_IDENTITY_4))
+        controller.setdefault("Q", copy_tree(_IDENTITY_4))
         controller.setdefault("R", [[1.0]])
         controller.setdefault("alpha", 0.0)
     controller.setdefault("fin_limit", None)

@@ -10,7 +10,9 @@ you mean" hint for a mistyped key.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Callable, Mapping
+import functools
+import pickle
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import jsonschema
@@ -192,9 +194,10 @@ def _type_name(value: Any) -> str:
     return _TYPE_NAMES.get(value, str(value))
 
 
-def _describe(error: jsonschema.ValidationError, special: Special | None) -> list[str]:
-    """One schema error as 'key: expected ..., found ...', with a suggestion for typos."""
-    path = list(error.absolute_path)
+def _describe(error: jsonschema.ValidationError, special: Special | None, at: Sequence[Any] = ()) -> list[str]:
+    """One schema error as 'key: expected ..., found ...', with a suggestion for typos; ``at`` is
+    where in the document the validated value lies."""
+    path = [*at, *error.absolute_path]
     instance: Any = error.instance
     schema: Any = error.schema
     if special is not None:
@@ -204,7 +207,7 @@ def _describe(error: jsonschema.ValidationError, special: Special | None) -> lis
     if error.validator == "additionalProperties":
         known = list(schema.get("properties", {}))
         lines = []
-        for key in sorted(set(instance) - set(known)):
+        for key in sorted(set(instance) - set(known), key=str):
             hint = difflib.get_close_matches(key, known, n=1)
             suggestion = f" (did you mean {hint[0]!r}?)" if hint else ""
             lines.append(f"{dotted(path + [key])}: unknown key{suggestion}; expected one of {', '.join(known)}")
@@ -223,7 +226,18 @@ def _describe(error: jsonschema.ValidationError, special: Special | None) -> lis
     return [f"{dotted(path)}: {error.message}"]
 
 
-def describe_errors(data: Any, schema: Mapping[str, Any], *, special: Special | None = None) -> list[str]:
+_VALIDATORS: dict[int, tuple[Mapping[str, Any], jsonschema.Draft202012Validator]] = {}
+
+
+def _validator(schema: Mapping[str, Any]) -> jsonschema.Draft202012Validator:
+    # Building a validator costs as much as validating a small document; the schemas are the
+    # modules' constants, so each is built once (the schema is kept, so its id stays its own).
+    if id(schema) not in _VALIDATORS:
+        _VALIDATORS[id(schema)] = (schema, jsonschema.Draft202012Validator(schema))
+    return _VALIDATORS[id(schema)][1]
+
+
+def describe_errors(data: Any, schema: Mapping[str, Any], *, special: Special | None = None, at: Sequence[Any] = ()) -> list[str]:
     """Every violation of ``schema`` by ``data``, one line each, sorted by key.
 
     Parameters
@@ -231,10 +245,11 @@ def describe_errors(data: Any, schema: Mapping[str, Any], *, special: Special | 
     special
         Messages of the caller's own for particular errors: called with the error and its path,
         it returns the lines, or None to use the general message.
+    at
+        The path of ``data`` in the document, when it is a part of one (messages name the whole key).
     """
-    validator = jsonschema.Draft202012Validator(schema)
-    errors = sorted(validator.iter_errors(data), key=lambda e: [str(p) for p in e.absolute_path])
-    return [line for error in errors for line in _describe(error, special)]
+    errors = sorted(_validator(schema).iter_errors(data), key=lambda e: [str(p) for p in e.absolute_path])
+    return [line for error in errors for line in _describe(error, special, at)]
 
 
 def _scenario_special(error: jsonschema.ValidationError, path: list[Any]) -> list[str] | None:
@@ -242,17 +257,40 @@ def _scenario_special(error: jsonschema.ValidationError, path: list[Any]) -> lis
         # A mapping meant the mapping form: say what is wrong inside it, not that no form fits.
         inside = [e for e in error.context or () if e.schema_path and e.schema_path[0] == 2] if isinstance(error.instance, dict) else []
         if inside:
-            return [
-                line for e in sorted(inside, key=lambda e: [str(p) for p in e.absolute_path]) for line in _describe(e, _scenario_special)
-            ]
+            at = path[: len(path) - len(error.absolute_path)]
+            ordered = sorted(inside, key=lambda e: [str(p) for p in e.absolute_path])
+            return [line for e in ordered for line in _describe(e, _scenario_special, at)]
         return [f"{dotted(path)}: expected 'ideal', null or a mapping with poles or kalman, found {error.instance!r}"]
     if error.validator == "anyOf" and path[-1:] in (["process_noise"], ["measurement_noise"]):
         return [f"{dotted(path)}: expected a number or a matrix (a list of lists of numbers) but found {error.instance!r}"]
     return None
 
 
+# The top level alone (which keys, which are required), each section accepted as it is: the
+# sections are checked one by one, so that a section seen before is not checked again.
+_TOP_LEVEL = {**SCHEMA, "properties": dict.fromkeys(SCHEMA["properties"], True)}
+
+
+@functools.lru_cache(maxsize=4096)
+def _section_problems(key: str, pickled: bytes) -> tuple[str, ...]:
+    return tuple(describe_errors(pickle.loads(pickled), SCHEMA["properties"][key], special=_scenario_special, at=[key]))
+
+
 def schema_problems(data: Any) -> list[str]:
-    """Every schema violation of a scenario mapping, as 'dotted.key: what was expected'."""
+    """Every schema violation of a scenario mapping, as 'dotted.key: what was expected'.
+
+    Each top-level section's problems are remembered by the section's exact content (its pickle:
+    types, values and key order), so the thousands of runs of a batch, which share most sections
+    with their base, pay for the schema of what differs only.
+    """
     if not isinstance(data, dict):
         return [f"(top level): expected a mapping of scenario keys but found {type(data).__name__}"]
-    return describe_errors(data, SCHEMA, special=_scenario_special)
+    problems = describe_errors(data, _TOP_LEVEL, special=_scenario_special)
+    for key in sorted((k for k in data if k in SCHEMA["properties"]), key=str):  # the order describe_errors sorts by
+        try:
+            pickled = pickle.dumps(data[key], protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception:  # a value of the Python API's that does not pickle: checked, not remembered
+            problems += describe_errors(data[key], SCHEMA["properties"][key], special=_scenario_special, at=[key])
+            continue
+        problems += _section_problems(key, pickled)
+    return problems

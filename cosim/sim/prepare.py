@@ -2,14 +2,19 @@
 
 :func:`prepare` does everything that can fail on bad input (design synthesis, FMU files and
 variable names) without instantiating an FMU, so ``cosim validate`` and the batch runner can
-refuse a scenario before anything runs; :mod:`cosim.sim.closed_loop` then runs it.
+refuse a scenario before anything runs; :mod:`cosim.sim.closed_loop` then runs it. A
+:class:`DesignCache` passed to :func:`prepare` remembers designs by their inputs, so that a batch
+of thousands of runs designs each distinct controller and observer once.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from functools import partial
+from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -28,10 +33,60 @@ from cosim.plant.mapping import PlantMapping, resolve_plant_map
 from cosim.scenario.model import ControllerSpec, DesignModelSpec, DisturbanceSpec, PlantSpec, Scenario
 from cosim.sim.result_size import size_problem
 
-__all__ = ["Exosystem", "Locator", "Prepared", "prepare", "recorded_columns"]
+__all__ = ["DesignCache", "Exosystem", "Locator", "Prepared", "prepare", "recorded_columns"]
 
 #: Finds an FMU by what a scenario names: :func:`cosim.fmu.ref.locate_fmu`, or a batch's cache.
 Locator = Callable[..., FmuRef]
+
+
+_T = TypeVar("_T")
+
+
+def _frozen(value: Any) -> Any:
+    """A hashable stand-in for a design input that is equal exactly when the input is: arrays by
+    shape, type and bytes, mappings and sequences by their items, dataclasses by their fields."""
+    if isinstance(value, np.ndarray):
+        return ("array", value.shape, value.dtype.str, value.tobytes())
+    if isinstance(value, Mapping):
+        return ("mapping", tuple(sorted(((str(k), _frozen(v)) for k, v in value.items()), key=lambda item: item[0])))
+    if isinstance(value, (list, tuple)):
+        return ("sequence", tuple(_frozen(v) for v in value))
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return (type(value).__name__, tuple(_frozen(getattr(value, f.name)) for f in dataclasses.fields(value)))
+    if isinstance(value, Path):
+        return ("path", str(value))
+    return (type(value).__name__, value)
+
+
+class DesignCache:
+    """Designs, observers and design models remembered by their inputs.
+
+    The runs of a batch mostly differ in what is not designed (a wave phase, an initial state), so
+    thousands of runs share a few designs: each distinct one is computed once, and a design that
+    fails fails once, with the same message for every run that needs it.
+    """
+
+    def __init__(self) -> None:
+        self._done: dict[Any, tuple[bool, Any]] = {}
+        self.computed = 0  # how many distinct inputs were designed (for tests and benchmarks)
+
+    def get(self, key: tuple[Any, ...], compute: Callable[[], _T], *, remember_errors: bool = True) -> _T:
+        """``compute()``, or its remembered result (or InputError) for the same ``key``."""
+        frozen = _frozen(key)
+        if frozen in self._done:
+            ok, value = self._done[frozen]
+            if ok:
+                return value
+            raise InputError(value)
+        self.computed += 1
+        try:
+            result = compute()
+        except InputError as error:
+            if remember_errors:
+                self._done[frozen] = (False, error.problems)
+            raise
+        self._done[frozen] = (True, result)
+        return result
 
 
 @dataclass(frozen=True)
@@ -141,7 +196,7 @@ def _observer(controller: ControllerSpec, G: np.ndarray, H: np.ndarray, h: float
     return discrete_observer_from_poles(G, H, list(spec.poles), h=h)
 
 
-def prepare(scenario: Scenario, *, locate: Locator = locate_fmu) -> Prepared:
+def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: DesignCache | None = None) -> Prepared:
     """Design the controller and observer and locate the FMUs; no FMU is instantiated.
 
     Parameters
@@ -151,6 +206,9 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu) -> Prepared:
     locate
         How FMU references become :class:`~cosim.fmu.ref.FmuRef` (a batch passes a cache, so
         that each distinct FMU is read and hashed once).
+    designs
+        Designs already made for other scenarios (a batch passes one for all its runs); None
+        designs everything afresh.
 
     Raises
     ------
@@ -185,13 +243,26 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu) -> Prepared:
     H = designed_for.H if designed_for is not None else None
     design = observer = None
     model_info: dict[str, Any] = {}
+    cache = designs if designs is not None else DesignCache()
     try:
         if controller.type != "none":
-            assert controller.design_model is not None
-            A, B, model_info = _design_model(controller.design_model, scenario.plant, plant_fmu, source)
-            design = _synthesise(controller, A, B, G, H)
+            spec = controller.design_model
+            assert spec is not None
+            # A linearisation depends on the plant FMU and its start values and map too; its
+            # messages name the scenario, so a failure is not remembered for other runs.
+            plant_inputs = (plant_fmu.sha256, scenario.plant.parameters, scenario.plant.name_map) if spec.model == "linearize" else ()
+            A, B, model_info = cache.get(
+                ("design model", spec, plant_inputs),
+                partial(_design_model, spec, scenario.plant, plant_fmu, source),
+                remember_errors=False,
+            )
+            synthesis = (controller.type, controller.alpha, controller.Q, controller.R)
+            design = cache.get(("design", synthesis, A, B, G, H), partial(_synthesise, controller, A, B, G, H))
             if G is not None and H is not None:
-                observer = _observer(controller, G, H, scenario.time.step)
+                observer = cache.get(
+                    ("observer", controller.type, controller.observer, G, H, scenario.time.step),
+                    partial(_observer, controller, G, H, scenario.time.step),
+                )
     except InputError as error:
         if error.problems and error.problems[0].startswith(source):
             raise
