@@ -19,6 +19,7 @@ from typing import Any
 
 from cosim.batch.keys import format_key, parse_key
 from cosim.batch.monte_carlo import draw_samples
+from cosim.post.batch_summary import SUMMARY_FIXED
 
 __all__ = ["MAX_RUNS", "SAMPLE_COLUMN", "RunSpec", "expand", "is_scalar", "parameter_keys", "run_count"]
 
@@ -90,18 +91,22 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9._=+,@\[\]-]+")
 
 
 def _safe(name: str) -> str:
-    return _UNSAFE.sub("-", name).strip("-") or "run"
+    # No path separators, and no leading dot: no hidden run files, no '.' or '..' as a name.
+    return _UNSAFE.sub("-", name).lstrip(".-").rstrip("-") or "run"
 
 
 def parameter_keys(data: Mapping[str, Any]) -> list[str]:
-    """The summary's parameter columns: sweep, zip, case and drawn keys, then the draw index."""
+    """The summary's parameter columns: sweep, zip, case and drawn keys, then the draw index.
+
+    A key that is a fixed column already (``name``, which cases may set) is not repeated.
+    """
     keys = list(data.get("sweep", {})) + list(data.get("zip", {}))
     for case in data.get("cases", {}).values():
         keys += list(case)
     keys += list(data.get("monte_carlo", {}).get("draw", {}))
     if "monte_carlo" in data:
         keys.append(SAMPLE_COLUMN)
-    return list(dict.fromkeys(keys))
+    return [k for k in dict.fromkeys(keys) if k not in SUMMARY_FIXED and k != "case"]
 
 
 def run_count(data: Mapping[str, Any]) -> tuple[int, list[str]]:

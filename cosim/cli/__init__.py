@@ -15,7 +15,9 @@ import os
 import sys
 from collections.abc import Sequence
 
+from cosim import __version__
 from cosim.cli import batch, fmus, post, scenarios
+from cosim.cli.arguments import VERBOSE_HELP
 from cosim.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, CosimError
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_OK", "EXIT_RUN_FAILED", "build_parser", "main"]
@@ -29,7 +31,8 @@ COMMAND_GROUPS = (scenarios, batch, fmus, post)
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cosim", description="FMI 2.0 co-simulation of AUV depth control under waves")
-    parser.add_argument("-v", "--verbose", action="store_true", help="show FMU log messages and progress details")
+    parser.add_argument("--version", action="version", version=f"cosim {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help=VERBOSE_HELP)
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for group in COMMAND_GROUPS:
         group.register(commands)

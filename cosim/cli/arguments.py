@@ -14,7 +14,9 @@ from typing import Any
 from cosim.errors import InputError
 from cosim.numbers import positive_integer, positive_number
 
-__all__ = ["add_command", "parse_assignments", "positive_float_type", "positive_int_type"]
+__all__ = ["VERBOSE_HELP", "add_command", "parse_assignments", "positive_float_type", "positive_int_type"]
+
+VERBOSE_HELP = "show FMU log messages and progress details (log level INFO)"
 
 
 def parse_assignments(items: Sequence[str] | None, option: str, *, kind: str = "number") -> dict[str, Any]:
@@ -75,7 +77,7 @@ positive_int_type = _argparse_type(positive_integer)
 
 def add_command(commands: Any, name: str, handler: Callable[[argparse.Namespace], int], *, summary: str) -> Any:
     """Add subcommand ``name``, run by ``handler``: ``summary`` in ``cosim --help``, the handler's
-    docstring as the description of its own ``--help`` (so every command has one).
+    docstring as the description of its own ``--help`` (so every command has one), and ``-v``.
 
     Returns the subcommand's parser, for its arguments.
     """
@@ -83,4 +85,6 @@ def add_command(commands: Any, name: str, handler: Callable[[argparse.Namespace]
         raise TypeError(f"{handler.__name__}: a command handler's docstring is its --help description")
     parser = commands.add_parser(name, help=summary, description=" ".join(handler.__doc__.split()))
     parser.set_defaults(handler=handler)
+    # Also after the command (cosim run -v x.yaml); SUPPRESS leaves cosim -v run's value alone.
+    parser.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS, help=VERBOSE_HELP)
     return parser

@@ -193,7 +193,10 @@ def register(subparsers: Any) -> None:
     )
     linearize.add_argument("--reinitialise", action="store_true", help="perturb inputs by re-initialising, not from a saved FMU state")
     linearize.add_argument(
-        "--rank-tol", type=positive_float_type, default=None, help="singular values below this count as zero in the rank"
+        "--rank-tol",
+        type=positive_float_type,
+        default=None,
+        help="singular values at or below this count as zero in the rank (default: n^2 eps max(|A|_1, |B|_1, 1))",
     )
     linearize.add_argument("--full", action="store_true", help="print every number to full precision")
     linearize.add_argument("--json", action="store_true", help="print the result as JSON")

@@ -18,6 +18,20 @@ def _signals(text: str | None) -> list[str] | None:
     return [s.strip() for s in text.split(",") if s.strip()] if text else None
 
 
+def _no_summaries(paths: list[str], command: str) -> None:
+    """Refuse a batch's summary.csv given where result files are expected, saying what to use."""
+    from cosim.post.batch_summary import is_batch_summary
+
+    problems = [
+        f"{path}: a batch summary (one row per run of cosim batch), not a result file; 'cosim report {Path(path).parent}' "
+        f"reads it, and 'cosim {command}' the run CSVs it lists"
+        for path in paths
+        if is_batch_summary(path)
+    ]
+    if problems:
+        raise ResultError(problems)
+
+
 def _run_metrics(result, args: argparse.Namespace) -> dict[str, object]:
     """Fin and cost metrics of one file; the cost needs Q, R, alpha from the metadata or the options."""
     import numpy as np
@@ -48,6 +62,7 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
     from cosim.post.tables import format_table, metrics_table
     from cosim.sim.result_files import load_results
 
+    _no_summaries(args.csv, "metrics")
     results = load_results(args.csv)
     signals = metrics_table(results, _signals(args.signals), t_from=args.t_from, t_to=args.t_to, band=args.band)
     runs = pd.DataFrame([_run_metrics(r, args) for r in results])
@@ -69,6 +84,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from cosim.post.plots import plot_results
     from cosim.sim.result_files import load_results
 
+    _no_summaries(args.csv, "plot")
     results = load_results(args.csv)
     out = Path(args.output)
     plot_results(results, signals=_signals(args.signals), path=out, title=args.title)
@@ -91,7 +107,7 @@ def register(commands: Any) -> None:
     metrics = add_command(
         commands, "metrics", _cmd_metrics, summary="metrics of result CSVs (IAE, RMS, settling, fin effort, quadratic cost)"
     )
-    metrics.add_argument("csv", nargs="+", metavar="CSV")
+    metrics.add_argument("csv", nargs="+", metavar="CSV", help="result CSVs (a run's, not a batch's summary.csv)")
     metrics.add_argument("--signals", help="comma-separated signals (default: w,q,theta,z,delta_s present)")
     metrics.add_argument("--from", dest="t_from", type=float, metavar="T", help="window start [s]")
     metrics.add_argument("--to", dest="t_to", type=float, metavar="T", help="window end [s]")
@@ -100,14 +116,14 @@ def register(commands: Any) -> None:
     metrics.add_argument("--alpha", type=float, help="alpha of the weighted cost (default: metadata)")
     metrics.add_argument("--q-diag", type=float, nargs=4, metavar=("QW", "QQ", "QTHETA", "QZ"), help="diagonal Q (default: metadata)")
     metrics.add_argument("--r", type=float, help="R (default: metadata)")
-    metrics.add_argument("--format", choices=["table", "csv", "json", "markdown"], default="table")
+    metrics.add_argument("--format", choices=["table", "csv", "json", "markdown"], default="table", help="output format (default table)")
 
     plot = add_command(commands, "plot", _cmd_plot, summary="overlay result CSVs, one panel per signal")
-    plot.add_argument("csv", nargs="+", metavar="CSV")
-    plot.add_argument("--signals", help="comma-separated signals (default: w,q,theta,z,delta_s)")
+    plot.add_argument("csv", nargs="+", metavar="CSV", help="result CSVs")
+    plot.add_argument("--signals", help="comma-separated signals (default: those of w,q,theta,z,delta_s in every file)")
     plot.add_argument("-o", "--output", default="plot.png", metavar="FILE", help="PNG, SVG or PDF (default plot.png)")
-    plot.add_argument("--title")
+    plot.add_argument("--title", help="figure title (default: none)")
 
     report = add_command(commands, "report", _cmd_report, summary="summary plots and a Markdown/HTML page for a batch directory")
-    report.add_argument("batch_dir", metavar="BATCH_DIR")
-    report.add_argument("--out", metavar="DIR", help="where to write (default BATCH_DIR itself)")
+    report.add_argument("batch_dir", metavar="BATCH_DIR", help="a batch's output.dir, holding summary.csv")
+    report.add_argument("--out", metavar="DIR", help="where report.md, report.html and plots/ go (default: BATCH_DIR itself)")

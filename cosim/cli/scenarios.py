@@ -16,38 +16,73 @@ __all__ = ["register"]
 SHOWN_METRICS = ("iae_z", "rms_z", "max_abs_z", "max_abs_theta", "rms_delta_s", "cost_weighted", "cost_average")
 
 
-def _cmd_validate(args: argparse.Namespace) -> int:
-    """Check scenario files: schema, shapes, the controller design, the FMUs and the plant map. Nothing
-    runs."""
-    from cosim.scenario import load_scenario
-    from cosim.sim.prepare import prepare
+def _prepare_each(files: list[str], *, output: str | None = None) -> tuple[list[tuple[str, Any]], list[str]]:
+    """Load and prepare every scenario file, and check where each will write; nothing runs.
 
-    for file in args.scenarios:
-        prepared = prepare(load_scenario(file))
-        design = prepared.design
-        summary = f"controller {prepared.scenario.controller.type}"
+    Returns the prepared scenarios by file, and the problems of all files (each naming its
+    file), so that one bad file does not hide the next. ``output`` is ``cosim run -o``.
+    """
+    from cosim.scenario import load_scenario
+    from cosim.sim.output_paths import input_files, output_problems, written_files
+    from cosim.sim.prepare import DesignCache, prepare
+
+    designs = DesignCache()  # scenarios that differ only in their waves or output share one design
+    scenario_files = {Path(f): "a scenario file of this command" for f in files}
+    prepared: list[tuple[str, Any]] = []
+    problems: list[str] = []
+    written_by: dict[Path, str] = {}
+    for file in files:
+        try:
+            scenario = load_scenario(file)
+            if output:
+                target = Path(output)
+                scenario = scenario.with_output(target if len(files) == 1 else target / scenario.output.csv.name)
+            ready = prepare(scenario, designs=designs)
+            key = "-o" if output else "output.csv"
+            inputs = {**scenario_files, Path(file): "the scenario file itself", **input_files(ready)}
+            found = output_problems(written_files(scenario.output.csv), inputs=inputs, key=key)
+            other = written_by.setdefault(scenario.output.csv, file)
+            if other != file:
+                found.append(f"{key}: {scenario.output.csv} is written by {other} too; give each scenario its own output.csv")
+            if found:
+                raise InputError([f"{file}: {p}" for p in found])
+        except InputError as error:
+            problems += error.problems
+            continue
+        prepared.append((file, ready))
+    return prepared, problems
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    """Check scenario files: schema, shapes, the controller design, the FMUs, the plant map and where
+    the results would go. Nothing runs. Every file is checked; the problems of all bad files are
+    reported at the end."""
+    prepared, problems = _prepare_each(args.scenarios)
+    for file, ready in prepared:
+        design = ready.design
+        summary = f"controller {ready.scenario.controller.type}"
         if design is not None:
             worst = max(e.real for e in design.closed_loop_eigenvalues)
             summary += f", closed-loop eigenvalues Re <= {worst:.6g}"
         print(f"{file}: valid ({summary})")
+    if problems:
+        raise InputError(problems)
     return EXIT_OK
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     """Run scenarios in closed loop and write each one's CSV and metadata JSON (output.csv of the
-    scenario)."""
-    from cosim.scenario import load_scenario
+    scenario). Every file is checked first, as by cosim validate: if any has a problem, none runs."""
     from cosim.sim.closed_loop import run_prepared
-    from cosim.sim.prepare import prepare
     from cosim.sim.result_files import write_result
 
+    prepared, problems = _prepare_each(args.scenarios, output=args.output)
+    if problems:
+        raise InputError(problems)
     status = EXIT_OK
-    for file in args.scenarios:
-        scenario = load_scenario(file)
-        if args.output:
-            output = Path(args.output)
-            scenario = scenario.with_output(output if len(args.scenarios) == 1 else output / scenario.output.csv.name)
-        outcome = run_prepared(prepare(scenario))
+    for _, ready in prepared:
+        scenario = ready.scenario
+        outcome = run_prepared(ready)
         result = outcome.result
         csv_file, json_file = write_result(scenario.output.csv, outcome.columns, result.data, outcome.metadata)
         if result.status == "complete":
@@ -95,12 +130,14 @@ def _cmd_waves(args: argparse.Namespace) -> int:
 def register(commands: Any) -> None:
     """Add ``validate``, ``run`` and ``waves`` to the ``cosim`` command."""
     validate = add_command(commands, "validate", _cmd_validate, summary="check scenario files without running them")
-    validate.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml")
+    validate.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml", help="scenario files; every one is checked")
 
     run = add_command(commands, "run", _cmd_run, summary="run scenarios and write CSV + metadata JSON")
-    run.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml")
-    run.add_argument("-o", "--output", metavar="PATH", help="CSV path (one scenario) or directory (several)")
+    run.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml", help="scenario files; all are checked before any runs")
+    run.add_argument(
+        "-o", "--output", metavar="PATH", help="CSV path (one scenario) or directory (several); default: each scenario's output.csv"
+    )
 
     waves = add_command(commands, "waves", _cmd_waves, summary="plot a scenario's sea state: spectrum, components, force sample")
-    waves.add_argument("scenario", metavar="SCENARIO.yaml")
+    waves.add_argument("scenario", metavar="SCENARIO.yaml", help="a scenario whose disturbance is a spectrum")
     waves.add_argument("-o", "--output", default="waves.png", metavar="FILE", help="the image (default waves.png)")

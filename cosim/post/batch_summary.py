@@ -11,6 +11,7 @@ The batch runner writes the file (:mod:`cosim.batch.summary`); reports read it f
 
 from __future__ import annotations
 
+import csv
 from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
@@ -19,10 +20,20 @@ import pandas as pd
 
 from cosim.errors import ResultError
 
-__all__ = ["SUMMARY_FIXED", "metric_columns", "read_summary", "swept_parameters"]
+__all__ = ["SUMMARY_FIXED", "is_batch_summary", "metric_columns", "read_summary", "swept_parameters"]
 
 #: Columns every summary row starts with, before the varied keys and the metrics.
 SUMMARY_FIXED: tuple[str, ...] = ("run_id", "name", "status", "error", "wall_time_s", "csv")
+
+
+def is_batch_summary(path: str | PathLike[str]) -> bool:
+    """Whether a CSV file is a batch's summary (its header starts with the fixed columns)."""
+    try:
+        with open(path, encoding="utf-8", newline="") as handle:
+            header = next(csv.reader(handle), [])
+    except (OSError, UnicodeDecodeError):
+        return False
+    return tuple(c.strip() for c in header[: len(SUMMARY_FIXED)]) == SUMMARY_FIXED
 
 
 def read_summary(batch_dir: str | PathLike[str]) -> pd.DataFrame:

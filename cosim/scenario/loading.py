@@ -7,6 +7,7 @@ caught. Relative paths resolve against the scenario file's directory.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,12 @@ from cosim.yaml_files import copy_tree
 __all__ = ["load_scenario", "resolve", "validate"]
 
 _IDENTITY_4 = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
+
+
+def _file_name(name: str) -> str:
+    """A scenario name as the default result's file name: no path separators, not hidden, so that
+    ``name: ../../x`` writes into ``results/`` like any other name."""
+    return re.sub(r"[/\\]+", "-", name).lstrip(".-") or "run"
 
 
 def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
@@ -61,7 +68,7 @@ def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
     master.setdefault("algorithm", "jacobi")
     master.setdefault("divergence_limit", 1e6)
     output = resolved.setdefault("output", {})
-    output.setdefault("csv", f"results/{resolved['name']}.csv")
+    output.setdefault("csv", f"results/{_file_name(resolved['name'])}.csv")
     output["csv"] = str((base_dir / output["csv"]).resolve())
     output.setdefault("every", 1)
     return resolved

@@ -285,6 +285,10 @@ def schema_problems(data: Any) -> list[str]:
     """
     if not isinstance(data, dict):
         return [f"(top level): expected a mapping of scenario keys but found {type(data).__name__}"]
+    if "base" in data and not {"time", "plant"} & set(data):
+        return [
+            "(top level): this is a batch file (it has base:), not a scenario: run it with 'cosim batch', check it with 'cosim batch --dry-run'"
+        ]
     problems = describe_errors(data, _TOP_LEVEL, special=_scenario_special)
     for key in sorted((k for k in data if k in SCHEMA["properties"]), key=str):  # the order describe_errors sorts by
         try:
