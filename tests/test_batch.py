@@ -421,8 +421,24 @@ def test_a_crashing_fmu_fails_only_its_own_run_on_dask(tmp_path, crash_fmu, dask
     outcome = run_batch(load_batch(path), dask_local)
     summary = pd.read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
     assert list(summary["status"]) == ["complete", "failed", "complete", "complete", "complete"], list(summary["error"])
-    assert summary["error"][1].startswith("worker process died (Dask worker")
+    assert summary["error"][1] == "worker process died (signal SIGABRT)"
     assert outcome.counts == {"complete": 4, "failed": 1}
+
+
+def test_a_crashing_run_on_an_existing_cluster_fails_once_with_its_signal(tmp_path, crash_fmu, dask_local):
+    from cosim.batch.executors.dask import DaskExecutor
+
+    base = copy.deepcopy(BASE)
+    base["plant"]["fmu"] = str(crash_fmu)
+    path = write_batch(tmp_path, {"zip": {"plant.parameters.crash_at": [0.5, -1.0], "plant.parameters.crash_mode": [2.0, 1.0]}}, base)
+    workers = set(dask_local.client.scheduler_info()["workers"])
+    with DaskExecutor(scheduler=dask_local.client.scheduler.address) as dask:
+        outcome = run_batch(load_batch(path), dask)
+    summary = pd.read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
+    assert list(summary["status"]) == ["failed", "complete"]
+    assert summary["error"][0] == "worker process died (signal SIGSEGV)"
+    # The crash killed the run's own process, not a Dask worker: nothing for the scheduler to retry.
+    assert set(dask_local.client.scheduler_info()["workers"]) == workers and outcome.executed == 2
 
 
 def test_rerun_skips_complete_runs_and_redoes_the_rest(tmp_path):

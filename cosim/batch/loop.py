@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.batch.executors import RunRecord, RunTask
+from cosim.batch.lock import hold_output_dir
 from cosim.batch.runs import Batch, Run
 from cosim.batch.summary import write_summary
 from cosim.sim.result_files import atomic_write, metadata_text, result_paths
@@ -18,9 +19,10 @@ from cosim.sim.result_files import atomic_write, metadata_text, result_paths
 __all__ = ["BatchOutcome", "Progress", "existing_record", "run_batch", "write_record"]
 
 
-def existing_record(run: Run) -> Any:
-    """The record of a run already complete on disk with the same run id, else None."""
-    csv, meta = result_paths(run.csv, complete=True)
+def existing_record(run: Run, *, complete: bool = True) -> Any:
+    """The record of a run on disk with the same run id, else None: complete (the default), or
+    the incomplete one an earlier invocation left (its CSV and JSON both written)."""
+    csv, meta = result_paths(run.csv, complete=complete)
     if not (csv.is_file() and meta.is_file()):
         return None
     try:
@@ -28,9 +30,11 @@ def existing_record(run: Run) -> Any:
     except (OSError, ValueError):
         return None
     info = metadata.get("batch") if isinstance(metadata, dict) else None
-    if metadata.get("status") != "complete" or not isinstance(info, dict) or info.get("run_id") != run.run_id:
+    status = "complete" if complete else "incomplete"
+    if metadata.get("status") != status or not isinstance(info, dict) or info.get("run_id") != run.run_id:
         return None
-    return RunRecord(run.run_id, "complete", "", float(info.get("wall_time_s", math.nan)), metrics=info.get("metrics") or {})
+    reason = "" if complete else str(metadata.get("reason") or "stopped early")
+    return RunRecord(run.run_id, status, reason, float(info.get("wall_time_s", math.nan)), metrics=info.get("metrics") or {})
 
 
 def write_record(batch: Batch, run: Run, record: Any) -> None:
@@ -108,14 +112,18 @@ def run_batch(
     *,
     force: bool = False,
     progress: Callable[[Progress], None] | None = None,
+    timeout: float | None = None,
     summary_every: int = 10,
     summary_interval_s: float = 10.0,
 ) -> BatchOutcome:
     """Run the runs of a batch that are not complete yet, writing results as they arrive.
 
-    The summary is rewritten atomically every ``summary_every`` runs (less often when it is so
-    long that rewriting it would take more than ~5 % of the time) or ``summary_interval_s``
-    seconds, and at the end, also when interrupted (the runs not finished say ``pending``).
+    The output directory is held locked (:mod:`cosim.batch.lock`) for the whole call. The
+    summary is first rebuilt from the run files on disk (after a ``kill -9`` it lagged behind
+    them), then rewritten atomically every ``summary_every`` runs (less often when it is so long
+    that rewriting it would take more than ~5 % of the time) or ``summary_interval_s`` seconds,
+    and at the end, also when interrupted (the runs not finished say ``pending``, or what an
+    earlier invocation left of them).
 
     Parameters
     ----------
@@ -127,9 +135,31 @@ def run_batch(
         Run every run again, even those complete on disk.
     progress
         Called after each run (skipped ones first).
+    timeout
+        Each run's wall-clock limit in seconds, instead of the batch file's ``timeout``; a run
+        past it is stopped and recorded incomplete (or failed) with the reason.
+
+    Raises
+    ------
+    InputError
+        Another batch holds the output directory.
     """
+    with hold_output_dir(batch.output_dir, what=f"{batch.path}: output.dir"):
+        return _run_batch(
+            batch, executor, force, progress, timeout if timeout is not None else batch.timeout, summary_every, summary_interval_s
+        )
+
+
+def _run_batch(
+    batch: Batch,
+    executor: Any,
+    force: bool,
+    progress: Callable[[Progress], None] | None,
+    timeout: float | None,
+    summary_every: int,
+    summary_interval_s: float,
+) -> BatchOutcome:
     began = time.perf_counter()
-    batch.output_dir.mkdir(parents=True, exist_ok=True)
     _remove_stale_partials(batch.output_dir)
     records: dict[str, Any] = {}
     by_id = {run.run_id: run for run in batch.runs}
@@ -139,6 +169,9 @@ def run_batch(
         record = None if force else existing_record(run)
         if record is None:
             todo.append(run)
+            earlier = None if force else existing_record(run, complete=False)
+            if earlier is not None:  # shown in the summary until the run is redone
+                records[run.run_id] = earlier
             continue
         records[run.run_id] = record
         done += 1
@@ -148,7 +181,7 @@ def run_batch(
     write_summary(batch, records)
     last_write, since_write, cost = time.monotonic(), 0, 0.0
     try:
-        for record in executor.map_unordered([RunTask(run.run_id, run.prepared) for run in todo]):
+        for record in executor.map_unordered([RunTask(run.run_id, run.prepared, timeout) for run in todo]):
             run = by_id[record.run_id]
             write_record(batch, run, record)
             record.csv_text = None  # the text is on disk now; keep the batch's memory flat

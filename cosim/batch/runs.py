@@ -22,6 +22,7 @@ from typing import Any
 
 from cosim.batch.expansion import SAMPLE_COLUMN, RunSpec, expand, is_scalar, parameter_keys
 from cosim.batch.keys import KeyPathError, get_path, kind_of, parse_key, set_path
+from cosim.batch.lock import LOCK_FILE
 from cosim.batch.schema import read_batch
 from cosim.errors import CosimError, InputError
 from cosim.fmu.ref import FmuLocator
@@ -90,6 +91,8 @@ class Batch:
         The summary's parameter columns.
     has_cases
         Whether the summary has a ``case`` column.
+    timeout
+        The batch file's ``timeout``: each run's wall-clock limit in seconds, or None.
     """
 
     path: Path
@@ -99,6 +102,7 @@ class Batch:
     parameters: list[str]
     has_cases: bool
     description: str = ""
+    timeout: float | None = None
 
     @property
     def summary_path(self) -> Path:
@@ -182,6 +186,7 @@ def load_batch(path: Path | str) -> Batch:
         once, each naming the batch file, the run and the dotted key.
     """
     from cosim.scenario import validate
+    from cosim.sim.output_paths import directory_problem, input_files, overwrite_problems, written_files
     from cosim.sim.prepare import DesignCache, prepare
     from cosim.yaml_files import read_yaml
 
@@ -201,6 +206,13 @@ def load_batch(path: Path | str) -> Batch:
     except InputError:
         defaults = None
     output_dir = (batch_dir / data["output"]["dir"]).resolve()
+    not_writable = directory_problem(output_dir)
+    if not_writable:  # found now, not after the runs
+        raise InputError(f"{path}: output.dir: {not_writable}")
+    inputs = {path: "the batch file", base_path: "the base scenario"}
+    own_files = overwrite_problems([output_dir / "summary.csv", output_dir / LOCK_FILE], inputs=inputs, key="output.dir")
+    if own_files:
+        raise InputError([f"{path}: {p}" for p in own_files])
     specs = expand(data, base_name=str(base.get("name", base_path.stem)))
 
     locate = FmuLocator()  # each distinct FMU is built, read and hashed once for all runs
@@ -226,10 +238,16 @@ def load_batch(path: Path | str) -> Batch:
         except CosimError as error:  # an FMU that cannot be built
             problems += [(spec.name, str(error))]
             continue
+        # Run names are made safe in expansion; this keeps it so whatever a name override says.
+        outside = [] if csv.parent == output_dir else [f"output.dir: the run file {csv} would lie outside {output_dir}"]
+        clashes = overwrite_problems(written_files(csv), inputs={**inputs, **input_files(prepared)}, key="output.dir")
+        if outside or clashes:
+            problems += [(spec.name, p) for p in outside + clashes]
+            continue
         digests = {"plant": prepared.plant.sha256}
         if prepared.waves is not None:
             digests["disturbance"] = prepared.waves.sha256
         runs.append(Run(spec, run_id(resolved.document, digests), resolved.document, prepared, csv))
     if problems:
         raise InputError(_group_problems(path, problems, len(specs)))
-    return Batch(path, base_path, output_dir, runs, parameter_keys(data), "cases" in data, data.get("description", ""))
+    return Batch(path, base_path, output_dir, runs, parameter_keys(data), "cases" in data, data.get("description", ""), data.get("timeout"))

@@ -54,6 +54,7 @@ BATCH_SCHEMA: dict[str, Any] = {
     "properties": {
         "description": {"type": "string"},
         "base": {"type": "string", "minLength": 1},
+        "timeout": {"type": "number", "exclusiveMinimum": 0},
         "set": {"type": "object"},
         "cases": {
             "type": "object",
@@ -105,6 +106,10 @@ def _batch_special(error: jsonschema.ValidationError, path: list[Any]) -> list[s
 def _schema_problems(data: Any) -> list[str]:
     if not isinstance(data, dict):
         return [f"(top level): expected a mapping of batch keys (base, sweep, ...) but found {kind_of(data)}"]
+    if "base" not in data and {"time", "plant"} & set(data):
+        return [
+            "(top level): this is a scenario file (it has time: and plant:), not a batch: run it with 'cosim run', check it with 'cosim validate'"
+        ]
     return describe_errors(data, BATCH_SCHEMA, special=_batch_special)
 
 

@@ -14,7 +14,7 @@ import sys
 import time
 from typing import Any, TextIO
 
-from cosim.cli.arguments import add_command, positive_int_type
+from cosim.cli.arguments import add_command, positive_float_type, positive_int_type
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
 __all__ = ["register"]
@@ -23,12 +23,18 @@ __all__ = ["register"]
 def register(subparsers: Any) -> None:
     """Add the ``batch`` subcommand to the ``cosim`` parser's subparsers."""
     parser = add_command(subparsers, "batch", _cmd_batch, summary="run a batch: a base scenario by sweep, zip, cases and Monte Carlo")
-    parser.add_argument("batch", metavar="BATCH.yaml")
+    parser.add_argument("batch", metavar="BATCH.yaml", help="the batch file")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=positive_int_type, metavar="N", help="local worker processes (default: all cores)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing dask.distributed scheduler, e.g. tcp://host:8786")
     where.add_argument(
         "--dask-local", type=positive_int_type, metavar="N", help="run on a Dask LocalCluster of N worker processes (1 thread each)"
+    )
+    parser.add_argument(
+        "--timeout",
+        type=positive_float_type,
+        metavar="SECONDS",
+        help="wall-clock limit of each run; a run past it is stopped and recorded incomplete (default: the batch file's timeout, else none)",
     )
     parser.add_argument("--force", action="store_true", help="run every run again, also those complete on disk")
     parser.add_argument("--dry-run", action="store_true", help="expand and validate, list the runs, run nothing")
@@ -125,6 +131,7 @@ def _executor(args: argparse.Namespace) -> Any:
 def _cmd_batch(args: argparse.Namespace) -> int:
     """Expand a batch file into runs, validate every run, then run those not complete yet; write one
     CSV + JSON per run and summary.csv into the batch's output.dir."""
+    from cosim.batch.lock import hold_output_dir
     from cosim.batch.loop import run_batch
     from cosim.batch.runs import load_batch
 
@@ -133,14 +140,17 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         return _dry_run(batch)
     executor = _executor(args)
     display = _Display(total=len(batch.runs), bar=sys.stderr.isatty() and not args.quiet, stream=sys.stderr)
-    try:
-        with executor:
-            print(f"{batch.path}: {len(batch.runs)} runs on {executor.describe()}", file=sys.stderr, flush=True)
-            outcome = run_batch(batch, executor, force=args.force, progress=display.update)
-    except KeyboardInterrupt:
-        display.close()
-        print(f"the runs finished so far are in {batch.summary_path}; run again to resume", file=sys.stderr)
-        raise
+    # The output directory is taken before the executor starts, so a second batch on it is
+    # refused at once, not after starting a cluster.
+    with hold_output_dir(batch.output_dir, what=f"{batch.path}: output.dir"):
+        try:
+            with executor:
+                print(f"{batch.path}: {len(batch.runs)} runs on {executor.describe()}", file=sys.stderr, flush=True)
+                outcome = run_batch(batch, executor, force=args.force, progress=display.update, timeout=args.timeout)
+        except KeyboardInterrupt:
+            display.close()
+            print(f"the runs finished so far are in {batch.summary_path}; run again to resume", file=sys.stderr)
+            raise
     display.close()
     counts = ", ".join(f"{n} {status}" for status, n in sorted(outcome.counts.items()))
     print(

@@ -25,23 +25,39 @@ from typing import Any, Protocol
 
 import pandas as pd
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, SimulationError
 from cosim.post.metrics import headline_metrics
 from cosim.sim.closed_loop import run_prepared
 from cosim.sim.prepare import Prepared
 from cosim.sim.result_files import Result, csv_text
 
-__all__ = ["Executor", "RunRecord", "RunTask", "death_reason", "default_workers", "run_task"]
+__all__ = [
+    "Executor",
+    "RunRecord",
+    "RunTask",
+    "death_reason",
+    "default_workers",
+    "kill_deadline",
+    "killed_reason",
+    "run_task",
+    "run_within",
+    "timeout_reason",
+]
 
 logger = logging.getLogger(__name__)
 
 
 @dataclass
 class RunTask:
-    """What an executor runs: a prepared scenario under its run id."""
+    """What an executor runs: a prepared scenario under its run id.
+
+    ``timeout`` is the wall-clock limit of the run in seconds (None: none), enforced by the
+    process that runs it (:func:`run_within`) and by the executor (:func:`kill_deadline`).
+    """
 
     run_id: str
     prepared: Prepared
+    timeout: float | None = None
 
 
 @dataclass
@@ -107,6 +123,55 @@ def run_task(task: RunTask) -> RunRecord:
         text,
         outcome.metadata,
         metrics,
+    )
+
+
+def timeout_reason(timeout: float) -> str:
+    """The reason a run stopped at its time limit gives (``cosim batch --timeout``, ``timeout:``)."""
+    return f"stopped at the time limit of {timeout:g} s per run (timeout)"
+
+
+def run_within(task: RunTask) -> RunRecord:
+    """:func:`run_task`, stopped at the task's time limit, in a process that runs nothing else.
+
+    At the limit SIGALRM raises a :class:`~cosim.errors.SimulationError` in the run: the master
+    then stops like a failing run, and the rows recorded so far come back as an incomplete
+    result. (A run stuck inside an FMU call does not see the signal until the call returns; the
+    executor kills such a run's process at :func:`kill_deadline`.)
+    """
+    if task.timeout is None:
+        return run_task(task)
+    armed = True
+
+    def stop(signum: int, frame: object) -> None:
+        if armed:  # not once the run has returned its record
+            raise SimulationError(timeout_reason(task.timeout or 0.0))
+
+    previous = signal.signal(signal.SIGALRM, stop)
+    signal.setitimer(signal.ITIMER_REAL, task.timeout)
+    try:
+        return run_task(task)
+    except SimulationError as error:  # the signal came between two steps of run_task, not in the master
+        return RunRecord(task.run_id, "failed", str(error))
+    finally:
+        armed = False
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def kill_deadline(timeout: float) -> float:
+    """Seconds after its start at which a run past its time limit has its process killed.
+
+    The run is asked to stop at ``timeout``; it then has 5 s and a tenth of the limit more to
+    hand back the rows it recorded (formatting a long run's CSV takes a while).
+    """
+    return timeout + 5.0 + 0.1 * timeout
+
+
+def killed_reason(timeout: float) -> str:
+    return (
+        f"{timeout_reason(timeout)}; it did not stop within {kill_deadline(timeout) - timeout:g} s more "
+        "(stuck in an FMU call?), so its worker process was killed and no rows were kept"
     )
 
 

@@ -4,10 +4,14 @@ Workers need no shared filesystem: the client reads each distinct FMU file once 
 bytes, keyed by sha256, in a worker plugin (:class:`FmuCache`), so that workers started later get
 them too; a worker writes them into its cache (``<fmu cache>/by-sha256/<sha256>/<file>``) if
 absent and points the prepared run at that copy. Results (CSV text and metadata) come back to the
-client; the metadata names the client's FMU path, so it does not depend on where a run ran. A
-worker killed by a crashing FMU is restarted by its nanny; the run is reported failed (on a
-``--dask-local`` cluster after a second death, so that a run that only shared the dying worker
-is retried and completes; on an existing cluster after the scheduler's ``allowed-failures``).
+client; the metadata names the client's FMU path, so it does not depend on where a run ran.
+
+On the worker, each run goes to a worker process of the worker's own (a one-process
+:class:`~cosim.batch.executors.local.LocalPool` per worker thread), as on the local pool: an FMU
+that crashes kills that process, not the Dask worker, so the run is failed at once with the
+signal (no scheduler retries, which an existing cluster's ``allowed-failures`` would otherwise
+make, each killing a worker), and a run past its time limit is stopped, or killed, the same way
+as locally.
 
 This module imports ``distributed``; import it only for a Dask batch.
 """
@@ -18,6 +22,7 @@ import dataclasses
 import hashlib
 import logging
 import os
+import threading
 import uuid
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -25,8 +30,8 @@ from typing import Any
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from cosim.batch.executors import RunRecord, RunTask, run_task
-from cosim.errors import CosimError
+from cosim.batch.executors import RunRecord, RunTask
+from cosim.errors import CosimError, InputError
 
 __all__ = ["DaskExecutor", "FmuCache", "cached_fmu", "run_on_dask_worker", "worker_fmu_cache"]
 
@@ -80,6 +85,19 @@ class FmuCache(WorkerPlugin):
             cached_fmu(sha256, filename, content)
 
 
+_pools = threading.local()
+
+
+def _worker_pool() -> Any:
+    """This worker thread's own process to run in, started on first use and replaced when a run
+    kills it (threads of one worker run tasks at once, each needs its own)."""
+    if getattr(_pools, "pool", None) is None:
+        from cosim.batch.executors.local import LocalPool
+
+        _pools.pool = LocalPool(workers=1)
+    return _pools.pool
+
+
 def run_on_dask_worker(task: RunTask, fmus: dict[str, tuple[str, str, str]]) -> RunRecord:
     """Run a task on a worker, with its FMUs from the worker's content-addressed cache.
 
@@ -101,7 +119,7 @@ def run_on_dask_worker(task: RunTask, fmus: dict[str, tuple[str, str, str]]) -> 
         plant=task.prepared.plant.relocated(local["plant"]),
         waves=None if waves is None else waves.relocated(local["disturbance"]),
     )
-    record = run_task(RunTask(task.run_id, prepared))
+    (record,) = _worker_pool().map_unordered([RunTask(task.run_id, prepared, task.timeout)])
     if record.metadata is not None:
         for role, (_, _, client_path) in fmus.items():
             if role in record.metadata.get("fmus", {}):
@@ -142,7 +160,7 @@ class DaskExecutor:
             import dask
             from distributed import Client, LocalCluster
         except ImportError:
-            raise CosimError("the Dask executor needs dask.distributed: pip install 'auv-cosim[dask]'") from None
+            raise InputError("the Dask executor needs dask.distributed: pip install 'auv-cosim[dask]'") from None
         # Dask logs every worker start and loss, and a task lost with a worker as an error; a
         # run's death is in its record, so Dask's lines show only on request (cosim -v).
         if logging.getLogger().getEffectiveLevel() > logging.INFO:
@@ -151,11 +169,12 @@ class DaskExecutor:
             try:
                 self.client = Client(self.scheduler, timeout="15s")
             except (OSError, TimeoutError) as error:
-                raise CosimError(f"--scheduler {self.scheduler}: cannot connect: {error}") from None
+                raise InputError(f"--scheduler {self.scheduler}: cannot connect: {error}") from None
             return self
-        # One task per worker thread, none queued behind it, and one death enough to call a
-        # run failed: the run on a worker that died is then the one that killed it. Dask's
-        # statistical profiler samples the task thread every 10 ms; off, a run is 15 % faster.
+        # One task per worker thread, none queued behind it, and a lost worker's runs failed,
+        # not retried (runs crash in processes of their own, so a lost worker is not a run's
+        # doing). Dask's statistical profiler samples the task thread every 10 ms; off, a run is
+        # 15 % faster.
         settings = {
             "distributed.scheduler.allowed-failures": 0,
             "distributed.scheduler.worker-saturation": 1.0,
@@ -202,30 +221,20 @@ class DaskExecutor:
         refs, blobs = self._fmu_refs(tasks)
         plugin = "cosim-fmus-" + hashlib.sha256("".join(sorted(blobs)).encode()).hexdigest()[:16]
         client.register_plugin(FmuCache(blobs), name=plugin)
-        # On a LocalCluster a death fails every run on that worker at once; one retry clears a
-        # run that merely shared the worker, while a run that crashes it fails again.
-        retries = 1 if self._cluster is not None else 0
 
         def submit(task: RunTask, fmus: dict[str, tuple[str, str, str]]) -> Any:
             key = f"cosim-run-{task.run_id}-{uuid.uuid4().hex[:8]}"
             return client.submit(run_on_dask_worker, task, fmus, key=key)
 
-        futures = {submit(t, f): (t, f, 0) for t, f in zip(tasks, refs)}
-        completed = as_completed(list(futures))
+        futures = {submit(t, f): t for t, f in zip(tasks, refs)}
         try:
-            for future in completed:
-                task, fmus, attempt = futures.pop(future)
+            for future in as_completed(list(futures)):
+                task = futures.pop(future)
                 try:
                     record = future.result()
-                except KilledWorker as error:
-                    if attempt < retries:
-                        again = submit(task, fmus)
-                        futures[again] = (task, fmus, attempt + 1)
-                        completed.add(again)
-                        continue
+                except KilledWorker as error:  # the Dask worker itself was lost (a crashing run kills only its own process)
                     where = getattr(error.last_worker, "address", "a Dask worker")
-                    reason = f"worker process died (Dask worker {where} lost while running it; its log has the signal)"
-                    record = RunRecord(task.run_id, "failed", reason)
+                    record = RunRecord(task.run_id, "failed", f"Dask worker {where} lost while running it (its log says why)")
                 except Exception as error:
                     record = RunRecord(task.run_id, "failed", f"{type(error).__name__}: {error}")
                 future.release()

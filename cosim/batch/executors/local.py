@@ -5,7 +5,9 @@ its own pipe. Start-up is paid once per worker, not per run (importing the packa
 costs about as much as ten paper runs). A worker that dies, from a segfault or an abort() inside
 an FMU, takes only its own run down: that run is recorded as failed with the signal, the worker
 is replaced, the others go on. ``concurrent.futures.ProcessPoolExecutor`` cannot do this: one
-dead worker breaks the whole pool. Workers start from a ``forkserver`` that has imported the
+dead worker breaks the whole pool. A run with a time limit is stopped by its worker at the limit
+(its rows kept, incomplete) and, if it does not answer by
+:func:`~cosim.batch.executors.kill_deadline`, its worker is killed and replaced the same way. Workers start from a ``forkserver`` that has imported the
 package once (``spawn`` where there is none), so a replacement starts in milliseconds, and no
 worker inherits the parent's threads or other workers' pipe ends (with plain ``fork`` a worker
 would hold its siblings' pipes open and hide their deaths).
@@ -13,6 +15,7 @@ would hold its siblings' pipes open and hide their deaths).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import signal
@@ -25,7 +28,7 @@ from typing import Any
 
 # Imported at module level on purpose: the forkserver preloads this module, so every worker
 # forked from it starts with the package, numpy, scipy and FMPy already imported.
-from cosim.batch.executors import RunRecord, RunTask, death_reason, default_workers, run_task
+from cosim.batch.executors import RunRecord, RunTask, death_reason, default_workers, kill_deadline, killed_reason, run_within
 
 __all__ = ["LocalPool"]
 
@@ -51,7 +54,7 @@ def _worker_main(conn: Any, log_levels: dict[str, int]) -> None:
             return
         if task is None:
             return
-        record = run_task(task)
+        record = run_within(task)
         try:
             conn.send(record)
         except (BrokenPipeError, EOFError, OSError):
@@ -64,6 +67,26 @@ def _worker_main(conn: Any, log_levels: dict[str, int]) -> None:
 class _Worker:
     process: Any
     conn: Any
+
+
+@contextlib.contextmanager
+def _children_allowed() -> Iterator[None]:
+    """Let a daemonic process (a Dask worker runs as one) start a worker process.
+
+    multiprocessing refuses children to daemonic processes, since they would be orphaned when
+    their parent is killed. A worker here ends by itself when its pipe closes, so the refusal is
+    lifted while it starts (the flag is multiprocessing's private ``_config``).
+    """
+    config = getattr(multiprocessing.current_process(), "_config", {})
+    daemonic = config.get("daemon")
+    config["daemon"] = False
+    try:
+        yield
+    finally:
+        if daemonic is None:
+            config.pop("daemon", None)
+        else:
+            config["daemon"] = daemonic
 
 
 def _context(start_method: str | None) -> Any:
@@ -104,7 +127,8 @@ class LocalPool:
     def _spawn(self) -> _Worker:
         parent_end, child_end = self._context.Pipe(duplex=True)
         process = self._context.Process(target=_worker_main, args=(child_end, _log_levels()), name="cosim-batch-worker", daemon=True)
-        process.start()
+        with _children_allowed():
+            process.start()
         child_end.close()  # so that the worker's death reads as EOF here
         worker = _Worker(process, parent_end)
         self._all.append(worker)
@@ -139,6 +163,20 @@ class LocalPool:
         logger.info("run %s: %s", task.run_id, reason)
         return RunRecord(task.run_id, "failed", reason, time.perf_counter() - began)
 
+    def _kill_overdue(self, busy: dict[_Worker, tuple[RunTask, float]], ready: set[Any]) -> list[RunRecord]:
+        """Kill the workers whose run is past its :func:`kill_deadline` and has not answered."""
+        now = time.perf_counter()
+        records = []
+        for worker, (task, began) in list(busy.items()):
+            if task.timeout is None or worker.conn in ready or worker.process.sentinel in ready:
+                continue
+            if now - began >= kill_deadline(task.timeout):
+                del busy[worker]
+                self._discard(worker)
+                logger.info("run %s: killed past its time limit", task.run_id)
+                records.append(RunRecord(task.run_id, "failed", killed_reason(task.timeout), now - began))
+        return records
+
     def _dispatch(self, pending: deque[RunTask], busy: dict[_Worker, tuple[RunTask, float]]) -> None:
         """Give pending tasks to idle workers (starting workers up to ``workers``)."""
         while pending and len(busy) < self.workers:
@@ -158,8 +196,10 @@ class LocalPool:
         busy: dict[_Worker, tuple[RunTask, float]] = {}
         self._dispatch(pending, busy)
         while busy:
-            ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
-            finished = []
+            deadlines = [began + kill_deadline(t.timeout) for t, began in busy.values() if t.timeout is not None]
+            patience = max(0.0, min(deadlines) - time.perf_counter()) if deadlines else None
+            ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=patience))
+            finished = self._kill_overdue(busy, ready)
             for worker in [w for w in busy if w.conn in ready or w.process.sentinel in ready]:
                 task, began = busy.pop(worker)
                 finished.append(self._collect(worker, task, began))
