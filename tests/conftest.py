@@ -3,6 +3,7 @@ unpacked once, and instantiated by name per test (tests/fmu_support.py)."""
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -69,3 +70,34 @@ def foreign_vehicle_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from foreign_vehicle import build_foreign_vehicle
 
     return build_foreign_vehicle(tmp_path_factory.mktemp("foreign"))
+
+
+@pytest.fixture(scope="session")
+def crash_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """AuvLinear made to misbehave once t >= crash_at: abort() (crash_mode 1), a NULL write (2), or
+    hang inside fmi2DoStep, sleeping forever whatever signal comes (3)."""
+    from cosim.fmu.build import build_fmu, sources_root
+
+    root = tmp_path_factory.mktemp("crash-sources")
+    source = sources_root()
+    (root / "common").symlink_to(source / "common")
+    shutil.copytree(source / "AuvLinear", root / "AuvCrash")
+    spec = (root / "AuvCrash" / "model.yaml").read_text().replace("modelIdentifier: AuvLinear", "modelIdentifier: AuvCrash")
+    spec += (
+        "  - {name: crash_at, causality: parameter, variability: fixed, unit: s, start: -1.0}\n"
+        "  - {name: crash_mode, causality: parameter, variability: fixed, start: 1.0}\n"
+    )
+    (root / "AuvCrash" / "model.yaml").write_text(spec)
+    model = (root / "AuvCrash" / "model.c").read_text()
+    crash = (
+        "    (void)u;\n"
+        "    if (REAL(VR_crash_at) >= 0.0 && inst->s.time >= REAL(VR_crash_at)) {\n"
+        "        if (REAL(VR_crash_mode) == 2.0) { volatile int *null = NULL; *null = 1; }\n"
+        "        if (REAL(VR_crash_mode) == 3.0) { for (;;) sleep(1000); }\n"
+        "        abort();\n"
+        "    }\n"
+    )
+    assert "    (void)u;\n" in model
+    model = "#include <stdlib.h>\n#include <unistd.h>\n" + model.replace("    (void)u;\n", crash, 1)
+    (root / "AuvCrash" / "model.c").write_text(model)
+    return build_fmu("AuvCrash", tmp_path_factory.mktemp("crash-fmu"), root=root)

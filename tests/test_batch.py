@@ -5,7 +5,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -367,35 +366,6 @@ def _moved(batch, directory: Path):
     return dataclasses.replace(batch, output_dir=directory, runs=runs)
 
 
-@pytest.fixture(scope="session")
-def crash_fmu(tmp_path_factory) -> Path:
-    """AuvLinear made to crash: abort() (crash_mode 1) or a NULL write (2) once t >= crash_at."""
-    from cosim.fmu.build import build_fmu, sources_root
-
-    root = tmp_path_factory.mktemp("crash-sources")
-    source = sources_root()
-    (root / "common").symlink_to(source / "common")
-    shutil.copytree(source / "AuvLinear", root / "AuvCrash")
-    spec = (root / "AuvCrash" / "model.yaml").read_text().replace("modelIdentifier: AuvLinear", "modelIdentifier: AuvCrash")
-    spec += (
-        "  - {name: crash_at, causality: parameter, variability: fixed, unit: s, start: -1.0}\n"
-        "  - {name: crash_mode, causality: parameter, variability: fixed, start: 1.0}\n"
-    )
-    (root / "AuvCrash" / "model.yaml").write_text(spec)
-    model = (root / "AuvCrash" / "model.c").read_text()
-    crash = (
-        "    (void)u;\n"
-        "    if (REAL(VR_crash_at) >= 0.0 && inst->s.time >= REAL(VR_crash_at)) {\n"
-        "        if (REAL(VR_crash_mode) == 2.0) { volatile int *null = NULL; *null = 1; }\n"
-        "        abort();\n"
-        "    }\n"
-    )
-    assert "    (void)u;\n" in model
-    model = "#include <stdlib.h>\n" + model.replace("    (void)u;\n", crash, 1)
-    (root / "AuvCrash" / "model.c").write_text(model)
-    return build_fmu("AuvCrash", tmp_path_factory.mktemp("crash-fmu"), root=root)
-
-
 def test_a_crashing_fmu_fails_only_its_own_run(tmp_path, crash_fmu, capsys):
     base = copy.deepcopy(BASE)
     base["plant"]["fmu"] = str(crash_fmu)
@@ -465,6 +435,52 @@ def test_rerun_skips_complete_runs_and_redoes_the_rest(tmp_path):
     summary = pd.read_csv(out / "summary.csv")
     assert (summary["status"] == "complete").all()
     assert summary["wall_time_s"][0] == pytest.approx(first.records[batch.runs[0].run_id].wall_time_s)
+
+
+def test_the_summary_is_rebuilt_from_the_run_files_before_anything_runs(tmp_path):
+    path = write_batch(tmp_path, {"sweep": {"controller.alpha": [0.2, 0.4, 0.6]}})
+    batch = load_batch(path)
+    with LocalPool(workers=1) as pool:
+        run_batch(batch, pool)
+    out = tmp_path / "out"
+    first, second, third = (r.csv for r in batch.runs)
+    meta = json.loads(second.with_suffix(".json").read_text())
+    second.rename(out / f"{second.stem}.incomplete.csv")  # as an earlier run stopped early left it
+    (out / f"{second.stem}.incomplete.json").write_text(json.dumps({**meta, "status": "incomplete", "reason": "diverged"}))
+    second.with_suffix(".json").unlink()
+    third.with_suffix(".json").unlink()  # killed between its CSV and its JSON
+    (out / "summary.csv").write_text(
+        pd.read_csv(out / "summary.csv").assign(status="pending").to_csv(index=False)
+    )  # stale, as after kill -9
+    seen = []
+
+    def look(event):
+        if not event.skipped and not seen:  # the first run redone: the summary was rebuilt before it
+            seen.append(pd.read_csv(out / "summary.csv", keep_default_na=False))
+
+    with LocalPool(workers=1) as pool:
+        outcome = run_batch(load_batch(path), pool, progress=look)
+    assert list(seen[0]["status"]) == ["complete", "incomplete", "pending"] and seen[0]["error"][1] == "diverged"
+    assert seen[0]["csv"][1] == f"{second.stem}.incomplete.csv"
+    assert outcome.ok and (pd.read_csv(out / "summary.csv")["status"] == "complete").all()
+    assert not (out / f"{second.stem}.incomplete.csv").exists()
+
+
+def test_the_output_directory_lock_is_reentrant_and_dies_with_its_holder(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from cosim.batch.lock import hold_output_dir
+
+    take = "from cosim.batch.lock import hold_output_dir\nwith hold_output_dir('out', what='x'): print('held')"
+    with hold_output_dir(tmp_path / "out", what="first"), hold_output_dir(tmp_path / "out", what="again"):
+        busy = subprocess.run([sys.executable, "-c", take], cwd=tmp_path, capture_output=True, text=True)
+        assert busy.returncode == 1 and "out is in use by another cosim batch (pid" in busy.stderr
+        info = json.loads((tmp_path / "out" / ".cosim-batch.lock").read_text())
+        assert info["pid"] == os.getpid()
+    free = subprocess.run([sys.executable, "-c", take], cwd=tmp_path, capture_output=True, text=True)
+    assert free.returncode == 0 and free.stdout == "held\n"
 
 
 def test_an_interrupted_batch_leaves_pending_runs_and_resumes(tmp_path):

@@ -1,0 +1,658 @@
+"""The fault-injection cases: bad input and faults, each with its exit code, message and what is kept.
+
+Each :class:`Case` is one row of ``docs/reliability.md``: what is wrong, the command line, the
+exit code, a part of the message, and what is on disk afterwards. ``tests/test_reliability.py``
+builds every case's hostile input in a fresh directory, runs its command, and checks all four;
+it also checks that ``docs/reliability.md`` is exactly :func:`render` of :data:`CASES`, so the
+page cannot drift from what the workbench does. After adding or changing a case, regenerate the
+page with
+
+    .venv/bin/python tests/fault_cases.py
+
+Adding a case is adding one entry to :data:`CASES`: a ``build`` that writes the inputs into the
+:class:`Workspace` (it may use pytest fixtures, such as the misbehaving FMUs of ``conftest.py``,
+through :meth:`Workspace.fixture`, and start helper processes through
+:meth:`Workspace.background`), the command, and the expectations. The ``area`` groups the rows
+of the page; a new area gets its own section.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+NOTHING = "nothing: no file written or changed"
+
+SCENARIO = {
+    "name": "s",
+    "time": {"start": 0.0, "stop": 1.0, "step": 0.01},
+    "plant": {"fmu": "AuvLinear", "parameters": {"theta0": 0.5}},
+    "disturbance": {"G": [[0, 1], [-1, 0]], "H": [[1.1, 0], [0.8, 0], [1.3, 0], [1.5, 0]], "xi0": [1, 0]},
+    "controller": {"type": "odrc", "alpha": 0.5, "observer": {"poles": [-2, -3]}},
+    "output": {"csv": "out/s.csv"},
+}
+
+
+@dataclass
+class Workspace:
+    """The fresh directory a case runs in (also the working directory), and what it may use."""
+
+    root: Path
+    request: Any  # pytest's FixtureRequest
+    monkeypatch: Any
+    _processes: list[subprocess.Popen] = field(default_factory=list)
+
+    def write(self, name: str, content: Any) -> Path:
+        """Write a file: text as it is, anything else as YAML."""
+        path = self.root / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(content if isinstance(content, str) else yaml.safe_dump(content, sort_keys=False))
+        return path
+
+    def scenario(self, name: str = "s.yaml", **changes: Any) -> Path:
+        """:data:`SCENARIO` with top-level sections replaced (None removes one)."""
+        data = copy.deepcopy(SCENARIO)
+        for key, value in changes.items():
+            if value is None:
+                data.pop(key, None)
+            else:
+                data[key] = value
+        return self.write(name, data)
+
+    def batch(self, name: str = "b.yaml", base: str = "s.yaml", **keys: Any) -> Path:
+        """A batch file over ``base`` writing into ``out/``, with the given keys."""
+        return self.write(name, {"base": base, "output": {"dir": "out"}, **keys})
+
+    @property
+    def background_pids(self) -> list[int]:
+        return [p.pid for p in self._processes]
+
+    def fixture(self, name: str) -> Any:
+        return self.request.getfixturevalue(name)
+
+    def background(self, *args: str, ready: Callable[[], bool] | None = None, timeout: float = 60.0) -> subprocess.Popen:
+        """Start a Python process (``python ARGS``) in the workspace, stopped when the case ends;
+        wait until ``ready()`` holds, if given."""
+        process = subprocess.Popen([sys.executable, *args], cwd=self.root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        self._processes.append(process)
+        deadline = time.monotonic() + timeout
+        while ready is not None and not ready():
+            if process.poll() is not None or time.monotonic() > deadline:
+                raise AssertionError(
+                    f"background {args} ended or took too long: {process.stderr.read().decode() if process.stderr else ''}"
+                )
+            time.sleep(0.05)
+        return process
+
+    def files(self) -> dict[str, int]:
+        """Every file below the workspace, by relative path, with its modification time."""
+        return {str(p.relative_to(self.root)): p.stat().st_mtime_ns for p in self.root.rglob("*") if p.is_file()}
+
+    def cleanup(self) -> None:
+        for process in self._processes:
+            if process.poll() is None:
+                process.kill()
+            process.wait()
+            if process.stderr:
+                process.stderr.close()
+
+
+Check = Callable[[Workspace, dict[str, int], str], None]
+
+
+def nothing_written(w: Workspace, before: dict[str, int], output: str) -> None:
+    assert w.files() == before, sorted(set(w.files().items()) ^ set(before.items()))
+
+
+@dataclass(frozen=True)
+class Case:
+    """One fault and what the workbench does about it.
+
+    Parameters
+    ----------
+    area
+        The section of the page.
+    what
+        What is wrong, as the page says it.
+    command
+        The command line, run in the workspace (the first word is ``cosim``).
+    exit
+        The exit code.
+    message
+        A part of what the command prints (stderr, or stdout for a success).
+    kept
+        What is on disk afterwards, as the page says it.
+    build
+        Writes the inputs into the workspace (and starts what must run beside the command).
+    check
+        Asserts ``kept``: called with the workspace, its files before the command and the
+        command's output. Default: nothing written (what :data:`NOTHING` says).
+    skip
+        Why the case cannot be run here, or None.
+    """
+
+    area: str
+    what: str
+    command: str
+    exit: int
+    message: str
+    kept: str
+    build: Callable[[Workspace], object]
+    check: Check = nothing_written
+    skip: Callable[[], str | None] = lambda: None
+
+    def __post_init__(self) -> None:
+        assert self.command.startswith("cosim "), self.command
+
+    @property
+    def id(self) -> str:
+        return f"{self.area}: {self.what}"
+
+
+# ------------------------------------------------------------------------------ builders and checks
+
+
+def _edited(w: Workspace, *replacements: tuple[str, str], name: str = "s.yaml") -> None:
+    """:data:`SCENARIO` as YAML text with ``(old, new)`` replaced: values exactly as people type them."""
+    text = yaml.safe_dump(SCENARIO, sort_keys=False)
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new)
+    w.write(name, text)
+
+
+def _bomb(w: Workspace) -> None:
+    lines = ['a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    for previous, name in zip("abcdefgh", "bcdefghi"):
+        lines.append(f"{name}: &{name} [{', '.join([f'*{previous}'] * 9)}]")
+    w.write("bomb.yaml", "\n".join(lines) + "\n")
+
+
+def _summary(w: Workspace) -> pd.DataFrame:
+    return pd.read_csv(w.root / "out" / "summary.csv", keep_default_na=False)
+
+
+def _new_files(w: Workspace, before: dict[str, int]) -> set[str]:
+    return {f for f, t in w.files().items() if before.get(f) != t}
+
+
+def _only_in_out(w: Workspace, before: dict[str, int], output: str) -> None:
+    new = _new_files(w, before)
+    assert new and all(f.startswith("out/") for f in new), sorted(new)
+    assert list(_summary(w)["name"]) == ["evil_a", "_b"]
+    assert {f for f in new if f.endswith(".csv")} == {"out/evil_a.csv", "out/_b.csv", "out/summary.csv"}
+
+
+def _one_name_column(w: Workspace, before: dict[str, int], output: str) -> None:
+    header = (w.root / "out" / "summary.csv").read_text().splitlines()[0].split(",")
+    assert header.count("name") == 1 and list(_summary(w)["name"]) == ["paper_calm", "paper_rough"]
+
+
+def _start_holder(w: Workspace) -> None:
+    w.scenario()
+    w.batch()
+    hold = "import time; from cosim.batch.lock import hold_output_dir\nwith hold_output_dir('out', what='holder'):\n    open('held', 'w').close(); time.sleep(120)"
+    w.background("-c", hold, ready=lambda: (w.root / "held").exists())
+
+
+def _holder_named(w: Workspace, before: dict[str, int], output: str) -> None:
+    nothing_written(w, before, output)
+    assert f"(pid {w.background_pids[0]} on " in output
+
+
+def _every_file_reported(w: Workspace, before: dict[str, int], output: str) -> None:
+    nothing_written(w, before, output)
+    assert "a.yaml: controller.type: expected one of" in output and "good.yaml: valid" in output
+
+
+def _killed_batch(w: Workspace) -> None:
+    w.scenario(time={"start": 0.0, "stop": 20.0, "step": 0.01})
+    w.batch(monte_carlo={"runs": 12, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"amplitude": 1.0, "omega": 1.0}}}})
+    done = lambda: len(list((w.root / "out").glob("s_mc*.json"))) >= 2  # noqa: E731
+    process = w.background("-m", "cosim.cli", "batch", "b.yaml", "--workers", "1", "-q", ready=done)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+
+
+def _resumed(w: Workspace, before: dict[str, int], output: str) -> None:
+    summary = _summary(w)
+    assert (summary["status"] == "complete").all() and len(summary) == 12
+    skipped = int(output.split(" of 12 runs complete from an earlier invocation")[0].rsplit("\n", 1)[-1])
+    assert skipped >= 2 and not list((w.root / "out").glob(".*.partial"))
+    # A run complete before the kill (CSV and JSON written) is not redone.
+    earlier = [f"out/{c}" for c in summary["csv"] if f"out/{c}".replace(".csv", ".json") in before]
+    assert len(earlier) >= 2 and all(before[f] == w.files()[f] for f in earlier)
+
+
+def _stopped_run(w: Workspace, before: dict[str, int], output: str) -> None:
+    summary = _summary(w)
+    assert list(summary["status"]) == ["complete", "incomplete"], list(summary["error"])
+    rows = pd.read_csv(w.root / "out" / summary["csv"][1])
+    assert summary["csv"][1] == "s_stop=100000.0.incomplete.csv" and 10 < len(rows) < 10001 and rows["time"].iloc[-1] < 1e5
+
+
+def _killed_run(w: Workspace, before: dict[str, int], output: str) -> None:
+    summary = _summary(w)
+    assert list(summary["status"]) == ["failed", "complete"] and summary["csv"][0] == ""
+    assert not list((w.root / "out").glob("*crash_at=0.5*"))
+
+
+def _hung_fmu(w: Workspace) -> None:
+    w.scenario(plant={"fmu": str(w.fixture("crash_fmu")), "parameters": {"theta0": 0.5, "crash_mode": 3.0}})
+    w.batch(timeout=1, zip={"plant.parameters.crash_at": [0.5, -1.0]})
+
+
+def _no_dask(w: Workspace) -> None:
+    w.scenario()
+    w.batch()
+    for module in ("distributed", "cosim.batch.executors.dask"):
+        w.monkeypatch.setitem(sys.modules, module, None)  # as if dask were not installed
+
+
+def _is_root() -> str | None:
+    return "root may write into any directory" if os.geteuid() == 0 else None
+
+
+def _read_only_dir(w: Workspace) -> None:
+    w.scenario(output={"csv": "locked/s.csv"})
+    (w.root / "locked").mkdir()
+    (w.root / "locked").chmod(0o555)
+
+
+def _summary_file(w: Workspace) -> None:
+    w.write("out/summary.csv", "run_id,name,status,error,wall_time_s,csv,iae_z\nabc,s,complete,,0.1,s.csv,1.0\n")
+
+
+# ---------------------------------------------------------------------------------------- the cases
+
+PHASES = {"runs": 10**7, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"omega": 1.0}}}}
+
+CASES: list[Case] = [
+    # --- YAML files: one reader (cosim/yaml_files.py) for scenario, batch and coefficient files
+    Case(
+        "YAML files",
+        "`1e-3` written for a number (YAML 1.1 reads a string)",
+        "cosim validate s.yaml",
+        0,
+        "s.yaml: valid",
+        NOTHING,
+        lambda w: _edited(w, ("poles:\n    - -2\n    - -3", "kalman: {process_noise: 1e-3}")),
+    ),
+    Case(
+        "YAML files",
+        "a word where a number belongs (`process_noise: x`)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: controller.observer.kalman.process_noise: expected a number or a matrix (a list of lists of numbers) but found 'x'",
+        NOTHING,
+        lambda w: _edited(w, ("poles:\n    - -2\n    - -3", "kalman: {process_noise: x}")),
+    ),
+    Case(
+        "YAML files",
+        "`yes` for a boolean or number (YAML 1.1 reads true)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: controller.fin_limit: expected a number or null but found 'yes'",
+        NOTHING,
+        lambda w: _edited(w, ("  type: odrc\n", "  type: odrc\n  fin_limit: yes\n")),
+    ),
+    Case(
+        "YAML files",
+        "`1:30` for a number (YAML 1.1 reads 90)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: time.stop: expected a number but found '1:30'",
+        NOTHING,
+        lambda w: _edited(w, ("stop: 1.0", "stop: 1:30")),
+    ),
+    Case(
+        "YAML files",
+        "a key given twice (a second `controller:`)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: line 7, column 1: controller: duplicate key 'controller' (first given on line 5); each key may appear once in a mapping",
+        NOTHING,
+        lambda w: w.write(
+            "s.yaml",
+            "name: s\ntime: {stop: 1.0, step: 0.01}\nplant: {fmu: AuvLinear}\n# the first design\n"
+            "controller: {type: lqr}\n# and another one, later\ncontroller: {type: none}\n",
+        ),
+    ),
+    Case(
+        "YAML files",
+        "a key given twice in a batch file",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: line 4, column 1: sweep: duplicate key 'sweep' (first given on line 2)",
+        NOTHING,
+        lambda w: (w.scenario(), w.write("b.yaml", "base: s.yaml\nsweep: {controller.alpha: [0.1]}\noutput: {dir: out}\nsweep: {}\n")),
+    ),
+    Case(
+        "YAML files",
+        "an alias bomb (billion laughs: 9 levels of 9 aliases)",
+        "cosim validate bomb.yaml",
+        2,
+        "bomb.yaml: line 6, column 4: f: aliases expand the document to more than 100,000 values (an alias bomb?)",
+        NOTHING,
+        _bomb,
+    ),
+    Case(
+        "YAML files",
+        "a recursive alias",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: line 1, column 7: name[0]: a recursive alias (the value contains itself)",
+        NOTHING,
+        lambda w: w.write("s.yaml", "name: &x [*x]\n"),
+    ),
+    Case(
+        "YAML files",
+        "an integer beyond 64 bits",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: line 3, column 17: invalid YAML: the integer 99999999999999999999 is outside the 64-bit range",
+        NOTHING,
+        lambda w: w.write("s.yaml", "name: s\ntime: {stop: 1.0, step: 0.01}\noutput: {every: 99999999999999999999}\n"),
+    ),
+    Case(
+        "YAML files",
+        "a number beyond the float range (`1e999`)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: line 2, column 14: invalid YAML: the number 1e999 is beyond the float range",
+        NOTHING,
+        lambda w: w.write("s.yaml", "name: s\ntime: {stop: 1e999, step: 0.01}\n"),
+    ),
+    Case(
+        "YAML files",
+        "a syntax error",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: line 3, column 1: invalid YAML: expected ',' or ']'",
+        NOTHING,
+        lambda w: w.write("s.yaml", "name: s\nplant: [1, 2\n"),
+    ),
+    # --- Size before allocation (cosim/sim/result_size.py)
+    Case(
+        "Size",
+        "`time.stop: 1e308`",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: time: expected a finite number of steps, found (stop - start) / step = (1e+308 - 0.0) / 0.01 = inf",
+        NOTHING,
+        lambda w: w.scenario(time={"start": 0.0, "stop": 1e308, "step": 0.01}),
+    ),
+    Case(
+        "Size",
+        "10^9 steps, every one recorded (validate)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: output: the result would hold 1,000,000,001 rows (1,000,000,000 steps, output.every 1) x 14 columns",
+        NOTHING,
+        lambda w: w.scenario(time={"start": 0.0, "stop": 1e7, "step": 0.01}),
+    ),
+    Case(
+        "Size",
+        "10^9 steps, every one recorded (run)",
+        "cosim run s.yaml",
+        2,
+        "(112 GB in memory, about 280 GB of CSV), more than the limit of 1e+08 values; record every m-th step with output.every: 141 or more",
+        NOTHING,
+        lambda w: w.scenario(time={"start": 0.0, "stop": 1e7, "step": 0.01}),
+    ),
+    Case(
+        "Size",
+        "a Monte Carlo of 10^7 runs",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: the batch expands to 10,000,000 runs (monte_carlo.runs 10,000,000), more than the limit of 100,000 runs per batch",
+        NOTHING,
+        lambda w: (w.scenario(), w.batch(monte_carlo=PHASES)),
+    ),
+    # --- Files: what a run writes, checked before it runs (cosim/sim/output_paths.py)
+    Case(
+        "Files",
+        "the metadata JSON would overwrite the scenario file itself (`s.json` writing `s.csv`)",
+        "cosim run s.json",
+        2,
+        "which is the scenario file itself; choose another output.csv",
+        NOTHING,
+        lambda w: w.write("s.json", {**SCENARIO, "output": {"csv": "s.csv"}}),
+    ),
+    Case(
+        "Files",
+        "a scenario would overwrite another scenario file of the same command",
+        "cosim run a.yaml b.json",
+        2,
+        "which is a scenario file of this command; choose another output.csv",
+        NOTHING,
+        lambda w: (w.scenario("a.yaml", output={"csv": "b.csv"}), w.write("b.json", {**SCENARIO, "output": {"csv": "out/b.csv"}})),
+    ),
+    Case(
+        "Files",
+        "two scenarios of one command write the same file",
+        "cosim run a.yaml b.yaml",
+        2,
+        "is written by a.yaml too; give each scenario its own output.csv",
+        NOTHING,
+        lambda w: (w.scenario("a.yaml"), w.scenario("b.yaml")),
+    ),
+    Case(
+        "Files",
+        "a batch's run would overwrite its base scenario (`base.json` in `output.dir`)",
+        "cosim batch b.yaml",
+        2,
+        "which is the base scenario; choose another output.dir",
+        NOTHING,
+        lambda w: (w.write("base.json", {**SCENARIO, "name": "base"}), w.write("b.yaml", {"base": "base.json", "output": {"dir": "."}})),
+    ),
+    Case(
+        "Files",
+        "the output directory cannot be created (a file is in the way)",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: output.csv: cannot create the directory",
+        NOTHING,
+        lambda w: (w.write("out", "a file, not a directory\n"), w.scenario()),
+    ),
+    Case(
+        "Files",
+        "a read-only output directory",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: output.csv: cannot write into",
+        NOTHING,
+        _read_only_dir,
+        skip=_is_root,
+    ),
+    Case(
+        "Files",
+        "a batch's output directory cannot be created",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: output.dir: cannot create the directory",
+        NOTHING,
+        lambda w: (w.write("out", "a file\n"), w.scenario(), w.batch()),
+    ),
+    Case(
+        "Files",
+        "several scenarios, one of them bad",
+        "cosim run good.yaml bad.yaml",
+        2,
+        "bad.yaml: controller.type: expected one of odrc, lqr, regulator, none but found 'lqrr'",
+        NOTHING,
+        lambda w: (w.scenario("good.yaml"), w.scenario("bad.yaml", controller={"type": "lqrr"})),
+    ),
+    Case(
+        "Files",
+        "a batch `name` override with path separators (`name: ../../evil`)",
+        "cosim batch b.yaml --workers 1 -q",
+        0,
+        "2 runs: 2 complete",
+        "the run files in `out/` only, named `evil_a`, `_b`",
+        lambda w: (w.scenario(), w.batch(cases={"a": {"name": "../../evil"}, "b": {"name": "/.."}})),
+        check=_only_in_out,
+    ),
+    # --- Batches
+    Case(
+        "Batches",
+        "a second `cosim batch` on an output directory in use",
+        "cosim batch b.yaml",
+        2,
+        "is in use by another cosim batch (pid ",
+        NOTHING,
+        _start_holder,
+        check=_holder_named,
+    ),
+    Case(
+        "Batches",
+        "the batch before was killed with `kill -9`",
+        "cosim batch b.yaml --workers 1 -q",
+        0,
+        "12 runs: 12 complete",
+        "every run complete; the runs complete before the kill are kept, not redone; no `.partial` files",
+        _killed_batch,
+        check=_resumed,
+    ),
+    Case(
+        "Batches",
+        "a run past `--timeout` (a long run, between two steps)",
+        "cosim batch b.yaml --timeout 2 --workers 2 -q",
+        1,
+        "incomplete: s_stop=100000.0: stopped at the time limit of 2 s per run (timeout)",
+        "the other run complete; this run's rows so far in `<name>.incomplete.csv` + `.json`; summary `incomplete`",
+        lambda w: (w.scenario(output={"every": 1000}), w.batch(sweep={"time.stop": [1.0, 1e5]})),
+        check=_stopped_run,
+    ),
+    Case(
+        "Batches",
+        "a run stuck inside an FMU call past `timeout:`",
+        "cosim batch b.yaml --workers 2 -q",
+        1,
+        "stopped at the time limit of 1 s per run (timeout); it did not stop within 5.1 s more (stuck in an FMU call?), so its worker process was killed",
+        "the other run complete; this run `failed` in the summary, no run files",
+        _hung_fmu,
+        check=_killed_run,
+    ),
+    # --- Command line
+    Case(
+        "Command line",
+        "`cosim run` on a batch file",
+        "cosim run b.yaml",
+        2,
+        "b.yaml: (top level): this is a batch file (it has base:), not a scenario: run it with 'cosim batch'",
+        NOTHING,
+        lambda w: (w.scenario(), w.batch()),
+    ),
+    Case(
+        "Command line",
+        "`cosim batch` on a scenario file",
+        "cosim batch s.yaml",
+        2,
+        "s.yaml: (top level): this is a scenario file (it has time: and plant:), not a batch: run it with 'cosim run'",
+        NOTHING,
+        lambda w: w.scenario(),
+    ),
+    Case(
+        "Command line",
+        "`cosim validate` on several bad files",
+        "cosim validate a.yaml good.yaml b.yaml",
+        2,
+        "b.yaml: time.step: expected a number but found 'x'",
+        "nothing; `good.yaml: valid` on stdout, the problems of `a.yaml` and `b.yaml` on stderr",
+        lambda w: (
+            w.scenario("a.yaml", controller={"type": "x"}),
+            w.scenario("good.yaml"),
+            w.scenario("b.yaml", time={"stop": 1, "step": "x"}),
+        ),
+        check=_every_file_reported,
+    ),
+    Case("Command line", "`--version`", "cosim --version", 0, "cosim 0.1.0", NOTHING, lambda w: None),
+    Case("Command line", "`-v` after the command", "cosim validate s.yaml -v", 0, "s.yaml: valid", NOTHING, lambda w: w.scenario()),
+    Case(
+        "Command line",
+        "a Dask option without dask installed",
+        "cosim batch b.yaml --dask-local 1",
+        2,
+        "--dask-local: the Dask executor needs dask.distributed: pip install 'auv-cosim[dask]'",
+        NOTHING,
+        _no_dask,
+    ),
+    Case(
+        "Command line",
+        "a non-positive `--timeout`",
+        "cosim batch b.yaml --timeout -1",
+        2,
+        "argument --timeout: expected a finite number > 0 but found '-1'",
+        NOTHING,
+        lambda w: (w.scenario(), w.batch()),
+    ),
+    Case(
+        "Command line",
+        "a batch whose cases set `name`",
+        "cosim batch b.yaml --workers 1 -q",
+        0,
+        "2 runs: 2 complete",
+        "`summary.csv` with one `name` column (the run names), and the run files",
+        lambda w: (w.scenario(), w.batch(cases={"calm": {"name": "paper"}, "rough": {"name": "paper", "disturbance.xi0": [2, 0]}})),
+        check=_one_name_column,
+    ),
+    Case(
+        "Command line",
+        "`cosim metrics` on a batch's `summary.csv`",
+        "cosim metrics out/summary.csv",
+        2,
+        "out/summary.csv: a batch summary (one row per run of cosim batch), not a result file; 'cosim report out' reads it",
+        NOTHING,
+        _summary_file,
+    ),
+]
+
+# ------------------------------------------------------------------------------------- the page
+
+INTRO = """# Reliability: bad input and faults
+
+What the workbench does with bad input and with faults, case by case: the exit code, the message
+(a part of it) and what is on disk afterwards. The exit codes ([command line](cli.md#exit-codes)): 0 success; 2 bad input or a
+refused file, with nothing run and nothing written; 1 a run that started and could not complete,
+its rows kept as `<name>.incomplete.csv` with the reason in `<name>.incomplete.json` (in a batch,
+the other runs go on and the summary says why).
+
+This page is generated from the cases in `tests/fault_cases.py` (`.venv/bin/python
+tests/fault_cases.py` rewrites it), and `tests/test_reliability.py` runs every case, injecting the
+fault into a fresh directory, and checks the exit code, the message and the files, and that this
+page is the rendering of the cases. A case is one entry there.
+"""
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def render(cases: list[Case] = CASES) -> str:
+    """``docs/reliability.md``: the introduction, then one table per area, cases in order."""
+    parts = [INTRO]
+    areas = list(dict.fromkeys(case.area for case in cases))
+    for area in areas:
+        parts.append(f"\n## {area}\n\n| case | command | exit | message | kept on disk |\n| --- | --- | --- | --- | --- |\n")
+        for case in (c for c in cases if c.area == area):
+            row = [case.what, f"`{case.command}`", str(case.exit), f"`{case.message}`", case.kept]
+            parts.append("| " + " | ".join(_cell(c) for c in row) + " |\n")
+    return "".join(parts)
+
+
+if __name__ == "__main__":
+    (ROOT / "docs" / "reliability.md").write_text(render())
+    print(f"wrote {ROOT / 'docs' / 'reliability.md'} ({len(CASES)} cases)")
