@@ -138,3 +138,26 @@ def test_console_script_has_no_traceback_on_error(tmp_path):
     done = subprocess.run([sys.executable, "-m", "cosim.cli", "validate", str(path)], capture_output=True, text=True)
     assert done.returncode == EXIT_BAD_INPUT
     assert "Traceback" not in done.stderr and str(path) in done.stderr
+
+
+def _options(parser):
+    import argparse
+
+    return [a for a in parser._actions if a.option_strings and not isinstance(a, (argparse._HelpAction, argparse._VersionAction))]
+
+
+def test_every_command_describes_itself_and_states_its_defaults():
+    import argparse
+
+    from cosim.cli import build_parser
+
+    commands = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
+    assert len(commands) >= 10
+    for name, parser in commands.items():
+        assert parser.description and len(parser.description) > 40, name
+        assert any("-v" in a.option_strings for a in _options(parser)), name
+        for action in _options(parser):
+            assert action.help, f"{name} {action.option_strings[0]}: no help"
+            if action.default not in (None, False, argparse.SUPPRESS):
+                shown = f"{action.default:g}" if isinstance(action.default, float) else str(action.default)
+                assert f"default {shown}" in action.help, f"{name} {action.option_strings[0]}: default {shown!r} not in {action.help!r}"

@@ -181,11 +181,23 @@ def register(subparsers: Any) -> None:
         subparsers, "linearize", _cmd_linearize, summary="linearise a plant FMU about a trim point: A, B and their controllability"
     )
     linearize.add_argument("plant", metavar="PLANT", help="an .fmu file or a built-in FMU name")
-    linearize.add_argument("--map", action="append", metavar="CONTRACT=NAME", help="the FMU's name of a contract variable (repeatable)")
-    linearize.add_argument("--unit", action="append", metavar="CONTRACT=UNIT", help="the FMU's unit of a contract variable, e.g. theta=deg")
-    linearize.add_argument("--scale", action="append", metavar="CONTRACT=FACTOR", help="FMU value = FACTOR * contract value")
+    linearize.add_argument(
+        "--map",
+        action="append",
+        metavar="CONTRACT=NAME",
+        help="the FMU's name of a contract variable (repeatable; default: the contract name)",
+    )
+    linearize.add_argument(
+        "--unit",
+        action="append",
+        metavar="CONTRACT=UNIT",
+        help="the FMU's unit of a contract variable, e.g. theta=deg (default: the contract unit)",
+    )
+    linearize.add_argument("--scale", action="append", metavar="CONTRACT=FACTOR", help="FMU value = FACTOR * contract value (default 1)")
     linearize.add_argument("--at", action="append", metavar="NAME=VALUE", help="trim point, contract states and inputs (default 0)")
-    linearize.add_argument("--param", action="append", metavar="NAME=VALUE", help="FMU start value, by the FMU's name")
+    linearize.add_argument(
+        "--param", action="append", metavar="NAME=VALUE", help="FMU start value, by the FMU's name (default: the FMU's own)"
+    )
     linearize.add_argument("--input", action="append", metavar="CONTRACT", help="a column of B (repeatable; default delta_s)")
     linearize.add_argument("--tau", type=positive_float_type, default=DEFAULT_TAU, help=f"probe step in s (default {DEFAULT_TAU:g})")
     linearize.add_argument(
