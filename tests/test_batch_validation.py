@@ -6,7 +6,7 @@ from __future__ import annotations
 import copy
 
 import pytest
-import yaml
+from test_batch import BASE, write_batch  # the batch tests' base scenario and batch file writer
 
 from cosim.batch.expansion import MAX_RUNS, run_count
 from cosim.batch.runs import load_batch
@@ -16,21 +16,7 @@ from cosim.scenario import validate
 from cosim.scenario.schema import SCHEMA, _scenario_special, describe_errors, schema_problems
 from cosim.sim.prepare import DesignCache, prepare
 
-BASE = {
-    "name": "case1",
-    "time": {"start": 0.0, "stop": 2.0, "step": 0.01},
-    "plant": {"fmu": "AuvLinear", "parameters": {"theta0": 5.0}},
-    "disturbance": {"G": [[0, 1], [-1, 0]], "H": [[1.1, 0], [0.8, 0], [1.3, 0], [1.5, 0]], "xi0": [1, 0]},
-    "controller": {"type": "odrc", "alpha": 0.5, "observer": {"poles": [-2, -3]}},
-}
 PHASES = {"runs": 6, "seed": 3, "draw": {"disturbance.xi0": {"phase": {"amplitude": 1.0, "omega": 1.0}}}}
-
-
-def write_batch(tmp_path, batch: dict, base: dict | None = None):
-    (tmp_path / "base.yaml").write_text(yaml.safe_dump(base or BASE))
-    path = tmp_path / "batch.yaml"
-    path.write_text(yaml.safe_dump({"base": "base.yaml", "output": {"dir": "out"}, **batch}, sort_keys=False))
-    return path
 
 
 def test_runs_that_differ_only_in_the_wave_phase_share_one_design(tmp_path):

@@ -7,7 +7,8 @@ import shlex
 from pathlib import Path
 
 import pytest
-from fault_cases import CASES, ROOT, Case, Workspace, render
+from fault_cases import CASES
+from fault_support import ROOT, Case, Workspace, render
 
 from cosim.cli import main
 
@@ -37,4 +38,4 @@ def test_a_fault_gives_its_exit_code_message_and_files(case: Case, tmp_path: Pat
 
 def test_the_reliability_page_is_the_rendering_of_the_cases():
     page = ROOT / "docs" / "reliability.md"
-    assert page.read_text() == render(), "docs/reliability.md is stale: run .venv/bin/python tests/fault_cases.py"
+    assert page.read_text() == render(CASES), "docs/reliability.md is stale: run .venv/bin/python tests/fault_cases.py"
