@@ -358,6 +358,18 @@ def test_an_existing_scheduler_is_used_by_address(tmp_path, dask_local):
     assert outcome.ok and outcome.executed == 2
 
 
+def test_a_run_past_its_time_limit_on_dask_keeps_its_rows(tmp_path, dask_local):
+    base = copy.deepcopy(BASE)
+    base["output"] = {"every": 1000}
+    path = write_batch(tmp_path, {"timeout": 1.5, "sweep": {"time.stop": [1.0, 1e5]}}, base)  # 10^7 steps: minutes
+    outcome = run_batch(load_batch(path), dask_local)
+    summary = pd.read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
+    assert list(summary["status"]) == ["complete", "incomplete"] and outcome.counts == {"complete": 1, "incomplete": 1}
+    assert summary["error"][1] == "stopped at the time limit of 1.5 s per run (timeout)"
+    rows = pd.read_csv(tmp_path / "out" / summary["csv"][1])
+    assert len(rows) > 2 and rows["time"].iloc[-1] < 1e5
+
+
 def _moved(batch, directory: Path):
     """The same batch writing into another directory (run ids unchanged)."""
     import dataclasses
