@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -18,14 +19,19 @@ from typing import Any
 
 from cosim.batch.keys import format_key, parse_key
 from cosim.batch.monte_carlo import draw_samples
+from cosim.post.batch_summary import SUMMARY_FIXED
 
-__all__ = ["SAMPLE_COLUMN", "RunSpec", "expand", "is_scalar", "parameter_keys"]
+__all__ = ["MAX_RUNS", "SAMPLE_COLUMN", "RunSpec", "expand", "is_scalar", "parameter_keys", "run_count"]
 
 #: Summary column holding the Monte Carlo draw index (dotted, so reports treat it as a parameter).
 SAMPLE_COLUMN = "monte_carlo.sample"
 
 #: A run name longer than this is shortened and made unique by a hash.
 MAX_NAME = 150
+
+#: The most runs one batch may expand to. Each run is validated and designed before anything runs
+#: and kept in memory prepared (about 10 kB), so 100,000 runs take a few minutes and about 1 GB.
+MAX_RUNS = 100_000
 
 
 @dataclass
@@ -85,18 +91,35 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9._=+,@\[\]-]+")
 
 
 def _safe(name: str) -> str:
-    return _UNSAFE.sub("-", name).strip("-") or "run"
+    # No path separators, and no leading dot: no hidden run files, no '.' or '..' as a name.
+    return _UNSAFE.sub("-", name).lstrip(".-").rstrip("-") or "run"
 
 
 def parameter_keys(data: Mapping[str, Any]) -> list[str]:
-    """The summary's parameter columns: sweep, zip, case and drawn keys, then the draw index."""
+    """The summary's parameter columns: sweep, zip, case and drawn keys, then the draw index.
+
+    A key that is a fixed column already (``name``, which cases may set) is not repeated.
+    """
     keys = list(data.get("sweep", {})) + list(data.get("zip", {}))
     for case in data.get("cases", {}).values():
         keys += list(case)
     keys += list(data.get("monte_carlo", {}).get("draw", {}))
     if "monte_carlo" in data:
         keys.append(SAMPLE_COLUMN)
-    return list(dict.fromkeys(keys))
+    return [k for k in dict.fromkeys(keys) if k not in SUMMARY_FIXED and k != "case"]
+
+
+def run_count(data: Mapping[str, Any]) -> tuple[int, list[str]]:
+    """How many runs a checked batch mapping expands to, and the factors, without expanding it."""
+    factors = []
+    if data.get("cases"):
+        factors.append((len(data["cases"]), "cases"))
+    factors += [(len(values), f"sweep.{key}") for key, values in data.get("sweep", {}).items()]
+    if data.get("zip"):
+        factors.append((len(next(iter(data["zip"].values()))), "zip"))
+    if "monte_carlo" in data:
+        factors.append((int(data["monte_carlo"]["runs"]), "monte_carlo.runs"))
+    return math.prod(n for n, _ in factors), [f"{name} {n:,}" for n, name in factors]
 
 
 def expand(data: Mapping[str, Any], *, base_name: str) -> list[RunSpec]:

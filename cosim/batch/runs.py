@@ -13,7 +13,6 @@ the contract's own example sweeps ``controller.type: [lqr, odrc]`` over an ODRC 
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 from collections.abc import Mapping
@@ -23,9 +22,11 @@ from typing import Any
 
 from cosim.batch.expansion import SAMPLE_COLUMN, RunSpec, expand, is_scalar, parameter_keys
 from cosim.batch.keys import KeyPathError, get_path, kind_of, parse_key, set_path
+from cosim.batch.lock import LOCK_FILE
 from cosim.batch.schema import read_batch
 from cosim.errors import CosimError, InputError
 from cosim.fmu.ref import FmuLocator
+from cosim.yaml_files import copy_tree
 
 __all__ = ["Batch", "Run", "load_batch", "run_id"]
 
@@ -90,6 +91,8 @@ class Batch:
         The summary's parameter columns.
     has_cases
         Whether the summary has a ``case`` column.
+    timeout
+        The batch file's ``timeout``: each run's wall-clock limit in seconds, or None.
     """
 
     path: Path
@@ -99,6 +102,7 @@ class Batch:
     parameters: list[str]
     has_cases: bool
     description: str = ""
+    timeout: float | None = None
 
     @property
     def summary_path(self) -> Path:
@@ -118,7 +122,7 @@ def _absolute_paths(value: Any, last: str | int, base_dir: Path) -> Any:
 
 
 def _apply(base: dict[str, Any], defaults: dict[str, Any] | None, spec: RunSpec, batch_dir: Path) -> tuple[dict[str, Any], list[str]]:
-    data = copy.deepcopy(base)
+    data = copy_tree(base)
     problems = []
     type_set = False
     for key, value in spec.overrides:
@@ -162,15 +166,15 @@ def run_id(scenario: Mapping[str, Any], fmu_sha256: Mapping[str, str]) -> str:
     the other engine, is the same run), and FMU
     paths count by file name and content, not by where the file lies.
     """
-    identity = copy.deepcopy(dict(scenario))
+    identity = dict(scenario)  # only the sections changed below are copied
     if isinstance(identity.get("output"), dict):
-        identity["output"].pop("csv", None)
+        identity["output"] = {k: v for k, v in identity["output"].items() if k != "csv"}
     if isinstance(identity.get("master"), dict):
-        identity["master"].pop("engine", None)  # every engine gives the same bits
+        identity["master"] = {k: v for k, v in identity["master"].items() if k != "engine"}  # every engine gives the same bits
     for section in ("plant", "disturbance"):
         block = identity.get(section)
         if isinstance(block, dict) and str(block.get("fmu", "")).endswith(".fmu"):
-            block["fmu"] = Path(block["fmu"]).name
+            identity[section] = {**block, "fmu": Path(block["fmu"]).name}
     text = json.dumps({"scenario": identity, "fmus": dict(fmu_sha256)}, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:RUN_ID_LENGTH]
 
@@ -185,7 +189,8 @@ def load_batch(path: Path | str) -> Batch:
         once, each naming the batch file, the run and the dotted key.
     """
     from cosim.scenario import validate
-    from cosim.sim.prepare import prepare
+    from cosim.sim.output_paths import directory_problem, input_files, overwrite_problems, written_files
+    from cosim.sim.prepare import DesignCache, prepare
     from cosim.yaml_files import read_yaml
 
     path = Path(path)
@@ -200,13 +205,21 @@ def load_batch(path: Path | str) -> Batch:
     # Defaults of the base, so that a key left to its default can be indexed into. A base that
     # is incomplete on its own (the batch completes it) still expands, only without defaults.
     try:
-        defaults = validate(copy.deepcopy(base), source=str(base_path), base_dir=base_path.parent).document
+        defaults = validate(copy_tree(base), source=str(base_path), base_dir=base_path.parent).document
     except InputError:
         defaults = None
     output_dir = (batch_dir / data["output"]["dir"]).resolve()
+    not_writable = directory_problem(output_dir)
+    if not_writable:  # found now, not after the runs
+        raise InputError(f"{path}: output.dir: {not_writable}")
+    inputs = {path: "the batch file", base_path: "the base scenario"}
+    own_files = overwrite_problems([output_dir / "summary.csv", output_dir / LOCK_FILE], inputs=inputs, key="output.dir")
+    if own_files:
+        raise InputError([f"{path}: {p}" for p in own_files])
     specs = expand(data, base_name=str(base.get("name", base_path.stem)))
 
     locate = FmuLocator()  # each distinct FMU is built, read and hashed once for all runs
+    designs = DesignCache()  # and each distinct controller designed once
     runs: list[Run] = []
     problems: list[tuple[str, str]] = []
     for spec in specs:
@@ -221,12 +234,18 @@ def load_batch(path: Path | str) -> Batch:
         scenario["output"] = {**output, "csv": str(csv)}
         try:
             resolved = validate(scenario, source=source, base_dir=base_path.parent)
-            prepared = prepare(resolved, locate=locate)
+            prepared = prepare(resolved, locate=locate, designs=designs)
         except InputError as error:
             problems += [(spec.name, _strip_source(p, source)) for p in error.problems]
             continue
         except CosimError as error:  # an FMU that cannot be built
             problems += [(spec.name, str(error))]
+            continue
+        # Run names are made safe in expansion; this keeps it so whatever a name override says.
+        outside = [] if csv.parent == output_dir else [f"output.dir: the run file {csv} would lie outside {output_dir}"]
+        clashes = overwrite_problems(written_files(csv), inputs={**inputs, **input_files(prepared)}, key="output.dir")
+        if outside or clashes:
+            problems += [(spec.name, p) for p in outside + clashes]
             continue
         digests = {"plant": prepared.plant.sha256}
         if prepared.waves is not None:
@@ -234,4 +253,4 @@ def load_batch(path: Path | str) -> Batch:
         runs.append(Run(spec, run_id(resolved.document, digests), resolved.document, prepared, csv))
     if problems:
         raise InputError(_group_problems(path, problems, len(specs)))
-    return Batch(path, base_path, output_dir, runs, parameter_keys(data), "cases" in data, data.get("description", ""))
+    return Batch(path, base_path, output_dir, runs, parameter_keys(data), "cases" in data, data.get("description", ""), data.get("timeout"))

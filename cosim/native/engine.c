@@ -8,7 +8,9 @@
  * divergence), then every stateful component steps over [t_k, t_k+1] with h_k = t_k+1 - t_k:
  * Jacobi gathers every input first, Gauss-Seidel gathers, steps and reads one component at a
  * time. The loop fills a caller's buffer of rows and returns when it is full, so the caller can
- * write the rows out and call again: memory stays bounded however long the run.
+ * write the rows out and call again: memory stays bounded however long the run. It also returns
+ * every pause_every points, so that Python handles a signal (Ctrl-C, a batch's time limit)
+ * within milliseconds however few rows are recorded.
  *
  * FMU calls go straight to the FMUs' own exported functions. A status above Warning (or an FMI
  * 3.0 request to terminate) stops the loop and is reported with the component and the call, for
@@ -22,7 +24,7 @@
 
 enum { KIND_FMI2 = 0, KIND_FMI3 = 1, KIND_OUTPUT_BLOCK = 2, KIND_STATE_BLOCK = 3 };
 enum { CALL_GET = 0, CALL_SET = 1, CALL_STEP = 2 };
-enum { RUN_DONE = 0, RUN_BUFFER_FULL = 1, RUN_FAILED = 2, RUN_DIVERGED = 3 };
+enum { RUN_DONE = 0, RUN_BUFFER_FULL = 1, RUN_FAILED = 2, RUN_DIVERGED = 3, RUN_PAUSED = 4 };
 #define TERMINATE_REQUESTED 9
 
 typedef int (*fmi2_values)(void *, const unsigned int *, size_t, double *);
@@ -67,6 +69,7 @@ typedef struct {
     double h;
     int64_t n;                   /* steps */
     int64_t every;               /* record every m-th point and the last */
+    int64_t pause_every;         /* return after this many points, so the caller sees signals */
     int32_t gauss_seidel;
     double divergence_limit;     /* inf: only non-finite values stop the run */
     /* progress, kept between calls */
@@ -159,13 +162,14 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
     double *vector = plan->vector;
     EngineComponent *components = plan->components;
     int64_t count = 0;
+    int64_t first = plan->k;
     *written = 0;
     for (int64_t k = plan->k; k <= plan->n; k++) {
         int recorded = plan->every == 1 || k % plan->every == 0 || k == plan->n;
-        if (recorded && count == capacity) {
+        if ((recorded && count == capacity) || k - first == plan->pause_every) {
             plan->k = k; /* resume here: nothing of point k is done yet */
             *written = count;
-            return RUN_BUFFER_FULL;
+            return recorded && count == capacity ? RUN_BUFFER_FULL : RUN_PAUSED;
         }
         double t = plan->start + (double)k * plan->h;
         for (int s = 0; s < plan->n_stateful; s++) {

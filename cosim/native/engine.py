@@ -32,7 +32,10 @@ __all__ = [
 ]
 
 KIND_FMI2, KIND_FMI3, KIND_OUTPUT_BLOCK, KIND_STATE_BLOCK = 0, 1, 2, 3
-RUN_DONE, RUN_BUFFER_FULL, RUN_FAILED, RUN_DIVERGED = 0, 1, 2, 3
+RUN_DONE, RUN_BUFFER_FULL, RUN_FAILED, RUN_DIVERGED, RUN_PAUSED = 0, 1, 2, 3, 4
+#: Points the compiled loop runs before it hands control back (a few ms), so that Python sees a
+#: signal (Ctrl-C, a time limit) soon even when few rows are recorded.
+PAUSE_EVERY = 20_000
 #: The calls of a failure report: get outputs, set inputs, step.
 CALL_NAMES = ("get", "set", "step")
 
@@ -101,6 +104,7 @@ class _Plan(ctypes.Structure):
         ("h", ctypes.c_double),
         ("n", ctypes.c_int64),
         ("every", ctypes.c_int64),
+        ("pause_every", ctypes.c_int64),
         ("gauss_seidel", ctypes.c_int32),
         ("divergence_limit", ctypes.c_double),
         ("k", ctypes.c_int64),
@@ -113,7 +117,8 @@ class _Plan(ctypes.Structure):
 
 @dataclass
 class Outcome:
-    """How one call of :meth:`NativeLoop.run` ended: ``done``, ``full``, ``failed`` or ``diverged``."""
+    """How one call of :meth:`NativeLoop.run` ended: ``done``, ``full`` (the buffer), ``paused``
+    (call again), ``failed`` or ``diverged``."""
 
     state: str
     rows: int
@@ -206,7 +211,7 @@ class NativeLoop:
         plan.n_components, plan.n_stateful, plan.n_feedthrough, plan.n_recorded = len(parts), len(stateful), len(feedthrough), n_recorded
         plan.components = components
         plan.stateful, plan.feedthrough, plan.vector = _address(order[0]), _address(order[1]), _address(vector)
-        plan.start, plan.h, plan.n, plan.every = float(start), float(step), int(steps), int(every)
+        plan.start, plan.h, plan.n, plan.every, plan.pause_every = float(start), float(step), int(steps), int(every), PAUSE_EVERY
         plan.gauss_seidel, plan.divergence_limit, plan.k = int(gauss_seidel), float(divergence_limit), 0
         self._plan = plan
         self.n_recorded = n_recorded
@@ -218,7 +223,7 @@ class NativeLoop:
         written = ctypes.c_int64(0)
         state = self._lib.cosim_engine_run(ctypes.byref(self._plan), rows.ctypes.data, rows.shape[0], ctypes.byref(written))
         plan = self._plan
-        names = {RUN_DONE: "done", RUN_BUFFER_FULL: "full", RUN_FAILED: "failed", RUN_DIVERGED: "diverged"}
+        names = {RUN_DONE: "done", RUN_BUFFER_FULL: "full", RUN_FAILED: "failed", RUN_DIVERGED: "diverged", RUN_PAUSED: "paused"}
         outcome = Outcome(names[state], int(written.value), int(plan.k))
         if state == RUN_FAILED:
             outcome.component, outcome.call, outcome.status = (

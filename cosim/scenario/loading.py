@@ -7,7 +7,7 @@ caught. Relative paths resolve against the scenario file's directory.
 
 from __future__ import annotations
 
-import copy
+import re
 from pathlib import Path
 from typing import Any
 
@@ -25,15 +25,22 @@ from cosim.scenario.model import (
 )
 from cosim.scenario.schema import schema_problems
 from cosim.scenario.semantics import semantic_problems
+from cosim.yaml_files import copy_tree
 
 __all__ = ["load_scenario", "resolve", "validate"]
 
 _IDENTITY_4 = [[1.0 if i == j else 0.0 for j in range(4)] for i in range(4)]
 
 
+def _file_name(name: str) -> str:
+    """A scenario name as the default result's file name: no path separators, not hidden, so that
+    ``name: ../../x`` writes into ``results/`` like any other name."""
+    return re.sub(r"[/\\]+", "-", name).lstrip(".-") or "run"
+
+
 def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
     """Fill in defaults and make paths absolute, giving the mapping the metadata records."""
-    resolved = copy.deepcopy(data)
+    resolved = copy_tree(data)
     resolved["time"].setdefault("start", 0.0)
     plant = resolved["plant"]
     plant.setdefault("parameters", {})
@@ -53,7 +60,7 @@ def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
             model["model"] = "paper"
         if "coefficients" in model:
             model["coefficients"] = str((base_dir / model["coefficients"]).resolve())
-        controller.setdefault("Q", copy.deepcopy(_IDENTITY_4))
+        controller.setdefault("Q", copy_tree(_IDENTITY_4))
         controller.setdefault("R", [[1.0]])
         controller.setdefault("alpha", 0.0)
     controller.setdefault("fin_limit", None)
@@ -62,7 +69,7 @@ def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
     master.setdefault("divergence_limit", 1e6)
     master.setdefault("engine", "auto")
     output = resolved.setdefault("output", {})
-    output.setdefault("csv", f"results/{resolved['name']}.csv")
+    output.setdefault("csv", f"results/{_file_name(resolved['name'])}.csv")
     output["csv"] = str((base_dir / output["csv"]).resolve())
     output.setdefault("every", 1)
     return resolved

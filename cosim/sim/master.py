@@ -462,7 +462,7 @@ class Master:
                     sink.write(block[: outcome.rows])
                 total += outcome.rows
                 steps = self.steps if outcome.state == "done" else outcome.k
-                if outcome.state == "full":
+                if outcome.state in ("full", "paused"):
                     continue
                 if outcome.state == "done":
                     return None
