@@ -124,7 +124,9 @@ def run_systems(args: argparse.Namespace) -> int | None:
 
 def register(commands: Any) -> None:
     """Add ``export-controller`` and ``export`` to the ``cosim`` command."""
-    delay_help = "predict: compensate the one-step delay of a standard master with the design model's prediction; accept: do not (default predict)"
+    delay_help = (
+        "predict: compensate the one-step delay of a standard master with the design model's prediction; accept: do not (default predict)"
+    )
     controller = add_command(
         commands, "export-controller", _cmd_export_controller, summary="write a scenario's controller and observer as an FMI 2.0 CS FMU"
     )
