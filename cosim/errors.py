@@ -57,3 +57,7 @@ class BuildError(CosimError, RuntimeError):
 
 class SimulationError(CosimError, RuntimeError):
     """A run stopped early: a component failed or the closed loop diverged."""
+
+
+class OutputError(CosimError, OSError):
+    """A result file could not be written while a run went (a full disk, a directory removed)."""

@@ -16,11 +16,15 @@ from __future__ import annotations
 
 import os
 import signal
+import struct
 import sys
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
 
 import pandas as pd
 import yaml
-from fault_support import NOTHING, ROOT, SCENARIO, Case, Workspace, nothing_written, render
+from fault_support import NOTHING, ROOT, SCENARIO, Case, Check, Workspace, nothing_written, render
 
 
 def _edited(w: Workspace, *replacements: tuple[str, str], name: str = "s.yaml") -> None:
@@ -120,18 +124,50 @@ def _no_dask(w: Workspace) -> None:
         w.monkeypatch.setitem(sys.modules, module, None)  # as if dask were not installed
 
 
-def _is_root() -> str | None:
-    return "root may write into any directory" if os.geteuid() == 0 else None
-
-
-def _read_only_dir(w: Workspace) -> None:
-    w.scenario(output={"csv": "locked/s.csv"})
-    (w.root / "locked").mkdir()
-    (w.root / "locked").chmod(0o555)
-
-
 def _summary_file(w: Workspace) -> None:
     w.write("out/summary.csv", "run_id,name,status,error,wall_time_s,csv,iae_z\nabc,s,complete,,0.1,s.csv,1.0\n")
+
+
+# ------------------------------------------------------------------------- hostile FMU archives
+
+
+def _fmu_copy(w: Workspace, name: str, extra: dict[str, bytes] | None = None, description: Callable[[str], str] | None = None) -> Path:
+    """AuvLinear.fmu copied to ``name``, with ``extra`` entries added and its model description edited."""
+    source = w.fixture("fmu_paths")["AuvLinear"]
+    target = w.root / name
+    with zipfile.ZipFile(source) as original, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as copy:
+        for info in original.infolist():
+            data = original.read(info)
+            if info.filename == "modelDescription.xml" and description is not None:
+                data = description(data.decode()).encode()
+            copy.writestr(info, data)
+        for entry, data in (extra or {}).items():
+            copy.writestr(zipfile.ZipInfo(entry), data)
+    w.scenario(plant={"fmu": name, "parameters": {"theta0": 0.5}})
+    return target
+
+
+def _declared_bomb(w: Workspace) -> None:
+    """An FMU whose last entry declares 3 GiB uncompressed (it holds 1 KiB): the central
+    directory says what a zip bomb's would, and it is refused before anything is extracted."""
+    path = _fmu_copy(w, "bomb.fmu", {"resources/zeros.bin": bytes(1024)})
+    data = bytearray(path.read_bytes())
+    record = data.rfind(b"PK\x01\x02")  # the central directory entry of the last file
+    assert data[record + 46 : record + 46 + 19] == b"resources/zeros.bin"
+    struct.pack_into("<I", data, record + 24, 3 << 30)  # its uncompressed size
+    path.write_bytes(bytes(data))
+
+
+def _model_exchange_only(text: str) -> str:
+    return text.replace("<CoSimulation", "<ModelExchange").replace("</CoSimulation>", "</ModelExchange>")
+
+
+def _nothing_outside(path: str) -> Check:
+    def check(w: Workspace, before: dict[str, int], output: str) -> None:
+        nothing_written(w, before, output)
+        assert not Path(path).exists(), f"{path} was written"
+
+    return check
 
 
 # ---------------------------------------------------------------------------------------- the cases
@@ -328,13 +364,12 @@ CASES: list[Case] = [
     ),
     Case(
         "Files",
-        "a read-only output directory",
+        "an output directory where no file can be created (`/proc`, whoever asks: root too)",
         "cosim run s.yaml",
         2,
-        "s.yaml: output.csv: cannot write into",
+        "s.yaml: output.csv: cannot write into /proc",
         NOTHING,
-        _read_only_dir,
-        skip=_is_root,
+        lambda w: w.scenario(output={"csv": "/proc/cosim/s.csv"}),
     ),
     Case(
         "Files",
@@ -363,6 +398,62 @@ CASES: list[Case] = [
         "the run files in `out/` only, named `evil_a`, `_b`",
         lambda w: (w.scenario(), w.batch(cases={"a": {"name": "../../evil"}, "b": {"name": "/.."}})),
         check=_only_in_out,
+    ),
+    # --- FMU archives: checked before a byte is extracted (cosim/fmu/archive.py)
+    Case(
+        "FMU archives",
+        "an FMU entry with an absolute path (`/tmp/cosim-evil`)",
+        "cosim run s.yaml",
+        2,
+        "entry '/tmp/cosim-evil' has an absolute path",
+        "nothing: no file written, inside the workspace or at the entry's path",
+        lambda w: _fmu_copy(w, "evil.fmu", {"/tmp/cosim-evil": b"owned"}),
+        check=_nothing_outside("/tmp/cosim-evil"),
+    ),
+    Case(
+        "FMU archives",
+        "an FMU entry that climbs out (`../../cosim-evil`)",
+        "cosim validate s.yaml",
+        2,
+        "entry '../../cosim-evil' points outside the archive's folder ('..')",
+        NOTHING,
+        lambda w: _fmu_copy(w, "evil.fmu", {"../../cosim-evil": b"owned"}),
+    ),
+    Case(
+        "FMU archives",
+        "a zip bomb: 3 GiB declared in a few kB",
+        "cosim run s.yaml",
+        2,
+        "the archive declares 3,072 MiB uncompressed",
+        NOTHING,
+        _declared_bomb,
+    ),
+    Case(
+        "FMU archives",
+        "a file that is not a zip archive, named `.fmu`",
+        "cosim validate s.yaml",
+        2,
+        "junk.fmu: not a readable FMU archive (File is not a zip file)",
+        NOTHING,
+        lambda w: (w.write("junk.fmu", "not a zip file\n"), w.scenario(plant={"fmu": "junk.fmu"})),
+    ),
+    Case(
+        "FMU archives",
+        "a Model Exchange FMU where a Co-Simulation one is needed",
+        "cosim run s.yaml",
+        2,
+        "expected a Co-Simulation FMU but it supports only Model Exchange",
+        NOTHING,
+        lambda w: _fmu_copy(w, "me.fmu", description=_model_exchange_only),
+    ),
+    Case(
+        "FMU archives",
+        "a hostile FMU given to `cosim inspect`",
+        "cosim inspect bomb.fmu",
+        2,
+        "the archive declares 3,072 MiB uncompressed",
+        NOTHING,
+        _declared_bomb,
     ),
     # --- Batches
     Case(

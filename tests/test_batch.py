@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -378,7 +379,10 @@ def _moved(batch, directory: Path):
     return dataclasses.replace(batch, output_dir=directory, runs=runs)
 
 
-def test_a_crashing_fmu_fails_only_its_own_run(tmp_path, crash_fmu, capsys):
+def test_a_crashing_fmu_fails_only_its_own_run(tmp_path, crash_fmu, capsys, monkeypatch):
+    scratch = tmp_path / "tmp"  # the temporary folder of the batch and its workers
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     base = copy.deepcopy(BASE)
     base["plant"]["fmu"] = str(crash_fmu)
     path = write_batch(
@@ -394,6 +398,10 @@ def test_a_crashing_fmu_fails_only_its_own_run(tmp_path, crash_fmu, capsys):
     assert all((tmp_path / "out" / c).is_file() for c in summary["csv"][[0, 2, 4]])
     assert list(summary["csv"][[1, 3]]) == ["", ""]
     assert "failed: case1_crash_at=0.5_crash_mode=1.0: worker process died (signal SIGABRT)" in capsys.readouterr().err
+    # Workers extract each FMU once for all their runs; what the crashed ones left is removed.
+    # (pymp-* is multiprocessing's own folder for the forkserver's socket, removed at exit.)
+    assert [p for p in scratch.iterdir() if not p.name.startswith("pymp-")] == []
+    assert not list((tmp_path / "out").glob(".*.partial"))
 
 
 def test_a_crashing_fmu_fails_only_its_own_run_on_dask(tmp_path, crash_fmu, dask_local):
@@ -506,13 +514,16 @@ def test_an_interrupted_batch_leaves_pending_runs_and_resumes(tmp_path):
     with pytest.raises(KeyboardInterrupt), LocalPool(workers=2) as pool:
         run_batch(batch, pool, progress=interrupt)
     summary = pd.read_csv(tmp_path / "out" / "summary.csv")
-    assert (summary["status"] == "complete").sum() == 2 and (summary["status"] == "pending").sum() == 4
+    # Two runs arrived; the other worker may have finished (and written) a third meanwhile.
+    complete = int((summary["status"] == "complete").sum())
+    assert complete in (2, 3) and (summary["status"] == "pending").sum() == 6 - complete
     for run, status in zip(batch.runs, summary["status"]):
         json_file = run.csv.with_suffix(".json")
         assert json_file.is_file() == (status == "complete")  # nothing that looks complete is not
+    assert not list((tmp_path / "out").glob(".*.partial"))  # the stopped worker's half-written run is gone
     with LocalPool(workers=2) as pool:
         resumed = run_batch(load_batch(path), pool)
-    assert resumed.skipped == 2 and resumed.executed == 4 and resumed.ok
+    assert resumed.skipped == complete and resumed.executed == 6 - complete and resumed.ok
 
 
 def test_the_same_batch_seed_gives_identical_bytes(tmp_path):

@@ -16,7 +16,7 @@ from cosim.batch.runs import Batch, Run
 from cosim.batch.summary import write_summary
 from cosim.sim.result_files import atomic_write, metadata_text, result_paths
 
-__all__ = ["BatchOutcome", "Progress", "existing_record", "run_batch", "write_record"]
+__all__ = ["BatchOutcome", "Progress", "batch_info", "existing_record", "run_batch", "write_record"]
 
 
 def existing_record(run: Run, *, complete: bool = True) -> Any:
@@ -37,22 +37,25 @@ def existing_record(run: Run, *, complete: bool = True) -> Any:
     return RunRecord(run.run_id, status, reason, float(info.get("wall_time_s", math.nan)), metrics=info.get("metrics") or {})
 
 
-def write_record(batch: Batch, run: Run, record: Any) -> None:
-    """Write a finished run's CSV, then its JSON (each atomically), as the recorder would."""
-    if record.csv_text is None or record.metadata is None:
-        return  # the run died or failed before it had rows: the summary holds the reason
-    complete = record.status == "complete"
-    metadata = dict(record.metadata)
-    metadata["batch"] = {
+def batch_info(batch: Batch, run: Run) -> dict[str, Any]:
+    """The ``batch`` entry of a run's metadata, but for ``wall_time_s`` and ``metrics``."""
+    return {
         "run_id": run.run_id,
         "file": str(batch.path),
         "index": run.spec.index,
         "case": run.spec.case,
         "sample": run.spec.sample,
         "overrides": {k: v for k, v in run.spec.overrides},
-        "wall_time_s": record.wall_time_s,
-        "metrics": record.metrics or {},
     }
+
+
+def write_record(batch: Batch, run: Run, record: Any) -> None:
+    """Write a finished run's CSV, then its JSON (each atomically), unless its worker did."""
+    if record.written or record.csv_text is None or record.metadata is None:
+        return  # written by the worker, or the run died or failed before it had rows
+    complete = record.status == "complete"
+    metadata = dict(record.metadata)
+    metadata["batch"] = {**batch_info(batch, run), "wall_time_s": record.wall_time_s, "metrics": record.metrics or {}}
     csv, meta = result_paths(run.csv, complete=complete)
     atomic_write(csv, record.csv_text)
     atomic_write(meta, metadata_text(metadata))
@@ -180,13 +183,17 @@ def _run_batch(
     skipped = done
     write_summary(batch, records)
     last_write, since_write, cost = time.monotonic(), 0, 0.0
+    local = getattr(executor, "writes_files", False)
+    received: set[str] = set()
     try:
-        for record in executor.map_unordered([RunTask(run.run_id, run.prepared, timeout) for run in todo]):
+        tasks = [RunTask(run.run_id, run.prepared, timeout, run.csv if local else None, batch_info(batch, run)) for run in todo]
+        for record in executor.map_unordered(tasks):
             run = by_id[record.run_id]
             write_record(batch, run, record)
             record.csv_text = None  # the text is on disk now; keep the batch's memory flat
             record.metadata = None
             records[run.run_id] = record
+            received.add(run.run_id)
             done += 1
             since_write += 1
             if progress:
@@ -198,7 +205,17 @@ def _run_batch(
                 write_summary(batch, records)
                 last_write, since_write = time.monotonic(), 0
                 cost = last_write - now
+    except BaseException:
+        # Interrupted: stop the workers first, so that none writes a run after the summary.
+        stop = getattr(executor, "terminate", None)
+        if stop is not None:
+            stop()
+        raise
     finally:
+        if local:  # runs a worker wrote but whose record never arrived (an interrupt) count too
+            for run in todo:
+                if run.run_id not in received and (found := existing_record(run)) is not None:
+                    records[run.run_id] = found
         write_summary(batch, records)
     counts: dict[str, int] = {}
     for record in records.values():

@@ -133,9 +133,14 @@ def describe_fmu(path: Path | str) -> dict[str, Any]:
     """
     from fmpy import read_model_description, supported_platforms
 
+    from cosim.fmu.archive import archive_problem
+
     path = Path(path)
     if not path.is_file():
         raise InputError(f"FMU file not found: {path}")
+    unsafe = archive_problem(path)  # before FMPy reads a byte of it
+    if unsafe:
+        raise InputError(f"{path}: {unsafe}")
     try:
         md = read_model_description(str(path), validate=False)
     except Exception as error:  # FMPy raises bare exceptions for unreadable archives and XML

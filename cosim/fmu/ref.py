@@ -71,13 +71,18 @@ def load_model_description(path: Path, *, what: str | None = None) -> ModelDescr
     Raises
     ------
     InputError
-        The file is not a readable FMU, its FMI version is not 2.0 or 3.0, it has no
-        Co-Simulation interface, or no binary for this platform; the message starts with
-        ``what`` (default the path).
+        The file is not a readable FMU or not safe to extract (:mod:`cosim.fmu.archive`), its
+        FMI version is not 2.0 or 3.0, it has no Co-Simulation interface, or no binary for this
+        platform; the message starts with ``what`` (default the path).
     """
     from fmpy import read_model_description
 
+    from cosim.fmu.archive import archive_problem
+
     where = what or str(path)
+    unsafe = archive_problem(path)  # before FMPy reads a byte of it
+    if unsafe:
+        raise InputError(f"{where}: {unsafe}")
     try:
         description = read_model_description(str(path), validate=False)
     except Exception as error:  # FMPy raises bare exceptions for unreadable archives

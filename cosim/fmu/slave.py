@@ -40,6 +40,43 @@ def _article(word: str) -> str:
     return "an" if word[:1].lower() in "aeiou" else "a"
 
 
+#: Extracted copies shared by every instance of one FMU file, by (path, size, mtime); None: off.
+_shared_extractions: dict[tuple[str, int, int], str] | None = None
+
+
+def share_extractions() -> None:
+    """From now on, instances of one FMU file in this process share one extracted copy.
+
+    For a process that runs one run after another with the same FMUs (a batch worker): each run
+    then skips unzipping its FMUs. The copies are kept until the process ends, in the temporary
+    folder, which the worker's parent removes (:mod:`cosim.fmu.archive`).
+    """
+    global _shared_extractions
+    if _shared_extractions is None:
+        _shared_extractions = {}
+
+
+def _extracted(path: Path, name: str) -> tuple[str, bool]:
+    """An extracted copy of the FMU at ``path`` and whether the caller owns (and removes) it."""
+    from cosim.fmu.archive import extract_fmu
+
+    key = None
+    if _shared_extractions is not None:
+        info = path.stat()
+        key = (str(path.resolve()), info.st_size, info.st_mtime_ns)
+        if key in _shared_extractions and Path(_shared_extractions[key]).is_dir():
+            return _shared_extractions[key], False
+    try:
+        folder = str(extract_fmu(path))
+    except ValueError as error:
+        raise FMUError(f"{name} ({path.name}): {error}") from None
+    if key is None:
+        return folder, True
+    assert _shared_extractions is not None
+    _shared_extractions[key] = folder
+    return folder, False
+
+
 class FmuSlave:
     """One FMU instance as a co-simulation component with named inputs and outputs.
 
@@ -111,6 +148,7 @@ class FmuSlave:
         self._api: Fmi2Api | Fmi3Api | None = None
         self._instantiated = False
         self._unzipdir: str | None = None
+        self._own_unzipdir = True  # False: a copy shared by the process (share_extractions)
         self._experiment: tuple[float, float | None] = (0.0, None)
         #: How :meth:`restart` re-initialises: ``fmi2Reset``/``fmi3Reset``, or ``new instance`` once that failed.
         self.reinitialisation = ("fmi3" if self.fmi_version.startswith("3") else "fmi2") + "Reset"
@@ -201,9 +239,7 @@ class FmuSlave:
             raise
 
     def _open(self, start_time: float, stop_time: float | None) -> None:
-        from fmpy import extract
-
-        self._unzipdir = str(extract(str(self.path)))
+        self._unzipdir, self._own_unzipdir = _extracted(self.path, self.name)
         api = api_for(self.description, self._unzipdir, self.name)
         self._api = api
         self.log.mark()
@@ -503,6 +539,6 @@ class FmuSlave:
                 api.free()
         finally:
             self._instantiated = False
-            if self._unzipdir:
+            if self._unzipdir and self._own_unzipdir:
                 shutil.rmtree(self._unzipdir, ignore_errors=True)
-                self._unzipdir = None
+            self._unzipdir = None

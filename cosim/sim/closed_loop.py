@@ -9,6 +9,7 @@ This is where the vehicle meets the generic master: :func:`build_components` tur
 from __future__ import annotations
 
 import time as wallclock
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -186,25 +187,31 @@ def run_prepared(prepared: Prepared) -> Outcome:
     return Outcome(result, run_metadata(prepared, result, elapsed))
 
 
-def run_to_files(prepared: Prepared) -> Outcome:
-    """Run a prepared scenario, writing its result CSV as the rows come (``output.csv``).
+def run_to_files(
+    prepared: Prepared, *, csv: Path | None = None, annotate: Callable[[dict[str, Any], RunResult], None] | None = None
+) -> Outcome:
+    """Run a prepared scenario, writing its result CSV as the rows come (to ``csv``, default
+    the scenario's ``output.csv``).
 
     Memory stays bounded however long the run: the CSV is written block by block and only the
     :data:`KEPT_IN_MEMORY` columns stay in memory (for the headline metrics). A run that stops
-    early still writes its rows, as the incomplete result; an exception (Ctrl-C) leaves the
-    result paths as they were.
+    early still writes its rows, as the incomplete result; an exception leaves the result paths
+    as they were. ``annotate(metadata, result)`` may add to the metadata before the JSON is
+    written (a batch adds its run's place in the batch and the headline metrics).
     """
     master, names = _master(prepared)
     columns = prepared.written_columns
     kept = ["time", *(c for c in columns if c in KEPT_IN_MEMORY)]
     memory = MemoryRows()
-    with ResultWriter(prepared.scenario.output.csv, columns) as writer:
+    with ResultWriter(csv or prepared.scenario.output.csv, columns) as writer:
         sink = SelectedColumns([(_selection(master, names, columns), writer), (_selection(master, names, kept), memory)])
         began = wallclock.perf_counter()
         result = master.run(sink)
         elapsed = wallclock.perf_counter() - began
         result.columns, result.data = kept, memory.array(len(kept))
         metadata = run_metadata(prepared, result, elapsed, columns=columns)
+        if annotate is not None:
+            annotate(metadata, result)
         files = writer.finish(metadata)
     return Outcome(result, metadata, files)
 

@@ -5,12 +5,13 @@ anything runs, ``cosim run``, ``cosim validate`` and ``cosim batch`` check that 
 one of the run's inputs (the scenario or batch file, an FMU, a coefficient file), which a run
 would otherwise overwrite, and that their directory can be written (or created), so that a
 read-only or misplaced output directory is bad input (exit code 2) instead of a PermissionError
-after the whole run. Nothing is written by the checks.
+after the whole run. Nothing is left behind by the checks.
 """
 
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -51,8 +52,9 @@ def _same_file(a: Path, b: Path) -> bool:
 def directory_problem(directory: Path) -> str | None:
     """Why files cannot be written into ``directory`` (created if missing), or None.
 
-    Checked without writing: the nearest existing ancestor must be a directory this process may
-    write and search, on a file system mounted read-write.
+    The nearest existing ancestor must be a directory this process may write and search, on a
+    file system mounted read-write, in which a file can be created (a hidden probe, removed at
+    once: the only thing the checks write).
     """
     existing = directory
     while not existing.exists() and existing != existing.parent:
@@ -64,6 +66,14 @@ def directory_problem(directory: Path) -> str | None:
         return f"cannot write into {existing}: permission denied"
     if os.statvfs(existing).f_flag & os.ST_RDONLY:
         return f"cannot write into {existing}: read-only file system"
+    # The permission bits do not bind root, and some file systems (/proc, a full or quota-bound
+    # disk) refuse what they allow: try it, with a hidden file removed at once.
+    try:
+        probe, name = tempfile.mkstemp(prefix=".cosim-probe-", dir=existing)
+    except OSError as error:
+        return f"cannot write into {existing}: {error.strerror or error}"
+    os.close(probe)
+    os.unlink(name)
     return None
 
 

@@ -19,11 +19,12 @@ the row.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import os
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
@@ -31,7 +32,7 @@ from typing import TYPE_CHECKING, Any, BinaryIO
 import numpy as np
 
 from cosim.contract import UNITS
-from cosim.errors import ResultError
+from cosim.errors import OutputError, ResultError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -45,6 +46,7 @@ __all__ = [
     "load_results",
     "metadata_path",
     "metadata_text",
+    "partial_path",
     "result_paths",
     "write_result",
 ]
@@ -192,6 +194,11 @@ def csv_text(columns: list[str], data: np.ndarray) -> str:
     return handle.getvalue().decode("utf-8")
 
 
+def partial_path(csv_path: Path, pid: int) -> Path:
+    """The hidden file a :class:`ResultWriter` in process ``pid`` writes ``csv_path``'s rows to."""
+    return csv_path.with_name(f".{csv_path.name}.{pid}.partial")
+
+
 class ResultWriter:
     """A result written as its rows arrive: a :class:`~cosim.sim.recording.RowSink` to a hidden file.
 
@@ -213,31 +220,46 @@ class ResultWriter:
         self.csv_path = Path(csv_path)
         self.columns = _csv_names(list(columns))
         self.rows = 0
-        self.csv_path.parent.mkdir(parents=True, exist_ok=True)
-        self._partial = self.csv_path.with_name(f".{self.csv_path.name}.{os.getpid()}.partial")
-        self._handle: BinaryIO | None = open(self._partial, "wb")  # noqa: SIM115 - closed in finish/abort
-        _write_rows(self._handle, self.columns, np.empty((0, len(self.columns))), header=True)
+        self._partial = partial_path(self.csv_path, os.getpid())
+        self._handle: BinaryIO | None = None
+        with self._reporting("creating"):
+            self.csv_path.parent.mkdir(parents=True, exist_ok=True)
+            self._handle = open(self._partial, "wb")  # noqa: SIM115 - closed in finish/abort
+            _write_rows(self._handle, self.columns, np.empty((0, len(self.columns))), header=True)
+
+    @contextlib.contextmanager
+    def _reporting(self, doing: str) -> Iterator[None]:
+        # A full disk or a vanished directory mid-run: one clear error, the partial file removed.
+        try:
+            yield
+        except OSError as error:
+            self.abort()
+            raise OutputError(f"{self.csv_path}: {doing} the result failed: {error.strerror or error}") from None
 
     def write(self, rows: np.ndarray) -> None:
-        """Append a block of rows (``len(columns)`` columns)."""
+        """Append a block of rows (``len(columns)`` columns); the rows are on disk when it returns
+        (flushed to the operating system), so a crash of the process keeps them."""
         assert self._handle is not None, "ResultWriter: write after finish"
         if rows.ndim != 2 or rows.shape[1] != len(self.columns):
             raise ValueError(f"ResultWriter: expected rows of {len(self.columns)} columns, found shape {rows.shape}")
         if len(rows):
-            _write_rows(self._handle, self.columns, rows)
+            with self._reporting("writing"):
+                _write_rows(self._handle, self.columns, rows)
+                self._handle.flush()
             self.rows += len(rows)
 
     def finish(self, metadata: Mapping[str, Any]) -> tuple[Path, Path]:
         """Put the CSV in place (complete or incomplete, from ``metadata["status"]``), then the JSON."""
         assert self._handle is not None, "ResultWriter: finish twice"
-        handle, self._handle = self._handle, None
-        with handle:
-            handle.flush()
-            os.fsync(handle.fileno())
         complete = metadata.get("status") == "complete"
         csv_file, json_file = result_paths(self.csv_path, complete=complete)
-        os.replace(self._partial, csv_file)
-        atomic_write(json_file, metadata_text(metadata))
+        with self._reporting("writing"):
+            handle, self._handle = self._handle, None
+            with handle:
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(self._partial, csv_file)
+            atomic_write(json_file, metadata_text(metadata))
         if complete:  # an earlier failure of the same scenario is superseded
             for stale in result_paths(self.csv_path, complete=False):
                 stale.unlink(missing_ok=True)

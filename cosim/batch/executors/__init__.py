@@ -1,9 +1,11 @@
 """Executors: where the runs of a batch run, one process per run at a time.
 
 Both executors take :class:`RunTask` (a run id and a prepared closed loop) and yield
-:class:`RunRecord` (status, CSV text, metadata, headline metrics) in completion order. Every
-run goes through :func:`run_task`, on either executor, so the same batch gives the same CSV
-bytes on both; the caller (:func:`cosim.batch.loop.run_batch`) writes the files.
+:class:`RunRecord` (status, headline metrics, and the CSV text and metadata unless the worker
+wrote the files itself) in completion order. Every run goes through :func:`run_task`, on either
+executor, so the same batch gives the same CSV bytes on both. A local worker streams its run's
+files to the output directory as the run goes (``RunTask.batch_info`` set); a Dask worker, which
+may not share the disk, sends them back for :func:`cosim.batch.loop.run_batch` to write.
 
 - :class:`cosim.batch.executors.local.LocalPool` (the default): persistent worker processes on
   this machine, each replaced when an FMU crashes it;
@@ -23,11 +25,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-import pandas as pd
-
 from cosim.errors import CosimError, SimulationError
 from cosim.post.metrics import headline_metrics
-from cosim.sim.closed_loop import run_prepared
+from cosim.sim.closed_loop import run_prepared, run_to_files
+from cosim.sim.master import RunResult
 from cosim.sim.prepare import Prepared
 from cosim.sim.result_files import Result, csv_text
 
@@ -58,6 +59,10 @@ class RunTask:
     run_id: str
     prepared: Prepared
     timeout: float | None = None
+    #: Where the worker writes the run's CSV and JSON itself (None: it sends them back), and the
+    #: ``batch`` entry of its metadata but for ``wall_time_s`` and ``metrics``.
+    csv: Path | None = None
+    batch_info: dict[str, Any] | None = None
 
 
 @dataclass
@@ -76,9 +81,12 @@ class RunRecord:
     wall_time_s
         Time in the worker from start to CSV text, or until the worker died.
     csv_text, metadata
-        The CSV and the metadata of the recorder, absent for failed runs.
+        The CSV and the metadata of the recorder, absent for failed runs and for runs whose
+        worker wrote them (``written``).
     metrics
         :func:`cosim.post.metrics.headline_metrics` of the recorded rows.
+    written
+        The worker wrote the run's files itself.
     """
 
     run_id: str
@@ -88,15 +96,15 @@ class RunRecord:
     csv_text: str | None = None
     metadata: dict[str, Any] | None = None
     metrics: dict[str, float] | None = None
+    written: bool = False
 
 
 def _metrics(columns: list[str], data: Any, metadata: dict[str, Any]) -> dict[str, float]:
     if len(data) < 2:
         return {}
-    frame = pd.DataFrame(data, columns=list(columns))
     csv = Path(metadata.get("scenario", {}).get("output", {}).get("csv", "<memory>"))
     try:
-        return headline_metrics(Result(data=frame, metadata=metadata, path=csv))
+        return headline_metrics(Result.from_arrays(list(columns), data, metadata, csv))
     except Exception as error:
         logger.warning("%s: headline metrics failed: %s", metadata.get("name"), error)
         return {}
@@ -105,11 +113,23 @@ def _metrics(columns: list[str], data: Any, metadata: dict[str, Any]) -> dict[st
 def run_task(task: RunTask) -> RunRecord:
     """Run one prepared scenario and return its record (never raises for a failing run)."""
     began = time.perf_counter()
+    found: dict[str, Any] = {}
+
+    def annotate(metadata: dict[str, Any], result: RunResult) -> None:
+        # The worker writes the files: the metrics come from the columns kept in memory.
+        found["metrics"] = _metrics(result.columns, result.data, metadata)
+        found["wall_time_s"] = time.perf_counter() - began  # what the metadata and the summary say
+        metadata["batch"] = {**(task.batch_info or {}), "wall_time_s": found["wall_time_s"], "metrics": found["metrics"]}
+
     try:
-        outcome = run_prepared(task.prepared)
+        if task.csv is not None:
+            outcome = run_to_files(task.prepared, csv=task.csv, annotate=annotate)
+            text, metadata, metrics = None, None, found["metrics"]
+        else:
+            outcome = run_prepared(task.prepared)
+            text = csv_text(outcome.columns, outcome.result.data)
+            metadata, metrics = outcome.metadata, _metrics(outcome.columns, outcome.result.data, outcome.metadata)
         result = outcome.result
-        text = csv_text(outcome.columns, result.data)
-        metrics = _metrics(outcome.columns, result.data, outcome.metadata)
     except CosimError as error:
         return RunRecord(task.run_id, "failed", str(error), time.perf_counter() - began)
     except Exception as error:
@@ -119,10 +139,11 @@ def run_task(task: RunTask) -> RunRecord:
         task.run_id,
         "complete" if complete else "incomplete",
         "" if complete else (result.reason or "stopped early"),
-        time.perf_counter() - began,
+        found.get("wall_time_s", time.perf_counter() - began),
         text,
-        outcome.metadata,
+        metadata,
         metrics,
+        written=text is None,
     )
 
 
@@ -177,6 +198,9 @@ def killed_reason(timeout: float) -> str:
 
 class Executor(Protocol):
     """What :func:`cosim.batch.run_batch` needs of an executor (used as a context manager)."""
+
+    #: Its workers share this machine's disk: they write each run's files themselves.
+    writes_files: bool
 
     def describe(self) -> str: ...
 

@@ -138,6 +138,8 @@ class DaskExecutor:
         Otherwise, start a LocalCluster of this many worker processes, one thread each.
     """
 
+    writes_files = False  # workers may not share the client's disk: results come back to be written
+
     def __init__(self, *, scheduler: str | None = None, local_workers: int | None = None) -> None:
         if (scheduler is None) == (local_workers is None):
             raise ValueError("DaskExecutor: give exactly one of scheduler or local_workers")

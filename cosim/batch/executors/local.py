@@ -18,7 +18,9 @@ from __future__ import annotations
 import contextlib
 import logging
 import multiprocessing
+import shutil
 import signal
+import tempfile
 import time
 from collections import deque
 from collections.abc import Iterator, Sequence
@@ -29,6 +31,8 @@ from typing import Any
 # Imported at module level on purpose: the forkserver preloads this module, so every worker
 # forked from it starts with the package, numpy, scipy and FMPy already imported.
 from cosim.batch.executors import RunRecord, RunTask, death_reason, default_workers, kill_deadline, killed_reason, run_within
+from cosim.fmu.slave import share_extractions
+from cosim.sim.result_files import partial_path
 
 __all__ = ["LocalPool"]
 
@@ -40,10 +44,16 @@ def _log_levels() -> dict[str, int]:
     return {name: logging.getLogger(name).getEffectiveLevel() for name in names}
 
 
-def _worker_main(conn: Any, log_levels: dict[str, int]) -> None:
-    """A worker's loop: receive a task, run it, send the record; None or a closed pipe ends it."""
+def _worker_main(conn: Any, log_levels: dict[str, int], scratch: str) -> None:
+    """A worker's loop: receive a task, run it, send the record; None or a closed pipe ends it.
+
+    Its FMUs are extracted once into ``scratch`` and shared by all its runs; the parent removes
+    ``scratch`` when the worker ends, however it ends.
+    """
     # Ctrl-C reaches the whole process group; the parent decides what an interrupt means.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    tempfile.tempdir = scratch
+    share_extractions()
     logging.basicConfig(level=log_levels.get("", logging.WARNING), format="%(message)s")
     for name, level in log_levels.items():
         logging.getLogger(name).setLevel(level)
@@ -67,6 +77,8 @@ def _worker_main(conn: Any, log_levels: dict[str, int]) -> None:
 class _Worker:
     process: Any
     conn: Any
+    scratch: str  # its temporary folder (extracted FMUs), removed with it
+    task: RunTask | None = None  # the run it is on
 
 
 @contextlib.contextmanager
@@ -110,6 +122,8 @@ class LocalPool:
         docstring.
     """
 
+    writes_files = True  # a worker streams its run's CSV to the output directory
+
     def __init__(self, *, workers: int | None = None, start_method: str | None = None) -> None:
         if workers is not None and workers < 1:
             raise ValueError(f"workers: expected a number >= 1 but found {workers}")
@@ -126,11 +140,14 @@ class LocalPool:
 
     def _spawn(self) -> _Worker:
         parent_end, child_end = self._context.Pipe(duplex=True)
-        process = self._context.Process(target=_worker_main, args=(child_end, _log_levels()), name="cosim-batch-worker", daemon=True)
+        scratch = tempfile.mkdtemp(prefix="cosim-worker-")
+        process = self._context.Process(
+            target=_worker_main, args=(child_end, _log_levels(), scratch), name="cosim-batch-worker", daemon=True
+        )
         with _children_allowed():
             process.start()
         child_end.close()  # so that the worker's death reads as EOF here
-        worker = _Worker(process, parent_end)
+        worker = _Worker(process, parent_end, scratch)
         self._all.append(worker)
         self.started += 1
         return worker
@@ -141,10 +158,16 @@ class LocalPool:
             self._idle.append(self._spawn())
 
     def _discard(self, worker: _Worker) -> None:
+        """Stop a worker and remove what it leaves: its scratch folder, and the half-written
+        result of the run it was on (a failed run keeps no files)."""
+        task = worker.task
         worker.conn.close()
         if worker.process.is_alive():
             worker.process.kill()
         worker.process.join(timeout=5)
+        shutil.rmtree(worker.scratch, ignore_errors=True)
+        if task is not None and task.csv is not None and worker.process.pid is not None:
+            partial_path(task.csv, worker.process.pid).unlink(missing_ok=True)
         self._all.remove(worker)
         if worker in self._idle:
             self._idle.remove(worker)
@@ -153,6 +176,7 @@ class LocalPool:
         try:
             if worker.conn.poll():
                 record = worker.conn.recv()
+                worker.task = None
                 self._idle.append(worker)
                 return record
         except (EOFError, OSError):
@@ -189,6 +213,7 @@ class LocalPool:
                 pending.appendleft(task)
                 continue
             busy[worker] = (task, time.perf_counter())
+            worker.task = task
 
     def map_unordered(self, tasks: Sequence[RunTask]) -> Iterator[RunRecord]:
         """Run the tasks, at most ``workers`` at a time, yielding records as they finish."""
