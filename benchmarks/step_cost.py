@@ -1,173 +1,226 @@
-"""Per-step cost of the closed-loop paper case (ODRC with observer, case 1), measured in one run.
+"""Per-step cost of the closed-loop paper case (ODRC with observer, case 1), every loop in one run.
 
-Three loops step the same two FMUs (AuvLinear, WaveExosystem) with the same controller and
-observer arithmetic:
+The same FMUs (AuvLinear, WaveExosystem) and the same scenario (scenarios/paper/
+paper-case1-odrc.yaml, h = 0.01 s), stepped by:
 
-  floor     a bare loop of the same FMI calls through FMPy's ctypes function pointers, with the
-            control law and observer written inline on Python floats: no master logic at all;
-  master    cosim.master.Master with FmuSlave, StateFeedbackController and DiscreteObserverBlock;
-  libcosim  libcosimpy (libcosim, Open Simulation Platform) stepping the same FMUs, the Python
-            controller in the loop reading a last-value observer and writing through the
-            override manipulator.
+  floor         a bare Python loop of the master's FMI calls through ctypes, control inline
+                (floor_loop.py);
+  cosim master  cosim.sim.master.Master, engine python and engine native (cosim/native/engine.c);
+  libcosim      the exported SSP archive run inside libcosim, with and without a last-value
+                observer, and the two FMUs in libcosim with the controller in Python through the
+                override manipulator (libcosim_loops.py);
+  container     FMPy's container FMU of plant, waves and the exported controller FMU, run by
+                fmpy.simulate_fmu and by a bare doStep loop (container_loops.py).
 
-Each cost is the slope between a short and a long run, so set-up (instantiation, unzipping)
-cancels; the loops are interleaved and the best of several repeats is kept. Usage: python benchmarks/step_cost.py [--steps N] [--repeat R]
+Each cost is the slope between a short and a long run, so set-up (unzipping, instantiation,
+initialisation) cancels. The long run of each loop is sized to last about --seconds (20 000 to
+200 000 steps), from a first calibration pair of runs (3000 and 30000 steps), and the short run is
+a tenth of it. The loops are
+interleaved within each repeat, so they see the same machine load, and the best (least disturbed)
+time of each size is kept, as timeit does: cost = (best long - best short) / (long - short). Every loop's pitch at t = 30 s (the calibration's
+3000 steps) is compared with the native engine's: all of them run the same closed loop.
+
+Usage: python benchmarks/step_cost.py [--seconds S] [--repeat R]
 """
 
 from __future__ import annotations
 
 import argparse
-import ctypes
-import sys
+import math
+import os
+import tempfile
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
+from container_loops import bare_loop, build_container, simulate_loop
+from floor_loop import floor_loop
+from libcosim_loops import manipulator_loop, ssp_loop
+from paper_case import H, export_case, prepared_case
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from cosim.sim.closed_loop import build_components
+from cosim.sim.master import Master, RunResult
+from cosim.sim.prepare import Prepared
 
-from cosim.scenario import load_scenario
-from cosim.sim.closed_loop import build_components, prepare
-from cosim.sim.master import Master
-
-SCENARIO = ROOT / "scenarios" / "paper" / "paper-case1-odrc.yaml"
-H = 0.01
-
-
-def prepared_case():
-    scenario = load_scenario(SCENARIO)
-    return prepare(scenario)
-
-
-def floor_loop(prepared, steps: int) -> float:
-    """Seconds for `steps` steps of the bare loop (set-up excluded)."""
-    components, _, _ = build_components(prepared)
-    waves, plant = components[0], components[1]
-    for slave in (waves, plant):
-        slave.setup(0.0, None)
-    design, observer = prepared.design, prepared.observer
-    k = [-float(v) for v in design.K.ravel()]
-    kx = [-float(v) for v in design.K_xi.ravel()]
-    Phi_e = observer.Phi_e.tolist()
-    L = observer.L.tolist()
-    c_double_4 = ctypes.c_double * 4
-    y_plant, y_waves, u_plant = c_double_4(), (ctypes.c_double * 6)(), (ctypes.c_double * 5)()
-    get_p, set_p, step_p, cp = plant._get_real, plant._set_real, plant._do_step, plant._component
-    get_w, step_w, cw = waves._get_real, waves._do_step, waves._component
-    vr_out_p, vr_in_p, vr_out_w = plant._output_vrs, plant._input_vrs, waves._output_vrs
-    xi1 = xi2 = 0.0
-    began = time.perf_counter()
-    for i in range(steps):
-        t = i * H
-        if get_p(cp, vr_out_p, 4, y_plant) > 1 or get_w(cw, vr_out_w, 6, y_waves) > 1:
-            raise RuntimeError("fmi2GetReal failed")
-        w, q, th, z = y_plant
-        f0, f1, f2, f3 = y_waves[0], y_waves[1], y_waves[2], y_waves[3]
-        delta = k[0] * w + k[1] * q + k[2] * th + k[3] * z + kx[0] * xi1 + kx[1] * xi2
-        n1 = Phi_e[0][0] * xi1 + Phi_e[0][1] * xi2 + L[0][0] * f0 + L[0][1] * f1 + L[0][2] * f2 + L[0][3] * f3
-        n2 = Phi_e[1][0] * xi1 + Phi_e[1][1] * xi2 + L[1][0] * f0 + L[1][1] * f1 + L[1][2] * f2 + L[1][3] * f3
-        xi1, xi2 = n1, n2
-        u_plant[0], u_plant[1], u_plant[2], u_plant[3], u_plant[4] = delta, f0, f1, f2, f3
-        if set_p(cp, vr_in_p, 5, u_plant) > 1 or step_w(cw, t, H, 1) > 1 or step_p(cp, t, H, 1) > 1:
-            raise RuntimeError("fmi2 step failed")
-    elapsed = time.perf_counter() - began
-    for slave in (waves, plant):
-        slave.terminate()
-    return elapsed
+#: A loop: steps -> (seconds, theta at t_N).
+Loop = Callable[[int], tuple[float, float]]
+PAPER_STEPS = 3000  # the paper's 30 s run
+CALIBRATION_LONG = 30_000
+#: The longest run: 200 000 recorded rows of the master are 22 MB. Much longer runs measure the
+#: allocation and copying of a large in-memory recording more than the step (the native engine's
+#: slope grows by about 0.1 us/step between 200 000 and 1 000 000 steps).
+MAX_STEPS = 200_000
+FLOOR = "floor (bare ctypes FMI calls, inline control)"
+PYTHON = "cosim master, engine python"
+NATIVE = "cosim master, engine native"
+SSP = "libcosim: exported SSP, simulate_until"
+SSP_OBSERVED = "libcosim: exported SSP + last-value observer"
+MANIPULATOR = "libcosim: 2 FMUs, Python control via override"
+CONTAINER = "FMPy container FMU, simulate_fmu"
+CONTAINER_BARE = "FMPy container FMU, bare doStep+getReal loop"
+#: The rows of other projects' engines: a failure there is a finding to report, not a crash.
+ELSEWHERE = (SSP, SSP_OBSERVED, MANIPULATOR, CONTAINER, CONTAINER_BARE)
 
 
-def master_loop(prepared, steps: int) -> float:
-    """Seconds for a Master run of `steps` steps (set-up included; it cancels in the slope)."""
+def master_run(prepared: Prepared, steps: int, engine: str) -> RunResult:
+    """A run of the master over ``steps`` steps, recording every step in memory."""
     components, connections, _ = build_components(prepared)
-    master = Master(components, connections, start=0.0, stop=steps * H, step=H)
-    began = time.perf_counter()
+    spec = prepared.scenario.master
+    master = Master(
+        components,
+        connections,
+        start=0.0,
+        stop=steps * H,
+        step=H,
+        algorithm=spec.algorithm,
+        divergence_limit=spec.divergence_limit,
+        engine=engine,  # type: ignore[arg-type]
+    )
     result = master.run()
-    elapsed = time.perf_counter() - began
-    assert result.status == "complete", result.reason
-    return elapsed
+    if result.status != "complete" or result.engine != engine:
+        raise RuntimeError(f"engine {engine}: {result.status} on engine {result.engine} ({result.reason or result.engine_reason})")
+    return result
 
 
-def libcosim_loop(prepared, steps: int) -> float:
-    """Seconds for `steps` steps in libcosim with the same control law in Python (set-up included)."""
-    sys.path.insert(0, str(ROOT / "tests"))
-    from libcosim_support import LibcosimSystem  # the tests' libcosim driver
-
-    from cosim.sim.closed_loop import _wave_parameters
-
-    system = LibcosimSystem(H)
-    system.add("waves", prepared.waves.path)
-    system.add("plant", prepared.plant.path)
-    system.initial_values("waves", _wave_parameters(prepared.exosystem.G, prepared.exosystem.H, prepared.exosystem.xi0))
-    system.initial_values("plant", {"theta0": 5.0})
-    system.connect_same_names("waves", "plant", ["F_w", "F_q", "F_theta", "F_z"])
-    # The lowest-overhead path libcosimpy offers: resolved indices and references, one observer
-    # read per slave and one override per step.
-    execution, observer, manipulator = system._execution, system._observer, system._manipulator
-    plant, waves = system.index("plant"), system.index("waves")
-    plant_refs = system.references("plant", ["w", "q", "theta", "z"])
-    wave_refs = system.references("waves", ["F_w", "F_q", "F_theta", "F_z"])
-    fin_ref = system.references("plant", ["delta_s"])
-    gain = -np.hstack([prepared.design.K, prepared.design.K_xi]).ravel()
-    Phi_e, L = prepared.observer.Phi_e, prepared.observer.L
-    x = np.array([0.0, 0.0, 5.0, 0.0])  # libcosim initialises inside the first step (tests/libcosim_support.py)
-    F = prepared.exosystem.H @ prepared.exosystem.xi0
-    xi_hat = np.zeros(2)
+def master_loop(prepared: Prepared, steps: int, *, engine: str) -> tuple[float, float]:
+    """Seconds for a master run of ``steps`` steps (set-up included; it cancels in the slope)."""
     began = time.perf_counter()
-    for _ in range(steps):
-        delta = float(gain[:4] @ x + gain[4:] @ xi_hat)
-        xi_hat = Phi_e @ xi_hat + L @ F
-        manipulator.slave_real_values(plant, fin_ref, [delta])
-        execution.step(1)
-        x = np.array(observer.last_real_values(plant, plant_refs))
-        F = np.array(observer.last_real_values(waves, wave_refs))
+    result = master_run(prepared, steps, engine)
     elapsed = time.perf_counter() - began
-    system.close()
-    return elapsed
+    return elapsed, float(result.column("plant.theta")[-1])
 
 
-def per_step_costs(loops: dict, prepared, short: int, long: int, repeat: int) -> dict[str, float]:
-    """Best over `repeat` of (T(long) - T(short)) / (long - short) for each loop, in seconds.
+def same_bits(prepared: Prepared) -> bool:
+    """Whether the python and native engines record the same bits over the paper's 30 s run."""
+    python, native = master_run(prepared, PAPER_STEPS, "python"), master_run(prepared, PAPER_STEPS, "native")
+    return python.columns == native.columns and np.array_equal(python.data.view(np.uint64), native.data.view(np.uint64))
 
-    The loops are interleaved within each repeat, so that all of them see the same machine
-    load, and the best (least disturbed) slope is kept, as timeit does.
+
+@dataclass
+class Measured:
+    """One loop's runs: the step counts of its pair, the times of each, its pitch at t = 30 s."""
+
+    short: int
+    long: int
+    theta_30: float
+    short_times: list[float] = field(default_factory=list)
+    long_times: list[float] = field(default_factory=list)
+
+    @property
+    def cost(self) -> float:
+        """Seconds per step: the slope between the best short and the best long run.
+
+        The best of each size, not the best of the pairs' slopes: a loop whose speed jumps from
+        run to run (libcosim's does) could otherwise pair a slow short run with a fast long one.
+        """
+        return (min(self.long_times) - min(self.short_times)) / (self.long - self.short)
+
+
+def _long_run(cost: float, seconds: float) -> int:
+    """Steps for a long run of about ``seconds``: 1, 2 or 5 times a power of ten, 20 000 to 200 000."""
+    wanted = seconds / max(cost, 1e-9)
+    nice = min((m * 10**e for e in range(4, 7) for m in (1, 2, 5)), key=lambda n: abs(math.log(n / wanted)))
+    return max(20_000, min(MAX_STEPS, nice))
+
+
+def calibrate(loop: Loop, seconds: float) -> Measured:
+    """A first pair of runs: the loop's pitch at t = 30 s and the sizes of its measured pair."""
+    t_short, theta_30 = loop(PAPER_STEPS)
+    t_long, _ = loop(CALIBRATION_LONG)
+    cost = (t_long - t_short) / (CALIBRATION_LONG - PAPER_STEPS)
+    long = _long_run(cost if cost > 0 else t_long / CALIBRATION_LONG, seconds)
+    return Measured(long // 10, long, theta_30)
+
+
+def _pair(loop: Loop, m: Measured) -> None:
+    m.short_times.append(loop(m.short)[0])
+    m.long_times.append(loop(m.long)[0])
+
+
+def measure(loops: dict[str, Loop | str], *, seconds: float, repeat: int) -> dict[str, Measured | str]:
+    """``repeat`` pairs of runs of each loop, interleaved, after its calibration.
+
+    A loop given as a string could not be set up: the string says why. An engine of another
+    project that fails while it runs is reported the same way, in its row, and the others go on;
+    a failure of the project's own loops ends the benchmark.
     """
-    samples: dict[str, list[float]] = {name: [] for name in loops}
-    for _ in range(repeat):
+    measured: dict[str, Measured | str] = {}
+    for attempt in range(repeat + 1):  # attempt 0 calibrates
         for name, loop in loops.items():
-            a = loop(prepared, short)
-            b = loop(prepared, long)
-            samples[name].append((b - a) / (long - short))
-    return {name: min(values) for name, values in samples.items()}
+            if isinstance(loop, str):
+                measured[name] = loop
+                continue
+            m = measured.get(name)
+            if isinstance(m, str):
+                continue
+            try:
+                if m is None:
+                    measured[name] = calibrate(loop, seconds)
+                else:
+                    _pair(loop, m)
+            except Exception as error:
+                if name not in ELSEWHERE:
+                    raise
+                measured[name] = f"failed in attempt {attempt}: {type(error).__name__}: {error}"
+    return measured
+
+
+def print_table(measured: dict[str, Measured | str], *, repeat: int, bits: bool) -> None:
+    floor, native, python = measured[FLOOR], measured[NATIVE], measured[PYTHON]
+    assert isinstance(floor, Measured) and isinstance(native, Measured) and isinstance(python, Measured)
+    print(
+        f"closed-loop paper case 1 (ODRC + observer), h = {H} s; slope between the best of {repeat} short and of {repeat} long runs, interleaved"
+    )
+    print(f"{'loop':<46} {'steps':>15} {'us/step':>9} {'x floor':>8} {'x native':>9} {'|theta(30 s) - native|':>23}")
+    for name, m in measured.items():
+        if isinstance(m, str):
+            print(f"{name:<46} {'not measured: ' + m}")
+            continue
+        difference = "" if math.isnan(m.theta_30) else f"{abs(m.theta_30 - native.theta_30):.1e}"
+        print(
+            f"{name:<46} {f'{m.short}/{m.long}':>15} {m.cost * 1e6:>9.3f} {m.cost / floor.cost:>8.3f} "
+            f"{m.cost / native.cost:>9.2f} {difference:>23}"
+        )
+    print(f"native / floor: {native.cost / floor.cost:.3f} (target <= 0.15)")
+    print(f"python master / native: {python.cost / native.cost:.1f}x (target >= 10x)")
+    for name in ELSEWHERE:
+        m = measured[name]
+        print(f"{name} / native: {m.cost / native.cost:.1f}x" if isinstance(m, Measured) else f"{name}: not measured")
+    print(f"engines python and native, paper case 30 s: same bits: {'yes' if bits else 'NO'}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=30000, help="steps of the long run (default 30000)")
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--seconds", type=float, default=0.4, help="about how long each long run lasts (default 0.4)")
+    parser.add_argument("--repeat", type=int, default=5, help="measured pairs per loop; the best is kept (default 5)")
     args = parser.parse_args()
     prepared = prepared_case()
-    short, long = args.steps // 10, args.steps
-    costs = per_step_costs(
-        {
-            "floor (bare ctypes FMI calls, inline control)": floor_loop,
-            "cosim master": master_loop,
-            "libcosimpy + override manipulator": libcosim_loop,
-        },
-        prepared,
-        short,
-        long,
-        args.repeat,
-    )
-    floor = costs["floor (bare ctypes FMI calls, inline control)"]
+    with tempfile.TemporaryDirectory(prefix="step-cost-") as folder:
+        exports = export_case(Path(folder))
+        loops: dict[str, Loop | str] = {
+            FLOOR: partial(floor_loop, prepared),
+            PYTHON: partial(master_loop, prepared, engine="python"),
+            NATIVE: partial(master_loop, prepared, engine="native"),
+            SSP: partial(ssp_loop, exports.ssp, observed=False),
+            SSP_OBSERVED: partial(ssp_loop, exports.ssp, observed=True),
+            MANIPULATOR: partial(manipulator_loop, prepared),
+        }
+        try:
+            container = build_container(prepared, exports.controller, Path(folder))
+            loops[CONTAINER], loops[CONTAINER_BARE] = partial(simulate_loop, container), partial(bare_loop, container)
+        except Exception as error:  # FMPy's container is experimental: report why, measure the rest
+            loops[CONTAINER] = loops[CONTAINER_BARE] = f"the container could not be built: {type(error).__name__}: {error}"
+        load_before = os.getloadavg()
+        bits = same_bits(prepared)
+        measured = measure(loops, seconds=args.seconds, repeat=args.repeat)
+        load_after = os.getloadavg()
+    print_table(measured, repeat=args.repeat, bits=bits)
     print(
-        f"closed-loop paper case 1 (ODRC + observer), h = {H} s, slope between {short} and {long} steps, best of {args.repeat}, interleaved"
+        f"load average (1, 5, 15 min) before: {' '.join(f'{x:.2f}' for x in load_before)}; after: {' '.join(f'{x:.2f}' for x in load_after)}"
     )
-    print(f"{'loop':<48} {'us/step':>10} {'x floor':>9}")
-    for name, cost in costs.items():
-        print(f"{name:<48} {cost * 1e6:>10.2f} {cost / floor:>9.2f}")
-    master, libcosim = costs["cosim master"], costs["libcosimpy + override manipulator"]
-    print(f"master / floor: {master / floor:.2f}x (target <= 1.5x); libcosimpy / master: {libcosim / master:.2f}x (target >= 5x)")
 
 
 if __name__ == "__main__":
