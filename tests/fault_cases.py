@@ -170,6 +170,24 @@ def _nothing_outside(path: str) -> Check:
     return check
 
 
+# ------------------------------------------------------------------------------ runtime faults
+
+
+def _crashing_plant(mode: float, crash_at: float = 0.5) -> Callable[[Workspace], None]:
+    def build(w: Workspace) -> None:
+        parameters = {"theta0": 0.5, "crash_at": crash_at, "crash_mode": mode}
+        w.scenario(plant={"fmu": str(w.fixture("crash_fmu")), "parameters": parameters})
+
+    return build
+
+
+def _rows_before_the_fault(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = pd.read_csv(w.root / "out" / "s.incomplete.csv")
+    meta = yaml.safe_load((w.root / "out" / "s.incomplete.json").read_text())
+    assert len(rows) == 50 and rows["time"].iloc[-1] == 0.49 and meta["status"] == "incomplete" and meta["rows"] == 50
+    assert not (w.root / "out" / "s.csv").exists() and not list((w.root / "out").glob(".*"))
+
+
 # ---------------------------------------------------------------------------------------- the cases
 
 PHASES = {"runs": 10**7, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"omega": 1.0}}}}
@@ -454,6 +472,37 @@ CASES: list[Case] = [
         "the archive declares 3,072 MiB uncompressed",
         NOTHING,
         _declared_bomb,
+    ),
+    # --- Runtime faults in cosim run: each run in a process of its own (cosim/sim/isolated.py)
+    Case(
+        "Runtime faults",
+        "an FMU that segfaults at t = 0.5 s",
+        "cosim run s.yaml",
+        1,
+        "s: INCOMPLETE after 49 steps: the run's process died (signal SIGSEGV) in plant (AuvCrash.fmu) during fmi2DoStep from t = 0.49 s",
+        "every row before the crash (t = 0 .. 0.49 s) in `out/s.incomplete.csv` + `.json`; no temporary folder",
+        _crashing_plant(2.0),
+        check=_rows_before_the_fault,
+    ),
+    Case(
+        "Runtime faults",
+        "an FMU that calls `abort()` at t = 0.5 s",
+        "cosim run s.yaml",
+        1,
+        "the run's process died (signal SIGABRT) in plant (AuvCrash.fmu) during fmi2DoStep from t = 0.49 s",
+        "every row before the crash in `out/s.incomplete.csv` + `.json`",
+        _crashing_plant(1.0),
+        check=_rows_before_the_fault,
+    ),
+    Case(
+        "Runtime faults",
+        "an FMU that hangs inside `fmi2DoStep`, with `--timeout 1`",
+        "cosim run s.yaml --timeout 1",
+        1,
+        "so its process was killed and its rows so far were kept (in plant (AuvCrash.fmu) during fmi2DoStep from t = 0.49 s)",
+        "every row before the hang in `out/s.incomplete.csv` + `.json`",
+        _crashing_plant(3.0),
+        check=_rows_before_the_fault,
     ),
     # --- Batches
     Case(

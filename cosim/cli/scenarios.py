@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -73,9 +74,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     """Run scenarios in closed loop and write each one's CSV and metadata JSON (output.csv of the
     scenario); or run SSP systems (.ssp, .ssd files). Every scenario file is checked first, as by
-    cosim validate: if any has a problem, none runs."""
+    cosim validate: if any has a problem, none runs. Each run has a process of its own, so an FMU
+    that crashes or hangs ends only its run, which keeps its rows."""
     from cosim.cli.export import run_systems
-    from cosim.sim.closed_loop import run_to_files
+    from cosim.sim.isolated import run_isolated
 
     if (systems_status := run_systems(args)) is not None:  # .ssp and .ssd files: docs/ssp.md
         return systems_status
@@ -84,34 +86,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise InputError(problems)
     status = EXIT_OK
     for _, ready in prepared:
-        scenario = ready.scenario
-        outcome = run_to_files(ready)
-        result = outcome.result
-        assert outcome.files is not None
-        csv_file, json_file = outcome.files
-        if result.status == "complete":
-            print(f"{scenario.name}: complete, {result.steps} steps in {outcome.metadata['wall_time_s']:.3f} s")
+        name = ready.scenario.name
+        outcome = run_isolated(ready, timeout=args.timeout)
+        if outcome.error is not None:
+            raise outcome.error  # the run could not start (its output could not be created)
+        if outcome.status == "complete" and outcome.files is not None:
+            csv_file, json_file = outcome.files
+            print(f"{name}: complete, {outcome.steps} steps in {outcome.wall_time_s:.3f} s")
             print(f"  wrote {csv_file}\n  and   {json_file}")
-            _print_headline(outcome, csv_file)
+            shown = [f"{k} {outcome.metrics[k]:.6g}" for k in SHOWN_METRICS if outcome.metrics.get(k, math.nan) == outcome.metrics.get(k)]
+            if shown:
+                print("  " + "  ".join(shown))
         else:
-            print(f"{scenario.name}: INCOMPLETE after {result.steps} steps: {result.reason}", file=sys.stderr)
-            print(f"  wrote the rows so far to {csv_file}", file=sys.stderr)
-            if result.interrupted:
+            print(f"{name}: INCOMPLETE after {outcome.steps} steps: {outcome.reason}", file=sys.stderr)
+            kept = f"wrote the rows so far to {outcome.files[0]}" if outcome.files else "no rows were written"
+            print(f"  {kept}", file=sys.stderr)
+            if outcome.interrupted:
                 raise KeyboardInterrupt  # the rows are kept; the scenarios after this one do not run
             status = EXIT_RUN_FAILED
     return status
-
-
-def _print_headline(outcome: Any, csv_file: Path) -> None:
-    # From the columns the run kept in memory: the same numbers as from the file (it reads back
-    # bit-identical), without reading it again.
-    from cosim.post.metrics import headline_metrics
-    from cosim.sim.result_files import Result
-
-    metrics = headline_metrics(Result.from_arrays(outcome.columns, outcome.result.data, outcome.metadata, csv_file))
-    shown = [f"{k} {metrics[k]:.6g}" for k in SHOWN_METRICS if k in metrics and metrics[k] == metrics[k]]
-    if shown:
-        print("  " + "  ".join(shown))
 
 
 def _cmd_waves(args: argparse.Namespace) -> int:
@@ -148,6 +141,12 @@ def register(commands: Any) -> None:
     )
     run.add_argument(
         "-o", "--output", metavar="PATH", help="CSV path (one scenario) or directory (several); default: each scenario's output.csv"
+    )
+    run.add_argument(
+        "--timeout",
+        type=positive_float_type,
+        metavar="SECONDS",
+        help="stop a run past this wall time (incomplete, its rows kept); one stuck in an FMU call is killed (default none)",
     )
     run.add_argument("--stop", type=float, metavar="T", help="SSP systems only: the stop time (default the SSD's stopTime)")
     run.add_argument(

@@ -78,7 +78,19 @@ typedef struct {
     int32_t failed_call;
     int32_t failed_status;
     int32_t diverged_column;     /* recorded column (1-based) that diverged */
+    /* Where the loop is, for a process that watches it (cosim run's parent): [k, component,
+     * call] written before every FMU call, and [3] the rows written into the buffer by this
+     * call; NULL: not watched. A crash leaves it naming the component, the call and the rows. */
+    double *progress;
 } EnginePlan;
+
+static void mark(double *progress, int64_t k, int component, int call) {
+    if (progress) {
+        progress[0] = (double)k;
+        progress[1] = (double)component;
+        progress[2] = (double)call;
+    }
+}
 
 static int read_outputs(EngineComponent *c, double *vector) {
     double *out = vector + c->out_offset;
@@ -100,7 +112,7 @@ static void gather(EngineComponent *c, const double *vector) {
 }
 
 /* Step a gathered component over [t, t + h]: 0, or the failing call and status. */
-static int step_component(EngineComponent *c, double *vector, double t, double h, int *call) {
+static int step_component(EngineComponent *c, double *vector, double t, double h, int *call, double *progress) {
     int status = 0;
     switch (c->kind) {
     case KIND_FMI2:
@@ -109,6 +121,7 @@ static int step_component(EngineComponent *c, double *vector, double t, double h
             if (c->in_scale)
                 for (int i = 0; i < c->n_in; i++) c->in_buffer[i] = c->in_buffer[i] * c->in_scale[i];
             *call = CALL_SET;
+            if (progress) progress[2] = CALL_SET;
             if (c->kind == KIND_FMI2)
                 status = ((fmi2_set_values)c->set_values)(c->instance, c->in_vrs, (size_t)c->n_in, c->in_buffer);
             else
@@ -116,6 +129,7 @@ static int step_component(EngineComponent *c, double *vector, double t, double h
             if (status > 1) return status;
         }
         *call = CALL_STEP;
+        if (progress) progress[2] = CALL_STEP;
         if (c->kind == KIND_FMI2) {
             status = ((fmi2_step)c->do_step)(c->instance, t, h, 1);
         } else {
@@ -175,6 +189,7 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
         for (int s = 0; s < plan->n_stateful; s++) {
             EngineComponent *c = &components[plan->stateful[s]];
             if (c->kind == KIND_FMI2 || c->kind == KIND_FMI3) {
+                mark(plan->progress, k, plan->stateful[s], CALL_GET);
                 int status = read_outputs(c, vector);
                 if (status) {
                     plan->k = k;
@@ -197,6 +212,7 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
             memcpy(row, vector, sizeof(double) * (size_t)plan->n_recorded);
             row[0] = t;
             count++;
+            if (plan->progress) plan->progress[3] = (double)count;
             int column = diverged(plan, row);
             if (column) {
                 plan->k = k;
@@ -215,9 +231,11 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
                 EngineComponent *c = &components[index];
                 int call = CALL_STEP;
                 gather(c, vector);
-                int status = step_component(c, vector, t, h_k, &call);
+                mark(plan->progress, k, index, CALL_STEP);
+                int status = step_component(c, vector, t, h_k, &call, plan->progress);
                 if (status == 0 && (c->kind == KIND_FMI2 || c->kind == KIND_FMI3)) {
                     call = CALL_GET;
+                    mark(plan->progress, k + 1, index, CALL_GET);
                     status = read_outputs(c, vector);
                 }
                 if (status) {
@@ -230,7 +248,8 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
             for (int s = 0; s < plan->n_stateful; s++) gather(&components[plan->stateful[s]], vector);
             for (int s = 0; s < plan->n_stateful; s++) {
                 int call = CALL_STEP;
-                int status = step_component(&components[plan->stateful[s]], vector, t, h_k, &call);
+                mark(plan->progress, k, plan->stateful[s], CALL_STEP);
+                int status = step_component(&components[plan->stateful[s]], vector, t, h_k, &call, plan->progress);
                 if (status) {
                     plan->k = k;
                     *written = count;

@@ -112,6 +112,7 @@ class _Plan(ctypes.Structure):
         ("failed_call", ctypes.c_int32),
         ("failed_status", ctypes.c_int32),
         ("diverged_column", ctypes.c_int32),
+        ("progress", ctypes.c_void_p),
     ]
 
 
@@ -163,6 +164,10 @@ class NativeLoop:
         The master's signal vector ``[t, outputs..., constants...]``.
     n_recorded
         Columns of a recorded row: time and every output.
+    progress
+        Four float64 the loop keeps up to date for a process that watches it: before every FMU
+        call the point k, the component and the call (an index of :data:`CALL_NAMES`); after
+        every recorded row the rows this call has written into its buffer. None: not written.
     """
 
     def __init__(
@@ -181,6 +186,7 @@ class NativeLoop:
         every: int,
         gauss_seidel: bool,
         divergence_limit: float,
+        progress: np.ndarray | None = None,
     ) -> None:
         self._lib = library()
         self._lib.cosim_engine_run.argtypes = [ctypes.POINTER(_Plan), ctypes.c_void_p, ctypes.c_int64, ctypes.POINTER(ctypes.c_int64)]
@@ -213,6 +219,9 @@ class NativeLoop:
         plan.stateful, plan.feedthrough, plan.vector = _address(order[0]), _address(order[1]), _address(vector)
         plan.start, plan.h, plan.n, plan.every, plan.pause_every = float(start), float(step), int(steps), int(every), PAUSE_EVERY
         plan.gauss_seidel, plan.divergence_limit, plan.k = int(gauss_seidel), float(divergence_limit), 0
+        plan.progress = _address(progress)
+        if progress is not None:
+            self._keep.append(progress)
         self._plan = plan
         self.n_recorded = n_recorded
 

@@ -151,7 +151,9 @@ class Outcome:
         return self.result.to_frame()
 
 
-def _master(prepared: Prepared) -> tuple[Master, dict[str, str]]:
+def _master(
+    prepared: Prepared, progress: np.ndarray | None = None, block: Callable[[int, int], np.ndarray] | None = None
+) -> tuple[Master, dict[str, str]]:
     scenario = prepared.scenario
     components, connections, names = build_components(prepared)
     assert sorted(names.values()) == sorted(prepared.columns), "Prepared.columns and build_components disagree"
@@ -165,8 +167,17 @@ def _master(prepared: Prepared) -> tuple[Master, dict[str, str]]:
         record_every=scenario.output.every,
         divergence_limit=scenario.master.divergence_limit,
         engine=scenario.master.engine,
+        progress=progress,
+        block=block,
     )
     return master, names
+
+
+def written_selection(prepared: Prepared) -> tuple[tuple[int, int], list[int]]:
+    """The shape of the master's row block and where the result's columns are in a row, for a
+    process that must write rows the run recorded but did not hand on (a crashed child's)."""
+    master, names = _master(prepared)
+    return master.block_shape(), _selection(master, names, prepared.written_columns)
 
 
 def _selection(master: Master, names: dict[str, str], wanted: list[str]) -> list[int]:
@@ -188,7 +199,12 @@ def run_prepared(prepared: Prepared) -> Outcome:
 
 
 def run_to_files(
-    prepared: Prepared, *, csv: Path | None = None, annotate: Callable[[dict[str, Any], RunResult], None] | None = None
+    prepared: Prepared,
+    *,
+    csv: Path | None = None,
+    annotate: Callable[[dict[str, Any], RunResult], None] | None = None,
+    progress: np.ndarray | None = None,
+    block: Callable[[int, int], np.ndarray] | None = None,
 ) -> Outcome:
     """Run a prepared scenario, writing its result CSV as the rows come (to ``csv``, default
     the scenario's ``output.csv``).
@@ -197,9 +213,10 @@ def run_to_files(
     :data:`KEPT_IN_MEMORY` columns stay in memory (for the headline metrics). A run that stops
     early still writes its rows, as the incomplete result; an exception leaves the result paths
     as they were. ``annotate(metadata, result)`` may add to the metadata before the JSON is
-    written (a batch adds its run's place in the batch and the headline metrics).
+    written (a batch adds its run's place in the batch and the headline metrics). ``progress``
+    and ``block`` go to the :class:`~cosim.sim.master.Master` (a watching process's record).
     """
-    master, names = _master(prepared)
+    master, names = _master(prepared, progress, block)
     columns = prepared.written_columns
     kept = ["time", *(c for c in columns if c in KEPT_IN_MEMORY)]
     memory = MemoryRows()

@@ -15,7 +15,7 @@ nothing. Rows are recorded into a preallocated array.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
@@ -26,6 +26,15 @@ from cosim.sim.recording import BLOCK_ROWS, MemoryRows, RowSink, divergence
 from cosim.time_grid import step_count
 
 Algorithm = Literal["jacobi", "gauss-seidel"]
+
+#: The fields of a progress record (``Master(progress=...)``), float64 each: the point k the loop
+#: is at, the component (index in the master's order; -1: not known), the phase (:data:`PHASES`),
+#: the rows recorded into the block but not yet handed to the sink, and the engine (0 python,
+#: 1 native).
+PROGRESS_FIELDS = 5
+#: Phases of a progress record: the compiled loop's FMU calls (get outputs, set inputs, step),
+#: then set-up and termination, and the Python loop (which does not say which call).
+PHASES = {0: "get", 1: "set", 2: "step", 3: "setup", 4: "terminate", -1: "loop"}
 
 
 class Component(Protocol):
@@ -141,6 +150,13 @@ class Master:
         project's linear blocks with the same semantics and bits as this one; ``"python"``: the
         loop here, which also runs any Python component; ``"auto"`` (default): native when every
         component allows it. :attr:`RunResult.engine` says which ran and why.
+    progress
+        A float64 array of :data:`PROGRESS_FIELDS` the master keeps up to date (in shared memory,
+        a watching process learns where a run that crashed or hung was).
+    block
+        ``block(rows, columns)``: the array rows are recorded into before they are handed to the
+        sink, :meth:`block_shape` of them (default ``np.empty``). A watching process gives one
+        mapped from a file, so that the rows not yet handed on survive a crash.
     """
 
     def __init__(
@@ -156,6 +172,8 @@ class Master:
         divergence_limit: float | None = None,
         input_values: Mapping[str, float] | None = None,
         engine: Literal["native", "python", "auto"] = "auto",
+        progress: np.ndarray | None = None,
+        block: Callable[[int, int], np.ndarray] | None = None,
     ) -> None:
         if algorithm not in ("jacobi", "gauss-seidel"):
             raise CosimError(f"algorithm: expected 'jacobi' or 'gauss-seidel' but found {algorithm!r}")
@@ -171,6 +189,10 @@ class Master:
         if engine not in ("native", "python", "auto"):
             raise CosimError(f"engine: expected 'native', 'python' or 'auto' but found {engine!r}")
         self.engine = engine
+        self.progress = np.zeros(PROGRESS_FIELDS) if progress is None else progress
+        if self.progress.dtype != np.float64 or self.progress.shape != (PROGRESS_FIELDS,) or not self.progress.flags.c_contiguous:
+            raise CosimError(f"progress: expected a contiguous float64 array of {PROGRESS_FIELDS}")
+        self._new_block = block or (lambda rows, columns: np.empty((rows, columns)))
         self.warnings: list[str] = []
         self._resolve(dict(input_values or {}))
 
@@ -309,8 +331,11 @@ class Master:
         reason: str | None = None
         interrupted = False
         self._progress = (0, 0)  # rows recorded, steps completed: what a failed run reports
+        progress = self.progress
+        progress[:] = (0, -1, -1, 0, 1 if engine == "native" else 0)
         try:
-            for component, _, _ in self._wiring:
+            for index, (component, _, _) in enumerate(self._wiring):
+                progress[1:3] = (index, 3)
                 component.setup(self.start, self.stop)
                 started.append(component)
             for component, _, buffer in self._wiring:
@@ -327,6 +352,7 @@ class Master:
             reason = f"interrupted (Ctrl-C) after {self._progress[1]} steps"
         finally:
             for component in reversed(started):
+                progress[1:3] = (self.components.index(component), 4)
                 try:
                     component.terminate()
                 except CosimError as error:
@@ -337,6 +363,10 @@ class Master:
         return RunResult(
             columns, data, status, reason, steps, list(self.warnings), engine=engine, engine_reason=why, rows=rows, interrupted=interrupted
         )
+
+    def block_shape(self) -> tuple[int, int]:
+        """The rows and columns of the block rows are recorded into (``[t, outputs...]``)."""
+        return min(BLOCK_ROWS, self.steps // self.record_every + 2), 1 + len(self.columns)
 
     def _divergence_message(self, row: np.ndarray, column: int) -> str:
         name, value, t = self.columns[column - 1], row[column], float(row[0])
@@ -355,8 +385,10 @@ class Master:
         stateful_index, stateful_inputs = self._stateful_index, self._stateful_inputs
         start, h, n, every, limit = self.start, self.step_size, self.steps, self.record_every, self.divergence_limit
         gauss_seidel = self.algorithm == "gauss-seidel"
-        block = np.empty((min(BLOCK_ROWS, n // every + 2), 1 + len(self.columns)))
+        block = self._new_block(*self.block_shape())
         points = np.empty(block.shape[0], dtype=np.int64)  # the k of each row in the block
+        progress = self.progress
+        progress[1:3] = (-1, -1)  # the Python loop says where it is, not in which call
         count = checked = total = 0
         k = 0
 
@@ -366,6 +398,7 @@ class Master:
                 sink.write(block[:upto])
             total += upto
             count = checked = 0
+            progress[3] = 0
 
         def first_divergence() -> int | None:
             # Rows are checked in groups (vectorised); the first bad row ends the recording.
@@ -381,6 +414,7 @@ class Master:
 
         try:
             for k in range(n + 1):
+                progress[0] = k
                 t = start + k * h  # from k, never accumulated
                 for read in reads:
                     read(t)
@@ -392,6 +426,7 @@ class Master:
                     block[count, 0] = t
                     points[count] = k
                     count += 1
+                    progress[3] = count
                     if count - checked >= 64 or count == len(block) or k == n:
                         bad = first_divergence()
                         if bad is not None:
@@ -452,14 +487,16 @@ class Master:
             every=self.record_every,
             gauss_seidel=self.algorithm == "gauss-seidel",
             divergence_limit=self.divergence_limit,
+            progress=self.progress[:4],
         )
-        block = np.empty((min(BLOCK_ROWS, self.steps // self.record_every + 2), 1 + len(self.columns)))
+        block = self._new_block(*self.block_shape())
         total = steps = 0
         try:
             while True:
                 outcome = loop.run(block)
                 if outcome.rows:
                     sink.write(block[: outcome.rows])
+                    self.progress[3] = 0
                 total += outcome.rows
                 steps = self.steps if outcome.state == "done" else outcome.k
                 if outcome.state in ("full", "paused"):

@@ -24,6 +24,7 @@ import csv
 import io
 import json
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from os import PathLike
 from pathlib import Path
@@ -176,11 +177,36 @@ def _csv_names(columns: list[str]) -> list[str]:
     return columns
 
 
+# polars' thread pool does not survive a fork: a process forked from one that had polars loaded
+# hangs in its first write. Such a child (cosim run's, when the parent is a Python program that
+# wrote results itself) formats with Python instead, which gives the same values.
+_polars_forked = False
+
+
+def _note_fork() -> None:
+    global _polars_forked
+    _polars_forked = _polars_forked or "polars" in sys.modules
+
+
+os.register_at_fork(after_in_child=_note_fork)
+
+
+def python_rows(rows: np.ndarray) -> bytes:
+    """CSV lines of ``rows`` formatted by Python: the shortest text that reads back to the same
+    float, in Python's spelling (``1e-07``, ``nan``; polars writes ``1e-7``, ``NaN``)."""
+    return "".join(",".join(map(repr, row)) + "\n" for row in np.asarray(rows, dtype=np.float64).tolist()).encode()
+
+
 def _write_rows(handle: BinaryIO, columns: list[str], rows: np.ndarray, *, header: bool = False) -> None:
     # polars formats in compiled code with the shortest text that reads back to the same float
     # (as Python's repr: 0.1, 3.0, 1e-7, NaN). Never float_precision=: it turns to fixed point.
-    # Imported here, not at module level: a process that forks workers must not have started
-    # polars' thread pool first.
+    # Imported here, not at module level: a process that forks must not have started polars'
+    # thread pool first (see _polars_forked).
+    if _polars_forked:
+        if header:
+            handle.write((",".join(columns) + "\n").encode())
+        handle.write(python_rows(rows))
+        return
     import polars as pl
 
     frame = pl.DataFrame([pl.Series(name, column) for name, column in zip(columns, np.ascontiguousarray(rows.T))])

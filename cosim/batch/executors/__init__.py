@@ -31,6 +31,7 @@ from cosim.sim.closed_loop import run_prepared, run_to_files
 from cosim.sim.master import RunResult
 from cosim.sim.prepare import Prepared
 from cosim.sim.result_files import Result, csv_text
+from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name, timeout_reason
 
 __all__ = [
     "Executor",
@@ -147,11 +148,6 @@ def run_task(task: RunTask) -> RunRecord:
     )
 
 
-def timeout_reason(timeout: float) -> str:
-    """The reason a run stopped at its time limit gives (``cosim batch --timeout``, ``timeout:``)."""
-    return f"stopped at the time limit of {timeout:g} s per run (timeout)"
-
-
 def run_within(task: RunTask) -> RunRecord:
     """:func:`run_task`, stopped at the task's time limit, in a process that runs nothing else.
 
@@ -180,22 +176,6 @@ def run_within(task: RunTask) -> RunRecord:
         signal.signal(signal.SIGALRM, previous)
 
 
-def kill_deadline(timeout: float) -> float:
-    """Seconds after its start at which a run past its time limit has its process killed.
-
-    The run is asked to stop at ``timeout``; it then has 5 s and a tenth of the limit more to
-    hand back the rows it recorded (formatting a long run's CSV takes a while).
-    """
-    return timeout + 5.0 + 0.1 * timeout
-
-
-def killed_reason(timeout: float) -> str:
-    return (
-        f"{timeout_reason(timeout)}; it did not stop within {kill_deadline(timeout) - timeout:g} s more "
-        "(stuck in an FMU call?), so its worker process was killed and no rows were kept"
-    )
-
-
 class Executor(Protocol):
     """What :func:`cosim.batch.run_batch` needs of an executor (used as a context manager)."""
 
@@ -221,12 +201,4 @@ def default_workers() -> int:
 
 def death_reason(exitcode: int | None) -> str:
     """Why a worker process ended, from its exit code (negative: the signal that killed it)."""
-    if exitcode is None:
-        return "worker process died (exit status unknown)"
-    if exitcode < 0:
-        try:
-            name = signal.Signals(-exitcode).name
-        except ValueError:
-            name = str(-exitcode)
-        return f"worker process died (signal {name})"
-    return f"worker process died (exit code {exitcode})"
+    return f"worker process died ({signal_name(exitcode)})"

@@ -1,0 +1,46 @@
+"""A run's time limit and a process's death, in words: shared by ``cosim run`` and ``cosim batch``.
+
+A run past its limit is first asked to stop between two steps (it keeps its rows, incomplete);
+one that does not answer by :func:`kill_deadline` is stuck inside an FMU call and its process is
+killed. A process that dies is described by its signal (:func:`signal_name`).
+"""
+
+from __future__ import annotations
+
+import signal
+
+__all__ = ["kill_deadline", "killed_reason", "signal_name", "timeout_reason"]
+
+
+def timeout_reason(timeout: float) -> str:
+    """The reason a run stopped at its time limit gives (``--timeout``, a batch's ``timeout:``)."""
+    return f"stopped at the time limit of {timeout:g} s per run (timeout)"
+
+
+def kill_deadline(timeout: float) -> float:
+    """Seconds after its start at which a run past its time limit has its process killed.
+
+    The run is asked to stop at ``timeout``; it then has 5 s and a tenth of the limit more to
+    hand back the rows it recorded (formatting a long run's CSV takes a while).
+    """
+    return timeout + 5.0 + 0.1 * timeout
+
+
+def killed_reason(timeout: float, process: str = "worker process", rows: str = "no rows were kept") -> str:
+    """The reason of a run killed past :func:`kill_deadline`, naming its process and what was kept."""
+    return (
+        f"{timeout_reason(timeout)}; it did not stop within {kill_deadline(timeout) - timeout:g} s more "
+        f"(stuck in an FMU call?), so its {process} was killed and {rows}"
+    )
+
+
+def signal_name(exitcode: int | None) -> str:
+    """How a process ended, from its exit code (negative: the signal that killed it)."""
+    if exitcode is None:
+        return "exit status unknown"
+    if exitcode < 0:
+        try:
+            return f"signal {signal.Signals(-exitcode).name}"
+        except ValueError:
+            return f"signal {-exitcode}"
+    return f"exit code {exitcode}"
