@@ -182,7 +182,7 @@ def copy_tree(value: Any) -> Any:
     return value
 
 
-def read_yaml(path: Path) -> Any:
+def read_yaml(path: Path | str) -> Any:
     """Parse a YAML file by the YAML 1.2 core schema, refusing hostile or ambiguous documents.
 
     Raises
@@ -192,6 +192,7 @@ def read_yaml(path: Path) -> Any:
         an alias bomb or recursive alias, a number out of range; every message names the file
         and the line.
     """
+    path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: file not found")
     try:

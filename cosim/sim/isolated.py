@@ -116,21 +116,7 @@ def _child(conn: Any, prepared: Prepared, shared: Any, scratch: str, timeout: fl
     except KeyboardInterrupt:
         conn.send(("interrupted", None))
         return
-    result = outcome.result
-    conn.send(
-        (
-            "done",
-            (
-                result.status,
-                result.reason,
-                result.steps,
-                outcome.metadata["wall_time_s"],
-                outcome.files,
-                found.get("metrics", {}),
-                result.interrupted,
-            ),
-        )
-    )
+    conn.send(("done", _finished(outcome, found.get("metrics", {}))))
 
 
 def run_isolated(prepared: Prepared, *, timeout: float | None = None) -> IsolatedOutcome:
@@ -166,8 +152,8 @@ def run_isolated(prepared: Prepared, *, timeout: float | None = None) -> Isolate
             return IsolatedOutcome("incomplete", str(payload), 0, elapsed, None, error=payload)
         if kind == "interrupted":
             return IsolatedOutcome("incomplete", "interrupted (Ctrl-C) before the run began", 0, elapsed, None, interrupted=True)
-        status, reason, steps, wall, files, metrics, stopped = payload
-        return IsolatedOutcome(status, reason, steps, wall, files, metrics, interrupted=interrupted or stopped)
+        payload.interrupted = payload.interrupted or interrupted
+        return payload
     finally:
         if process.is_alive():
             process.kill()
@@ -308,13 +294,12 @@ def _run_here(prepared: Prepared, timeout: float | None) -> IsolatedOutcome:
         outcome = run_to_files(prepared, annotate=annotate)
     except CosimError as error:
         return IsolatedOutcome("incomplete", str(error), 0, time.monotonic() - began, None, error=error)
+    return _finished(outcome, found.get("metrics", {}))
+
+
+def _finished(outcome: Any, metrics: dict[str, float]) -> IsolatedOutcome:
+    """The outcome of a run that wrote its files (:class:`cosim.sim.closed_loop.Outcome`)."""
     result = outcome.result
     return IsolatedOutcome(
-        result.status,
-        result.reason,
-        result.steps,
-        outcome.metadata["wall_time_s"],
-        outcome.files,
-        found.get("metrics", {}),
-        interrupted=result.interrupted,
+        result.status, result.reason, result.steps, outcome.metadata["wall_time_s"], outcome.files, metrics, interrupted=result.interrupted
     )
