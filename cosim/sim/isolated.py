@@ -145,6 +145,7 @@ def run_isolated(prepared: Prepared, *, timeout: float | None = None) -> Isolate
                 message = None
         elapsed = time.monotonic() - began
         if message is None or message[0] == "died":
+            process.join(timeout=5)  # its exit code (the signal) is known once it is reaped
             progress = np.ctypeslib.as_array(shared).copy()
             return _kept_after_death(prepared, process, progress, Path(scratch) / _BLOCK_FILE, elapsed, timeout, interrupted)
         kind, payload = message
