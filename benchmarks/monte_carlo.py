@@ -166,7 +166,7 @@ class Watch:
 
     root: int
     output_dir: Path
-    keep: set[str]
+    keep: re.Pattern[str]  # the run names whose CSV stays
     delete: bool
     peak_pss_mb: float = 0.0
     peak_rss_mb: float = 0.0
@@ -215,7 +215,7 @@ class Watch:
             if name in self.seen or name.endswith(".incomplete"):
                 continue
             self.seen.add(name)
-            if name not in self.keep and (self.output_dir / f"{name}.csv").exists():
+            if not self.keep.search(name) and (self.output_dir / f"{name}.csv").exists():
                 (self.output_dir / f"{name}.csv").unlink()
                 self.deleted += 1
 
@@ -250,7 +250,7 @@ def uptime() -> str:
     return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
 
 
-def run_batch(path: CodePath, batch: Path, workers: int, *, keep: set[str], delete: bool, children: list[subprocess.Popen]) -> Timed:
+def run_batch(path: CodePath, batch: Path, workers: int, *, keep: re.Pattern[str], delete: bool, children: list[subprocess.Popen]) -> Timed:
     arguments = ("batch", str(batch), "--workers", str(workers), "-q")
     output_dir = batch.with_suffix("")
     load_before = uptime()
@@ -374,7 +374,7 @@ def compare_csv(new_csv: Path, old_csv: Path) -> list[str]:
         f"time column identical: {'yes' if np.array_equal(a[:, 0], b[:, 0]) else 'no'}",
         f"  largest difference relative to the column's largest magnitude: {by_column[worst]:.2e} ({new_columns[worst]})",
         f"  largest elementwise relative difference (values above 1e-6 of their column's largest): "
-        f"{elementwise[row, column]:.2e} ({new_columns[column]} at t = {b[row, 0]:g} s)",
+        f"{elementwise[row, column]:.2e} ({new_columns[column]} at t = {b[row, 0]:g} s: {b[row, column]:.6g}, its column's largest {scale[column]:.3g})",
     ]
     for rtol in (1e-12, 1e-9, 1e-6):
         atol = rtol * scale
@@ -382,6 +382,12 @@ def compare_csv(new_csv: Path, old_csv: Path) -> list[str]:
             f"  np.allclose(new, old, rtol={rtol:g}, atol={rtol:g} x column scale): {bool(np.all(np.abs(a - b) <= atol + rtol * np.abs(b)))}"
         )
     return lines
+
+
+def first_csv(output_dir: Path) -> Path:
+    """The CSV of run 0 (sample 0) of a batch, from its summary."""
+    (row,) = (r for r in summary(output_dir) if int(r["monte_carlo.sample"]) == 0)
+    return output_dir / row["csv"]
 
 
 def compare_metrics(new: Timed, old: Timed) -> str:
@@ -401,14 +407,13 @@ def compare_metrics(new: Timed, old: Timed) -> str:
 # -- the report -------------------------------------------------------------------------------
 
 
-def dirty(revision_tree: Path | None) -> str:
-    if revision_tree is not None:
-        return ""
+def dirty() -> str:
+    """What the installed checkout has beyond its commit, in the package, the FMUs and the project."""
     changes = git("status", "--porcelain", "--", "cosim", "fmus", "pyproject.toml")
     return f" + uncommitted changes to {len(changes.splitlines())} files" if changes else ""
 
 
-def report(timed: list[Timed], checks: list[str], deleted: int, args: argparse.Namespace) -> None:
+def print_timings(timed: list[Timed]) -> None:
     old, new = timed
     ratio = (new.runs / new.seconds) / (old.runs / old.seconds)
     print(
@@ -420,19 +425,42 @@ def report(timed: list[Timed], checks: list[str], deleted: int, args: argparse.N
     )
     print(f"{datetime.now(UTC):%Y-%m-%d %H:%M} UTC, {os.cpu_count()} CPUs, Python {sys.version.split()[0]}")
     print()
-    header = f"{'path':<4} {'code':<24} {'runs':>5} {'workers':>8} {'wall [s]':>9} {'in batch [s]':>13} {'runs/s':>8} {'one run [s]':>12} {'peak PSS [MB]':>14} {'peak RSS/process [MB]':>22}"
-    print(header)
+    print(
+        f"{'path':<4} {'code':<24} {'runs':>5} {'workers':>8} {'wall [s]':>9} {'in batch [s]':>13} {'runs/s':>8} "
+        f"{'one run [s]':>12} {'peak PSS [MB]':>14} {'peak RSS/process [MB]':>22}"
+    )
     for t in timed:
-        code = t.path.revision + dirty(t.path.tree)
         print(
-            f"{t.path.label:<4} {code:<24} {t.runs:>5} {t.workers:>8} {t.seconds:>9.1f} {t.in_batch:>13.1f} {t.runs / t.seconds:>8.3f} "
-            f"{t.one_run:>12.2f} {t.peak_pss_mb:>14.0f} {t.peak_rss_mb:>22.0f}"
+            f"{t.path.label:<4} {t.path.revision:<24} {t.runs:>5} {t.workers:>8} {t.seconds:>9.1f} {t.in_batch:>13.1f} "
+            f"{t.runs / t.seconds:>8.3f} {t.one_run:>12.2f} {t.peak_pss_mb:>14.0f} {t.peak_rss_mb:>22.0f}"
         )
     print(f"ratio new/old of runs/s: {ratio:.2f}x (target >= {TARGET:g}x: {'met' if ratio >= TARGET else 'MISSED'})")
-    print()
-    for line in checks:
-        print(line)
-    if not args.keep_csv:
+    print(flush=True)
+
+
+def print_checks(new: Timed, old: Timed) -> None:
+    """The same runs, the same numbers; a check that cannot be made says why."""
+    try:
+        shared, problems = same_runs(new, old)
+        print(f"same runs on both paths (seed, time grid, sea) for the {shared} shared runs: {'yes' if not problems else 'NO'}")
+        for problem in problems[:10]:
+            print(f"  {problem}")
+    except Exception as error:
+        print(f"same runs: could not check: {error!r}")
+    try:
+        for line in compare_csv(first_csv(new.output_dir), first_csv(old.output_dir)):
+            print(line)
+    except Exception as error:
+        print(f"run 0's CSV: could not compare: {error!r}")
+    try:
+        print(compare_metrics(new, old))
+    except Exception as error:
+        print(f"headline metrics: could not compare: {error!r}")
+
+
+def print_commands(timed: list[Timed], keep_csv: bool) -> None:
+    if not keep_csv:
+        deleted = sum(t.deleted for t in timed)
         print(f"CSVs deleted once their run's JSON was written (all but run 0's of each path): {deleted}")
     print()
     for t in timed:
@@ -465,7 +493,7 @@ def main() -> None:
             new_tree = folder / "new-tree"
             new = CodePath("new", archive(args.new_rev, new_tree), new_tree)
         else:
-            new = CodePath("new", git("rev-parse", "--short", "HEAD"), None)
+            new = CodePath("new", git("rev-parse", "--short", "HEAD") + dirty(), None)
         work = folder / "work"
         work.mkdir()
         write_base(work)
@@ -479,21 +507,15 @@ def main() -> None:
             run_quietly(path, work, "batch", str(batches[label]), "--dry-run", children=children)  # the path accepts the files
             warmup = write_batch(work, f"warmup-{label}", runs=2, stop=WARMUP_STOP)
             run_quietly(path, work, "batch", str(warmup), "--workers", str(args.workers), "-q", children=children)
-        keep = {"remus-jonswap-odrc_mc0"}
-        timed, deleted = [], 0
+        keep = re.compile(r"_mc0+$")  # run 0, however many digits its batch numbers runs with
+        timed = []
         for label in ("old", "new"):
             t = run_batch(paths[label], batches[label], args.workers, keep=keep, delete=not args.keep_csv, children=children)
             timed.append(t)
-            deleted += t.deleted
             print(f"{label}: {t.runs} runs in {t.seconds:.1f} s", file=sys.stderr, flush=True)
-        old_t, new_t = timed
-        shared, problems = same_runs(new_t, old_t)
-        checks = [f"same runs on both paths (seed, time grid, sea) for the {shared} shared runs: {'yes' if not problems else 'NO'}"]
-        checks += [f"  {p}" for p in problems[:10]]
-        first = "remus-jonswap-odrc_mc0.csv"
-        checks += compare_csv(new_t.output_dir / first, old_t.output_dir / first)
-        checks.append(compare_metrics(new_t, old_t))
-        report(timed, checks, deleted, args)
+        print_timings(timed)
+        print_checks(timed[1], timed[0])
+        print_commands(timed, args.keep_csv)
     finally:
         for process in children:  # interrupted: stop what this script started, by its process group
             try:
