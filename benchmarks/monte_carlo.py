@@ -21,7 +21,7 @@ one (about 10 s and 1 GB per run per worker), and the two are compared by runs p
 
 Wall time is the `cosim batch` process's, start to exit (imports, expansion, validation, the pool,
 every run, the summary); "in batch" is the time the command reports for running the batch. Memory
-is sampled every 0.25 s over the process and all its descendants (forkserver, workers) from
+is sampled every second over the process and all its descendants (forkserver, workers) from
 /proc/PID/smaps_rollup: the peak of the summed PSS (shared pages counted once) and the largest RSS
 of one process. Every run's CSV (263 MB) is deleted once its JSON is written, except run 0's,
 so the disk holds a few of them rather than 53 GB for 200 runs (--keep-csv keeps them all).
@@ -43,6 +43,7 @@ import csv
 import json
 import os
 import re
+import resource
 import shlex
 import shutil
 import signal
@@ -175,23 +176,17 @@ class Watch:
     stop: threading.Event = field(default_factory=threading.Event)
 
     def tree(self) -> list[int]:
-        """The root and its descendants, from the ppid of every process in /proc."""
-        children: dict[int, list[int]] = {}
-        for entry in os.scandir("/proc"):
-            if not entry.name.isdigit():
-                continue
-            try:
-                with open(f"/proc/{entry.name}/stat") as opened:
-                    stat = opened.read()
-            except OSError:
-                continue
-            parent = int(stat[stat.rindex(")") + 2 :].split()[1])
-            children.setdefault(parent, []).append(int(entry.name))
+        """The root and its descendants, from /proc/PID/task/TID/children."""
         found, todo = [], [self.root]
         while todo:
             pid = todo.pop()
             found.append(pid)
-            todo += children.get(pid, [])
+            try:
+                for task in os.listdir(f"/proc/{pid}/task"):
+                    with open(f"/proc/{pid}/task/{task}/children") as opened:
+                        todo += [int(child) for child in opened.read().split()]
+            except OSError:  # gone meanwhile
+                continue
         return found
 
     def sample(self) -> None:
@@ -220,7 +215,7 @@ class Watch:
                 self.deleted += 1
 
     def run(self) -> None:
-        while not self.stop.wait(0.25):
+        while not self.stop.wait(1.0):
             self.sample()
             self.clean()
 
@@ -236,6 +231,7 @@ class Timed:
     peak_pss_mb: float
     peak_rss_mb: float
     deleted: int  # CSVs deleted as their runs completed
+    watch_cpu: float  # CPU time of this process meanwhile (the watch: memory samples, deletions) [s]
     load_before: str
     load_after: str
     command: str
@@ -254,6 +250,7 @@ def run_batch(path: CodePath, batch: Path, workers: int, *, keep: re.Pattern[str
     arguments = ("batch", str(batch), "--workers", str(workers), "-q")
     output_dir = batch.with_suffix("")
     load_before = uptime()
+    cpu_before = resource.getrusage(resource.RUSAGE_SELF)
     began = time.perf_counter()
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         process = subprocess.Popen(
@@ -265,6 +262,7 @@ def run_batch(path: CodePath, batch: Path, workers: int, *, keep: re.Pattern[str
         watcher.start()
         process.wait()
         seconds = time.perf_counter() - began
+        cpu_after = resource.getrusage(resource.RUSAGE_SELF)
         watch.stop.set()
         watcher.join()
         watch.clean()
@@ -289,6 +287,7 @@ def run_batch(path: CodePath, batch: Path, workers: int, *, keep: re.Pattern[str
         watch.peak_pss_mb,
         watch.peak_rss_mb,
         watch.deleted,
+        cpu_after.ru_utime + cpu_after.ru_stime - cpu_before.ru_utime - cpu_before.ru_stime,
         load_before,
         uptime(),
         path.shown(*arguments),
@@ -465,6 +464,7 @@ def print_commands(timed: list[Timed], keep_csv: bool) -> None:
     print()
     for t in timed:
         print(f"{t.path.label}: {t.command}")
+        print(f"  this script's CPU meanwhile (memory samples, deletions): {t.watch_cpu:.1f} s of {t.seconds:.1f} s")
         print(f"  uptime before: {t.load_before}")
         print(f"  uptime after:  {t.load_after}")
 
