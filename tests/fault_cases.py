@@ -184,7 +184,7 @@ def _crashing_plant(mode: float, crash_at: float = 0.5) -> Callable[[Workspace],
 def _rows_before_the_fault(w: Workspace, before: dict[str, int], output: str) -> None:
     rows = pd.read_csv(w.root / "out" / "s.incomplete.csv")
     meta = yaml.safe_load((w.root / "out" / "s.incomplete.json").read_text())
-    assert len(rows) == 50 and rows["time"].iloc[-1] == 0.49 and meta["status"] == "incomplete" and meta["rows"] == 50
+    assert (len(rows), rows["time"].iloc[-1], meta["status"], meta["rows"]) == (50, 0.49, "incomplete", 50)
     assert not (w.root / "out" / "s.csv").exists() and not list((w.root / "out").glob(".*"))
 
 

@@ -158,3 +158,20 @@ def test_a_run_forked_from_a_process_that_used_polars_does_not_hang(tmp_path, cr
     assert main(["run", str(path), "-o", str(tmp_path / "again.csv")]) == 0
     again = pd.read_csv(tmp_path / "again.csv")
     assert np.array_equal(forked.to_numpy().view(np.uint64), again.to_numpy().view(np.uint64))
+
+
+@pytest.mark.parametrize("crash_at", [0.0, 0.5])
+def test_a_crash_in_a_run_forked_from_a_process_that_used_polars_keeps_the_header(tmp_path, crash_fmu, crash_at):
+    # The Python formatter's header sat in the file's buffer until the first block was written:
+    # a crash before then (the native loop writes every 20 000 rows) lost it.
+    path = _scenario(tmp_path, crash_fmu, crash_at=crash_at, mode=2.0)
+    script = (
+        f"import polars as pl; pl.DataFrame({{'a': [1.0]}}).write_csv({str(tmp_path / 'warm.csv')!r});"
+        f"from cosim.cli import main; raise SystemExit(main(['run', {str(path)!r}]))"
+    )
+    ran = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert ran.returncode == EXIT_RUN_FAILED and "signal SIGSEGV" in ran.stderr, ran.stderr
+    kept = pd.read_csv(tmp_path / "out" / "crash.incomplete.csv")
+    assert kept.columns[0] == "time" and len(kept) == round(crash_at / 0.01), kept.head()
+    if len(kept):
+        assert kept["time"].iloc[-1] == pytest.approx(crash_at - 0.01, abs=1e-12)

@@ -31,6 +31,7 @@ import shutil
 import signal
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from multiprocessing.connection import wait
 from pathlib import Path
@@ -41,7 +42,7 @@ import numpy as np
 from cosim.errors import CosimError, SimulationError
 from cosim.sim.master import PHASES, PROGRESS_FIELDS, RunResult
 from cosim.sim.prepare import Prepared
-from cosim.sim.result_files import atomic_write, metadata_text, partial_path, result_paths
+from cosim.sim.result_files import Result, atomic_write, metadata_text, partial_files, result_paths
 from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name, timeout_reason
 
 __all__ = ["INTERRUPT_GRACE", "IsolatedOutcome", "run_isolated"]
@@ -71,16 +72,18 @@ class IsolatedOutcome:
     error: CosimError | None = None  # raised in the child before the run began (a run that could not start)
 
 
-def _headline(result: RunResult, metadata: dict[str, Any], csv: Path) -> dict[str, float]:
-    from cosim.post.metrics import headline_metrics
-    from cosim.sim.result_files import Result
+#: What a complete run's headline is made of: a function of its in-memory result (the columns the
+#: run kept, :data:`cosim.sim.closed_loop.KEPT_IN_MEMORY`), e.g. the headline metrics.
+Summary = Callable[[Result], dict[str, float]]
 
-    if result.status != "complete" or len(result.data) < 2:
+
+def _summary(summarize: Summary | None, result: RunResult, metadata: dict[str, Any], csv: Path) -> dict[str, float]:
+    if summarize is None or result.status != "complete" or len(result.data) < 2:
         return {}
-    return headline_metrics(Result.from_arrays(result.columns, result.data, metadata, csv))
+    return summarize(Result.from_arrays(result.columns, result.data, metadata, csv))
 
 
-def _child(conn: Any, prepared: Prepared, shared: Any, scratch: str, timeout: float | None) -> None:
+def _child(conn: Any, prepared: Prepared, shared: Any, scratch: str, timeout: float | None, summarize: Summary | None) -> None:
     """The child's side: run, write the files, send back how it ended."""
     from cosim.sim.closed_loop import run_to_files
 
@@ -102,7 +105,7 @@ def _child(conn: Any, prepared: Prepared, shared: Any, scratch: str, timeout: fl
     def annotate(metadata: dict[str, Any], result: RunResult) -> None:
         signal.setitimer(signal.ITIMER_REAL, 0)  # the loop is over: writing is never cut short
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        found["metrics"] = _headline(result, metadata, prepared.scenario.output.csv)
+        found["metrics"] = _summary(summarize, result, metadata, prepared.scenario.output.csv)
 
     def block(rows: int, columns: int) -> np.ndarray:
         # Rows recorded but not yet in the CSV live in this file's pages: they outlive a crash.
@@ -119,15 +122,18 @@ def _child(conn: Any, prepared: Prepared, shared: Any, scratch: str, timeout: fl
     conn.send(("done", _finished(outcome, found.get("metrics", {}))))
 
 
-def run_isolated(prepared: Prepared, *, timeout: float | None = None) -> IsolatedOutcome:
-    """Run a prepared scenario in a child process, writing its result files; see the module notes."""
+def run_isolated(prepared: Prepared, *, timeout: float | None = None, summarize: Summary | None = None) -> IsolatedOutcome:
+    """Run a prepared scenario in a child process, writing its result files; see the module notes.
+
+    ``summarize`` makes :attr:`IsolatedOutcome.metrics` of a complete run, in the child.
+    """
     if "fork" not in multiprocessing.get_all_start_methods():
-        return _run_here(prepared, timeout)
+        return _run_here(prepared, summarize)
     context = multiprocessing.get_context("fork")  # the prepared loop is inherited, not pickled
     shared = context.RawArray(ctypes.c_double, PROGRESS_FIELDS)
     scratch = tempfile.mkdtemp(prefix="cosim-run-")
     receiver, sender = context.Pipe(duplex=False)
-    process = context.Process(target=_child, args=(sender, prepared, shared, scratch, timeout), name="cosim-run", daemon=True)
+    process = context.Process(target=_child, args=(sender, prepared, shared, scratch, timeout, summarize), name="cosim-run", daemon=True)
     began = time.monotonic()
     process.start()
     sender.close()
@@ -223,8 +229,10 @@ def _kept_after_death(
     csv = prepared.scenario.output.csv
     columns = prepared.written_columns
     steps = int(progress[0])
-    partial = partial_path(csv, process.pid)
-    rows = _cut_after_last_line(partial)
+    partial, *half_written_metadata = partial_files(csv, process.pid)
+    for leftover in half_written_metadata:  # it may have died writing its JSON
+        leftover.unlink(missing_ok=True)
+    rows = _cut_after_last_line(partial, header=",".join(columns))
     if rows is None:
         return IsolatedOutcome("incomplete", reason, steps, elapsed, None, interrupted=interrupted)
     rows += _append_pending_rows(prepared, partial, block_file, int(progress[3]))
@@ -269,26 +277,30 @@ def _last_time(partial: Path) -> float | None:
         return None  # the header: "time,..."
 
 
-def _cut_after_last_line(partial: Path) -> int | None:
-    """Drop a half-written last line of the partial CSV; the number of rows in it (None: no file)."""
+def _cut_after_last_line(partial: Path, header: str) -> int | None:
+    """Drop a half-written last line of the partial CSV, putting ``header`` back if even that
+    was cut; the number of rows in it (None: no file)."""
     try:
         with open(partial, "r+b") as handle:
             data = handle.read()
             end = data.rfind(b"\n") + 1
             handle.truncate(end)
+            if end == 0:
+                handle.seek(0)
+                handle.write(header.encode() + b"\n")
     except FileNotFoundError:
         return None
     return max(0, data.count(b"\n", 0, end) - 1)
 
 
-def _run_here(prepared: Prepared, timeout: float | None) -> IsolatedOutcome:
-    """Where there is no fork: the run in this process (a time limit between steps only)."""
+def _run_here(prepared: Prepared, summarize: Summary | None) -> IsolatedOutcome:
+    """Where there is no fork: the run in this process (no time limit: there is no SIGALRM either)."""
     from cosim.sim.closed_loop import run_to_files
 
     found: dict[str, Any] = {}
 
     def annotate(metadata: dict[str, Any], result: RunResult) -> None:
-        found["metrics"] = _headline(result, metadata, prepared.scenario.output.csv)
+        found["metrics"] = _summary(summarize, result, metadata, prepared.scenario.output.csv)
 
     began = time.monotonic()
     try:

@@ -47,6 +47,7 @@ __all__ = [
     "load_results",
     "metadata_path",
     "metadata_text",
+    "partial_files",
     "partial_path",
     "result_paths",
     "write_result",
@@ -225,6 +226,12 @@ def partial_path(csv_path: Path, pid: int) -> Path:
     return csv_path.with_name(f".{csv_path.name}.{pid}.partial")
 
 
+def partial_files(csv_path: Path, pid: int) -> list[Path]:
+    """Every hidden file process ``pid`` may have half-written for a run (its rows, either JSON)."""
+    jsons = [result_paths(csv_path, complete=c)[1] for c in (True, False)]
+    return [partial_path(csv_path, pid), *(j.with_name(f".{j.name}.{pid}.partial") for j in jsons)]
+
+
 class ResultWriter:
     """A result written as its rows arrive: a :class:`~cosim.sim.recording.RowSink` to a hidden file.
 
@@ -252,6 +259,7 @@ class ResultWriter:
             self.csv_path.parent.mkdir(parents=True, exist_ok=True)
             self._handle = open(self._partial, "wb")  # noqa: SIM115 - closed in finish/abort
             _write_rows(self._handle, self.columns, np.empty((0, len(self.columns))), header=True)
+            self._handle.flush()  # a process that dies before its first block still leaves the header
 
     @contextlib.contextmanager
     def _reporting(self, doing: str) -> Iterator[None]:
