@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import logging
+import multiprocessing.util
 import os
 import threading
 import uuid
@@ -95,6 +96,9 @@ def _worker_pool() -> Any:
         from cosim.batch.executors.local import LocalPool
 
         _pools.pool = LocalPool(workers=1)
+        # The Dask worker ends without closing it: stop its process and remove its scratch folder
+        # then (a worker killed outright still leaves the folder, in the temporary directory).
+        multiprocessing.util.Finalize(None, _pools.pool.terminate, exitpriority=10)
     return _pools.pool
 
 

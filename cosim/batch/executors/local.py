@@ -32,7 +32,7 @@ from typing import Any
 # forked from it starts with the package, numpy, scipy and FMPy already imported.
 from cosim.batch.executors import RunRecord, RunTask, death_reason, default_workers, kill_deadline, killed_reason, run_within
 from cosim.fmu.slave import share_extractions
-from cosim.sim.result_files import partial_path
+from cosim.sim.result_files import partial_files
 
 __all__ = ["LocalPool"]
 
@@ -167,7 +167,8 @@ class LocalPool:
         worker.process.join(timeout=5)
         shutil.rmtree(worker.scratch, ignore_errors=True)
         if task is not None and task.csv is not None and worker.process.pid is not None:
-            partial_path(task.csv, worker.process.pid).unlink(missing_ok=True)
+            for partial in partial_files(task.csv, worker.process.pid):
+                partial.unlink(missing_ok=True)
         self._all.remove(worker)
         if worker in self._idle:
             self._idle.remove(worker)
