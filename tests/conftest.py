@@ -102,9 +102,9 @@ def studies(tmp_path_factory: pytest.TempPathFactory) -> dict:
     the archive that accepts the delay."""
     from ssp_support import CONTROLLER_VARIANTS, Study, write_scenario
 
-    from cosim.control.controller_fmu import export_controller
     from cosim.scenario import load_scenario
     from cosim.sim.prepare import prepare
+    from cosim.ssp.controller_fmu import export_controller
     from cosim.ssp.export import export_study
 
     root = tmp_path_factory.mktemp("studies")

@@ -21,12 +21,12 @@ from fmpy.validation import validate_fmu
 from ssp_support import CONTROLLER_VARIANTS, PAPER_CASE_1, write_scenario
 
 from cosim.cli import EXIT_BAD_INPUT, main
-from cosim.control.controller_fmu import read_design
 from cosim.fmu.ref import sha256_file
 from cosim.fmu.slave import FmuSlave
 from cosim.scenario import load_scenario
 from cosim.sim.master import Master
 from cosim.sim.prepare import prepare
+from cosim.ssp.controller_fmu import read_design
 
 STATES = ["w", "q", "theta", "z"]
 FORCES = ["F_w", "F_q", "F_theta", "F_z"]

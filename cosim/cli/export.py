@@ -42,7 +42,7 @@ def _cmd_export_controller(args: argparse.Namespace) -> int:
     inside): inputs w, q, theta, z and F_w .. F_z (and xi[i] for the ideal feedforward), outputs
     delta_s and xi_hat[i], the gains and matrices as parameters, the design in its description and
     resources/design.json."""
-    from cosim.control.controller_fmu import export_controller
+    from cosim.ssp.controller_fmu import export_controller
 
     prepared = _prepared(args.scenario)
     exported = export_controller(prepared, Path(args.output), predict=DELAY_CHOICES[args.delay])

@@ -77,6 +77,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cosim validate: if any has a problem, none runs. Each run has a process of its own, so an FMU
     that crashes or hangs ends only its run, which keeps its rows."""
     from cosim.cli.export import run_systems
+    from cosim.post.metrics import headline_metrics
     from cosim.sim.isolated import run_isolated
 
     if (systems_status := run_systems(args)) is not None:  # .ssp and .ssd files: docs/ssp.md
@@ -87,7 +88,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     status = EXIT_OK
     for _, ready in prepared:
         name = ready.scenario.name
-        outcome = run_isolated(ready, timeout=args.timeout)
+        outcome = run_isolated(ready, timeout=args.timeout, summarize=headline_metrics)
         if outcome.error is not None:
             raise outcome.error  # the run could not start (its output could not be created)
         if outcome.status == "complete" and outcome.files is not None:

@@ -28,6 +28,7 @@ from cosim.cache import cache_dir
 from cosim.errors import BuildError
 from cosim.fmu import generate
 from cosim.fmu.model_table import ModelSpec, load_model
+from cosim.toolchain import COMMON_DIR, cmake_executable, sources_root
 
 __all__ = [
     "COMMON_DIR",
@@ -43,7 +44,6 @@ __all__ = [
 ]
 
 GENERATOR_VERSION = "2"
-COMMON_DIR = "common"
 #: The FMI versions the models are built for, and the glue each one takes.
 FMI_VERSIONS = {"2.0": "fmi2_glue.c", "3.0": "fmi3_glue.c"}
 
@@ -56,15 +56,6 @@ def _version(fmi_version: str) -> str:
 
 
 # ---------------------------------------------------------------------------- sources
-
-
-def sources_root() -> Path:
-    """The directory holding the FMU sources (``fmus/`` of the repository or the installed copy)."""
-    package = Path(__file__).resolve().parents[1]  # cosim/
-    for candidate in (package / "_fmu_sources", package.parent / "fmus"):
-        if (candidate / COMMON_DIR).is_dir():
-            return candidate
-    raise BuildError(f"FMU sources not found: expected {package.parent / 'fmus'} or {package / '_fmu_sources'}")
 
 
 def model_names(root: Path | None = None) -> list[str]:
@@ -99,15 +90,6 @@ def model_guid(spec: ModelSpec, root: Path, fmi_version: str = "2.0") -> str:
 
 
 # ---------------------------------------------------------------------------- building
-
-
-def cmake_executable() -> str:
-    """The cmake of the `cmake` wheel (a dependency of fmpy) beside the interpreter, else the PATH's."""
-    beside = Path(sys.executable).parent / "cmake"
-    found = str(beside) if beside.exists() else shutil.which("cmake")
-    if not found:
-        raise BuildError("cmake not found: install the 'cmake' package (a dependency of fmpy)")
-    return found
 
 
 def stage_model(spec: ModelSpec, root: Path, unzipdir: Path, fmi_version: str = "2.0") -> None:

@@ -33,7 +33,7 @@ LOG_SINK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int
 
 
 def _common_dir() -> Path:
-    from cosim.fmu.build import COMMON_DIR, sources_root
+    from cosim.toolchain import COMMON_DIR, sources_root
 
     return sources_root() / COMMON_DIR
 
@@ -51,7 +51,7 @@ def _build_key() -> str:
 
 
 def _build(target: Path) -> None:
-    from cosim.fmu.build import cmake_executable
+    from cosim.toolchain import cmake_executable
 
     cmake = cmake_executable()
     with tempfile.TemporaryDirectory(prefix="cosim-native-") as temp:

@@ -1,5 +1,9 @@
-"""SSP 1.0 (System Structure and Parameterization): the closed loop as a standard system, and any
-standard system of Co-Simulation FMUs in the workbench's master (``docs/ssp.md``).
+"""Taking the loop elsewhere: the designed controller as an FMU, the closed loop as an SSP 1.0
+(System Structure and Parameterization) system, and any standard system of Co-Simulation FMUs in
+the workbench's master (``docs/ssp.md``).
+
+:mod:`~cosim.ssp.controller_fmu` builds a scenario's controller and observer as an FMI 2.0
+Co-Simulation FMU (the ``DepthController`` model of ``fmus/``).
 
 One module per job: :mod:`~cosim.ssp.schema` (namespaces and validation against the SSP 1.0 XML
 schemas), :mod:`~cosim.ssp.model` (a system structure in typed form), :mod:`~cosim.ssp.reading`

@@ -2,7 +2,7 @@
 
 The archive holds ``SystemStructure.ssd`` and ``resources/plant.fmu``, ``resources/waves.fmu``
 (absent without a disturbance) and ``resources/controller.fmu`` (the scenario's design,
-:mod:`cosim.control.controller_fmu`). The SSD binds the scenario's start values (the plant's
+:mod:`cosim.ssp.controller_fmu`). The SSD binds the scenario's start values (the plant's
 ``plant.parameters``, the exosystem's n, G, H, xi0, and the controller's delay choice and initial
 state), connects
 
@@ -23,10 +23,10 @@ from pathlib import Path
 from typing import Any
 
 from cosim.contract import DISTURBANCES, FIN, STATES, UNITS
-from cosim.control.controller_fmu import SampledLaw, export_controller
 from cosim.errors import InputError
 from cosim.plant.mapping import MappedSignal, normalized_unit
 from cosim.sim.prepare import Prepared
+from cosim.ssp.controller_fmu import SampledLaw, export_controller
 from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
 from cosim.ssp.writing import write_ssp
 
