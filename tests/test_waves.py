@@ -225,6 +225,12 @@ def test_components_are_immutable():
 # --------------------------------------------------------------------------- exosystem
 
 
+def test_gravity_is_scipys_standard_gravity():
+    from scipy.constants import g
+
+    assert GRAVITY == g
+
+
 def direct_sum(comps, gains, t, *, depth=0.0, speed=0.0, heading=0.0):
     """F_c(t) = T_c sum_j L_j e^{-k d} cos(k U cos(beta) t - omega t + eps): the wave met by a
     vehicle whose position along the waves' direction is U cos(beta) t, written from scratch."""

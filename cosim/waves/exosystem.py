@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.constants import g as GRAVITY  # standard gravity, 9.80665 m/s^2
 
 from cosim.contract import MAX_EXOSYSTEM_STATES
 from cosim.errors import InputError
@@ -35,6 +34,10 @@ __all__ = [
     "force_time_series",
     "wave_number",
 ]
+
+#: Standard gravity [m/s^2], exact by definition (3rd CGPM, 1901); scipy.constants.g, written out
+#: because importing scipy.constants takes a third of a second.
+GRAVITY = 9.80665
 
 
 # --------------------------------------------------------------------------- kinematics

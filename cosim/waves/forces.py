@@ -19,11 +19,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.constants import g as GRAVITY  # standard gravity, 9.80665 m/s^2
 
 from cosim.errors import InputError
 from cosim.numbers import is_number
 from cosim.plant.coefficients import LONG_WAVE_COEFFICIENTS, load_coefficients, mass_matrix
+from cosim.waves.exosystem import GRAVITY
 
 __all__ = ["RHO_SEAWATER", "constant_gain_matrix", "long_wave_gain_matrix"]
 
