@@ -1,22 +1,24 @@
 """Where the workbench keeps what it builds or computes once per machine.
 
 ``$COSIM_FMU_CACHE`` (default ``~/.cache/auv-cosim/fmus``) holds the built FMUs, the native
-library and the remembered pole placements (:mod:`cosim.control.observer`), each under a key
+library and the remembered results of the controller design's scipy calls
+(:mod:`cosim.control.linalg`, the observer's pole placement), each under a key
 that changes with everything it depends on, so an entry is never stale: it is found again or
 not at all.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["cache_dir", "remembered_array"]
+__all__ = ["cache_dir", "computed_not_remembered", "remembered_array"]
 
 
 def cache_dir() -> Path:
@@ -25,15 +27,35 @@ def cache_dir() -> Path:
     return Path(configured) if configured else Path.home() / ".cache" / "auv-cosim" / "fmus"
 
 
+_remembering = True
+
+
+@contextlib.contextmanager
+def computed_not_remembered() -> Iterator[None]:
+    """Inside, :func:`remembered_array` computes and never touches the disk.
+
+    For a batch: it designs each distinct controller once, in memory, and a Monte Carlo of a
+    thousand seas would leave a thousand entries for designs no later run asks for.
+    """
+    global _remembering
+    before, _remembering = _remembering, False
+    try:
+        yield
+    finally:
+        _remembering = before
+
+
 def remembered_array(kind: str, inputs: Sequence[np.ndarray], compute: Callable[[], np.ndarray]) -> np.ndarray:
     """``compute()``, remembered on disk under the exact bytes of ``inputs``.
 
-    For a deterministic computation whose import costs more than the run it serves (the
-    observer's pole placement imports scipy.signal, half a second): the key covers ``kind``,
-    every input's dtype, shape and bytes, the numpy and scipy versions and the machine, so an
-    entry gives the bits the computation would. An entry that cannot be read is computed again;
-    a cache that cannot be written is not used.
+    For a deterministic computation whose import costs more than the run it serves (scipy.signal
+    for the observer's pole placement takes half a second to import, scipy.linalg a quarter):
+    the key covers ``kind``, every input's dtype, shape and bytes, the numpy and scipy versions
+    and the machine, so an entry gives the bits the computation would. An entry that cannot be
+    read is computed again; a cache that cannot be written is not used.
     """
+    if not _remembering:
+        return np.asarray(compute())
     import platform
     from importlib.metadata import version
 

@@ -163,15 +163,15 @@ def test_help_and_argument_errors_import_nothing_heavy():
 
 
 def test_a_run_imports_only_what_it_uses(tmp_path):
-    # The paper's case with its observer placement remembered: no pandas (headline metrics from
-    # memory), no scipy.signal, scipy.optimize or scipy.integrate, no matplotlib (in the command's
-    # process; the run's own child imports polars to write).
+    # The paper's case with its design remembered: no scipy at all (the design's solvers and the
+    # observer's placement found again), no pandas (headline metrics from memory), no matplotlib
+    # (in the command's process; the run's own child imports polars to write).
     paper = Path(__file__).resolve().parents[1] / "scenarios" / "paper" / "paper-case1-odrc.yaml"
     run = f"from cosim.cli import main; main(['run', {str(paper)!r}, '-o', {str(tmp_path / 'a.csv')!r}])"
-    _modules_after(run)  # the first run remembers the placement
+    _modules_after(run)  # the first run remembers the design
     loaded = _modules_after(run)
-    assert _imported(loaded, "numpy", "scipy.linalg", "fmpy") == {"numpy", "scipy.linalg", "fmpy"}
-    assert not _imported(loaded, "pandas", "matplotlib", "scipy.signal", "scipy.optimize", "scipy.integrate")
+    assert _imported(loaded, "numpy", "fmpy") == {"numpy", "fmpy"}
+    assert not _imported(loaded, "scipy", "pandas", "matplotlib")
     assert "polars" not in loaded  # the run's own process writes the CSV: polars must not be loaded before a fork
 
 

@@ -317,3 +317,52 @@ def test_a_remembered_placement_is_the_placement_bit_for_bit(tmp_path, monkeypat
     other = _place_dual(Phi, H, np.exp(np.array([-2.0, -4.0]) * 0.05))  # other inputs: another entry
     assert len(list((tmp_path / "remembered").iterdir())) == 2
     assert not np.array_equal(other, direct)
+
+
+@pytest.mark.parametrize(
+    ("name", "arguments"),
+    [
+        ("expm", (G2 * 0.05,)),
+        ("solve_continuous_are", (G2.T, H.T, np.eye(2), np.eye(4))),
+        ("solve_discrete_are", (scipy.linalg.expm(G2 * 0.05).T, H.T, np.eye(2), np.eye(4))),
+        ("solve_sylvester", (G2, G1 + np.eye(2), H[:2])),
+    ],
+)
+def test_a_remembered_solver_result_is_scipys_bit_for_bit(tmp_path, monkeypatch, name, arguments):
+    from cosim.control import linalg
+
+    monkeypatch.setenv("COSIM_FMU_CACHE", str(tmp_path))
+    direct = getattr(scipy.linalg, name)(*arguments)
+    first = getattr(linalg, name)(*arguments)
+    (entry,) = (tmp_path / "remembered").iterdir()
+    assert entry.name.startswith(f"scipy.linalg.{name}-")
+    again = getattr(linalg, name)(*arguments)
+    entry.write_bytes(b"not an array")
+    damaged = getattr(linalg, name)(*arguments)
+    for found in (first, again, damaged):
+        assert found.shape == direct.shape and np.array_equal(found.view(np.uint64), direct.view(np.uint64))
+
+
+def test_a_batch_computes_its_designs_and_remembers_none(tmp_path, monkeypatch):
+    # A Monte Carlo of a thousand seas must not leave a thousand entries.
+    from cosim.cache import computed_not_remembered
+    from cosim.control import linalg
+    from cosim.control.observer import _place_dual
+
+    monkeypatch.setenv("COSIM_FMU_CACHE", str(tmp_path))
+    expected = scipy.linalg.expm(G2 * 0.05)
+    with computed_not_remembered():
+        assert np.array_equal(linalg.expm(G2 * 0.05).view(np.uint64), expected.view(np.uint64))
+        _place_dual(expected, H, np.exp(np.array([-2.0, -3.0]) * 0.05))
+    assert not (tmp_path / "remembered").exists()
+    linalg.expm(G2 * 0.05)  # outside: remembered again
+    assert len(list((tmp_path / "remembered").iterdir())) == 1
+
+
+def test_a_solver_error_is_scipys_and_nothing_is_remembered(tmp_path, monkeypatch):
+    from cosim.control import linalg
+
+    monkeypatch.setenv("COSIM_FMU_CACHE", str(tmp_path))
+    with pytest.raises(ValueError):
+        linalg.solve_sylvester(np.eye(2), np.eye(3), np.eye(4))
+    assert list((tmp_path / "remembered").glob("*.npy")) == []

@@ -188,6 +188,7 @@ def load_batch(path: Path | str) -> Batch:
         Every problem of the batch file, of its base scenario, and of every expanded run at
         once, each naming the batch file, the run and the dotted key.
     """
+    from cosim.cache import computed_not_remembered
     from cosim.scenario import validate
     from cosim.sim.output_paths import directory_problem, input_files, overwrite_problems, written_files
     from cosim.sim.prepare import DesignCache, prepare
@@ -234,7 +235,8 @@ def load_batch(path: Path | str) -> Batch:
         scenario["output"] = {**output, "csv": str(csv)}
         try:
             resolved = validate(scenario, source=source, base_dir=base_path.parent)
-            prepared = prepare(resolved, locate=locate, designs=designs)
+            with computed_not_remembered():  # a thousand seas: designs kept in memory, not on disk
+                prepared = prepare(resolved, locate=locate, designs=designs)
         except InputError as error:
             problems += [(spec.name, _strip_source(p, source)) for p in error.problems]
             continue

@@ -49,9 +49,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
 from cosim.cache import remembered_array
+from cosim.control import linalg
 from cosim.control.checks import (
     as_matrix,
     as_scalar,
@@ -354,7 +354,7 @@ def kalman_observer_gain(G: Any, H: Any, *, process_noise: Any, measurement_nois
     # is merely singular), and compressing would discard information when V correlates the
     # range of H with its complement.
     try:
-        Sigma = scipy.linalg.solve_continuous_are(G.T, H.T, W, V)
+        Sigma = linalg.solve_continuous_are(G.T, H.T, W, V)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise SynthesisError(f"Kalman Riccati equation failed: {exc}") from exc
     Sigma = 0.5 * (Sigma + Sigma.T)
@@ -386,7 +386,7 @@ def _check_stable(eigenvalues: np.ndarray, *, discrete: bool) -> None:
 
 
 def _sampled_exosystem(G: np.ndarray, H: np.ndarray, h: float) -> np.ndarray:
-    Phi = scipy.linalg.expm(G * h)
+    Phi = linalg.expm(G * h)
     # Sampling can destroy observability: a sinusoid of frequency omega sampled with
     # omega h = k pi looks like a constant sign flip and its phase is lost.
     check_observable(
@@ -481,7 +481,7 @@ def discrete_kalman_observer(G: Any, H: Any, *, h: float, process_noise: Any, me
     Phi = _sampled_exosystem(G, H, h)
     _check_noise_excites_marginal_modes(Phi, W, discrete=True)
     try:
-        Sigma = scipy.linalg.solve_discrete_are(Phi.T, H.T, W, V)
+        Sigma = linalg.solve_discrete_are(Phi.T, H.T, W, V)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise SynthesisError(f"discrete Kalman Riccati equation failed: {exc}") from exc
     Sigma = 0.5 * (Sigma + Sigma.T)
@@ -534,7 +534,7 @@ def zoh_observer(G: Any, H: Any, K_o: Any, *, h: float) -> DiscreteObserver:
     augmented = np.zeros((q + p, q + p))
     augmented[:q, :q] = A_o
     augmented[:q, q:] = K_o
-    transition = scipy.linalg.expm(augmented * h)
+    transition = linalg.expm(augmented * h)
     A_d = transition[:q, :q]
     B_d = transition[:q, q:]
     return DiscreteObserver(

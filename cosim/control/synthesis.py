@@ -36,8 +36,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 
+from cosim.control import linalg
 from cosim.control.checks import (
     as_matrix,
     as_scalar,
@@ -188,7 +188,7 @@ def _solve_riccati(
         reason=" (the Riccati equation has no stabilising solution; weight those states in Q or change alpha)",
     )
     try:
-        P = scipy.linalg.solve_continuous_are(A_a, B, Q, R)
+        P = linalg.solve_continuous_are(A_a, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise SynthesisError(f"Riccati equation A_a^T P + P A_a - P S P + Q = 0 failed: {exc}") from exc
     P = 0.5 * (P + P.T)
@@ -425,7 +425,7 @@ def design_odrc(
         names=("A_a - S P", "-(alpha I + G)"),
         reason=" for the Sylvester equation to have a unique solution",
     )
-    P_xi = scipy.linalg.solve_sylvester(left, right, -P @ H)
+    P_xi = linalg.solve_sylvester(left, right, -P @ H)
     sylvester = relative_residual(left @ P_xi + P_xi @ right + P @ H, left @ P_xi, P_xi @ right, P @ H)
     _check_residual(
         "Sylvester equation (A_a^T - P S) P_xi + P_xi (alpha I + G) = -P H",

@@ -26,7 +26,6 @@ from pathlib import Path
 
 from cosim.cache import cache_dir
 from cosim.errors import BuildError
-from cosim.fmu import generate
 from cosim.fmu.model_table import ModelSpec, load_model
 from cosim.toolchain import COMMON_DIR, cmake_executable, sources_root
 
@@ -76,7 +75,7 @@ def source_hash(spec: ModelSpec, root: Path, fmi_version: str = "2.0") -> str:
     version = _version(fmi_version)
     digest = hashlib.sha256()
     digest.update(f"{GENERATOR_VERSION} {sys.platform} {spec.identifier} FMI {version}\n".encode())
-    for module in (Path(__file__), Path(generate.__file__)):
+    for module in (Path(__file__), Path(__file__).with_name("generate.py")):
         digest.update(module.read_bytes())
     for path in source_files(spec, root, version):
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
@@ -94,6 +93,8 @@ def model_guid(spec: ModelSpec, root: Path, fmi_version: str = "2.0") -> str:
 
 def stage_model(spec: ModelSpec, root: Path, unzipdir: Path, fmi_version: str = "2.0") -> None:
     """Lay out an FMU directory with sources and model description, ready to compile."""
+    from cosim.fmu import generate  # only to build: it imports xml.etree, which a run does not need
+
     version = _version(fmi_version)
     guid = model_guid(spec, root, version)
     sources = unzipdir / "sources"

@@ -32,10 +32,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import scipy.linalg
 import yaml
 
 from cosim.contract import DISTURBANCE_UNITS, DISTURBANCES, INITIAL_STATES, STATE_UNITS, STATES
+from cosim.control import linalg
 from cosim.errors import BuildError, InputError
 from cosim.sim.prepare import Prepared
 
@@ -139,7 +139,7 @@ def one_step_prediction(A: np.ndarray, B: np.ndarray, *, h: float) -> tuple[np.n
     augmented[:n, :n] = A
     augmented[:n, n] = B[:, 0]
     augmented[:n, n + 1 :] = np.eye(n)
-    top = scipy.linalg.expm(augmented * h)[:n]
+    top = linalg.expm(augmented * h)[:n]
     return top[:, :n].copy(), top[:, n].copy(), top[:, n + 1 :].copy()
 
 
@@ -203,7 +203,7 @@ def sampled_law(prepared: Prepared, *, predict: bool = True) -> tuple[SampledLaw
                 f"{scenario.source}: controller.observer: ideal feedforward needs the exosystem the run meets with the design's "
                 f"{nxi} states, found {found}"
             )
-        Phi = scipy.linalg.expm(exo.G * h)
+        Phi = linalg.expm(exo.G * h)
         xi_hat0 = np.array(exo.xi0, dtype=float)
     law = SampledLaw(
         K=np.asarray(design.K, dtype=float).reshape(-1),
