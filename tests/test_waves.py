@@ -228,7 +228,7 @@ def test_components_are_immutable():
 def test_gravity_is_scipys_standard_gravity():
     from scipy.constants import g
 
-    assert GRAVITY == g
+    assert g == GRAVITY
 
 
 def direct_sum(comps, gains, t, *, depth=0.0, speed=0.0, heading=0.0):

@@ -11,6 +11,7 @@ after the whole run. Nothing is left behind by the checks.
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -40,13 +41,12 @@ def input_files(prepared: Prepared) -> dict[Path, str]:
     return inputs
 
 
-def _same_file(a: Path, b: Path) -> bool:
-    if a.resolve() == b.resolve():
-        return True
+def _identity(path: Path) -> os.stat_result | None:
+    """The file at ``path`` (links followed), or None where there is none."""
     try:
-        return os.path.samefile(a, b)  # hard links and other names of one file
-    except OSError:
-        return False  # one of them does not exist (yet)
+        return os.stat(path)
+    except (OSError, ValueError):
+        return None
 
 
 def directory_problem(directory: Path) -> str | None:
@@ -80,13 +80,24 @@ def directory_problem(directory: Path) -> str | None:
 def overwrite_problems(outputs: Iterable[Path], *, inputs: Mapping[Path, str], key: str) -> list[str]:
     """Outputs that are one of the ``inputs`` (path -> what it is) or an existing directory.
     ``key`` is how the messages name the setting that chose the outputs."""
+    # By device and inode, not by name: a symbolic or hard link to an input is that input. An
+    # output that does not exist yet overwrites nothing. (Resolving names instead cost a batch of
+    # 5000 runs ten seconds of validation.)
+    files: dict[tuple[int, int], str] = {}
+    for given, role in inputs.items():
+        found = _identity(given)
+        if found is not None:
+            files.setdefault((found.st_dev, found.st_ino), role)
     problems = []
     for output in outputs:
-        for given, role in inputs.items():
-            if _same_file(output, given):
-                problems.append(f"{key}: the run would write {output}, which is {role}; choose another {key}")
-        if output.is_dir():
+        found = _identity(output)
+        if found is None:
+            continue
+        if stat.S_ISDIR(found.st_mode):
             problems.append(f"{key}: {output} is a directory, expected a file path")
+        elif (found.st_dev, found.st_ino) in files:
+            role = files[(found.st_dev, found.st_ino)]
+            problems.append(f"{key}: the run would write {output}, which is {role}; choose another {key}")
     return problems
 
 
