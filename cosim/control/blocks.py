@@ -38,7 +38,31 @@ def bound_product(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray, limit
     return product
 
 
-class StateFeedbackController:
+class StaticBlock:
+    """A block without state, whose outputs are a function of its inputs at t_k (direct
+    feedthrough): the parts of the component protocol it does nothing in. Subclasses set
+    ``name`` and define ``bind`` (which replaces ``read``) and ``native_part``."""
+
+    feedthrough = True
+    name: str
+
+    def setup(self, start_time: float, stop_time: float | None) -> None:
+        pass
+
+    def read(self, time: float) -> None:
+        raise RuntimeError(f"{self.name}: read before bind")
+
+    def step(self, time: float, step_size: float) -> None:
+        pass
+
+    def terminate(self) -> None:
+        pass
+
+    def native_unsupported(self) -> str | None:
+        return None
+
+
+class StateFeedbackController(StaticBlock):
     """Sampled state feedback with feedforward, ``u_k = -K x_k - K_xi xi_k``, optionally saturated.
 
     ``xi_k`` is the observer's estimate (ODRC), the true exosystem state (ideal feedforward) or
@@ -58,8 +82,6 @@ class StateFeedbackController:
     limit
         Saturation |u| <= limit applied in the controller (None: no saturation).
     """
-
-    feedthrough = True
 
     def __init__(
         self,
@@ -88,9 +110,6 @@ class StateFeedbackController:
         self.matrix = np.ascontiguousarray(-np.hstack([K, K_xi]))
         self.limit = limit
 
-    def setup(self, start_time: float, stop_time: float | None) -> None:
-        pass
-
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
         product = bound_product(self.matrix, inputs, outputs, self.limit)
 
@@ -98,18 +117,6 @@ class StateFeedbackController:
             product()
 
         self.read = read  # type: ignore[method-assign]
-
-    def read(self, time: float) -> None:
-        raise RuntimeError(f"{self.name}: read before bind")
-
-    def step(self, time: float, step_size: float) -> None:
-        pass
-
-    def terminate(self) -> None:
-        pass
-
-    def native_unsupported(self) -> str | None:
-        return None
 
     def native_part(self) -> Any:
         from cosim.native.engine import output_block

@@ -78,6 +78,16 @@ class _Api:
     def step_function_name(self) -> str:
         return f"{self.prefix}DoStep"
 
+    # FMPy spells these the same in both versions.
+    def reset(self) -> None:
+        self.fmu.reset()
+
+    def terminate(self) -> None:
+        self.fmu.terminate()
+
+    def free(self) -> None:
+        self.fmu.freeInstance()
+
     def _typed(self, function: str, argtypes: Sequence[Any]) -> Any:
         # A fresh pointer (dll[name], not FMPy's cached attribute), so FMPy's argtypes stay its own.
         pointer = self.fmu.dll[function]
@@ -144,9 +154,6 @@ class Fmi2Api(_Api):
     def do_step(self, time: float, step_size: float, *, state_restored_later: bool) -> None:
         self.fmu.doStep(time, step_size, not state_restored_later)
 
-    def reset(self) -> None:
-        self.fmu.reset()
-
     def get_state(self) -> Any:
         return self.fmu.getFMUstate()
 
@@ -155,12 +162,6 @@ class Fmi2Api(_Api):
 
     def free_state(self, state: Any) -> None:
         self.fmu.freeFMUstate(state)
-
-    def terminate(self) -> None:
-        self.fmu.terminate()
-
-    def free(self) -> None:
-        self.fmu.freeInstance()
 
 
 class Fmi3Api(_Api):
@@ -250,9 +251,6 @@ class Fmi3Api(_Api):
     def do_step(self, time: float, step_size: float, *, state_restored_later: bool) -> None:
         self.fmu.doStep(time, step_size, noSetFMUStatePriorToCurrentPoint=not state_restored_later)
 
-    def reset(self) -> None:
-        self.fmu.reset()
-
     def get_state(self) -> Any:
         return self.fmu.getFMUState()
 
@@ -261,12 +259,6 @@ class Fmi3Api(_Api):
 
     def free_state(self, state: Any) -> None:
         self.fmu.freeFMUState(state)
-
-    def terminate(self) -> None:
-        self.fmu.terminate()
-
-    def free(self) -> None:
-        self.fmu.freeInstance()
 
 
 def api_for(description: ModelDescription, unzipdir: str, name: str) -> Fmi2Api | Fmi3Api:

@@ -16,7 +16,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from cosim.errors import BuildError
-from cosim.fmu.model_table import BASE_UNITS, ModelSpec
+from cosim.fmu.model_table import BASE_UNITS, ModelSpec, TableVariable
 
 __all__ = [
     "generate_build_description",
@@ -143,18 +143,7 @@ def generate_model_description(spec: ModelSpec, guid: str, sources: list[str]) -
     files = ET.SubElement(cs, "SourceFiles")
     for name in sources:
         ET.SubElement(files, "File", {"name": name})
-    units = sorted({v.unit for v in spec.variables if v.unit})
-    if units:
-        definitions = ET.SubElement(root, "UnitDefinitions")
-        for unit in units:
-            element = ET.SubElement(definitions, "Unit", {"name": unit})
-            ET.SubElement(element, "BaseUnit", {k: str(e) for k, e in BASE_UNITS[unit].items()})
-    categories = ET.SubElement(root, "LogCategories")
-    ET.SubElement(categories, "Category", {"name": "logStatusError", "description": "errors"})
-    ET.SubElement(categories, "Category", {"name": "logCalls", "description": "calls of fmi2 functions"})
-    experiment = {k: repr(float(v)) for k, v in spec.default_experiment.items()}
-    if experiment:
-        ET.SubElement(root, "DefaultExperiment", experiment)
+    _units_and_categories(root, spec, "fmi2")
     variables = ET.SubElement(root, "ModelVariables")
     for v in spec.variables:
         attributes = {
@@ -171,12 +160,7 @@ def generate_model_description(spec: ModelSpec, guid: str, sources: list[str]) -
         type_attributes: dict[str, str] = {}
         if v.unit:
             type_attributes["unit"] = v.unit
-        if v.minimum is not None:
-            type_attributes["min"] = _xml_number(v.minimum, v.type)
-        if v.maximum is not None:
-            type_attributes["max"] = _xml_number(v.maximum, v.type)
-        if v.start is not None:
-            type_attributes["start"] = _xml_number(v.start, v.type)
+        type_attributes.update(_range_and_start(v))
         ET.SubElement(element, v.type, type_attributes)
     structure = ET.SubElement(root, "ModelStructure")
     outputs = [i + 1 for i, v in enumerate(spec.variables) if v.causality == "output"]
@@ -195,7 +179,15 @@ def _xml_number(value: float | int, type_name: str) -> str:
     return str(int(value)) if type_name == "Integer" else repr(float(value))
 
 
-def _units_and_categories(root: ET.Element, spec: ModelSpec) -> None:
+def _range_and_start(v: TableVariable) -> dict[str, str]:
+    """A variable's min, max and start attributes (those it has), in both versions' spelling."""
+    given = {"min": v.minimum, "max": v.maximum, "start": v.start}
+    return {name: _xml_number(value, v.type) for name, value in given.items() if value is not None}
+
+
+def _units_and_categories(root: ET.Element, spec: ModelSpec, prefix: str) -> None:
+    """UnitDefinitions, LogCategories and DefaultExperiment, the same in both versions' schemas
+    (``prefix`` names the FMI functions in the log category's description)."""
     units = sorted({v.unit for v in spec.variables if v.unit})
     if units:
         definitions = ET.SubElement(root, "UnitDefinitions")
@@ -204,7 +196,7 @@ def _units_and_categories(root: ET.Element, spec: ModelSpec) -> None:
             ET.SubElement(element, "BaseUnit", {k: str(e) for k, e in BASE_UNITS[unit].items()})
     categories = ET.SubElement(root, "LogCategories")
     ET.SubElement(categories, "Category", {"name": "logStatusError", "description": "errors"})
-    ET.SubElement(categories, "Category", {"name": "logCalls", "description": "calls of fmi3 functions"})
+    ET.SubElement(categories, "Category", {"name": "logCalls", "description": f"calls of {prefix} functions"})
     experiment = {k: repr(float(v)) for k, v in spec.default_experiment.items()}
     if experiment:
         ET.SubElement(root, "DefaultExperiment", experiment)
@@ -240,7 +232,7 @@ def generate_model_description_3(spec: ModelSpec, token: str) -> bytes:
             "hasEventMode": "false",
         },
     )
-    _units_and_categories(root, spec)
+    _units_and_categories(root, spec, "fmi3")
     variables = ET.SubElement(root, "ModelVariables")
     ET.SubElement(
         variables,
@@ -262,12 +254,7 @@ def generate_model_description_3(spec: ModelSpec, token: str) -> bytes:
             attributes["initial"] = "calculated"
         if v.unit and kind == "Float64":
             attributes["unit"] = v.unit
-        if v.minimum is not None:
-            attributes["min"] = _xml_number(v.minimum, v.type)
-        if v.maximum is not None:
-            attributes["max"] = _xml_number(v.maximum, v.type)
-        if v.start is not None:
-            attributes["start"] = _xml_number(v.start, v.type)
+        attributes.update(_range_and_start(v))
         ET.SubElement(variables, kind, attributes)
     structure = ET.SubElement(root, "ModelStructure")
     outputs = [v for v in spec.variables if v.causality == "output"]

@@ -7,8 +7,10 @@ from typing import Any
 
 import numpy as np
 
+from cosim.control.blocks import StaticBlock, bound_product
 
-class MatrixGain:
+
+class MatrixGain(StaticBlock):
     """Direct-feedthrough block ``y = M u + b``, e.g. wave channels onto a foreign plant's force
     inputs, or an SSP connection's linear transformation.
 
@@ -21,8 +23,6 @@ class MatrixGain:
     offset
         b, one per output (None: no offset). Added after the product, in both engines.
     """
-
-    feedthrough = True
 
     def __init__(
         self, matrix: np.ndarray, *, inputs: Sequence[str], outputs: Sequence[str], name: str, offset: Sequence[float] | None = None
@@ -40,12 +40,7 @@ class MatrixGain:
         if self.offset is not None and self.offset.shape != (len(outputs),):
             raise ValueError(f"MatrixGain {name}: offset of shape {self.offset.shape} for {len(outputs)} outputs")
 
-    def setup(self, start_time: float, stop_time: float | None) -> None:
-        pass
-
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
-        from cosim.control.blocks import bound_product
-
         product, offset = bound_product(self.matrix, inputs, outputs), self.offset
 
         def read(time: float) -> None:
@@ -54,18 +49,6 @@ class MatrixGain:
                 np.add(outputs, offset, out=outputs)
 
         self.read = read  # type: ignore[method-assign]
-
-    def read(self, time: float) -> None:
-        raise RuntimeError(f"{self.name}: read before bind")
-
-    def step(self, time: float, step_size: float) -> None:
-        pass
-
-    def terminate(self) -> None:
-        pass
-
-    def native_unsupported(self) -> str | None:
-        return None
 
     def native_part(self) -> Any:
         from cosim.native.engine import output_block
