@@ -26,6 +26,8 @@ import pandas as pd
 import yaml
 from fault_support import NOTHING, ROOT, SCENARIO, Case, Check, Workspace, nothing_written, render
 
+from cosim.sim.result_files import read_csv
+
 
 def _edited(w: Workspace, *replacements: tuple[str, str], name: str = "s.yaml") -> None:
     """:data:`SCENARIO` as YAML text with ``(old, new)`` replaced: values exactly as people type them."""
@@ -44,7 +46,7 @@ def _bomb(w: Workspace) -> None:
 
 
 def _summary(w: Workspace) -> pd.DataFrame:
-    return pd.read_csv(w.root / "out" / "summary.csv", keep_default_na=False)
+    return read_csv(w.root / "out" / "summary.csv", keep_default_na=False)
 
 
 def _new_files(w: Workspace, before: dict[str, int]) -> set[str]:
@@ -102,7 +104,7 @@ def _resumed(w: Workspace, before: dict[str, int], output: str) -> None:
 def _stopped_run(w: Workspace, before: dict[str, int], output: str) -> None:
     summary = _summary(w)
     assert list(summary["status"]) == ["complete", "incomplete"], list(summary["error"])
-    rows = pd.read_csv(w.root / "out" / summary["csv"][1])
+    rows = read_csv(w.root / "out" / summary["csv"][1])
     assert summary["csv"][1] == "s_stop=1000000.0.incomplete.csv" and 10 < len(rows) < 100001 and rows["time"].iloc[-1] < 1e6
 
 
@@ -182,7 +184,7 @@ def _crashing_plant(mode: float, crash_at: float = 0.5) -> Callable[[Workspace],
 
 
 def _rows_before_the_fault(w: Workspace, before: dict[str, int], output: str) -> None:
-    rows = pd.read_csv(w.root / "out" / "s.incomplete.csv")
+    rows = read_csv(w.root / "out" / "s.incomplete.csv")
     meta = yaml.safe_load((w.root / "out" / "s.incomplete.json").read_text())
     assert (len(rows), rows["time"].iloc[-1], meta["status"], meta["rows"]) == (50, 0.49, "incomplete", 50)
     assert not (w.root / "out" / "s.csv").exists() and not list((w.root / "out").glob(".*"))

@@ -225,6 +225,7 @@ def build_zoo_fmu(name: str, out_dir: Path) -> Path:
         helper = BUILD_ONLY_MODULES.get(name)
         if helper:
             (Path(temp) / f"{helper}.py").write_text("")
+            sys.path.insert(0, temp)  # PythonFMU 0.6 imports a copy of the script from elsewhere
         try:
             built = Path(FmuBuilder.build_FMU(script, dest=out_dir))
         finally:

@@ -9,7 +9,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 import yaml
 
@@ -24,7 +23,7 @@ from cosim.batch.schema import read_batch
 from cosim.cli import EXIT_BAD_INPUT, EXIT_RUN_FAILED, main
 from cosim.errors import InputError
 from cosim.post.metrics import HEADLINE_METRICS, headline_metrics
-from cosim.sim.result_files import load_result
+from cosim.sim.result_files import load_result, read_csv
 
 BASE = {
     "name": "case1",
@@ -283,7 +282,7 @@ def test_a_batch_writes_runs_and_a_summary_of_headline_metrics(tmp_path, capsys)
     captured = capsys.readouterr()
     assert "4 runs: 4 complete (4 run, 0 skipped)" in captured.out
     assert captured.err.count("complete in") == 4 and "eta" in captured.err  # plain lines, no bar
-    summary = pd.read_csv(tmp_path / "out" / "summary.csv")
+    summary = read_csv(tmp_path / "out" / "summary.csv")
     assert list(summary.columns) == [
         "run_id",
         "name",
@@ -364,10 +363,10 @@ def test_a_run_past_its_time_limit_on_dask_keeps_its_rows(tmp_path, dask_local):
     base["output"] = {"every": 1000}
     path = write_batch(tmp_path, {"timeout": 1.5, "sweep": {"time.stop": [1.0, 1e6]}}, base)  # 10^8 steps: 20 s even natively
     outcome = run_batch(load_batch(path), dask_local)
-    summary = pd.read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
+    summary = read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
     assert list(summary["status"]) == ["complete", "incomplete"] and outcome.counts == {"complete": 1, "incomplete": 1}
     assert summary["error"][1] == "stopped at the time limit of 1.5 s per run (timeout)"
-    rows = pd.read_csv(tmp_path / "out" / summary["csv"][1])
+    rows = read_csv(tmp_path / "out" / summary["csv"][1])
     assert len(rows) > 2 and rows["time"].iloc[-1] < 1e6
 
 
@@ -391,7 +390,7 @@ def test_a_crashing_fmu_fails_only_its_own_run(tmp_path, crash_fmu, capsys, monk
         base,
     )
     assert main(["batch", str(path), "--workers", "2", "--quiet"]) == EXIT_RUN_FAILED
-    summary = pd.read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
+    summary = read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
     assert list(summary["status"]) == ["complete", "failed", "complete", "failed", "complete"]
     assert summary["error"][1] == "worker process died (signal SIGABRT)"
     assert summary["error"][3] == "worker process died (signal SIGSEGV)"
@@ -409,7 +408,7 @@ def test_a_crashing_fmu_fails_only_its_own_run_on_dask(tmp_path, crash_fmu, dask
     base["plant"]["fmu"] = str(crash_fmu)
     path = write_batch(tmp_path, {"zip": {"plant.parameters.crash_at": [-1.0, 0.5, -1.0, -1.0, -1.0]}}, base)
     outcome = run_batch(load_batch(path), dask_local)
-    summary = pd.read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
+    summary = read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
     assert list(summary["status"]) == ["complete", "failed", "complete", "complete", "complete"], list(summary["error"])
     assert summary["error"][1] == "worker process died (signal SIGABRT)"
     assert outcome.counts == {"complete": 4, "failed": 1}
@@ -424,7 +423,7 @@ def test_a_crashing_run_on_an_existing_cluster_fails_once_with_its_signal(tmp_pa
     workers = set(dask_local.client.scheduler_info()["workers"])
     with DaskExecutor(scheduler=dask_local.client.scheduler.address) as dask:
         outcome = run_batch(load_batch(path), dask)
-    summary = pd.read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
+    summary = read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
     assert list(summary["status"]) == ["failed", "complete"]
     assert summary["error"][0] == "worker process died (signal SIGSEGV)"
     # The crash killed the run's own process, not a Dask worker: nothing for the scheduler to retry.
@@ -452,7 +451,7 @@ def test_rerun_skips_complete_runs_and_redoes_the_rest(tmp_path):
     assert csvs[0].stat().st_mtime_ns == before[csvs[0]][0] and csvs[3].stat().st_mtime_ns == before[csvs[3]][0]
     assert all(c.read_bytes() == before[c][1] for c in csvs)  # deterministic: the redone runs are the same
     assert not list(out.glob(".*.partial"))
-    summary = pd.read_csv(out / "summary.csv")
+    summary = read_csv(out / "summary.csv")
     assert (summary["status"] == "complete").all()
     assert summary["wall_time_s"][0] == pytest.approx(first.records[batch.runs[0].run_id].wall_time_s)
 
@@ -469,20 +468,18 @@ def test_the_summary_is_rebuilt_from_the_run_files_before_anything_runs(tmp_path
     (out / f"{second.stem}.incomplete.json").write_text(json.dumps({**meta, "status": "incomplete", "reason": "diverged"}))
     second.with_suffix(".json").unlink()
     third.with_suffix(".json").unlink()  # killed between its CSV and its JSON
-    (out / "summary.csv").write_text(
-        pd.read_csv(out / "summary.csv").assign(status="pending").to_csv(index=False)
-    )  # stale, as after kill -9
+    (out / "summary.csv").write_text(read_csv(out / "summary.csv").assign(status="pending").to_csv(index=False))  # stale, as after kill -9
     seen = []
 
     def look(event):
         if not event.skipped and not seen:  # the first run redone: the summary was rebuilt before it
-            seen.append(pd.read_csv(out / "summary.csv", keep_default_na=False))
+            seen.append(read_csv(out / "summary.csv", keep_default_na=False))
 
     with LocalPool(workers=1) as pool:
         outcome = run_batch(load_batch(path), pool, progress=look)
     assert list(seen[0]["status"]) == ["complete", "incomplete", "pending"] and seen[0]["error"][1] == "diverged"
     assert seen[0]["csv"][1] == f"{second.stem}.incomplete.csv"
-    assert outcome.ok and (pd.read_csv(out / "summary.csv")["status"] == "complete").all()
+    assert outcome.ok and (read_csv(out / "summary.csv")["status"] == "complete").all()
     assert not (out / f"{second.stem}.incomplete.csv").exists()
 
 
@@ -513,7 +510,7 @@ def test_an_interrupted_batch_leaves_pending_runs_and_resumes(tmp_path):
 
     with pytest.raises(KeyboardInterrupt), LocalPool(workers=2) as pool:
         run_batch(batch, pool, progress=interrupt)
-    summary = pd.read_csv(tmp_path / "out" / "summary.csv")
+    summary = read_csv(tmp_path / "out" / "summary.csv")
     # Two runs arrived; the other worker may have finished (and written) a third meanwhile.
     complete = int((summary["status"] == "complete").sum())
     assert complete in (2, 3) and (summary["status"] == "pending").sum() == 6 - complete
@@ -536,7 +533,7 @@ def test_the_same_batch_seed_gives_identical_bytes(tmp_path):
         with LocalPool(workers=2) as pool:
             outcome = run_batch(load_batch(path), pool)
         assert outcome.ok
-        summary = pd.read_csv(directory / "out" / "summary.csv")
+        summary = read_csv(directory / "out" / "summary.csv")
         results[label] = (summary, [(directory / "out" / c).read_bytes() for c in summary["csv"]])
     (sa, ca), (sb, cb), (sc, cc) = results["a"], results["b"], results["c"]
     assert ca == cb and list(sa["run_id"]) == list(sb["run_id"])

@@ -8,11 +8,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 import yaml
 
 from cosim.cli import EXIT_BAD_INPUT, EXIT_RUN_FAILED, main
+from cosim.sim.result_files import read_csv
 
 SCENARIO = {
     "name": "cli-case1",
@@ -36,7 +36,7 @@ def test_run_writes_csv_and_metadata(tmp_path, capsys):
     printed = capsys.readouterr().out
     csv = tmp_path / "out" / "cli-case1.csv"
     assert str(csv) in printed and "rms_z" in printed
-    frame = pd.read_csv(csv)
+    frame = read_csv(csv)
     assert list(frame.columns[:6]) == ["time", "w", "q", "theta", "z", "delta_s"]
     assert "xi_hat[2]" in frame.columns and len(frame) == 201
     assert frame["theta"].iloc[0] == 5.0
@@ -127,7 +127,7 @@ def test_divergence_writes_incomplete_rows_and_keeps_earlier_results(tmp_path, c
     err = capsys.readouterr().err
     assert "INCOMPLETE" in err and "divergence limit" in err
     assert (tmp_path / "out" / "cli-case1.csv").read_bytes() == good
-    partial = pd.read_csv(tmp_path / "out" / "cli-case1.incomplete.csv")
+    partial = read_csv(tmp_path / "out" / "cli-case1.incomplete.csv")
     meta = json.loads((tmp_path / "out" / "cli-case1.incomplete.json").read_text())
     assert meta["status"] == "incomplete" and "diverged" in meta["reason"]
     assert 1 < len(partial) < 3001

@@ -24,6 +24,7 @@ import yaml
 
 from cosim.cli import main
 from cosim.errors import EXIT_RUN_FAILED
+from cosim.sim.result_files import read_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -57,7 +58,7 @@ def _reference_rows(tmp_path: Path, crash_fmu: Path, crash_at: float) -> pd.Data
     clean.mkdir()
     path = _scenario(clean, crash_fmu, crash_at=-1.0, mode=1.0)
     assert main(["run", str(path)]) == 0
-    rows = pd.read_csv(clean / "out" / "crash.csv")
+    rows = read_csv(clean / "out" / "crash.csv")
     return rows[rows["time"] < crash_at - 1e-9]
 
 
@@ -69,7 +70,7 @@ def test_a_crashing_fmu_keeps_the_rows_before_it_and_names_where(tmp_path, crash
     err = capsys.readouterr().err
     where = "in plant (AuvCrash.fmu) during fmi2DoStep from t = 0.49 s" if engine == "native" else "during the step from t = 0.49 s"
     assert f"crash: INCOMPLETE after 49 steps: the run's process died ({name}) {where}" in err, err
-    kept = pd.read_csv(tmp_path / "out" / "crash.incomplete.csv")
+    kept = read_csv(tmp_path / "out" / "crash.incomplete.csv")
     meta = json.loads((tmp_path / "out" / "crash.incomplete.json").read_text())
     assert meta["status"] == "incomplete" and meta["reason"].startswith(f"the run's process died ({name})") and meta["rows"] == len(kept)
     # Every row recorded before the crash, bit for bit the rows of a run without the fault.
@@ -99,7 +100,7 @@ def test_a_hung_fmu_is_killed_at_the_time_limit_and_its_rows_kept(tmp_path, cras
         "stopped at the time limit of 0.5 s per run (timeout); it did not stop within 5.05 s more (stuck in an FMU call?), "
         "so its process was killed and its rows so far were kept (in plant (AuvCrash.fmu) during fmi2DoStep from t = 0.49 s)"
     ) in err, err
-    assert len(pd.read_csv(tmp_path / "out" / "crash.incomplete.csv")) == 50
+    assert len(read_csv(tmp_path / "out" / "crash.incomplete.csv")) == 50
     assert [p for p in scratch.iterdir() if not p.name.startswith("pymp-")] == []
 
 
@@ -110,7 +111,7 @@ def test_a_long_run_stops_at_the_time_limit_between_steps(tmp_path, crash_fmu, c
     path.write_text(yaml.safe_dump(document))
     assert main(["run", str(path), "--timeout", "1"]) == EXIT_RUN_FAILED
     assert "stopped at the time limit of 1 s per run (timeout)" in capsys.readouterr().err
-    kept = pd.read_csv(tmp_path / "out" / "crash.incomplete.csv")
+    kept = read_csv(tmp_path / "out" / "crash.incomplete.csv")
     assert len(kept) > 10 and kept["time"].iloc[-1] < 1e6
 
 
@@ -131,7 +132,7 @@ def test_ctrl_c_stops_promptly_and_keeps_the_rows(tmp_path, crash_fmu, hang):
     assert process.returncode == 130 and "Traceback" not in err, err
     assert time.monotonic() - began < (7.0 if hang else 2.0)
     assert "interrupted (Ctrl-C)" in err
-    kept = pd.read_csv(tmp_path / "out" / "crash.incomplete.csv")
+    kept = read_csv(tmp_path / "out" / "crash.incomplete.csv")
     assert len(kept) > (10 if not hang else 49)
 
 
@@ -154,9 +155,9 @@ def test_a_run_forked_from_a_process_that_used_polars_does_not_hang(tmp_path, cr
         timeout=60,
     )
     assert code.returncode == 0, code.stderr
-    forked = pd.read_csv(tmp_path / "out" / "crash.csv")
+    forked = read_csv(tmp_path / "out" / "crash.csv")
     assert main(["run", str(path), "-o", str(tmp_path / "again.csv")]) == 0
-    again = pd.read_csv(tmp_path / "again.csv")
+    again = read_csv(tmp_path / "again.csv")
     assert np.array_equal(forked.to_numpy().view(np.uint64), again.to_numpy().view(np.uint64))
 
 
@@ -171,7 +172,7 @@ def test_a_crash_in_a_run_forked_from_a_process_that_used_polars_keeps_the_heade
     )
     ran = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert ran.returncode == EXIT_RUN_FAILED and "signal SIGSEGV" in ran.stderr, ran.stderr
-    kept = pd.read_csv(tmp_path / "out" / "crash.incomplete.csv")
+    kept = read_csv(tmp_path / "out" / "crash.incomplete.csv")
     assert kept.columns[0] == "time" and len(kept) == round(crash_at / 0.01), kept.head()
     if len(kept):
         assert kept["time"].iloc[-1] == pytest.approx(crash_at - 0.01, abs=1e-12)

@@ -20,7 +20,7 @@ import pytest
 from cosim.errors import ResultError
 from cosim.post.metrics import HEADLINE_METRICS, SIGNAL_METRICS, cost_metrics, fin_metrics, headline_metrics, signal_metrics
 from cosim.post.tables import format_table, markdown_table, metrics_table
-from cosim.sim.result_files import Result, load_result
+from cosim.sim.result_files import Result, load_result, read_csv
 
 
 def make_result(tmp_path: Path, stem: str, t: np.ndarray, metadata: dict | None = None, **columns: np.ndarray) -> Result:
@@ -327,7 +327,7 @@ def test_metrics_table_and_formats(tmp_path):
     ]
     assert table.loc[3, "max_abs"] == pytest.approx(2.0)
 
-    back = pd.read_csv(io.StringIO(format_table(table, "csv")))
+    back = read_csv(io.StringIO(format_table(table, "csv")))
     np.testing.assert_array_equal(back["iae"].to_numpy(), table["iae"].to_numpy())  # full precision
     records = json.loads(format_table(table, "json"))
     assert records[0]["name"] == "lqr" and records[0]["signal"] == "theta"

@@ -27,6 +27,7 @@ from cosim.fmu.ref import sha256_file
 from cosim.scenario import load_scenario
 from cosim.sim.closed_loop import run_scenario
 from cosim.sim.prepare import prepare
+from cosim.sim.result_files import read_csv
 from cosim.ssp.export import export_study
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -49,7 +50,7 @@ def _ssd(archive: Path) -> bytes:
 
 def _cosim_run(archive: Path, out: Path, *options: str) -> pd.DataFrame:
     assert main(["run", str(archive), "-o", str(out), *options]) == 0
-    return pd.read_csv(out)
+    return read_csv(out)
 
 
 def _unpacked(archive: Path, directory: Path) -> Path:
@@ -382,7 +383,7 @@ def test_a_system_without_step_or_stop_needs_the_options(studies, tmp_path, caps
     assert main(["run", str(bare), "--stop", "0.105", "--step", "0.01"]) == EXIT_BAD_INPUT
     assert "multiple of step" in capsys.readouterr().err
     assert main(["run", str(bare), "--stop", "0.1", "--step", "0.01", "-o", str(tmp_path / "bare.csv")]) == 0
-    assert len(pd.read_csv(tmp_path / "bare.csv")) == 11
+    assert len(read_csv(tmp_path / "bare.csv")) == 11
 
 
 def test_scenarios_and_systems_do_not_mix(studies, tmp_path, capsys):
@@ -398,4 +399,4 @@ def test_a_run_that_cannot_complete_is_exit_1_with_its_rows(studies, tmp_path, c
     out = tmp_path / "other-step.csv"
     assert main(["run", str(studies["odrc-poles"].predict), "-o", str(out), "--step", "0.02"]) == 1
     assert "discretised for communicationStepSize = 0.01" in capsys.readouterr().err
-    assert not out.exists() and len(pd.read_csv(tmp_path / "other-step.incomplete.csv")) == 1
+    assert not out.exists() and len(read_csv(tmp_path / "other-step.incomplete.csv")) == 1

@@ -19,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from cosim.errors import ResultError
+from cosim.sim.result_files import read_csv
 
 __all__ = ["SUMMARY_FIXED", "is_batch_summary", "metric_columns", "read_summary", "swept_parameters"]
 
@@ -48,7 +49,7 @@ def read_summary(batch_dir: str | PathLike[str]) -> pd.DataFrame:
     if not path.is_file():
         raise ResultError(f"{path}: batch summary not found")
     try:
-        summary = pd.read_csv(path)
+        summary = read_csv(path)
     except pd.errors.EmptyDataError as exc:
         raise ResultError(f"{path}: empty file, expected a header and one row per run") from exc
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:

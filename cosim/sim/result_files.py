@@ -49,16 +49,24 @@ __all__ = [
     "metadata_text",
     "partial_files",
     "partial_path",
+    "read_csv",
     "result_paths",
     "write_result",
 ]
 
 
-def _exact_floats(pd: Any) -> dict[str, Any]:
-    # The writer writes every float exactly, so the reader must not lose the last ulp: before
-    # pandas 3.1 only the "round_trip" converter guarantees that; from 3.1 every converter does
-    # and the option is deprecated.
-    return {} if tuple(int(p) for p in pd.__version__.split(".")[:2]) >= (3, 1) else {"float_precision": "round_trip"}
+def read_csv(path: str | PathLike[str], **options: Any) -> pd.DataFrame:
+    """``pandas.read_csv`` with every float read back to the bit.
+
+    The writer writes every float exactly, so the reader must not lose the last ulp: before
+    pandas 3.1 only the ``"round_trip"`` converter guarantees that (the default one is off by an
+    ulp now and then); from 3.1 every converter does and the option is deprecated.
+    """
+    import pandas as pd
+
+    if tuple(int(p) for p in pd.__version__.split(".")[:2]) < (3, 1):
+        options.setdefault("float_precision", "round_trip")
+    return pd.read_csv(path, **options)
 
 
 class Result:
@@ -397,7 +405,7 @@ def load_result(path: str | PathLike[str]) -> Result:
     import pandas as pd
 
     try:
-        raw = pd.read_csv(path, **_exact_floats(pd))
+        raw = read_csv(path)
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
         raise ResultError(f"{path}: not a readable CSV file ({exc})") from exc
     if len(raw) < 2:
