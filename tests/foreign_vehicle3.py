@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 from pythonfmu3 import Float64, Fmi3Causality, Fmi3Slave, Fmi3Variability
 
+# The model's constants and dynamics repeat tests/foreign_vehicle.py's on purpose: PythonFMU3
+# bundles this one script into the FMU, which cannot import its FMI 2.0 twin (nor PythonFMU).
 PAPER_A = ((-1.040, 0.865, -0.020, 0.0), (6.000, -0.681, 0.708, 0.0), (0.0, 1.0, 0.0, 0.0), (1.0, 0.0, -2.0, 0.0))
 PAPER_B = (-0.072, -0.722, 0.0, 0.0)
 INPUTS = ("fin_angle", "heave_force_acc", "pitch_moment_acc", "pitch_rate_dist", "depth_rate_dist")

@@ -37,7 +37,19 @@ def propagate(state: np.ndarray, u: float, *, m: float, k: float, kc: float, h: 
     return (expm(system * h) @ np.array([state[0], state[1], u]))[:2]
 
 
-class SpringMass(Fmi2Slave):
+class _Mass:
+    """The dynamics both FMI versions share (the slaves' own classes register the variables)."""
+
+    def exit_initialization_mode(self):
+        self._state = np.array([self.x0, self.v0], dtype=float)
+        self.x, self.v = float(self.x0), float(self.v0)
+
+    def _advance(self, step_size: float) -> None:
+        self._state = propagate(self._state, self.u, m=self.m, k=self.k, kc=self.kc, h=step_size)
+        self.x, self.v = float(self._state[0]), float(self._state[1])
+
+
+class SpringMass(_Mass, Fmi2Slave):
     """A mass on a spring to the ground, coupled by a second spring to a neighbour at u."""
 
     author = "auv-cosim test suite"
@@ -54,17 +66,12 @@ class SpringMass(Fmi2Slave):
             self.register_variable(Real(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
         self._state = np.zeros(2)
 
-    def exit_initialization_mode(self):
-        self._state = np.array([self.x0, self.v0], dtype=float)
-        self.x, self.v = float(self.x0), float(self.v0)
-
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self._state = propagate(self._state, self.u, m=self.m, k=self.k, kc=self.kc, h=step_size)
-        self.x, self.v = float(self._state[0]), float(self._state[1])
+        self._advance(step_size)
         return True
 
 
-class SpringMass3(Fmi3Slave):
+class SpringMass3(_Mass, Fmi3Slave):
     """The same mass as an FMI 3.0 Co-Simulation FMU."""
 
     author = "auv-cosim test suite"
@@ -86,13 +93,8 @@ class SpringMass3(Fmi3Slave):
             )
         self._state = np.zeros(2)
 
-    def exit_initialization_mode(self):
-        self._state = np.array([self.x0, self.v0], dtype=float)
-        self.x, self.v = float(self.x0), float(self.v0)
-
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self._state = propagate(self._state, self.u, m=self.m, k=self.k, kc=self.kc, h=step_size)
-        self.x, self.v = float(self._state[0]), float(self._state[1])
+        self._advance(step_size)
         self.time = current_time + step_size
         return True
 
