@@ -68,11 +68,16 @@ def test_a_crashing_fmu_keeps_the_rows_before_it_and_names_where(tmp_path, crash
     path = _scenario(tmp_path, crash_fmu, crash_at=0.5, mode=mode, engine=engine)
     assert main(["run", str(path)]) == EXIT_RUN_FAILED
     err = capsys.readouterr().err
-    where = "in plant (AuvCrash.fmu) during fmi2DoStep from t = 0.49 s" if engine == "native" else "during the step from t = 0.49 s"
+    where = (
+        "in plant (AuvCrash.fmu) during fmi2DoStep from t = 0.49 s"
+        if engine == "native"
+        else "during the step from t = 0.49 s (the Python loop does not record the component)"
+    )
     assert f"crash: INCOMPLETE after 49 steps: the run's process died ({name}) {where}" in err, err
     kept = read_csv(tmp_path / "out" / "crash.incomplete.csv")
     meta = json.loads((tmp_path / "out" / "crash.incomplete.json").read_text())
     assert meta["status"] == "incomplete" and meta["reason"].startswith(f"the run's process died ({name})") and meta["rows"] == len(kept)
+    assert meta["master"]["engine"] == engine
     # Every row recorded before the crash, bit for bit the rows of a run without the fault.
     reference = _reference_rows(tmp_path, crash_fmu, 0.5)
     assert len(kept) == len(reference) == 50 and list(kept.columns) == list(reference.columns)

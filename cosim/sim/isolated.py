@@ -192,7 +192,7 @@ def _where(prepared: Prepared, progress: np.ndarray) -> str:
     """Where the run was, from its progress record: the component, the call and the time."""
     from cosim.sim.closed_loop import build_components
 
-    k, index, phase, native = int(progress[0]), int(progress[1]), PHASES.get(int(progress[2]), "loop"), bool(progress[3])
+    k, index, phase, native = int(progress[0]), int(progress[1]), PHASES.get(int(progress[2]), "loop"), bool(progress[4])
     time_grid = prepared.scenario.time
     at = f"t = {time_grid.start + k * time_grid.step:.6g} s"
     components = build_components(prepared)[0]
@@ -237,7 +237,7 @@ def _kept_after_death(
         return IsolatedOutcome("incomplete", reason, steps, elapsed, None, interrupted=interrupted)
     rows += _append_pending_rows(prepared, partial, block_file, int(progress[3]))
     result = RunResult(
-        columns, np.empty((0, len(columns))), "incomplete", reason, steps, engine="native" if progress[3] else "python", rows=rows
+        columns, np.empty((0, len(columns))), "incomplete", reason, steps, engine="native" if progress[4] else "python", rows=rows
     )
     metadata = run_metadata(prepared, result, elapsed, columns=columns)
     csv_file, json_file = result_paths(csv, complete=False)
