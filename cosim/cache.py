@@ -10,6 +10,7 @@ not at all.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import os
 import sys
@@ -28,6 +29,16 @@ def cache_dir() -> Path:
 
 
 _remembering = True
+
+
+@functools.cache
+def _machine_key() -> str:
+    """What a remembered result depends on besides its inputs: the numpy and scipy versions, the
+    machine (read once per process: a design asks several times)."""
+    import platform
+    from importlib.metadata import version
+
+    return f"{version('numpy')} {version('scipy')} {platform.machine()} {sys.platform}"
 
 
 @contextlib.contextmanager
@@ -56,10 +67,7 @@ def remembered_array(kind: str, inputs: Sequence[np.ndarray], compute: Callable[
     """
     if not _remembering:
         return np.asarray(compute())
-    import platform
-    from importlib.metadata import version
-
-    digest = hashlib.sha256(f"{kind}\n{version('numpy')} {version('scipy')} {platform.machine()} {sys.platform}\n".encode())
+    digest = hashlib.sha256(f"{kind}\n{_machine_key()}\n".encode())
     for array in inputs:
         digest.update(f"{array.dtype.str}{array.shape}".encode() + np.ascontiguousarray(array).tobytes())
     path = cache_dir() / "remembered" / f"{kind}-{digest.hexdigest()[:32]}.npy"

@@ -94,6 +94,9 @@ def library() -> ctypes.CDLL:
             ctypes.c_double,
         ]
         lib.cosim_linear_output.restype = None
+        # The plan is passed as a pointer to engine.py's structure: void * here, byref there.
+        lib.cosim_engine_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.POINTER(ctypes.c_int64)]
+        lib.cosim_engine_run.restype = ctypes.c_int
         _library = lib
     return _library
 

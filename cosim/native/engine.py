@@ -189,8 +189,6 @@ class NativeLoop:
         progress: np.ndarray | None = None,
     ) -> None:
         self._lib = library()
-        self._lib.cosim_engine_run.argtypes = [ctypes.POINTER(_Plan), ctypes.c_void_p, ctypes.c_int64, ctypes.POINTER(ctypes.c_int64)]
-        self._lib.cosim_engine_run.restype = ctypes.c_int
         self._keep: list[Any] = [vector]
         components = (_Component * max(1, len(parts)))()
         for i, part in enumerate(parts):

@@ -103,8 +103,9 @@ def build_components(prepared: Prepared) -> tuple[list[Component], list[Connecti
         columns["controller.delta_s"] = FIN
         connections += [Connection(f"plant.{m.name}", f"controller.{m.contract}") for m in mapping.states]
         connections.append(Connection("controller.delta_s", f"plant.{mapping.fin.name}"))
-        if feedforward and prepared.observer is not None:
-            hat_names = [f"xi_hat[{i + 1}]" for i in range(n_design)]
+        if prepared.estimates:
+            assert prepared.observer is not None
+            hat_names = [f"xi_hat[{i + 1}]" for i in range(prepared.estimates)]
             initial = controller.observer.xi0 if controller.observer is not None else None
             observer = DiscreteObserverBlock(
                 prepared.observer.Phi,

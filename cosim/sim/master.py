@@ -208,7 +208,6 @@ class Master:
             for port in component.output_names:
                 offsets[f"{component.name}.{port}"] = len(self.columns)
                 self.columns.append(f"{component.name}.{port}")
-        self.signals = np.zeros(len(self.columns))
         by_target: dict[str, str] = {}
         inputs = {f"{c.name}.{p}" for c in self.components for p in c.input_names}
         for connection in self.connections:

@@ -6,6 +6,7 @@ their sha256, the plant map, the sea state, package versions, and how the run en
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING, Any
 
 from cosim.contract import UNITS
@@ -24,6 +25,12 @@ RESULT_FORMAT = "auv-cosim-result/1"
 def package_versions() -> dict[str, str]:
     """The versions of the packages a result depends on (from their installed metadata, so that
     recording them imports none of them)."""
+    return dict(_package_versions())
+
+
+@functools.cache
+def _package_versions() -> dict[str, str]:
+    # Looked up once per process: a few milliseconds each time, for every run of a batch.
     import platform
     from importlib.metadata import PackageNotFoundError, version
 
