@@ -8,12 +8,14 @@ compiler, from the sources in ``fmus/`` (or the copy installed with the package)
 from __future__ import annotations
 
 import shutil
+import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from cosim.errors import BuildError
 
-__all__ = ["COMMON_DIR", "cmake_executable", "sources_root"]
+__all__ = ["COMMON_DIR", "cmake_executable", "run_cmake", "sources_root"]
 
 #: The folder of ``fmus/`` shared by every model (the FMI layer, integrators, linear blocks).
 COMMON_DIR = "common"
@@ -35,3 +37,13 @@ def cmake_executable() -> str:
     if not found:
         raise BuildError("cmake not found: install the 'cmake' package (a dependency of fmpy)")
     return found
+
+
+def run_cmake(steps: Sequence[Sequence[str]], *, what: str) -> None:
+    """Run cmake with each argument list of ``steps`` in turn (configure, build); a failure is a
+    BuildError naming ``what`` with the end of cmake's and the compiler's output."""
+    cmake = cmake_executable()
+    for arguments in steps:
+        done = subprocess.run([cmake, *arguments], capture_output=True, text=True)
+        if done.returncode != 0:
+            raise BuildError(f"building {what} failed:\n{done.stdout[-4000:]}\n{done.stderr[-4000:]}")

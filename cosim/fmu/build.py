@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import uuid
@@ -27,7 +26,7 @@ from pathlib import Path
 from cosim.cache import cache_dir
 from cosim.errors import BuildError
 from cosim.fmu.model_table import ModelSpec, load_model
-from cosim.toolchain import COMMON_DIR, cmake_executable, sources_root
+from cosim.toolchain import COMMON_DIR, cmake_executable, run_cmake, sources_root
 
 __all__ = [
     "COMMON_DIR",
@@ -127,13 +126,8 @@ def compile_binary(unzipdir: Path) -> None:
         import fmpy
 
         source_dir = Path(fmpy.__file__).parent / "c-code"
-        for command in (
-            [cmake_executable(), "-S", str(source_dir), "-B", str(build_dir)],
-            [cmake_executable(), "--build", str(build_dir), "--target", "install", "--config", "Release"],
-        ):
-            done = subprocess.run(command, capture_output=True, text=True)
-            if done.returncode != 0:
-                raise BuildError(f"building {unzipdir.name} failed:\n{done.stdout[-4000:]}\n{done.stderr[-4000:]}")
+        build = ["--build", str(build_dir), "--target", "install", "--config", "Release"]
+        run_cmake([["-S", str(source_dir), "-B", str(build_dir)], build], what=unzipdir.name)
     finally:
         shutil.rmtree(build_dir, ignore_errors=True)
 
@@ -178,9 +172,10 @@ def _build_key(name: str, root: Path, version: str) -> str:
     return _build_keys[signature]
 
 
-def ensure_fmu(name: str, *, fmi_version: str = "2.0") -> Path:
-    """The path of a built FMU, building it first if its sources changed since the last build."""
-    root = sources_root()
+def ensure_fmu(name: str, *, root: Path | None = None, fmi_version: str = "2.0") -> Path:
+    """The path of a built FMU, building it first if its sources changed since the last build
+    (from ``root``, default the package's sources)."""
+    root = root or sources_root()
     version = _version(fmi_version)
     directory = root / name
     if not (directory / "model.yaml").is_file():

@@ -14,7 +14,6 @@ import hashlib
 import os
 import platform
 import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -51,18 +50,12 @@ def _build_key() -> str:
 
 
 def _build(target: Path) -> None:
-    from cosim.toolchain import cmake_executable
+    from cosim.toolchain import run_cmake
 
-    cmake = cmake_executable()
     with tempfile.TemporaryDirectory(prefix="cosim-native-") as temp:
         build = Path(temp) / "build"
-        for command in (
-            [cmake, "-S", str(_SOURCES), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release", f"-DCOSIM_FMU_COMMON={_common_dir()}"],
-            [cmake, "--build", str(build), "--config", "Release"],
-        ):
-            done = subprocess.run(command, capture_output=True, text=True)
-            if done.returncode != 0:
-                raise BuildError(f"building the native library failed:\n{done.stdout[-4000:]}\n{done.stderr[-4000:]}")
+        configure = ["-S", str(_SOURCES), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release", f"-DCOSIM_FMU_COMMON={_common_dir()}"]
+        run_cmake([configure, ["--build", str(build), "--config", "Release"]], what="the native library")
         built = next(build.rglob("libcosim_native.*"), None)
         if built is None:
             raise BuildError(f"building the native library gave no libcosim_native in {build}")

@@ -319,17 +319,12 @@ def _stage(root: Path, model: Mapping[str, Any]) -> None:
 
 def _built_fmu(model: Mapping[str, Any]) -> Path:
     """The controller built into the FMU cache, keyed like the built-in FMUs by its source hash."""
-    from cosim.cache import cache_dir
-    from cosim.fmu.build import build_fmu, load_model, source_hash
+    from cosim.fmu.build import ensure_fmu
 
     with tempfile.TemporaryDirectory(prefix="cosim-controller-") as temp:
         root = Path(temp)
         _stage(root, model)
-        key = source_hash(load_model(root / CONTROLLER_MODEL), root)[:16]
-        target = cache_dir() / f"{CONTROLLER_MODEL}-{key}" / f"{CONTROLLER_MODEL}.fmu"
-        if not target.is_file():
-            build_fmu(CONTROLLER_MODEL, target.parent, root=root)
-    return target
+        return ensure_fmu(CONTROLLER_MODEL, root=root)
 
 
 def build_controller_fmu(law: SampledLaw, out: Path, *, description: str, record: Mapping[str, Any], stop_time: float) -> Path:
