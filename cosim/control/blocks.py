@@ -174,7 +174,6 @@ class DiscreteObserverBlock:
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
         # The estimate lives in the output buffer itself: the master gathers every input before
         # any component steps, so updating it in step() is safe and saves a copy per step.
-        self._inputs, self._outputs = inputs, outputs
         outputs[:] = self.initial
         product, stacked, n = bound_product(self.matrix, self._stacked, outputs), self._stacked, self._n
 

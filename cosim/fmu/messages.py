@@ -18,11 +18,12 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["LogMessage", "MessageLog", "fmi2_callbacks", "fmi3_log_callback", "register"]
+__all__ = ["STATUS_NAMES", "LogMessage", "MessageLog", "fmi2_callbacks", "fmi3_log_callback", "register"]
 
 logger = logging.getLogger("cosim.fmu.slave")
 
-_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+#: fmi2Status / fmi3Status by value.
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _LOG_LEVELS = {0: logging.DEBUG, 1: logging.WARNING, 2: logging.WARNING, 3: logging.ERROR, 4: logging.CRITICAL}
 #: Statuses whose message explains a failure: they go into the reason of a failed call.
 PROBLEMS = ("Warning", "Discard", "Error", "Fatal")
@@ -54,7 +55,9 @@ class MessageLog:
         self._problems: list[LogMessage] = []
 
     def add(self, status: int, category: str, message: str, instance: str) -> None:
-        entry = LogMessage(instance or self.instance, _STATUS[status] if 0 <= status < len(_STATUS) else str(status), category, message)
+        entry = LogMessage(
+            instance or self.instance, STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status), category, message
+        )
         self.messages.append(entry)
         if entry.status in PROBLEMS:
             self._problems.append(entry)

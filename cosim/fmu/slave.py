@@ -13,7 +13,6 @@ and no allocation. Integer and Boolean ports are carried as numbers.
 from __future__ import annotations
 
 import ctypes
-import logging
 import shutil
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -23,15 +22,12 @@ import numpy as np
 from fmpy.model_description import ModelDescription, ScalarVariable
 
 from cosim.errors import FMUError
-from cosim.fmu.api import TERMINATE_REQUESTED, Fmi2Api, Fmi3Api, api_for, port_kind
-from cosim.fmu.messages import MessageLog, register
+from cosim.fmu.api import KINDS, TERMINATE_REQUESTED, Fmi2Api, Fmi3Api, api_for, port_kind
+from cosim.fmu.messages import STATUS_NAMES, MessageLog, register
 from cosim.fmu.ref import FmuRef, load_model_description
 
 __all__ = ["STATUS_NAMES", "FmuSlave"]
 
-logger = logging.getLogger(__name__)
-
-STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 #: Causalities the master may read as outputs.
 READABLE = ("output", "local")
 
@@ -149,7 +145,6 @@ class FmuSlave:
         self._instantiated = False
         self._unzipdir: str | None = None
         self._own_unzipdir = True  # False: a copy shared by the process (share_extractions)
-        self._experiment: tuple[float, float | None] = (0.0, None)
         #: How :meth:`restart` re-initialises: ``fmi2Reset``/``fmi3Reset``, or ``new instance`` once that failed.
         self.reinitialisation = ("fmi3" if self.fmi_version.startswith("3") else "fmi2") + "Reset"
 
@@ -249,7 +244,6 @@ class FmuSlave:
             reason = self.log.reason() or str(error)
             raise FMUError(f"{self.name} ({self.path.name}): {api.prefix}Instantiate failed: {reason}") from None
         self._instantiated = True
-        self._experiment = (start_time, stop_time)
         self._lifecycle("SetupExperiment", api.setup, start_time, stop_time, self.tolerance)
         for name, value in self.start_values.items():
             self.set_start_value(name, value)
@@ -365,7 +359,7 @@ class FmuSlave:
         check = self._check
         readers: list[Callable[[], None]] = []
         writers: list[Callable[[], None]] = []
-        for kind in ("real", "integer", "boolean"):
+        for kind in KINDS:
             get, put = api.value_functions(kind)
             out_index = [i for i, k in enumerate(self._output_kinds) if k == kind]
             in_index = [i for i, k in enumerate(self._input_kinds) if k == kind]
@@ -392,6 +386,7 @@ class FmuSlave:
         vrs = (ctypes.c_uint * len(index))(*[self.value_reference(self.output_names[i]) for i in index])
         values = self._typed_array(kind, len(index))
         call = self._value_call(get, vrs, len(index), values)
+        view = np.ctypeslib.as_array(values)[: len(index)]
         positions = np.array(index, dtype=np.intp)
         scale = self._output_scale[positions]
         function = self._api.value_function_names(kind)[0]
@@ -400,7 +395,7 @@ class FmuSlave:
             status = call()
             if status > 1:
                 check(function, status)
-            outputs[positions] = np.ctypeslib.as_array(values)[: len(positions)] * scale
+            outputs[positions] = view * scale
 
         return reader
 

@@ -28,21 +28,15 @@ from cosim.plant.mapping import MappedSignal, normalized_unit
 from cosim.sim.prepare import Prepared
 from cosim.ssp.controller_fmu import SampledLaw, export_controller
 from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
+from cosim.ssp.reading import FMU_TYPES
 from cosim.ssp.writing import write_ssp
 
 __all__ = ["ExportedStudy", "export_study", "study_system"]
 
 #: Where each component's FMU lies in the archive.
 RESOURCES = {"plant": "resources/plant.fmu", "waves": "resources/waves.fmu", "controller": "resources/controller.fmu"}
-_SSP_TYPES = {
-    "Real": "Real",
-    "Float64": "Real",
-    "Integer": "Integer",
-    "Int32": "Integer",
-    "Enumeration": "Integer",
-    "Boolean": "Boolean",
-    "String": "String",
-}
+#: The SSP type of each FMU variable type: what the reader accepts, read backwards.
+_SSP_TYPES = {fmu_type: ssp_type for ssp_type, fmu_types in FMU_TYPES.items() for fmu_type in fmu_types}
 
 
 @dataclass(frozen=True)
