@@ -371,6 +371,37 @@ def test_bad_or_unsupported_ssp_content_is_refused_naming_the_element(studies, t
     assert not (tmp_path / "out").exists()  # nothing written
 
 
+def test_an_ssp_archive_gets_the_checks_of_an_fmu_archive_before_anything_is_extracted(studies, tmp_path, capsys, monkeypatch):
+    # A link entry, and an entry declaring more than the limit uncompressed (a zip bomb), beside a
+    # good SystemStructure.ssd: refused, exit 2, nothing extracted, nothing written.
+    import struct
+
+    from cosim.fmu.archive import MAX_EXTRACTED_BYTES
+
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    with zipfile.ZipFile(studies["lqr"].predict) as good:
+        members = {name: good.read(name) for name in good.namelist()}
+    link = zipfile.ZipInfo("resources/link")
+    link.external_attr = 0o120777 << 16  # S_IFLNK
+    with zipfile.ZipFile(tmp_path / "link.ssp", "w") as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+        archive.writestr(link, "/etc/passwd")
+    with zipfile.ZipFile(tmp_path / "bomb.ssp", "w") as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+        archive.writestr("resources/zeros.bin", bytes(1024))
+    data = bytearray((tmp_path / "bomb.ssp").read_bytes())
+    struct.pack_into("<I", data, data.rfind(b"PK\x01\x02") + 24, MAX_EXTRACTED_BYTES)
+    (tmp_path / "bomb.ssp").write_bytes(bytes(data))
+    for name, problem in (("link.ssp", "entry 'resources/link' is a symbolic link"), ("bomb.ssp", "a zip bomb?")):
+        assert main(["run", str(tmp_path / name), "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+        error = capsys.readouterr().err
+        assert f"{tmp_path / name}: " in error and problem in error and "Traceback" not in error, error
+    assert list((tmp_path / "tmp").iterdir()) == [] and not (tmp_path / "out").exists()
+
+
 def test_a_system_without_step_or_stop_needs_the_options(studies, tmp_path, capsys):
     ssd = _unpacked(studies["odrc-poles"].predict, tmp_path)
     text = ssd.read_text()

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import InputError
+from cosim.fmu.archive import archive_problem
 from cosim.fmu.ref import FmuRef, load_model_description, sha256_file
 from cosim.plant.mapping import normalized_unit
 from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
@@ -450,7 +451,10 @@ def open_system(path: Path | str) -> Iterator[SystemStructure]:
             with zipfile.ZipFile(path) as archive:
                 if SSD_NAME not in archive.namelist():
                     raise InputError(f"{path}: no {SSD_NAME} in the archive; expected an SSP 1.0 archive")
-                archive.extractall(temp)  # zipfile keeps every member inside temp
+                unsafe = archive_problem(path)  # the checks every FMU gets: links, '..', a zip bomb
+                if unsafe:
+                    raise InputError(f"{path}: {unsafe}")
+                archive.extractall(temp)
         except zipfile.BadZipFile as error:
             raise InputError(f"{path}: not an SSP archive (a zip file): {error}") from None
         yield read_ssd(Path(temp) / SSD_NAME, source=str(path), what=f"{path}: {SSD_NAME}")
