@@ -19,7 +19,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from cosim.cli import EXIT_BAD_INPUT, main
-from cosim.fmu.inspect import describe_fmu
+from cosim.fmu.inspect import describe_fmu, format_description
 from cosim.fmu.linearize import linearize_fmu
 from cosim.plant.design_models import paper_model
 from cosim.scenario import validate
@@ -123,6 +123,8 @@ def test_inspect_shows_the_flags_of_the_fmus_own_version(fmi3_paths, fmu_paths):
     two = describe_fmu(fmu_paths["AuvLinear"])["capabilities"]["Co-Simulation"]
     assert "hasEventMode" in three and "canInterpolateInputs" not in three
     assert "canInterpolateInputs" in two and "hasEventMode" not in two
+    text = format_description(describe_fmu(fmi3_paths["AuvLinear"]))
+    assert "FMUs only" not in text and "Co-Simulation" in text  # an FMI 3.0 FMU runs: no note says it cannot
 
 
 def test_fmi1_fmus_are_refused_naming_the_version(tmp_path, capsys):

@@ -16,6 +16,7 @@ from typing import Any
 
 from cosim.contract import CONTRACT
 from cosim.errors import InputError
+from cosim.fmu.ref import FMI_VERSIONS
 
 __all__ = ["describe_fmu", "format_description"]
 
@@ -407,6 +408,6 @@ def format_description(d: dict[str, Any], *, all_variables: bool = False) -> str
         lines += _contract_lines(d)
     if "Co-Simulation" not in d["kinds"]:
         lines += ["", "note: no Co-Simulation interface: this FMU cannot be a plant or disturbance here"]
-    elif d["fmiVersion"] != "2.0":
-        lines += ["", f"note: FMI {d['fmiVersion']}: the workbench runs FMI 2.0 FMUs only"]
+    elif d["fmiVersion"] not in FMI_VERSIONS:
+        lines += ["", f"note: FMI {d['fmiVersion']}: the workbench runs FMI {' and '.join(FMI_VERSIONS)} FMUs only"]
     return "\n".join(lines) + "\n"
