@@ -10,11 +10,12 @@ filled from the default first, so its entries can be swept.
 
 from __future__ import annotations
 
-import copy
 import difflib
 import re
 from collections.abc import Mapping, Sequence
 from typing import Any
+
+from cosim.yaml_files import copy_tree
 
 __all__ = ["KeyPath", "KeyPathError", "format_key", "get_path", "kind_of", "parse_key", "scenario_key_problem", "set_path"]
 
@@ -128,12 +129,12 @@ def set_path(data: dict[str, Any], defaults: Any, path: KeyPath, value: Any, key
             if not isinstance(node, dict):
                 raise KeyPathError(f"{key}: {where} is {kind_of(node)}, not a mapping, so it has no key {part!r}")
         if last:
-            node[part] = copy.deepcopy(value)
+            node[part] = copy_tree(value)
             return
         child_default = _child(default, part)
         if isinstance(part, str) and node.get(part) is None:
             if isinstance(child_default, (dict, list)):
-                node[part] = copy.deepcopy(child_default)
+                node[part] = copy_tree(child_default)
             elif isinstance(path[depth + 1], str):
                 node[part] = {}
             else:

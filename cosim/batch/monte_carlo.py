@@ -11,7 +11,6 @@ G = [[0, 1], [-w^2, 0]]); lists of L and w give several components, concatenated
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import math
 from collections.abc import Iterator, Mapping
@@ -37,7 +36,7 @@ def _draw(spec: Mapping[str, Any], rng: np.random.Generator) -> Any:
     if kind == "integers":
         return int(rng.integers(args[0], args[1]))
     if kind == "choice":
-        return copy.deepcopy(args[int(rng.integers(len(args)))])
+        return args[int(rng.integers(len(args)))]  # copied where it is set (keys.set_path)
     omega = np.atleast_1d(np.asarray(args["omega"], dtype=float))
     amplitude = np.broadcast_to(np.atleast_1d(np.asarray(args.get("amplitude", 1.0), dtype=float)), omega.shape)
     eps = rng.uniform(0.0, 2.0 * math.pi, size=omega.size)

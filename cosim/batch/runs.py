@@ -16,7 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -56,21 +56,25 @@ class Run:
     scenario: dict[str, Any]
     prepared: Any
     csv: Path
+    _parameter_values: dict[str, Any] | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def name(self) -> str:
         return self.spec.name
 
     def parameter_values(self) -> dict[str, Any]:
-        """Summary cells of the parameter columns, read from the resolved scenario."""
-        values: dict[str, Any] = {}
-        for key in self.spec.parameters:
-            if key == SAMPLE_COLUMN:
-                values[key] = self.spec.sample
-                continue
-            value = get_path(self.scenario, parse_key(key))
-            values[key] = value if is_scalar(value) else json.dumps(value)
-        return values
+        """Summary cells of the parameter columns, read from the resolved scenario (once: the
+        summary is rewritten many times over a batch)."""
+        if self._parameter_values is None:
+            values: dict[str, Any] = {}
+            for key in self.spec.parameters:
+                if key == SAMPLE_COLUMN:
+                    values[key] = self.spec.sample
+                    continue
+                value = get_path(self.scenario, parse_key(key))
+                values[key] = value if is_scalar(value) else json.dumps(value)
+            self._parameter_values = values
+        return dict(self._parameter_values)
 
 
 @dataclass
@@ -206,7 +210,7 @@ def load_batch(path: Path | str) -> Batch:
     # Defaults of the base, so that a key left to its default can be indexed into. A base that
     # is incomplete on its own (the batch completes it) still expands, only without defaults.
     try:
-        defaults = validate(copy_tree(base), source=str(base_path), base_dir=base_path.parent).document
+        defaults = validate(base, source=str(base_path), base_dir=base_path.parent).document
     except InputError:
         defaults = None
     output_dir = (batch_dir / data["output"]["dir"]).resolve()

@@ -63,6 +63,7 @@ def cached_fmu(sha256: str, filename: str, content: bytes | None = None) -> Path
     if found != sha256:
         raise CosimError(f"{filename}: received FMU bytes with sha256 {found}, expected {sha256}")
     target.parent.mkdir(parents=True, exist_ok=True)
+    # Not result_files.atomic_write: its partial name has the pid only, and a worker's threads share one.
     partial = target.with_name(f".{filename}.{os.getpid()}.{uuid.uuid4().hex[:8]}.partial")
     partial.write_bytes(content)
     os.replace(partial, target)
@@ -162,11 +163,9 @@ class DaskExecutor:
         return f"Dask {where}, {workers} worker{'s' if workers != 1 else ''}"
 
     def __enter__(self) -> DaskExecutor:
-        try:
-            import dask
-            from distributed import Client, LocalCluster
-        except ImportError:
-            raise InputError("the Dask executor needs dask.distributed: pip install 'auv-cosim[dask]'") from None
+        import dask  # importable: this module imports distributed, which needs it
+        from distributed import Client, LocalCluster
+
         # Dask logs every worker start and loss, and a task lost with a worker as an error; a
         # run's death is in its record, so Dask's lines show only on request (cosim -v).
         if logging.getLogger().getEffectiveLevel() > logging.INFO:
