@@ -39,11 +39,11 @@ from typing import Any
 
 import numpy as np
 
-from cosim.errors import CosimError, SimulationError
+from cosim.errors import CosimError
 from cosim.sim.master import PHASES, PROGRESS_FIELDS, RunResult
 from cosim.sim.prepare import Prepared
 from cosim.sim.result_files import Result, atomic_write, metadata_text, partial_files, result_paths
-from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name, timeout_reason
+from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name, time_limit
 
 __all__ = ["INTERRUPT_GRACE", "IsolatedOutcome", "run_isolated"]
 
@@ -93,32 +93,28 @@ def _child(conn: Any, prepared: Prepared, shared: Any, scratch: str, timeout: fl
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # once: the result is being written after it
         raise KeyboardInterrupt
 
-    def past_limit(signum: int, frame: object) -> None:
-        raise SimulationError(timeout_reason(timeout or 0.0))
-
     signal.signal(signal.SIGINT, interrupt)
-    if timeout is not None:
-        signal.signal(signal.SIGALRM, past_limit)
-        signal.setitimer(signal.ITIMER_REAL, timeout)
     found: dict[str, Any] = {}
-
-    def annotate(metadata: dict[str, Any], result: RunResult) -> None:
-        signal.setitimer(signal.ITIMER_REAL, 0)  # the loop is over: writing is never cut short
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        found["metrics"] = _summary(summarize, result, metadata, prepared.scenario.output.csv)
 
     def block(rows: int, columns: int) -> np.ndarray:
         # Rows recorded but not yet in the CSV live in this file's pages: they outlive a crash.
         return np.memmap(Path(scratch) / _BLOCK_FILE, dtype=np.float64, mode="w+", shape=(rows, columns))
 
-    try:
-        outcome = run_to_files(prepared, annotate=annotate, progress=np.ctypeslib.as_array(shared), block=block)
-    except CosimError as error:
-        conn.send(("error", error))
-        return
-    except KeyboardInterrupt:
-        conn.send(("interrupted", None))
-        return
+    with time_limit(timeout) as disarm:
+
+        def annotate(metadata: dict[str, Any], result: RunResult) -> None:
+            disarm()  # the loop is over: writing is never cut short
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            found["metrics"] = _summary(summarize, result, metadata, prepared.scenario.output.csv)
+
+        try:
+            outcome = run_to_files(prepared, annotate=annotate, progress=np.ctypeslib.as_array(shared), block=block)
+        except CosimError as error:
+            conn.send(("error", error))
+            return
+        except KeyboardInterrupt:
+            conn.send(("interrupted", None))
+            return
     conn.send(("done", _finished(outcome, found.get("metrics", {}))))
 
 

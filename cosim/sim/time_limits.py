@@ -7,14 +7,51 @@ killed. A process that dies is described by its signal (:func:`signal_name`).
 
 from __future__ import annotations
 
+import contextlib
 import signal
+from collections.abc import Callable, Iterator
 
-__all__ = ["kill_deadline", "killed_reason", "signal_name", "timeout_reason"]
+from cosim.errors import SimulationError
+
+__all__ = ["kill_deadline", "killed_reason", "signal_name", "time_limit", "timeout_reason"]
 
 
 def timeout_reason(timeout: float) -> str:
     """The reason a run stopped at its time limit gives (``--timeout``, a batch's ``timeout:``)."""
     return f"stopped at the time limit of {timeout:g} s per run (timeout)"
+
+
+@contextlib.contextmanager
+def time_limit(timeout: float | None) -> Iterator[Callable[[], None]]:
+    """Inside, ``timeout`` seconds after entry, SIGALRM raises :class:`SimulationError` with
+    :func:`timeout_reason` wherever the main thread is (the master then stops between two steps);
+    None: no limit.
+
+    Yields ``disarm()``, which cancels the limit early: call it when the loop is over, so that
+    writing the result is never cut short. On exit the limit is cancelled and the previous
+    handler restored.
+    """
+    if timeout is None:
+        yield lambda: None
+        return
+    armed = True
+
+    def past_limit(signum: int, frame: object) -> None:
+        if armed:  # not once disarmed: the signal may already be on its way
+            raise SimulationError(timeout_reason(timeout))
+
+    def disarm() -> None:
+        nonlocal armed
+        armed = False
+        signal.setitimer(signal.ITIMER_REAL, 0)
+
+    previous = signal.signal(signal.SIGALRM, past_limit)
+    signal.setitimer(signal.ITIMER_REAL, timeout)
+    try:
+        yield disarm
+    finally:
+        disarm()
+        signal.signal(signal.SIGALRM, previous)
 
 
 def kill_deadline(timeout: float) -> float:

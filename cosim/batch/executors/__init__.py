@@ -18,9 +18,8 @@ from __future__ import annotations
 import logging
 import math
 import os
-import signal
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -31,7 +30,7 @@ from cosim.sim.closed_loop import run_prepared, run_to_files
 from cosim.sim.master import RunResult
 from cosim.sim.prepare import Prepared
 from cosim.sim.result_files import Result, csv_text
-from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name, timeout_reason
+from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name, time_limit, timeout_reason
 
 __all__ = [
     "Executor",
@@ -111,12 +110,17 @@ def _metrics(columns: list[str], data: Any, metadata: dict[str, Any]) -> dict[st
         return {}
 
 
-def run_task(task: RunTask) -> RunRecord:
-    """Run one prepared scenario and return its record (never raises for a failing run)."""
+def run_task(task: RunTask, *, loop_over: Callable[[], None] | None = None) -> RunRecord:
+    """Run one prepared scenario and return its record (never raises for a failing run).
+
+    ``loop_over`` is called once the co-simulation has ended, before the metrics and the files.
+    """
     began = time.perf_counter()
     found: dict[str, Any] = {}
 
     def annotate(metadata: dict[str, Any], result: RunResult) -> None:
+        if loop_over is not None:
+            loop_over()
         # The worker writes the files: the metrics come from the columns kept in memory.
         found["metrics"] = _metrics(result.columns, result.data, metadata)
         found["wall_time_s"] = time.perf_counter() - began  # what the metadata and the summary say
@@ -128,6 +132,8 @@ def run_task(task: RunTask) -> RunRecord:
             text, metadata, metrics = None, None, found["metrics"]
         else:
             outcome = run_prepared(task.prepared)
+            if loop_over is not None:
+                loop_over()
             text = csv_text(outcome.columns, outcome.result.data)
             metadata, metrics = outcome.metadata, _metrics(outcome.columns, outcome.result.data, outcome.metadata)
         result = outcome.result
@@ -158,22 +164,11 @@ def run_within(task: RunTask) -> RunRecord:
     """
     if task.timeout is None:
         return run_task(task)
-    armed = True
-
-    def stop(signum: int, frame: object) -> None:
-        if armed:  # not once the run has returned its record
-            raise SimulationError(timeout_reason(task.timeout or 0.0))
-
-    previous = signal.signal(signal.SIGALRM, stop)
-    signal.setitimer(signal.ITIMER_REAL, task.timeout)
-    try:
-        return run_task(task)
-    except SimulationError as error:  # the signal came between two steps of run_task, not in the master
-        return RunRecord(task.run_id, "failed", str(error))
-    finally:
-        armed = False
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+    with time_limit(task.timeout) as disarm:
+        try:
+            return run_task(task, loop_over=disarm)  # writing the files is never cut short
+        except SimulationError as error:  # the signal came between two steps of run_task, not in the master
+            return RunRecord(task.run_id, "failed", str(error))
 
 
 class Executor(Protocol):
