@@ -210,7 +210,7 @@ def read_yaml(path: Path | str) -> Any:
         shape = _Shape()
         shape.size(node, "(top level)", 0)
         if shape.problems:
-            raise InputError([f"{path}: {p}" for p in shape.problems])
+            raise InputError(shape.problems)
         data = loader.construct_document(node)
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
@@ -220,10 +220,8 @@ def read_yaml(path: Path | str) -> Any:
         if context and problem.startswith("but "):  # "but found another document" needs its first half
             problem = f"{context} {problem}"
         raise InputError(f"{path}:{where} invalid YAML: {problem}") from None
-    except InputError as error:
-        if error.problems[0].startswith(f"{path}: "):
-            raise
-        raise InputError(f"{path}: {error}") from None
+    except InputError as error:  # the document's shape or a constructor: each problem gets the file
+        raise InputError([f"{path}: {p}" for p in error.problems]) from None
     except RecursionError:
         raise InputError(f"{path}: invalid YAML: nested too deeply (more than {MAX_DEPTH} levels)") from None
     finally:
