@@ -244,6 +244,12 @@ class FmuSlave:
             reason = self.log.reason() or str(error)
             raise FMUError(f"{self.name} ({self.path.name}): {api.prefix}Instantiate failed: {reason}") from None
         self._instantiated = True
+        self._initialise(start_time, stop_time)
+
+    def _initialise(self, start_time: float, stop_time: float | None) -> None:
+        """The experiment, the start values and initialisation mode, of a new or a reset instance."""
+        api = self._api
+        assert api is not None
         self._lifecycle("SetupExperiment", api.setup, start_time, stop_time, self.tolerance)
         for name, value in self.start_values.items():
             self.set_start_value(name, value)
@@ -480,11 +486,7 @@ class FmuSlave:
             self.terminate()
             self.setup(start_time)
             return
-        self._lifecycle("SetupExperiment", api.setup, start_time, None, self.tolerance)
-        for name, value in self.start_values.items():
-            self.set_start_value(name, value)
-        self._lifecycle("EnterInitializationMode", api.enter_initialization)
-        self._lifecycle("ExitInitializationMode", api.exit_initialization)
+        self._initialise(start_time, None)
 
     def set_reals(self, names: Sequence[str], values: Sequence[float]) -> None:
         """Set real variables by name (outside the hot path)."""
