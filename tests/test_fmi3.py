@@ -118,6 +118,17 @@ def test_linearize_an_fmi3_plant(fmi3_paths):
     assert lin.reinitialisation == "fmi3Reset" and lin.perturbation == "fmu-state"
 
 
+def test_linearize_an_fmi3_plant_finds_its_initial_state_parameters_by_name(foreign_vehicle3_fmu):
+    # No w0..z0 in the map: heave_velocity_0 etc. are found from the output names, Float64 as Real.
+    from foreign_vehicle3 import CONTRACT_MAP, INITIAL_STATES
+
+    name_map = {k: v for k, v in CONTRACT_MAP.items() if k not in ("w0", "q0", "theta0", "z0")}
+    lin = linearize_fmu(foreign_vehicle3_fmu, name_map=name_map, use_fmu_state=False)
+    A, B = paper_model()
+    assert np.abs(lin.A - A).max() < 1e-6 and np.abs(lin.B - B).max() < 1e-6
+    assert {k: v["name"] for k, v in lin.variables.items() if k.endswith("0")} == dict(zip(("w0", "q0", "theta0", "z0"), INITIAL_STATES))
+
+
 def test_inspect_shows_the_flags_of_the_fmus_own_version(fmi3_paths, fmu_paths):
     three = describe_fmu(fmi3_paths["AuvLinear"])["capabilities"]["Co-Simulation"]
     two = describe_fmu(fmu_paths["AuvLinear"])["capabilities"]["Co-Simulation"]

@@ -44,7 +44,7 @@ from cosim.fmu.differences import DEFAULT_EPSILON, DEFAULT_TAU
 from cosim.fmu.ref import FmuRef, locate_fmu
 from cosim.fmu.slave import FmuSlave
 from cosim.numbers import positive_number
-from cosim.plant.mapping import MappedSignal, PlantMapping, resolve_plant_map, variable_unit
+from cosim.plant.mapping import REAL_TYPES, MappedSignal, PlantMapping, resolve_plant_map, variable_unit
 
 __all__ = ["DEFAULT_EPSILON", "DEFAULT_TAU", "Controllability", "Linearization", "controllability", "linearize_fmu"]
 
@@ -182,8 +182,9 @@ def _initial_state_signals(
     parameters = sorted(
         v.name
         for v in description.modelVariables
-        if v.causality == "parameter" and v.type == "Real" and v.variability in ("fixed", "tunable")
+        if v.causality == "parameter" and v.type in REAL_TYPES and v.variability in ("fixed", "tunable")
     )
+    settable = set(parameters)
     by_state = {s.contract: s for s in mapping.states}
     found: dict[str, MappedSignal] = {}
     missing: list[str] = []
@@ -195,14 +196,7 @@ def _initial_state_signals(
         output = by_state[state]
         tried = list(dict.fromkeys([key] + [p.format(n=output.name) for p in _INITIAL_PATTERNS]))
         for candidate in tried:
-            variable = variables.get(candidate)
-            if (
-                variable is not None
-                and variable.causality == "parameter"
-                and variable.type == "Real"
-                and variable.variability in ("fixed", "tunable")
-                and variable_unit(variable) == variable_unit(variables[output.name])
-            ):
+            if candidate in settable and variable_unit(variables[candidate]) == variable_unit(variables[output.name]):
                 # Same declared unit as the output, so the output's scale applies.
                 found[state] = MappedSignal(key, candidate, output.scale)
                 break

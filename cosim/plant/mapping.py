@@ -55,7 +55,7 @@ UNIT_WORDS = {
 }
 #: Whole spellings that word substitution does not cover.
 UNIT_ALIASES = {"m/s^2": "m/s2", "rad/s^2": "rad/s2", "deg/s^2": "deg/s2"}
-_REAL_TYPES = ("Real", "Float64")  # FMI 2.0 and 3.0 names of a double
+REAL_TYPES = ("Real", "Float64")  # FMI 2.0 and 3.0 names of a double
 
 
 def normalized_unit(text: str | None) -> str | None:
@@ -257,7 +257,7 @@ def resolve_plant_map(
                     f"its {causality}s are {_listing(available)}"
                 )
             return None
-        if variable.causality != causality or variable.type not in _REAL_TYPES:
+        if variable.causality != causality or variable.type not in REAL_TYPES:
             kind = f"{variable.type} {variable.causality}"
             problems.append(f"{_at(where, contract)}: {name!r} must be a Real {causality} but is {_article(kind)} {kind}")
             return None
@@ -302,7 +302,7 @@ def resolve_plant_map(
     for name, row in matrix.items():
         key = f"plant.disturbance_inputs.{name}"
         variable = variables.get(name)
-        if variable is None or variable.causality != "input" or variable.type not in _REAL_TYPES:
+        if variable is None or variable.causality != "input" or variable.type not in REAL_TYPES:
             available = sorted(by_causality.get("input", []))
             problems.append(f"{key}: expected a Real input of {fmu_name}{_closest(name, available)}; its inputs are {_listing(available)}")
         if not (isinstance(row, (list, tuple)) and len(row) == 4 and all(is_number(c) for c in row)):
