@@ -23,13 +23,13 @@ from cosim.numbers import is_integer, is_number, number_problem
 from cosim.waves.exosystem import Exosystem, depth_attenuation, encounter_problems, exosystem_from_components
 from cosim.waves.forces import constant_gain_matrix, long_wave_gain_matrix
 from cosim.waves.spectra import (
-    BIN_KINDS,
     DEFAULT_BINS,
     DEFAULT_GAMMA,
     DEFAULT_SEED,
     SPECTRUM_TYPES,
     _jonswap,
     _pierson_moskowitz,
+    bins_and_seed_problems,
     components_problems,
     discretise_spectrum,
     omega_range_problems,
@@ -119,12 +119,7 @@ def sea_state_mapping_problems(spec: Any, *, max_states: int = MAX_EXOSYSTEM_STA
         problems += components_problems(spec["components"], max_states=max_states, where=where)
     if "omega" in spec:
         problems += omega_range_problems(spec["omega"], where=where)
-    bins = spec.get("bins", DEFAULT_BINS)
-    if bins not in BIN_KINDS:
-        problems.append(f"{where}.bins: expected one of {', '.join(BIN_KINDS)}, found {bins!r}")
-    seed = spec.get("seed", DEFAULT_SEED)
-    if not (is_integer(seed) and seed >= 0):
-        problems.append(f"{where}.seed: expected an integer >= 0, found {seed!r}")
+    problems += bins_and_seed_problems(spec.get("bins", DEFAULT_BINS), spec.get("seed", DEFAULT_SEED), where=where)
 
     has_gains, has_model = "gains" in spec, "force_model" in spec
     if has_gains == has_model:

@@ -80,6 +80,16 @@ def components_problems(components: Any, *, max_states: int, where: str) -> list
     ]
 
 
+def bins_and_seed_problems(bins: Any, seed: Any, *, where: str) -> list[str]:
+    """Problems of a discretisation's ``bins`` kind and phase ``seed``."""
+    problems = []
+    if bins not in BIN_KINDS:
+        problems.append(f"{where}.bins: expected one of {', '.join(BIN_KINDS)}, found {bins!r}")
+    if not (is_integer(seed) and seed >= 0):
+        problems.append(f"{where}.seed: expected an integer >= 0, found {seed!r}")
+    return problems
+
+
 def show(value: Any) -> str:
     if isinstance(value, np.ndarray):
         return repr(value.tolist())
@@ -271,10 +281,7 @@ def discretise_spectrum(
     problems = omega_range_problems(omega_range, where=where)
     if not (is_integer(components) and components >= 1):
         problems.append(f"{where}.components: expected an integer >= 1, found {components!r}")
-    if bins not in BIN_KINDS:
-        problems.append(f"{where}.bins: expected one of {', '.join(BIN_KINDS)}, found {bins!r}")
-    if not (is_integer(seed) and seed >= 0):
-        problems.append(f"{where}.seed: expected an integer >= 0, found {seed!r}")
+    problems += bins_and_seed_problems(bins, seed, where=where)
     if problems:
         raise InputError(problems)
 
