@@ -20,7 +20,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from cosim.fmu import messages
 
-__all__ = ["KINDS", "TERMINATE_REQUESTED", "Fmi2Api", "Fmi3Api", "api_for", "port_kind"]
+__all__ = ["KINDS", "TERMINATE_REQUESTED", "Fmi2Api", "Fmi3Api", "api_for", "port_kind", "value_function_names"]
 
 #: The status a step reports when an FMI 3.0 FMU sets terminateSimulation (above every FMI status).
 TERMINATE_REQUESTED = 9
@@ -47,6 +47,13 @@ _FMI3_VALUES = {
     "integer": ("fmi3GetInt32", "fmi3SetInt32"),
     "boolean": ("fmi3GetBoolean", "fmi3SetBoolean"),
 }
+
+
+def value_function_names(fmi_version: str, kind: str) -> tuple[str, str]:
+    """The standard's names of the getter and setter of ``kind`` values (``fmi3GetFloat64``, ...)."""
+    return (_FMI3_VALUES if fmi_version.startswith("3") else _FMI2_VALUES)[kind]
+
+
 _C_TYPES = {
     "2": {"real": ctypes.c_double, "integer": ctypes.c_int32, "boolean": ctypes.c_int32},
     "3": {"real": ctypes.c_double, "integer": ctypes.c_int32, "boolean": ctypes.c_bool},
@@ -72,7 +79,7 @@ class _Api:
 
     def value_function_names(self, kind: str) -> tuple[str, str]:
         """The standard's names of the getter and setter of ``kind`` values (``fmi3GetFloat64``, ...)."""
-        return (_FMI3_VALUES if self.version.startswith("3") else _FMI2_VALUES)[kind]
+        return value_function_names(self.version, kind)
 
     @property
     def step_function_name(self) -> str:

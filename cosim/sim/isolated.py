@@ -186,6 +186,7 @@ def _wait(process: Any, receiver: Any, deadline: float | None) -> tuple[str, Any
 
 def _where(prepared: Prepared, progress: np.ndarray) -> str:
     """Where the run was, from its progress record: the component, the call and the time."""
+    from cosim.fmu.api import value_function_names
     from cosim.sim.closed_loop import build_components
 
     k, index, phase, native = int(progress[0]), int(progress[1]), PHASES.get(int(progress[2]), "loop"), bool(progress[4])
@@ -198,11 +199,11 @@ def _where(prepared: Prepared, progress: np.ndarray) -> str:
     path = getattr(component, "path", None)
     who = component.name + (f" ({path.name})" if path is not None else "")
     version = str(getattr(component, "fmi_version", "2.0"))
-    prefix = "fmi3" if version.startswith("3") else "fmi2"
+    get, put = value_function_names(version, "real")  # the compiled loop's ports are reals
     calls = {
-        "get": f"{prefix}Get{'Float64' if prefix == 'fmi3' else 'Real'}",
-        "set": f"{prefix}Set{'Float64' if prefix == 'fmi3' else 'Real'}",
-        "step": f"{prefix}DoStep",
+        "get": get,
+        "set": put,
+        "step": f"fmi{version[0]}DoStep",
         "setup": "instantiation and initialisation",
         "terminate": "termination",
     }
