@@ -166,7 +166,7 @@ def atomic_write(path: Path, content: str | bytes | Callable[[Path], None]) -> N
     partial file itself.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    partial = partial_path(path, os.getpid())
     try:
         if callable(content):
             content(partial)
@@ -229,15 +229,16 @@ def csv_text(columns: list[str], data: np.ndarray) -> str:
     return handle.getvalue().decode("utf-8")
 
 
-def partial_path(csv_path: Path, pid: int) -> Path:
-    """The hidden file a :class:`ResultWriter` in process ``pid`` writes ``csv_path``'s rows to."""
-    return csv_path.with_name(f".{csv_path.name}.{pid}.partial")
+def partial_path(path: Path, pid: int) -> Path:
+    """The hidden file process ``pid`` writes ``path`` to before renaming it (a
+    :class:`ResultWriter`'s rows, :func:`atomic_write`'s content)."""
+    return path.with_name(f".{path.name}.{pid}.partial")
 
 
 def partial_files(csv_path: Path, pid: int) -> list[Path]:
     """Every hidden file process ``pid`` may have half-written for a run (its rows, either JSON)."""
     jsons = [result_paths(csv_path, complete=c)[1] for c in (True, False)]
-    return [partial_path(csv_path, pid), *(j.with_name(f".{j.name}.{pid}.partial") for j in jsons)]
+    return [partial_path(csv_path, pid), *(partial_path(j, pid) for j in jsons)]
 
 
 class ResultWriter:
