@@ -90,9 +90,9 @@ void model_outputs(Instance *inst, const double *u) {
 /* xi_hat_{k+1}: the observer update, or the ideal feedforward's measured (or predicted) xi. */
 static void next_estimate(Instance *inst, const double *forces, double *next) {
     int nxi = exosystem_states(inst);
-    double matrix[NXI_MAX * (NXI_MAX + NX)], v[NXI_MAX + NX];
     if (feedforward(inst) == FEEDFORWARD_OBSERVER) {
 #ifdef VR_Phi_e
+        double matrix[NXI_MAX * (NXI_MAX + NX)], v[NXI_MAX + NX];
         /* [Phi_e, L] row by row, as the Python observer block stacks it. */
         for (int i = 0; i < nxi; i++) {
             for (int j = 0; j < nxi; j++) matrix[i * (nxi + NX) + j] = REAL(VR_Phi_e + i * nxi + j);
@@ -105,14 +105,11 @@ static void next_estimate(Instance *inst, const double *forces, double *next) {
         return;
     }
 #ifdef VR_xi
-    for (int j = 0; j < nxi; j++) v[j] = REAL(VR_xi + j);
-    if (INTEGER(VR_predict)) {
-        for (int i = 0; i < nxi; i++)
-            for (int j = 0; j < nxi; j++) matrix[i * nxi + j] = REAL(VR_Phi + i * nxi + j);
-        cosim_matvec(matrix, (size_t)nxi, (size_t)nxi, v, next);
-    } else {
-        memcpy(next, v, sizeof(double) * (size_t)nxi);
-    }
+    /* Phi (row-major, nxi x nxi) and xi lie in the real array as the product reads them. */
+    if (INTEGER(VR_predict))
+        cosim_matvec(&REAL(VR_Phi), (size_t)nxi, (size_t)nxi, &REAL(VR_xi), next);
+    else
+        memcpy(next, &REAL(VR_xi), sizeof(double) * (size_t)nxi);
 #endif
 }
 #endif

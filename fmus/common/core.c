@@ -225,8 +225,6 @@ Status core_reset(Instance *inst, const char *function) {
 
 /* ---- getting and setting values ---- */
 
-#define GET_MODES (MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR)
-#define SET_MODES (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE)
 
 /* In Initialization Mode the outputs are initial unknowns (initial = "calculated"): a master may
  * read them before initialisation ends, so compute them from the start values set so far, as

@@ -11,6 +11,9 @@
 #include "cosim_fmu.h"
 
 #define ANY_MODE (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR)
+/* The modes in which values may be read, and written (FMI 2.0 and 3.0 alike). */
+#define GET_MODES (MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR)
+#define SET_MODES (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE)
 
 /* Logging. */
 COSIM_INTERNAL void log_call(Instance *inst, const char *format, ...);

@@ -94,8 +94,6 @@ fmi2Status fmi2Reset(fmi2Component c) { return (fmi2Status)core_reset((Instance 
 
 /* ---- getting and setting values ---- */
 
-#define GET_MODES (MODE_INITIALIZATION | MODE_STEP_COMPLETE | MODE_TERMINATED | MODE_ERROR)
-#define SET_MODES (MODE_INSTANTIATED | MODE_INITIALIZATION | MODE_STEP_COMPLETE)
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     return (fmi2Status)core_get_real((Instance *)c, "fmi2GetReal", vr, nvr, value);
