@@ -31,10 +31,11 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable, Unknown
 from paper_case import H, components_by_name
 
+from cosim.contract import DISTURBANCES
+from cosim.contract import STATES as CONTRACT_STATES
 from cosim.sim.prepare import Prepared
 
-STATES = ["w", "q", "theta", "z"]
-FORCES = ["F_w", "F_q", "F_theta", "F_z"]
+STATES, FORCES = list(CONTRACT_STATES), list(DISTURBANCES)
 #: The container's outputs, as "instance.variable": what simulate_fmu records.
 OUTPUTS = [f"plant.{s}" for s in STATES] + ["controller.delta_s"]
 TOKEN = "{6c0d3b5e-3f0a-4e4b-9a43-c05e0000b013}"

@@ -24,11 +24,12 @@ from libcosimpy.CosimObserver import CosimObserver
 from libcosimpy.CosimSlave import CosimLocalSlave
 from paper_case import H, components_by_name
 
+from cosim.contract import DISTURBANCES
+from cosim.contract import STATES as CONTRACT_STATES
 from cosim.sim.prepare import Prepared
 
 STEP_NANOSECONDS = round(H * 1e9)
-STATES = ["w", "q", "theta", "z"]
-FORCES = ["F_w", "F_q", "F_theta", "F_z"]
+STATES, FORCES = list(CONTRACT_STATES), list(DISTURBANCES)
 
 
 def _references(execution: CosimExecution, index: int) -> dict[str, tuple[int, CosimVariableType]]:

@@ -32,11 +32,12 @@ import yaml
 from child_process import COSIM, ChildRun, load_average, run_child
 from paper_case import ROOT
 
+from cosim.contract import DISTURBANCES, FIN, STATES
 from cosim.yaml_files import read_yaml
 
 BASE = ROOT / "scenarios" / "sea-states" / "remus-jonswap-odrc.yaml"
 STOP, COMPONENTS = 1800.0, 16
-CONTRACT = ["w", "q", "theta", "z", "delta_s", "F_w", "F_q", "F_theta", "F_z"]
+CONTRACT = [*STATES, FIN, *DISTURBANCES]  # a list: yaml.safe_dump writes no tuples
 TARGETS = {"full": (4.0, 450.0), "contract only": (2.0, None), "full, engine python": (None, None)}
 
 

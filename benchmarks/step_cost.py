@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import tempfile
 import time
 from collections.abc import Callable
@@ -36,6 +35,7 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+from child_process import load_average
 from container_loops import bare_loop, build_container, simulate_loop
 from floor_loop import floor_loop
 from libcosim_loops import manipulator_loop, ssp_loop
@@ -213,14 +213,12 @@ def main() -> None:
             loops[CONTAINER], loops[CONTAINER_BARE] = partial(simulate_loop, container), partial(bare_loop, container)
         except Exception as error:  # FMPy's container is experimental: report why, measure the rest
             loops[CONTAINER] = loops[CONTAINER_BARE] = f"the container could not be built: {type(error).__name__}: {error}"
-        load_before = os.getloadavg()
+        load_before = load_average()
         bits = same_bits(prepared)
         measured = measure(loops, seconds=args.seconds, repeat=args.repeat)
-        load_after = os.getloadavg()
+        load_after = load_average()
     print_table(measured, repeat=args.repeat, bits=bits)
-    print(
-        f"load average (1, 5, 15 min) before: {' '.join(f'{x:.2f}' for x in load_before)}; after: {' '.join(f'{x:.2f}' for x in load_after)}"
-    )
+    print(f"load average (1, 5, 15 min) before: {load_before}; after: {load_after}")
 
 
 if __name__ == "__main__":
