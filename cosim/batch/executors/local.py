@@ -133,7 +133,6 @@ class LocalPool:
         self._context = _context(start_method)
         self._idle: list[_Worker] = []
         self._all: list[_Worker] = []
-        self.started = 0  # worker processes started, replacements included
 
     def describe(self) -> str:
         return f"local process pool, {self.workers} worker{'s' if self.workers > 1 else ''}"
@@ -149,13 +148,7 @@ class LocalPool:
         child_end.close()  # so that the worker's death reads as EOF here
         worker = _Worker(process, parent_end, scratch)
         self._all.append(worker)
-        self.started += 1
         return worker
-
-    def start(self, count: int | None = None) -> None:
-        """Start ``count`` (default all) workers now rather than on first use."""
-        while len(self._all) < min(count or self.workers, self.workers):
-            self._idle.append(self._spawn())
 
     def _discard(self, worker: _Worker) -> None:
         """Stop a worker and remove what it leaves: its scratch folder, and the half-written
