@@ -150,6 +150,11 @@ def parse_sea_state(spec: Any, *, max_states: int = MAX_EXOSYSTEM_STATES, where:
     problems = sea_state_mapping_problems(spec, max_states=max_states, where=where)
     if problems:
         raise InputError(problems)
+    return _sea_state(spec)
+
+
+def _sea_state(spec: Mapping[str, Any]) -> SeaState:
+    """The typed sea state of a mapping already checked by :func:`sea_state_mapping_problems`."""
     kind = spec["type"]
     gains = spec.get("gains")
     return SeaState(
@@ -258,7 +263,6 @@ def exosystem_from_spectrum(
     problems = sea_state_mapping_problems(spec, max_states=max_states, where=where) + _placement_problems(depth, speed, heading)
     if problems:
         raise InputError(problems)
-    sea = parse_sea_state(spec, max_states=max_states, where=where)
     return exosystem_from_sea_state(
-        sea, depth=depth, speed=speed, heading=heading, coefficients=coefficients, max_states=max_states, where=where
+        _sea_state(spec), depth=depth, speed=speed, heading=heading, coefficients=coefficients, max_states=max_states, where=where
     )
