@@ -16,7 +16,7 @@ from typing import Any
 
 from cosim.contract import CONTRACT
 from cosim.errors import InputError
-from cosim.fmu.ref import FMI_VERSIONS
+from cosim.fmu.ref import FMI_VERSIONS, read_description
 
 __all__ = ["describe_fmu", "format_description"]
 
@@ -132,20 +132,12 @@ def describe_fmu(path: Path | str) -> dict[str, Any]:
     InputError
         The file does not exist or is not a readable FMU.
     """
-    from fmpy import read_model_description, supported_platforms
-
-    from cosim.fmu.archive import archive_problem
+    from fmpy import supported_platforms
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"FMU file not found: {path}")
-    unsafe = archive_problem(path)  # before FMPy reads a byte of it
-    if unsafe:
-        raise InputError(f"{path}: {unsafe}")
-    try:
-        md = read_model_description(str(path), validate=False)
-    except Exception as error:  # FMPy raises bare exceptions for unreadable archives and XML
-        raise InputError(f"{path}: not a readable FMU ({error})") from error
+    md = read_description(path, where=str(path))
     kinds, identifiers, capabilities = [], {}, {}
     for attribute, label in _KINDS:
         interface = getattr(md, attribute, None)

@@ -19,7 +19,17 @@ from cosim.errors import InputError
 if TYPE_CHECKING:
     from fmpy.model_description import ModelDescription
 
-__all__ = ["FMI_VERSIONS", "FmuLocator", "FmuRef", "binary_path", "find_fmu_file", "load_model_description", "locate_fmu", "sha256_file"]
+__all__ = [
+    "FMI_VERSIONS",
+    "FmuLocator",
+    "FmuRef",
+    "binary_path",
+    "find_fmu_file",
+    "load_model_description",
+    "locate_fmu",
+    "read_description",
+    "sha256_file",
+]
 
 
 def sha256_file(path: Path) -> str:
@@ -65,6 +75,22 @@ def _binary_problem(path: Path, description: ModelDescription) -> str | None:
     return f"no binary for this platform: expected {expected}; {has}{sources}"
 
 
+def read_description(path: Path, *, where: str) -> ModelDescription:
+    """An FMU's model description as FMPy reads it, once the archive is known safe to open;
+    InputError (starting with ``where``) for an unsafe or unreadable archive."""
+    from fmpy import read_model_description
+
+    from cosim.fmu.archive import archive_problem
+
+    unsafe = archive_problem(path)  # before FMPy reads a byte of it
+    if unsafe:
+        raise InputError(f"{where}: {unsafe}")
+    try:
+        return read_model_description(str(path), validate=False)
+    except Exception as error:  # FMPy raises bare exceptions for unreadable archives and XML
+        raise InputError(f"{where}: not a readable FMU ({error})") from error
+
+
 def load_model_description(path: Path, *, what: str | None = None) -> ModelDescription:
     """Read an FMU's model description and check that this machine can run it as Co-Simulation.
 
@@ -75,18 +101,8 @@ def load_model_description(path: Path, *, what: str | None = None) -> ModelDescr
         FMI version is not 2.0 or 3.0, it has no Co-Simulation interface, or no binary for this
         platform; the message starts with ``what`` (default the path).
     """
-    from fmpy import read_model_description
-
-    from cosim.fmu.archive import archive_problem
-
     where = what or str(path)
-    unsafe = archive_problem(path)  # before FMPy reads a byte of it
-    if unsafe:
-        raise InputError(f"{where}: {unsafe}")
-    try:
-        description = read_model_description(str(path), validate=False)
-    except Exception as error:  # FMPy raises bare exceptions for unreadable archives
-        raise InputError(f"{where}: not a readable FMU ({error})") from error
+    description = read_description(path, where=where)
     if description.fmiVersion not in FMI_VERSIONS:
         raise InputError(f"{where}: FMI {description.fmiVersion} is not supported; expected an FMI 2.0 or 3.0 Co-Simulation FMU")
     if description.coSimulation is None:
