@@ -196,14 +196,21 @@ Status core_enter_initialization(Instance *inst, const char *function) {
     return STATUS_OK;
 }
 
-Status core_exit_initialization(Instance *inst, const char *function) {
-    if (!allowed(inst, function, MODE_INITIALIZATION)) return STATUS_ERROR;
+/* Initialise the model from the values set so far and compute its outputs; 0 (logged, the
+ * message after ``context``) if the model refuses them. */
+static int initialize_outputs(Instance *inst, const char *function, const char *context) {
     inst->message[0] = '\0';
     if (model_initialize(inst) != 0) {
-        log_error(inst, "%s: %s", function, inst->message);
-        return STATUS_ERROR;
+        log_error(inst, "%s: %s%s", function, context, inst->message);
+        return 0;
     }
     update_outputs(inst);
+    return 1;
+}
+
+Status core_exit_initialization(Instance *inst, const char *function) {
+    if (!allowed(inst, function, MODE_INITIALIZATION)) return STATUS_ERROR;
+    if (!initialize_outputs(inst, function, "")) return STATUS_ERROR;
     inst->s.mode = MODE_STEP_COMPLETE;
     log_call(inst, "%s", function);
     return STATUS_OK;
@@ -235,13 +242,7 @@ static int initial_outputs(Instance *inst, const char *function, const ValueRefe
     for (size_t i = 0; i < n; i++)
         if (vr[i] < N_VARS && VARS[vr[i]].causality == CAUSALITY_OUTPUT) wanted = 1;
     if (!wanted) return 1;
-    inst->message[0] = '\0';
-    if (model_initialize(inst) != 0) {
-        log_error(inst, "%s: the outputs cannot be computed from the start values: %s", function, inst->message);
-        return 0;
-    }
-    update_outputs(inst);
-    return 1;
+    return initialize_outputs(inst, function, "the outputs cannot be computed from the start values: ");
 }
 
 Status core_get_real(Instance *inst, const char *function, const ValueReference vr[], size_t n, double value[]) {
@@ -340,6 +341,12 @@ Status core_free_state(Instance *inst, const char *function, void **state) {
 }
 
 size_t core_serialized_size(void) { return sizeof(SerializationHeader) + sizeof(ModelState); }
+
+Status core_serialized_state_size(Instance *inst, const char *function, size_t *size) {
+    if (!allowed(inst, function, ANY_MODE)) return STATUS_ERROR;
+    *size = core_serialized_size();
+    return STATUS_OK;
+}
 
 Status core_serialize(Instance *inst, const char *function, const void *state, unsigned char bytes[], size_t size) {
     if (!allowed(inst, function, ANY_MODE)) return STATUS_ERROR;

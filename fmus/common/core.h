@@ -52,6 +52,7 @@ COSIM_INTERNAL Status core_get_state(Instance *inst, const char *function, void 
 COSIM_INTERNAL Status core_set_state(Instance *inst, const char *function, const void *state);
 COSIM_INTERNAL Status core_free_state(Instance *inst, const char *function, void **state);
 COSIM_INTERNAL size_t core_serialized_size(void);
+COSIM_INTERNAL Status core_serialized_state_size(Instance *inst, const char *function, size_t *size);
 COSIM_INTERNAL Status core_serialize(Instance *inst, const char *function, const void *state, unsigned char bytes[],
                                      size_t size);
 COSIM_INTERNAL Status core_deserialize(Instance *inst, const char *function, const unsigned char bytes[], size_t size,

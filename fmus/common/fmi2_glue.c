@@ -147,9 +147,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     (void)FMUstate;
-    if (!allowed((Instance *)c, "fmi2SerializedFMUstateSize", ANY_MODE)) return fmi2Error;
-    *size = core_serialized_size();
-    return fmi2OK;
+    return (fmi2Status)core_serialized_state_size((Instance *)c, "fmi2SerializedFMUstateSize", size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {

@@ -197,9 +197,7 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     (void)FMUState;
-    if (!allowed((Instance *)instance, "fmi3SerializedFMUStateSize", ANY_MODE)) return fmi3Error;
-    *size = core_serialized_size();
-    return fmi3OK;
+    return (fmi3Status)core_serialized_state_size((Instance *)instance, "fmi3SerializedFMUStateSize", size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size) {
