@@ -18,7 +18,7 @@ def test_an_output_that_is_an_input_by_any_name_is_refused(tmp_path):
     inputs = {scenario: "the scenario file"}
     for output in (scenario, tmp_path / "sub" / ".." / "s.yaml", symbolic, hard):
         (problem,) = overwrite_problems([output], inputs=inputs, key="output.csv")
-        assert problem == f"output.csv: the run would write {output}, which is the scenario file; choose another output.csv"
+        assert problem == f"output.csv: {output} would be written, which is the scenario file; choose another output.csv"
 
 
 def test_other_files_new_files_and_directories(tmp_path):

@@ -25,11 +25,20 @@ __all__ = ["register", "run_systems"]
 DELAY_CHOICES = {"predict": True, "accept": False}
 
 
-def _prepared(file: str) -> Any:
+def _prepared(file: str, output: str) -> Any:
+    """The prepared scenario of ``file``, once ``output`` is known to be a file it may write: not
+    one of its inputs (the scenario, an FMU: the same file by device and inode, as for ``cosim
+    run``), not a directory, in a directory that can be written."""
     from cosim.scenario import load_scenario
+    from cosim.sim.output_paths import input_files, output_problems
     from cosim.sim.prepare import prepare
 
-    return prepare(load_scenario(file))
+    prepared = prepare(load_scenario(file))
+    inputs = {Path(file): "the scenario file itself", **input_files(prepared)}
+    problems = output_problems([Path(output)], inputs=inputs, key="-o")
+    if problems:
+        raise InputError([f"{file}: {p}" for p in problems])
+    return prepared
 
 
 def _print_warnings(warnings: list[str]) -> None:
@@ -44,7 +53,7 @@ def _cmd_export_controller(args: argparse.Namespace) -> int:
     resources/design.json."""
     from cosim.ssp.controller_fmu import export_controller
 
-    prepared = _prepared(args.scenario)
+    prepared = _prepared(args.scenario, args.output)
     exported = export_controller(prepared, Path(args.output), predict=DELAY_CHOICES[args.delay])
     law = exported.law
     print(f"{prepared.scenario.name}: wrote {exported.path}")
@@ -60,7 +69,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     annotation), ready for libcosim or cosim run."""
     from cosim.ssp.export import export_study
 
-    prepared = _prepared(args.scenario)
+    prepared = _prepared(args.scenario, args.output)
     study = export_study(prepared, Path(args.output), predict=DELAY_CHOICES[args.delay])
     print(f"{prepared.scenario.name}: wrote {study.path}")
     print("  components " + ", ".join(f"{c.name} ({Path(c.source).name})" for c in study.system.components))

@@ -97,7 +97,7 @@ def overwrite_problems(outputs: Iterable[Path], *, inputs: Mapping[Path, str], k
             problems.append(f"{key}: {output} is a directory, expected a file path")
         elif (found.st_dev, found.st_ino) in files:
             role = files[(found.st_dev, found.st_ino)]
-            problems.append(f"{key}: the run would write {output}, which is {role}; choose another {key}")
+            problems.append(f"{key}: {output} would be written, which is {role}; choose another {key}")
     return problems
 
 
