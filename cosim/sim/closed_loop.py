@@ -26,6 +26,7 @@ from cosim.sim.metadata import run_metadata
 from cosim.sim.prepare import Prepared, prepare
 from cosim.sim.recording import MemoryRows, SelectedColumns
 from cosim.sim.result_files import ResultWriter
+from cosim.sim.time_limits import time_limit
 
 __all__ = ["KEPT_IN_MEMORY", "Outcome", "Prepared", "build_components", "prepare", "run_prepared", "run_scenario", "run_to_files"]
 
@@ -206,6 +207,7 @@ def run_to_files(
     annotate: Callable[[dict[str, Any], RunResult], None] | None = None,
     progress: np.ndarray | None = None,
     block: Callable[[int, int], np.ndarray] | None = None,
+    timeout: float | None = None,
 ) -> Outcome:
     """Run a prepared scenario, writing its result CSV as the rows come (to ``csv``, default
     the scenario's ``output.csv``).
@@ -216,6 +218,8 @@ def run_to_files(
     as they were. ``annotate(metadata, result)`` may add to the metadata before the JSON is
     written (a batch adds its run's place in the batch and the headline metrics). ``progress``
     and ``block`` go to the :class:`~cosim.sim.master.Master` (a watching process's record).
+    ``timeout`` [s] limits the run itself (set-up, steps, termination), not the writing of its
+    files: past it the run stops between two steps and is written as incomplete.
     """
     master, names = _master(prepared, progress, block)
     columns = prepared.written_columns
@@ -224,7 +228,8 @@ def run_to_files(
     with ResultWriter(csv or prepared.scenario.output.csv, columns) as writer:
         sink = SelectedColumns([(_selection(master, names, columns), writer), (_selection(master, names, kept), memory)])
         began = wallclock.perf_counter()
-        result = master.run(sink)
+        with time_limit(timeout):
+            result = master.run(sink)
         elapsed = wallclock.perf_counter() - began
         result.columns, result.data = kept, memory.array(len(kept))
         metadata = run_metadata(prepared, result, elapsed, columns=columns)

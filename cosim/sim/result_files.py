@@ -25,7 +25,7 @@ import io
 import json
 import os
 import sys
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
@@ -154,8 +154,21 @@ def result_paths(csv_path: Path, *, complete: bool) -> tuple[Path, Path]:
     """Where a run's CSV and JSON go, depending on whether it completed."""
     stem = csv_path.name[: -len(".csv")] if csv_path.name.endswith(".csv") else csv_path.name
     if not complete:
-        stem += ".incomplete"
+        stem += INCOMPLETE_MARK
     return csv_path.with_name(stem + ".csv"), csv_path.with_name(stem + ".json")
+
+
+#: What marks the files of a run that did not complete: ``<stem>.incomplete.csv`` and ``.json``.
+INCOMPLETE_MARK = ".incomplete"
+
+
+def reserved_name_problem(csv_path: Path) -> str | None:
+    """Why ``csv_path`` cannot be a run's ``output.csv``: a name that already means the incomplete
+    result of another one (``x.incomplete.csv`` is what a failed run of ``x.csv`` writes), or None."""
+    stem = csv_path.name[: -len(".csv")] if csv_path.name.endswith(".csv") else csv_path.name
+    if stem.endswith(INCOMPLETE_MARK):
+        return f"{csv_path.name} is the name of the incomplete result of {stem[: -len(INCOMPLETE_MARK)]}.csv; choose a name not ending in {INCOMPLETE_MARK}"
+    return None
 
 
 def atomic_write(path: Path, content: str | bytes | Callable[[Path], None]) -> None:
@@ -245,10 +258,18 @@ class ResultWriter:
     """A result written as its rows arrive: a :class:`~cosim.sim.recording.RowSink` to a hidden file.
 
     Rows go, block by block, to ``.<name>.<pid>.partial`` beside the result, so memory stays
-    one block however long the run. :meth:`finish` flushes the file to disk and renames it to
-    the complete or incomplete result path (:func:`result_paths`), then writes the JSON; leaving
-    the ``with`` block without :meth:`finish` (an exception) removes the partial file, so an
-    earlier result is never touched by a run that did not finish writing.
+    one block however long the run. The file is opened for each block and closed again, so the
+    process holds no descriptor of it while FMU code runs: an FMU that writes into (or closes)
+    the descriptors it inherits cannot touch the result. The writer also knows how many bytes it
+    wrote, and a file of another size (something else wrote into it) is never called complete.
+
+    :meth:`finish` flushes the file to disk and renames it to the complete or incomplete result
+    path (:func:`result_paths`), then writes the JSON. A block that cannot be written (a full
+    disk, a vanished directory) raises :class:`~cosim.errors.OutputError` and leaves the file as
+    it was before that block, so that :meth:`finish` can still keep the rows written before as
+    the incomplete result. Leaving the ``with`` block without :meth:`finish` (an exception)
+    removes the partial file, so an earlier result is never touched by a run that did not finish
+    writing.
 
     Parameters
     ----------
@@ -263,46 +284,96 @@ class ResultWriter:
         self.columns = _csv_names(list(columns))
         self.rows = 0
         self._partial = partial_path(self.csv_path, os.getpid())
-        self._handle: BinaryIO | None = None
-        with self._reporting("creating"):
-            self.csv_path.parent.mkdir(parents=True, exist_ok=True)
-            self._handle = open(self._partial, "wb")  # noqa: SIM115 - closed in finish/abort
-            _write_rows(self._handle, self.columns, np.empty((0, len(self.columns))), header=True)
-            self._handle.flush()  # a process that dies before its first block still leaves the header
-
-    @contextlib.contextmanager
-    def _reporting(self, doing: str) -> Iterator[None]:
-        # A full disk or a vanished directory mid-run: one clear error, the partial file removed.
+        self._size = 0  # the bytes this writer has put into the partial file
+        self._state = "open"  # then "finished" or "aborted"
+        self.failure: str | None = None  # why a block could not be written (the run is incomplete)
         try:
-            yield
+            self.csv_path.parent.mkdir(parents=True, exist_ok=True)
+            # The header at once: a process that dies before its first block still leaves it.
+            self._append(np.empty((0, len(self.columns))), header=True, truncate=True)
         except OSError as error:
-            self.abort()
-            raise OutputError(f"{self.csv_path}: {doing} the result failed: {error.strerror or error}") from None
+            self._partial.unlink(missing_ok=True)
+            self._state = "aborted"
+            raise OutputError(f"{self.csv_path}: creating the result failed: {_reason(error)}") from None
+
+    def _append(self, rows: np.ndarray, *, header: bool = False, truncate: bool = False) -> None:
+        """Write a block to the partial file, opened for it alone. A block that does not fit (a
+        full disk) leaves the rows that did, whole: the file is cut after its last whole line."""
+        with open(self._partial, "wb" if truncate else "r+b") as handle:
+            found = handle.seek(0, os.SEEK_END)
+            if found != self._size:
+                raise _Tampered(f"the partial file holds {found} bytes where this run wrote {self._size}")
+            try:
+                _write_rows(handle, self.columns, rows, header=header)
+                handle.flush()
+            except OSError:
+                self._keep_whole_lines(handle)
+                raise
+            self._size = handle.tell()
+        self.rows += len(rows)
+
+    def _keep_whole_lines(self, handle: BinaryIO) -> None:
+        """After a block was cut short: keep the whole lines it wrote, drop the rest."""
+        with contextlib.suppress(OSError):  # what was written may not even be readable back
+            handle.seek(self._size)
+            added = handle.read()
+            whole = added.rfind(b"\n") + 1
+            handle.truncate(self._size + whole)
+            self.rows += added.count(b"\n", 0, whole)
+            self._size += whole
+            return
+        with contextlib.suppress(OSError):
+            handle.truncate(self._size)
 
     def write(self, rows: np.ndarray) -> None:
         """Append a block of rows (``len(columns)`` columns); the rows are on disk when it returns
-        (flushed to the operating system), so a crash of the process keeps them."""
-        assert self._handle is not None, "ResultWriter: write after finish"
+        (handed to the operating system), so a crash of the process keeps them."""
+        assert self._state == "open", f"ResultWriter: write after {self._state}"
         if rows.ndim != 2 or rows.shape[1] != len(self.columns):
             raise ValueError(f"ResultWriter: expected rows of {len(self.columns)} columns, found shape {rows.shape}")
-        if len(rows):
-            with self._reporting("writing"):
-                _write_rows(self._handle, self.columns, rows)
-                self._handle.flush()
-            self.rows += len(rows)
+        if not len(rows) or self.failure is not None:
+            return
+        try:
+            self._append(rows)
+        except _Tampered as error:
+            self.failure = f"the result file was changed by something other than this run ({error})"
+            raise OutputError(f"{self.csv_path}: {self.failure}") from None
+        except OSError as error:
+            self.failure = f"writing the result failed: {_reason(error)}"
+            raise OutputError(f"{self.csv_path}: {self.failure}") from None
 
     def finish(self, metadata: Mapping[str, Any]) -> tuple[Path, Path]:
-        """Put the CSV in place (complete or incomplete, from ``metadata["status"]``), then the JSON."""
-        assert self._handle is not None, "ResultWriter: finish twice"
+        """Put the CSV in place (complete or incomplete, from ``metadata["status"]``), then the JSON.
+
+        A run whose file is not exactly what this writer wrote is written as incomplete, whatever
+        ``metadata`` says, with the reason in its JSON.
+        """
+        assert self._state == "open", f"ResultWriter: finish after {self._state}"
+        self._state = "finished"
+        metadata = dict(metadata)
+        try:
+            size = os.stat(self._partial).st_size
+        except OSError as error:
+            self.failure = self.failure or f"the partial result file is gone: {_reason(error)}"
+            size = -1
+        if size != self._size and self.failure is None:
+            self.failure = (
+                f"the result file was changed by something other than this run (it holds {size} bytes where this run wrote {self._size})"
+            )
+        if self.failure is not None and metadata.get("status") == "complete":
+            metadata.update(status="incomplete", reason=self.failure)
+        metadata["rows"] = self.rows  # what the file holds, also when a block did not fit
         complete = metadata.get("status") == "complete"
         csv_file, json_file = result_paths(self.csv_path, complete=complete)
-        with self._reporting("writing"):
-            handle, self._handle = self._handle, None
-            with handle:
-                handle.flush()
+        try:
+            with open(self._partial, "r+b") as handle:
+                if not complete:
+                    handle.truncate(self._size)  # drop what another writer added
                 os.fsync(handle.fileno())
             os.replace(self._partial, csv_file)
             atomic_write(json_file, metadata_text(metadata))
+        except OSError as error:
+            raise OutputError(f"{self.csv_path}: writing the result failed: {_reason(error)}") from None
         if complete:  # an earlier failure of the same scenario is superseded
             for stale in result_paths(self.csv_path, complete=False):
                 stale.unlink(missing_ok=True)
@@ -310,16 +381,24 @@ class ResultWriter:
 
     def abort(self) -> None:
         """Drop the partial file; the result paths are left as they were."""
-        if self._handle is not None:
-            self._handle.close()
-            self._handle = None
-        self._partial.unlink(missing_ok=True)
+        if self._state == "open":
+            self._state = "aborted"
+            self._partial.unlink(missing_ok=True)
 
     def __enter__(self) -> ResultWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.abort()
+
+
+class _Tampered(Exception):
+    """The partial result file is not what the writer wrote into it."""
+
+
+def _reason(error: OSError) -> str:
+    """An operating-system error in words: ``No space left on device``, with the file if known."""
+    return error.strerror or str(error)
 
 
 def _json_default(value: Any) -> Any:
