@@ -61,3 +61,17 @@ class SimulationError(CosimError, RuntimeError):
 
 class OutputError(CosimError, OSError):
     """A result file could not be written while a run went (a full disk, a directory removed)."""
+
+
+class Stopped(KeyboardInterrupt):
+    """The command was asked to stop by a signal other than Ctrl-C (SIGTERM, SIGHUP).
+
+    A :class:`KeyboardInterrupt`, so that every place that stops cleanly on Ctrl-C (a run keeps its
+    rows, a batch its finished runs, temporary files go) does the same; the command then exits
+    with the shell's code for the signal, 128 + ``signum``.
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+        self.exit_code = 128 + signum

@@ -1,56 +1,77 @@
-"""One run in a child process of its own, so that an FMU that crashes or hangs cannot take the
-command down with it (``cosim run``).
+"""One run in a child process of its own, so that an FMU that crashes, hangs or misbehaves cannot
+take the command down with it (``cosim run``).
 
 The child runs the scenario as it would run in this process (:func:`cosim.sim.closed_loop.
-run_to_files`: the CSV streamed to disk block by block) and sends back how it ended. The parent
-watches it:
+run_to_files`: the CSV streamed to disk block by block) and leaves how it ended in a file of its
+scratch folder. The parent watches it:
 
 - **A child that dies** (a segfault or ``abort()`` inside an FMU): the rows the child had written
-  are kept as the incomplete result (its partial CSV, cut after the last whole line), and the
-  reason names the signal, the component and the FMI call it died in, and the time. The
-  component and the call come from the master's progress record, in memory the two processes
-  share; the compiled loop writes it before every FMU call, the Python loop once per step.
+  are kept as the incomplete result (its partial CSV, cut after the last whole line, and the rows
+  it had recorded but not yet written), and the reason names the signal, the component and the
+  FMI call it died in, and the time. The component, the call and the pending rows are in memory
+  the two processes share (anonymous, so no file descriptor of it exists for an FMU to close or
+  write into); the compiled loop writes the progress record before every FMU call, the Python
+  loop once per step.
+- **A child that loses its channel**: the child holds the write end of a pipe on which it writes
+  one thing, a random token of the parent's, once its result files and its outcome are written.
+  A channel that closes without the token (something in the child, an FMU closing every
+  descriptor it inherited, closed it) means a broken child: it is killed at once, its rows kept
+  the same way. Other bytes on the channel (an FMU writing into inherited descriptors) are
+  ignored.
 - **A time limit** (``timeout``): the child stops itself between two steps and writes its
   incomplete result; a child stuck inside an FMU call is killed at
   :func:`~cosim.sim.time_limits.kill_deadline`, its rows kept the same way.
-- **Ctrl-C**: the child stops between two steps and writes its incomplete result; one that has
-  not within :data:`INTERRUPT_GRACE` seconds (stuck in an FMU call), or a second Ctrl-C, is
-  killed, its rows kept. :attr:`IsolatedOutcome.interrupted` tells the caller to stop too.
+- **Ctrl-C, SIGTERM, SIGHUP**: the child stops between two steps and writes its incomplete result;
+  one that has not within :data:`INTERRUPT_GRACE` seconds (stuck in an FMU call), or a second
+  signal, is killed, its rows kept. :attr:`IsolatedOutcome.interrupted` tells the caller to stop
+  too. The child dies with its parent (``PR_SET_PDEATHSIG``), so it never outlives the command.
 
-The child extracts its FMUs into a scratch folder the parent removes when the child ends, however
-it ends. Where processes cannot be forked (Windows), the run happens in this process instead,
-with the same files and without the protection.
+The child's death is watched through a pidfd where the system has one (Linux), not through a
+pipe the child could close: waiting never blocks on a child that closed its descriptors. The
+child extracts its FMUs into a scratch folder the parent removes when the child ends, however it
+ends. Where processes cannot be forked (Windows), the run happens in this process instead, with
+the same files and without the protection.
 """
 
 from __future__ import annotations
 
 import ctypes
-import multiprocessing
+import ctypes.util
+import faulthandler
+import mmap
 import os
+import pickle
+import select
 import shutil
 import signal
+import sys
 import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, OutputError, Stopped
 from cosim.sim.master import PHASES, PROGRESS_FIELDS, RunResult
 from cosim.sim.prepare import Prepared
 from cosim.sim.result_files import Result, atomic_write, metadata_text, partial_files, result_paths
-from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name, time_limit
+from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name
 
 __all__ = ["INTERRUPT_GRACE", "IsolatedOutcome", "run_isolated"]
 
 #: Seconds an interrupted child has to write its incomplete result before it is killed.
 INTERRUPT_GRACE = 5.0
-#: The file in the child's scratch folder that holds its block of recorded rows.
-_BLOCK_FILE = "rows.f64"
+#: The file in the child's scratch folder that says how the run ended (a pickle).
+_OUTCOME_FILE = "outcome.pickle"
+#: The kernel's flag of a task that is exiting (``/proc/PID/stat``, field 9).
+_PF_EXITING = 0x4
+#: Where the flag cannot be read: seconds a child whose channel closed has to be seen dead.
+_EXIT_GRACE = 2.0
+#: The signals that stop a run between two steps, as Ctrl-C does.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 @dataclass
@@ -70,6 +91,8 @@ class IsolatedOutcome:
     metrics: dict[str, float] = field(default_factory=dict)
     interrupted: bool = False
     error: CosimError | None = None  # raised in the child before the run began (a run that could not start)
+    #: The signal that stopped the command (the caller should stop too): SIGINT, SIGTERM or SIGHUP.
+    stopped_by: int | None = None
 
 
 #: What a complete run's headline is made of: a function of its in-memory result (the columns the
@@ -83,39 +106,82 @@ def _summary(summarize: Summary | None, result: RunResult, metadata: dict[str, A
     return summarize(Result.from_arrays(result.columns, result.data, metadata, csv))
 
 
-def _child(conn: Any, prepared: Prepared, shared: Any, scratch: str, timeout: float | None, summarize: Summary | None) -> None:
-    """The child's side: run, write the files, send back how it ended."""
+# ------------------------------------------------------------------------------ the child's side
+
+
+def _die_with_parent(parent: int) -> None:
+    """Ask the kernel to kill this process when its parent dies (Linux); if it already has, go."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _say_done(channel: int, token: bytes) -> None:
+    """Tell the parent the outcome is written: its token on the channel."""
+    os.write(channel, token)
+
+
+def _child(
+    prepared: Prepared, memory: _SharedMemory, scratch: str, timeout: float | None, summarize: Summary | None, done: Callable[[], None]
+) -> None:
+    """The child's side: run, write the files, leave how it ended in the scratch folder."""
     from cosim.sim.closed_loop import run_to_files
 
+    # A crash is explained by the parent (signal, component, FMI call, time); Python's own dump
+    # of it (pytest and PYTHONFAULTHANDLER turn it on) would only add a traceback of this file.
+    faulthandler.disable()
     tempfile.tempdir = scratch
 
-    def interrupt(signum: int, frame: object) -> None:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # once: the result is being written after it
-        raise KeyboardInterrupt
+    def stop(signum: int, frame: object) -> None:
+        for each in STOP_SIGNALS:  # once: the result is being written after it
+            signal.signal(each, signal.SIG_IGN)
+        raise KeyboardInterrupt if signum == signal.SIGINT else Stopped(signum)
 
-    signal.signal(signal.SIGINT, interrupt)
+    for each in STOP_SIGNALS:
+        signal.signal(each, stop)
     found: dict[str, Any] = {}
 
-    def block(rows: int, columns: int) -> np.ndarray:
-        # Rows recorded but not yet in the CSV live in this file's pages: they outlive a crash.
-        return np.memmap(Path(scratch) / _BLOCK_FILE, dtype=np.float64, mode="w+", shape=(rows, columns))
+    def annotate(metadata: dict[str, Any], result: RunResult) -> None:
+        for each in STOP_SIGNALS:  # the loop is over: writing is never cut short
+            signal.signal(each, signal.SIG_IGN)
+        found["metrics"] = _summary(summarize, result, metadata, prepared.scenario.output.csv)
 
-    with time_limit(timeout) as disarm:
+    message: tuple[str, Any]
+    try:
+        outcome = run_to_files(prepared, annotate=annotate, progress=memory.progress, block=memory.block, timeout=timeout)
+        message = ("done", _finished(outcome, found.get("metrics", {})))
+    except CosimError as error:
+        message = ("error", error)
+    except KeyboardInterrupt:
+        message = ("interrupted", None)
+    atomic_write(Path(scratch) / _OUTCOME_FILE, pickle.dumps(message))
+    done()
 
-        def annotate(metadata: dict[str, Any], result: RunResult) -> None:
-            disarm()  # the loop is over: writing is never cut short
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-            found["metrics"] = _summary(summarize, result, metadata, prepared.scenario.output.csv)
 
-        try:
-            outcome = run_to_files(prepared, annotate=annotate, progress=np.ctypeslib.as_array(shared), block=block)
-        except CosimError as error:
-            conn.send(("error", error))
-            return
-        except KeyboardInterrupt:
-            conn.send(("interrupted", None))
-            return
-    conn.send(("done", _finished(outcome, found.get("metrics", {}))))
+# ------------------------------------------------------------------------------ the parent's side
+
+
+class _SharedMemory:
+    """The progress record and the block of pending rows, in anonymous memory both processes map.
+
+    Anonymous: no file descriptor refers to it, so an FMU in the child that writes into or closes
+    its inherited descriptors cannot corrupt it.
+    """
+
+    def __init__(self, block_shape: tuple[int, int]) -> None:
+        rows, columns = block_shape
+        self._progress_memory = mmap.mmap(-1, PROGRESS_FIELDS * 8)
+        self._block_memory = mmap.mmap(-1, max(1, rows * columns) * 8)
+        self.progress = np.frombuffer(self._progress_memory, dtype=np.float64)
+        self.block_shape = block_shape
+
+    def block(self, rows: int, columns: int) -> np.ndarray:
+        """The master's row block (``Master(block=...)``), of the shape it was made for."""
+        if (rows, columns) != self.block_shape:
+            raise OutputError(f"the run asked for a block of {rows} x {columns} rows, the shared one is {self.block_shape}")
+        return np.frombuffer(self._block_memory, dtype=np.float64, count=rows * columns).reshape(rows, columns)
 
 
 def run_isolated(prepared: Prepared, *, timeout: float | None = None, summarize: Summary | None = None) -> IsolatedOutcome:
@@ -123,65 +189,167 @@ def run_isolated(prepared: Prepared, *, timeout: float | None = None, summarize:
 
     ``summarize`` makes :attr:`IsolatedOutcome.metrics` of a complete run, in the child.
     """
-    if "fork" not in multiprocessing.get_all_start_methods():
-        return _run_here(prepared, summarize)
-    context = multiprocessing.get_context("fork")  # the prepared loop is inherited, not pickled
-    shared = context.RawArray(ctypes.c_double, PROGRESS_FIELDS)
+    if not hasattr(os, "fork"):
+        return _run_here(prepared, summarize, timeout)
+    from cosim.sim.closed_loop import written_selection
+
+    block_shape, selection = written_selection(prepared)
+    memory = _SharedMemory(block_shape)
     scratch = tempfile.mkdtemp(prefix="cosim-run-")
-    receiver, sender = context.Pipe(duplex=False)
-    process = context.Process(target=_child, args=(sender, prepared, shared, scratch, timeout, summarize), name="cosim-run", daemon=True)
+    channel, child_end = os.pipe()
+    token = os.urandom(16)  # what the child writes on the channel when it is done, and nothing can guess
+    parent = os.getpid()
+    sys.stdout.flush()
+    sys.stderr.flush()
     began = time.monotonic()
-    process.start()
-    sender.close()
+    pid = os.fork()
+    if pid == 0:  # the child
+        code = 1
+        try:
+            os.close(channel)
+            _die_with_parent(parent)
+            _child(prepared, memory, scratch, timeout, summarize, lambda: _say_done(child_end, token))
+            code = 0
+        finally:
+            try:
+                sys.stderr.flush()
+            finally:
+                os._exit(code)
+    os.close(child_end)
+    watch = _Child(pid, channel, token)
     interrupted = False
+    stopped_by: int | None = None
     try:
         try:
-            message = _wait(process, receiver, None if timeout is None else began + kill_deadline(timeout))
-        except KeyboardInterrupt:
+            ended = watch.wait(None if timeout is None else began + kill_deadline(timeout))
+        except KeyboardInterrupt as stop:
             interrupted = True
-            if process.pid is not None:
-                os.kill(process.pid, signal.SIGINT)  # it may not have had it from the terminal
+            stopped_by = stop.signum if isinstance(stop, Stopped) else signal.SIGINT
+            watch.signal(stopped_by)  # it may not have had it from the terminal
             try:
-                message = _wait(process, receiver, time.monotonic() + INTERRUPT_GRACE)
-            except KeyboardInterrupt:  # a second Ctrl-C: now
-                message = None
+                ended = watch.wait(time.monotonic() + INTERRUPT_GRACE)
+            except KeyboardInterrupt:  # a second one: now
+                ended = "killed"
         elapsed = time.monotonic() - began
-        if message is None or message[0] == "died":
-            process.join(timeout=5)  # its exit code (the signal) is known once it is reaped
-            progress = np.ctypeslib.as_array(shared).copy()
-            return _kept_after_death(prepared, process, progress, Path(scratch) / _BLOCK_FILE, elapsed, timeout, interrupted)
-        kind, payload = message
-        if kind == "error":
-            return IsolatedOutcome("incomplete", str(payload), 0, elapsed, None, error=payload)
-        if kind == "interrupted":
-            return IsolatedOutcome("incomplete", "interrupted (Ctrl-C) before the run began", 0, elapsed, None, interrupted=True)
-        payload.interrupted = payload.interrupted or interrupted
-        return payload
+        message = _message(Path(scratch)) if ended == "exited" and watch.exitcode == 0 else None
+        if message is None:
+            watch.kill()
+            reason = _death_reason(prepared, watch, ended, memory.progress, elapsed, timeout, interrupted)
+            outcome = _kept_after_death(prepared, watch.pid, memory, selection, reason, elapsed, interrupted)
+        elif message[0] == "error":
+            outcome = IsolatedOutcome("incomplete", str(message[1]), 0, elapsed, None, error=message[1])
+        elif message[0] == "interrupted":
+            outcome = IsolatedOutcome("incomplete", "interrupted before the run began", 0, elapsed, None, interrupted=True)
+        else:
+            outcome = message[1]
+        outcome.interrupted = outcome.interrupted or interrupted
+        if outcome.interrupted:
+            outcome.stopped_by = stopped_by or signal.SIGINT
+        return outcome
     finally:
-        if process.is_alive():
-            process.kill()
-        process.join()
-        receiver.close()
+        watch.kill()
+        os.close(channel)
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-def _wait(process: Any, receiver: Any, deadline: float | None) -> tuple[str, Any] | None:
-    """The child's message; ``("died", None)`` if it ended without one; None past ``deadline``
-    (the child is then killed)."""
-    while True:
-        patience = None if deadline is None else max(0.0, deadline - time.monotonic())
-        ready = wait([receiver, process.sentinel], timeout=patience)
-        if receiver in ready:
+def _message(scratch: Path) -> tuple[str, Any] | None:
+    """How the child said its run ended; None if it left nothing readable."""
+    try:
+        message = pickle.loads((scratch / _OUTCOME_FILE).read_bytes())
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+        return None
+    return message if isinstance(message, tuple) and len(message) == 2 else None
+
+
+class _Child:
+    """A forked child, watched without relying on any descriptor the child holds.
+
+    Its end is seen through a pidfd (Linux 5.3 and later; elsewhere by polling ``waitpid``), its
+    channel (a pipe whose only write end the child holds) for closing before the child has
+    written ``token`` on it.
+    """
+
+    def __init__(self, pid: int, channel: int, token: bytes) -> None:
+        self.pid = pid
+        self.exitcode: int | None = None
+        self._channel: int | None = channel
+        self._token = token
+        self._heard = b""  # the channel's last bytes, where the token is looked for
+        self.finished = False  # the child wrote the token: it is on its way out
+        try:
+            self._pidfd: int | None = os.pidfd_open(pid)
+        except (AttributeError, OSError):
+            self._pidfd = None
+
+    def _reap(self, block: bool) -> bool:
+        if self.exitcode is not None:
+            return True
+        try:
+            pid, status = os.waitpid(self.pid, 0 if block else os.WNOHANG)
+        except ChildProcessError:
+            self.exitcode = -signal.SIGKILL
+            return True
+        if pid == 0:
+            return False
+        self.exitcode = os.waitstatus_to_exitcode(status)
+        if self._pidfd is not None:
+            os.close(self._pidfd)
+            self._pidfd = None
+        return True
+
+    def wait(self, deadline: float | None) -> str:
+        """Until the child ends (``exited``), its channel closes while it runs (``channel``) or the
+        deadline passes (``deadline``; the child is then killed)."""
+        while not self._reap(block=False):
+            patience = None if deadline is None else max(0.0, deadline - time.monotonic())
+            if self._pidfd is None:  # no pidfd: look again every 50 ms
+                patience = 0.05 if patience is None else min(patience, 0.05)
+            watched = [fd for fd in (self._pidfd, self._channel) if fd is not None]
+            ready, _, _ = select.select(watched, [], [], patience)
+            if self._channel is not None and self._channel in ready:
+                heard = os.read(self._channel, 65536)
+                self._heard = (self._heard + heard)[-4 * len(self._token) :]
+                self.finished = self.finished or self._token in self._heard
+                if not heard:
+                    self._channel = None  # closed: by the child's exit, or by something in it
+                    if not self.finished and not self._exiting():
+                        self.kill()
+                        return "channel"
+            if deadline is not None and time.monotonic() >= deadline and not self._reap(block=False):
+                self.kill()
+                return "deadline"
+        return "exited"
+
+    def _exiting(self) -> bool:
+        """Whether the child is dead or on its way out (its descriptors close before it can be
+        reaped), as opposed to running with its channel closed; waits for its end if so."""
+        if self._reap(block=False):
+            return True
+        try:
+            stat = Path(f"/proc/{self.pid}/stat").read_text()
+            flags = int(stat.rsplit(")", 1)[1].split()[6])
+        except (OSError, IndexError, ValueError):  # no /proc: give a dying process its moment
+            if self._pidfd is not None:
+                select.select([self._pidfd], [], [], _EXIT_GRACE)
+            else:
+                time.sleep(_EXIT_GRACE)
+            return self._reap(block=False)
+        if flags & _PF_EXITING:
+            return self._reap(block=True)
+        return False
+
+    def signal(self, signum: int) -> None:
+        if self.exitcode is None:
             try:
-                return receiver.recv()
-            except (EOFError, OSError):
-                return ("died", None)
-        if process.sentinel in ready:
-            return ("died", None)
-        if deadline is not None and time.monotonic() >= deadline:
-            process.kill()
-            process.join()
-            return None
+                os.kill(self.pid, signum)
+            except ProcessLookupError:
+                pass
+
+    def kill(self) -> None:
+        """Kill the child if it still runs, and reap it."""
+        if self.exitcode is None:
+            self.signal(signal.SIGKILL)
+            self._reap(block=True)
 
 
 def _where(prepared: Prepared, progress: np.ndarray) -> str:
@@ -210,29 +378,40 @@ def _where(prepared: Prepared, progress: np.ndarray) -> str:
     return f"in {who} during {calls.get(phase, 'the step')} {'from' if phase in ('step', 'set') else 'at'} {at}"
 
 
+def _death_reason(
+    prepared: Prepared, watch: _Child, ended: str, progress: np.ndarray, elapsed: float, timeout: float | None, interrupted: bool
+) -> str:
+    """Why a child that left no outcome ended, and where the run was."""
+    where = _where(prepared, progress)
+    if interrupted:
+        return f"interrupted; the run did not stop within {INTERRUPT_GRACE:g} s ({where}), so its process was killed"
+    if ended == "deadline" and timeout is not None:
+        return f"{killed_reason(timeout, 'process', 'its rows so far were kept')} ({where})"
+    if ended == "channel":
+        return (
+            f"the run's process closed the channel its parent watches it by (an FMU closing the descriptors it inherited?) {where}; "
+            "it was killed and its rows so far were kept"
+        )
+    return f"the run's process died ({signal_name(watch.exitcode)}) {where}"
+
+
 def _kept_after_death(
-    prepared: Prepared, process: Any, progress: np.ndarray, block_file: Path, elapsed: float, timeout: float | None, interrupted: bool
+    prepared: Prepared, pid: int, memory: _SharedMemory, selection: list[int], reason: str, elapsed: float, interrupted: bool
 ) -> IsolatedOutcome:
     """The incomplete result of a child that died or was killed: the rows it had written, and why."""
     from cosim.sim.metadata import run_metadata
 
-    where = _where(prepared, progress)
-    if interrupted:
-        reason = f"interrupted (Ctrl-C); the run did not stop within {INTERRUPT_GRACE:g} s ({where}), so its process was killed"
-    elif timeout is not None and elapsed >= kill_deadline(timeout):
-        reason = f"{killed_reason(timeout, 'process', 'its rows so far were kept')} ({where})"
-    else:
-        reason = f"the run's process died ({signal_name(process.exitcode)}) {where}"
+    progress = memory.progress.copy()
     csv = prepared.scenario.output.csv
     columns = prepared.written_columns
     steps = int(progress[0])
-    partial, *half_written_metadata = partial_files(csv, process.pid)
-    for leftover in half_written_metadata:  # it may have died writing its JSON
+    partial, *half_written = partial_files(csv, pid)
+    for leftover in half_written:  # it may have died writing its JSON
         leftover.unlink(missing_ok=True)
     rows = _cut_after_last_line(partial, header=",".join(columns))
     if rows is None:
         return IsolatedOutcome("incomplete", reason, steps, elapsed, None, interrupted=interrupted)
-    rows += _append_pending_rows(prepared, partial, block_file, int(progress[3]))
+    rows += _append_pending_rows(partial, memory, selection, int(progress[3]))
     result = RunResult(
         columns, np.empty((0, len(columns))), "incomplete", reason, steps, engine="native" if progress[4] else "python", rows=rows
     )
@@ -243,15 +422,14 @@ def _kept_after_death(
     return IsolatedOutcome("incomplete", reason, steps, elapsed, (csv_file, json_file), interrupted=interrupted)
 
 
-def _append_pending_rows(prepared: Prepared, partial: Path, block_file: Path, pending: int) -> int:
+def _append_pending_rows(partial: Path, memory: _SharedMemory, selection: list[int], pending: int) -> int:
     """Append to the partial CSV the rows the child recorded but had not written; how many."""
-    from cosim.sim.closed_loop import written_selection
     from cosim.sim.result_files import python_rows
 
-    if pending <= 0 or not block_file.is_file():
+    if pending <= 0:
         return 0
-    (capacity, width), selection = written_selection(prepared)
-    block = np.memmap(block_file, dtype=np.float64, mode="r", shape=(capacity, width))
+    capacity, width = memory.block_shape
+    block = memory.block(capacity, width)
     rows = np.array(block[: min(pending, capacity)])[:, selection]
     last = _last_time(partial)
     rows = rows[rows[:, 0] > last] if last is not None else rows  # a write cut short may hold some
@@ -290,8 +468,8 @@ def _cut_after_last_line(partial: Path, header: str) -> int | None:
     return max(0, data.count(b"\n", 0, end) - 1)
 
 
-def _run_here(prepared: Prepared, summarize: Summary | None) -> IsolatedOutcome:
-    """Where there is no fork: the run in this process (no time limit: there is no SIGALRM either)."""
+def _run_here(prepared: Prepared, summarize: Summary | None, timeout: float | None) -> IsolatedOutcome:
+    """Where there is no fork: the run in this process."""
     from cosim.sim.closed_loop import run_to_files
 
     found: dict[str, Any] = {}
@@ -301,7 +479,7 @@ def _run_here(prepared: Prepared, summarize: Summary | None) -> IsolatedOutcome:
 
     began = time.monotonic()
     try:
-        outcome = run_to_files(prepared, annotate=annotate)
+        outcome = run_to_files(prepared, annotate=annotate, timeout=timeout if hasattr(signal, "setitimer") else None)
     except CosimError as error:
         return IsolatedOutcome("incomplete", str(error), 0, time.monotonic() - began, None, error=error)
     return _finished(outcome, found.get("metrics", {}))

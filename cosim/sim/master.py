@@ -15,13 +15,14 @@ nothing. Rows are recorded into a preallocated array.
 from __future__ import annotations
 
 import math
+import signal
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
 import numpy as np
 
-from cosim.errors import CosimError
+from cosim.errors import CosimError, Stopped
 from cosim.sim.recording import BLOCK_ROWS, MemoryRows, RowSink, divergence
 from cosim.time_grid import step_count
 
@@ -97,7 +98,7 @@ class RunResult:
     engine: str = "python"
     engine_reason: str = ""
     rows: int = 0  # rows recorded (all of them in data, unless they went to a sink)
-    interrupted: bool = False  # stopped by Ctrl-C (KeyboardInterrupt): the caller should stop too
+    interrupted: bool = False  # stopped by Ctrl-C or a stop signal (KeyboardInterrupt): the caller should stop too
 
     @property
     def signals(self) -> list[str]:
@@ -345,10 +346,11 @@ class Master:
             status = "complete" if reason is None else "incomplete"
         except (CosimError, FloatingPointError) as error:
             reason = str(error)
-        except KeyboardInterrupt:
-            # Ctrl-C: stop now and return what was recorded, so the caller can keep it.
+        except KeyboardInterrupt as stop:
+            # Ctrl-C, SIGTERM, SIGHUP: stop now and return what was recorded, so the caller can keep it.
             interrupted = True
-            reason = f"interrupted (Ctrl-C) after {self._progress[1]} steps"
+            how = f"stopped by {signal.Signals(stop.signum).name}" if isinstance(stop, Stopped) else "interrupted (Ctrl-C)"
+            reason = f"{how} after {self._progress[1]} steps"
         finally:
             for component in reversed(started):
                 progress[1:3] = (self.components.index(component), 4)
@@ -456,13 +458,20 @@ class Master:
             flush(count)
             k = n
             return None
-        except BaseException:
-            # The rows recorded so far are kept; the checked ones end at the first bad row.
+        except BaseException as error:
+            # The rows recorded so far are kept; the checked ones end at the first bad row. A row
+            # that diverged came before the failure (an FMU refusing the NaN computed from it):
+            # the divergence is the reason, as the compiled loop, which checks every row, says.
             bad = first_divergence()
-            if bad is not None:
-                k = int(points[bad])
-            flush(count if bad is None else bad + 1)
-            raise
+            if bad is None:
+                flush(count)
+                raise
+            row = block[bad].copy()
+            k = int(points[bad])
+            flush(bad + 1)
+            if not isinstance(error, Exception):  # Ctrl-C: the caller must still stop
+                raise
+            return self._divergence_message(row, divergence(row, limit) or 1)
         finally:
             self._progress = (total, k)
 
