@@ -10,15 +10,18 @@ own subcommands.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
-import os
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 
 from cosim import __version__
 from cosim.cli import batch, export, fmus, post, scenarios
 from cosim.cli.arguments import VERBOSE_HELP
-from cosim.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, CosimError
+from cosim.cli.console import ForgivingOutput
+from cosim.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, CosimError, Stopped
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_OK", "EXIT_RUN_FAILED", "build_parser", "main"]
 
@@ -39,22 +42,47 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _raise_stopped(signum: int, frame: object) -> None:
+    raise Stopped(signum)
+
+
+@contextlib.contextmanager
+def _command_environment() -> Iterator[ForgivingOutput]:
+    """While a command runs: stdout that cannot end it, and SIGTERM and SIGHUP stopping it as
+    Ctrl-C does (runs keep their rows, temporary files go); both put back afterwards."""
+    output = ForgivingOutput(sys.stdout)
+    previous_stdout, sys.stdout = sys.stdout, output
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        handlers = {signum: signal.signal(signum, _raise_stopped) for signum in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield output
+    finally:
+        output.flush()
+        sys.stdout = previous_stdout
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")
     if not args.verbose:
         logging.getLogger("cosim.fmu.slave").setLevel(logging.CRITICAL)  # FMU errors reach the user in the message
-    try:
-        return int(args.handler(args))
-    except CosimError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return error.exit_code
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except BrokenPipeError:
-        # The reader went away (cosim ... | head): stop quietly, and keep Python from
-        # complaining again when it flushes stdout at exit.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_OK
+    with _command_environment() as output:
+        try:
+            code = int(args.handler(args))
+        except CosimError as error:
+            print(f"error: {error}", file=sys.stderr)
+            code = error.exit_code
+        except KeyboardInterrupt as stop:
+            print("stopped" if isinstance(stop, Stopped) else "interrupted", file=sys.stderr)
+            code = stop.exit_code if isinstance(stop, Stopped) else EXIT_INTERRUPTED
+    if output.worth_telling:
+        assert output.lost is not None
+        print(
+            f"warning: standard output could not be written ({output.lost.strerror or output.lost}); the results are in their files",
+            file=sys.stderr,
+        )
+    return code

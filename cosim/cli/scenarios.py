@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from pathlib import Path
 from typing import Any
 
 from cosim.cli.arguments import add_command, positive_float_type
-from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
+from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError, Stopped
 
 __all__ = ["register"]
 
@@ -26,11 +27,14 @@ def _prepare_each(files: list[str], *, output: str | None = None) -> tuple[list[
     from cosim.scenario import load_scenario
     from cosim.sim.output_paths import input_files, output_problems, written_files
     from cosim.sim.prepare import DesignCache, prepare
+    from cosim.sim.result_files import reserved_name_problem
 
     designs = DesignCache()  # scenarios that differ only in their waves or output share one design
     scenario_files = {Path(f): "a scenario file of this command" for f in files}
     prepared: list[tuple[str, Any]] = []
     problems: list[str] = []
+    # Every file each run may write (complete or incomplete, CSV or JSON), so that 'out/x' and
+    # 'out/x.csv', or 'x' and 'x.incomplete', are seen to be one result before anything runs.
     written_by: dict[Path, str] = {}
     for file in files:
         try:
@@ -41,10 +45,17 @@ def _prepare_each(files: list[str], *, output: str | None = None) -> tuple[list[
             ready = prepare(scenario, designs=designs)
             key = "-o" if output else "output.csv"
             inputs = {**scenario_files, Path(file): "the scenario file itself", **input_files(ready)}
-            found = output_problems(written_files(scenario.output.csv), inputs=inputs, key=key)
-            other = written_by.setdefault(scenario.output.csv, file)
-            if other != file:
-                found.append(f"{key}: {scenario.output.csv} is written by {other} too; give each scenario its own output.csv")
+            files_written = written_files(scenario.output.csv)
+            found = output_problems(files_written, inputs=inputs, key=key)
+            reserved = reserved_name_problem(scenario.output.csv)
+            if reserved:
+                found.append(f"{key}: {reserved}")
+            clashes: dict[str, Path] = {}  # the other scenario -> the first file both would write
+            for path in files_written:
+                if written_by.get(path, file) != file:
+                    clashes.setdefault(written_by[path], path)
+            found += [f"{key}: {path} is written by {other} too; give each scenario its own output.csv" for other, path in clashes.items()]
+            written_by.update(dict.fromkeys(files_written, file))
             if found:
                 raise InputError([f"{file}: {p}" for p in found])
         except InputError as error:
@@ -89,8 +100,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for _, ready in prepared:
         name = ready.scenario.name
         outcome = run_isolated(ready, timeout=args.timeout, summarize=headline_metrics)
-        if outcome.error is not None:
-            raise outcome.error  # the run could not start (its output could not be created)
         if outcome.status == "complete" and outcome.files is not None:
             csv_file, json_file = outcome.files
             print(f"{name}: complete, {outcome.steps} steps in {outcome.wall_time_s:.3f} s")
@@ -102,8 +111,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"{name}: INCOMPLETE after {outcome.steps} steps: {outcome.reason}", file=sys.stderr)
             kept = f"wrote the rows so far to {outcome.files[0]}" if outcome.files else "no rows were written"
             print(f"  {kept}", file=sys.stderr)
-            if outcome.interrupted:
-                raise KeyboardInterrupt  # the rows are kept; the scenarios after this one do not run
+            if outcome.interrupted:  # the rows are kept; the scenarios after this one do not run
+                raise KeyboardInterrupt if outcome.stopped_by in (None, signal.SIGINT) else Stopped(outcome.stopped_by)
             status = EXIT_RUN_FAILED
     return status
 
