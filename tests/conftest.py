@@ -131,8 +131,11 @@ def spring_mass_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path
 
 @pytest.fixture(scope="session")
 def crash_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """AuvLinear made to misbehave once t >= crash_at: abort() (crash_mode 1), a NULL write (2), or
-    hang inside fmi2DoStep, sleeping forever whatever signal comes (3)."""
+    """AuvLinear made to misbehave once t >= crash_at: abort() (crash_mode 1), a NULL write (2),
+    hang inside fmi2DoStep, sleeping forever whatever signal comes, once it has created the file
+    ``AuvCrash.hanging`` in the working directory for a test to wait for (3), write a garbage line into
+    every inherited file descriptor 3..1023 once and go on (4), close them all once and go on (5), or
+    make its depth NaN (6)."""
     from cosim.fmu.build import build_fmu, sources_root
 
     root = tmp_path_factory.mktemp("crash-sources")
@@ -150,11 +153,28 @@ def crash_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
         "    (void)u;\n"
         "    if (REAL(VR_crash_at) >= 0.0 && inst->s.time >= REAL(VR_crash_at)) {\n"
         "        if (REAL(VR_crash_mode) == 2.0) { volatile int *null = NULL; *null = 1; }\n"
-        "        if (REAL(VR_crash_mode) == 3.0) { for (;;) sleep(1000); }\n"
-        "        abort();\n"
+        "        if (REAL(VR_crash_mode) == 3.0) {\n"
+        '            FILE *hanging = fopen("AuvCrash.hanging", "w");\n'
+        "            if (hanging) fclose(hanging);\n"
+        "            for (;;) sleep(1000);\n"
+        "        }\n"
+        "        if (REAL(VR_crash_mode) == 6.0) {\n"
+        "            inst->s.x[3] = NAN;\n"
+        "        } else if (REAL(VR_crash_mode) == 4.0 || REAL(VR_crash_mode) == 5.0) {\n"
+        "            static int done = 0;\n"
+        "            if (!done) {\n"
+        "                done = 1;\n"
+        "                for (int fd = 3; fd < 1024; fd++) {\n"
+        '                    if (REAL(VR_crash_mode) == 4.0) { ssize_t ignored = write(fd, "garbage,1,2,3\\n", 14); (void)ignored; }\n'
+        "                    else close(fd);\n"
+        "                }\n"
+        "            }\n"
+        "        } else {\n"
+        "            abort();\n"
+        "        }\n"
         "    }\n"
     )
     assert "    (void)u;\n" in model
-    model = "#include <stdlib.h>\n#include <unistd.h>\n" + model.replace("    (void)u;\n", crash, 1)
+    model = "#include <math.h>\n#include <stdio.h>\n#include <stdlib.h>\n#include <unistd.h>\n" + model.replace("    (void)u;\n", crash, 1)
     (root / "AuvCrash" / "model.c").write_text(model)
     return build_fmu("AuvCrash", tmp_path_factory.mktemp("crash-fmu"), root=root)

@@ -22,6 +22,7 @@ import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import yaml
 from fault_support import NOTHING, ROOT, SCENARIO, Case, Check, Workspace, nothing_written, render
@@ -43,6 +44,10 @@ def _bomb(w: Workspace) -> None:
     for previous, name in zip("abcdefgh", "bcdefghi"):
         lines.append(f"{name}: &{name} [{', '.join([f'*{previous}'] * 9)}]")
     w.write("bomb.yaml", "\n".join(lines) + "\n")
+
+
+def _says(output: str, text: str) -> None:
+    assert text in output, output
 
 
 def _summary(w: Workspace) -> pd.DataFrame:
@@ -188,6 +193,94 @@ def _rows_before_the_fault(w: Workspace, before: dict[str, int], output: str) ->
     meta = yaml.safe_load((w.root / "out" / "s.incomplete.json").read_text())
     assert (len(rows), rows["time"].iloc[-1], meta["status"], meta["rows"]) == (50, 0.49, "incomplete", 50)
     assert not (w.root / "out" / "s.csv").exists() and not list((w.root / "out").glob(".*"))
+
+
+def _clean_rows(w: Workspace, stop: float = 1.0) -> pd.DataFrame:
+    """The rows of the crash FMU's scenario run without its fault, in a folder of their own."""
+    clean = w.root / "clean"
+    clean.mkdir(exist_ok=True)
+    parameters = {"theta0": 0.5, "crash_at": -1.0, "crash_mode": 1.0}
+    document = {**SCENARIO, "time": {"start": 0.0, "stop": stop, "step": 0.01}, "output": {"csv": "clean.csv"}}
+    path = w.write("clean/clean.yaml", {**document, "plant": {"fmu": str(w.fixture("crash_fmu")), "parameters": parameters}})
+    from cosim.cli import main
+
+    assert main(["run", str(path)]) == 0
+    return read_csv(clean / "clean.csv")
+
+
+def _bits(frame: pd.DataFrame) -> list:
+    return frame.to_numpy().view("u8").tolist()
+
+
+def _exactly_the_recorded_rows(w: Workspace, before: dict[str, int], output: str) -> None:
+    text = (w.root / "out" / "s.csv").read_bytes()
+    meta = yaml.safe_load((w.root / "out" / "s.json").read_text())
+    assert b"garbage" not in text and meta["status"] == "complete" and meta["rows"] == 101
+    assert _bits(read_csv(w.root / "out" / "s.csv")) == _bits(_clean_rows(w))
+
+
+def _a_prefix_of_the_clean_run(at_least: int) -> Check:
+    def check(w: Workspace, before: dict[str, int], output: str) -> None:
+        rows = read_csv(w.root / "out" / "s.incomplete.csv")
+        meta = yaml.safe_load((w.root / "out" / "s.incomplete.json").read_text())
+        assert len(rows) >= at_least and meta["status"] == "incomplete" and meta["rows"] == len(rows)
+        assert _bits(rows) == _bits(_clean_rows(w))[: len(rows)]
+        assert not (w.root / "out" / "s.csv").exists() and not list((w.root / "out").glob(".*"))
+
+    return check
+
+
+def _both_named_and_kept(w: Workspace, before: dict[str, int], output: str) -> None:
+    for name in ("a", "b"):
+        assert f"{name}: INCOMPLETE after" in output, output
+        meta = yaml.safe_load((w.root / "out" / f"{name}.incomplete.json").read_text())
+        assert meta["status"] == "incomplete" and "time limit" in meta["reason"]
+        assert read_csv(w.root / "out" / f"{name}.incomplete.csv").columns[0] == "time"
+
+
+def _both_runs_complete(w: Workspace, before: dict[str, int], output: str) -> None:
+    for name in ("a", "b"):
+        assert yaml.safe_load((w.root / "out" / f"{name}.json").read_text())["status"] == "complete"
+        assert len(read_csv(w.root / "out" / f"{name}.csv")) == 101
+
+
+def _second_run_failed_after_first(w: Workspace, before: dict[str, int], output: str) -> None:
+    assert yaml.safe_load((w.root / "out" / "a.json").read_text())["status"] == "complete"
+    assert yaml.safe_load((w.root / "out" / "b.incomplete.json").read_text())["status"] == "incomplete"
+
+
+def _rows_until_the_nan(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = read_csv(w.root / "out" / "s.incomplete.csv")
+    assert len(rows) == 51 and rows["time"].iloc[-1] == 0.5 and np.isnan(rows["z"].iloc[-1]) and np.isfinite(rows["z"].iloc[:-1]).all()
+
+
+def _moving_folder(w: Workspace) -> None:
+    """A long run, and a process that replaces its output folder by a file once rows are on disk."""
+    w.scenario(time={"start": 0.0, "stop": 1e6, "step": 0.01}, output={"csv": "out/s.csv", "every": 1000})
+    swap = (
+        "import os, pathlib, time\n"
+        "while not any(len(p.read_bytes().splitlines()) > 1 for p in pathlib.Path('out').glob('.s.csv.*.partial')):\n"
+        "    time.sleep(0.02)\n"
+        "os.rename('out', 'moved'); open('out', 'w').write('a file now\\n'); open('swapped', 'w').close()\n"
+    )
+    w.background("-c", swap)
+
+
+def _folder_gone(w: Workspace, before: dict[str, int], output: str) -> None:
+    assert (w.root / "swapped").exists() and (w.root / "out").is_file()
+    assert "Traceback" not in output
+
+
+def _full_disk(w: Workspace) -> None:
+    w.small_disk("out", "96k")
+    w.scenario(time={"start": 0.0, "stop": 30.0, "step": 0.01})  # about 750 kB of CSV
+
+
+def _rows_that_fit(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = read_csv(w.root / "out" / "s.incomplete.csv")
+    assert 100 < len(rows) < 3001 and not list((w.root / "out").glob(".*"))
+    clean = _clean_rows(w, stop=30.0)
+    assert _bits(rows) == _bits(clean)[: len(rows)]
 
 
 # ---------------------------------------------------------------------------------------- the cases
@@ -411,6 +504,73 @@ CASES: list[Case] = [
     ),
     Case(
         "Files",
+        "`cosim export` onto its own scenario file (`-o s.yaml`)",
+        "cosim export s.yaml -o s.yaml",
+        2,
+        "s.yaml: -o: s.yaml would be written, which is the scenario file itself; choose another -o",
+        NOTHING,
+        lambda w: w.scenario(),
+    ),
+    Case(
+        "Files",
+        "`cosim export-controller` onto the scenario's plant FMU",
+        "cosim export-controller s.yaml -o p.fmu",
+        2,
+        "p.fmu would be written, which is the plant FMU (plant.fmu); choose another -o",
+        NOTHING,
+        lambda w: _fmu_copy(w, "p.fmu"),
+    ),
+    Case(
+        "Files",
+        "`cosim export -o` an existing directory",
+        "cosim export s.yaml -o out",
+        2,
+        "s.yaml: -o: out is a directory, expected a file path",
+        NOTHING,
+        lambda w: (w.scenario(), w.write("out/keep.txt", "kept\n")),
+    ),
+    Case(
+        "Files",
+        "`cosim export -o` where no file can be created (`/proc/x.ssp`)",
+        "cosim export s.yaml -o /proc/x.ssp",
+        2,
+        "s.yaml: -o: cannot write into /proc",
+        NOTHING,
+        lambda w: w.scenario(),
+    ),
+    Case(
+        "Files",
+        "two scenarios whose outputs are one result (`csv: out/x` and `csv: out/x.csv`)",
+        "cosim run a.yaml b.yaml",
+        2,
+        "b.yaml: output.csv: ",
+        NOTHING,
+        lambda w: (w.scenario("a.yaml", name="a", output={"csv": "out/x"}), w.scenario("b.yaml", name="b", output={"csv": "out/x.csv"})),
+        check=lambda w, before, output: (nothing_written(w, before, output), _says(output, "out/x.csv is written by a.yaml too")),
+    ),
+    Case(
+        "Files",
+        "two scenarios whose outputs meet under `-o` (`csv: x` and `csv: sub/x.csv`)",
+        "cosim run a.yaml b.yaml -o res",
+        2,
+        "res/x.csv is written by a.yaml too; give each scenario its own output.csv",
+        NOTHING,
+        lambda w: (w.scenario("a.yaml", name="a", output={"csv": "x"}), w.scenario("b.yaml", name="b", output={"csv": "sub/x.csv"})),
+    ),
+    Case(
+        "Files",
+        "a scenario's output named like another's incomplete result (`out/x.incomplete.csv` beside `out/x.csv`)",
+        "cosim run a.yaml b.yaml",
+        2,
+        "b.yaml: output.csv: x.incomplete.csv is the name of the incomplete result of x.csv; choose a name not ending in .incomplete",
+        NOTHING,
+        lambda w: (
+            w.scenario("a.yaml", name="a", output={"csv": "out/x.csv"}),
+            w.scenario("b.yaml", name="b", output={"csv": "out/x.incomplete.csv"}),
+        ),
+    ),
+    Case(
+        "Files",
         "a batch `name` override with path separators (`name: ../../evil`)",
         "cosim batch b.yaml --workers 1 -q",
         0,
@@ -506,6 +666,96 @@ CASES: list[Case] = [
         _crashing_plant(3.0),
         check=_rows_before_the_fault,
     ),
+    Case(
+        "Runtime faults",
+        "an FMU that writes a garbage line into every file descriptor it inherited, at t = 0.5 s",
+        "cosim run s.yaml",
+        0,
+        "s: complete, 100 steps",
+        "the complete result in `out/s.csv`: exactly the 101 rows the run recorded (those of the run without the fault, to the bit)",
+        _crashing_plant(4.0),
+        check=_exactly_the_recorded_rows,
+    ),
+    Case(
+        "Runtime faults",
+        "an FMU that closes every file descriptor it inherited, at t = 0.5 s",
+        "cosim run s.yaml",
+        1,
+        "the run's process closed the channel its parent watches it by (an FMU closing the descriptors it inherited?)",
+        "the rows recorded before it was killed (at least t = 0 .. 0.49 s, each as without the fault) in `out/s.incomplete.csv` + `.json`",
+        _crashing_plant(5.0),
+        check=_a_prefix_of_the_clean_run(50),
+    ),
+    Case(
+        "Runtime faults",
+        "the same, with a time limit (`--timeout 300`)",
+        "cosim run s.yaml --timeout 300",
+        1,
+        "the run's process closed the channel its parent watches it by",
+        "as without the time limit",
+        _crashing_plant(5.0),
+        check=_a_prefix_of_the_clean_run(50),
+    ),
+    Case(
+        "Runtime faults",
+        "an FMU whose depth turns NaN at t = 0.5 s (Python engine)",
+        "cosim run s.yaml",
+        1,
+        "s: INCOMPLETE after 50 steps: diverged: plant.z is not finite at t = 0.5",
+        "the rows up to the first NaN (t = 0 .. 0.5 s) in `out/s.incomplete.csv` + `.json`",
+        lambda w: w.scenario(
+            plant={"fmu": str(w.fixture("crash_fmu")), "parameters": {"theta0": 0.5, "crash_at": 0.5, "crash_mode": 6.0}},
+            master={"engine": "python"},
+        ),
+        check=_rows_until_the_nan,
+    ),
+    Case(
+        "Runtime faults",
+        "the same in the compiled loop: one reason from both engines",
+        "cosim run s.yaml",
+        1,
+        "s: INCOMPLETE after 50 steps: diverged: plant.z is not finite at t = 0.5",
+        "the same rows",
+        lambda w: w.scenario(
+            plant={"fmu": str(w.fixture("crash_fmu")), "parameters": {"theta0": 0.5, "crash_at": 0.5, "crash_mode": 6.0}},
+            master={"engine": "native"},
+        ),
+        check=_rows_until_the_nan,
+    ),
+    Case(
+        "Runtime faults",
+        "a time limit that fires before the first step, with two scenarios",
+        "cosim run a.yaml b.yaml --timeout 0.01",
+        1,
+        "a: INCOMPLETE after",
+        "both runs named and kept as `out/a.incomplete.csv` and `out/b.incomplete.csv` (+ `.json`, reason: the time limit)",
+        lambda w: [
+            w.scenario(f"{n}.yaml", name=n, time={"start": 0.0, "stop": 1e6, "step": 0.01}, output={"csv": f"out/{n}.csv", "every": 1000})
+            for n in "ab"
+        ],
+        check=_both_named_and_kept,
+    ),
+    Case(
+        "Runtime faults",
+        "the output folder replaced by a file while the run writes into it",
+        "cosim run s.yaml",
+        1,
+        "out/s.csv: writing the result failed: Not a directory",
+        "nothing more in `out` (now a file); the run stopped at its next block",
+        _moving_folder,
+        check=_folder_gone,
+    ),
+    Case(
+        "Runtime faults",
+        "a disk that fills up mid-run (the output folder on a 96 KiB file system)",
+        "cosim run s.yaml",
+        1,
+        "writing the result failed: No space left on device",
+        "the rows that fit, whole, in `out/s.incomplete.csv` (each as without the fault); no partial file",
+        _full_disk,
+        check=_rows_that_fit,
+        skip=lambda: None if os.geteuid() == 0 else "mounting a small file system needs root",
+    ),
     # --- Batches
     Case(
         "Batches",
@@ -579,6 +829,47 @@ CASES: list[Case] = [
             w.scenario("b.yaml", time={"stop": 1, "step": "x"}),
         ),
         check=_every_file_reported,
+    ),
+    Case(
+        "Command line",
+        "a closed standard output (`| true`) with two scenarios",
+        "cosim run a.yaml b.yaml",
+        0,
+        "",
+        "both runs complete in `out/a.csv`, `out/b.csv`",
+        lambda w: [w.scenario(f"{n}.yaml", name=n, output={"csv": f"out/{n}.csv"}) for n in "ab"],
+        check=_both_runs_complete,
+        stdout="closed",
+    ),
+    Case(
+        "Command line",
+        "a closed standard output and a run that fails: the exit code still says so",
+        "cosim run a.yaml b.yaml",
+        1,
+        "b: INCOMPLETE after 49 steps: the run's process died (signal SIGSEGV)",
+        "`out/a.csv` complete, `out/b.incomplete.csv` with the rows before the crash",
+        lambda w: (
+            w.scenario("a.yaml", name="a", output={"csv": "out/a.csv"}),
+            w.scenario(
+                "b.yaml",
+                name="b",
+                plant={"fmu": str(w.fixture("crash_fmu")), "parameters": {"theta0": 0.5, "crash_at": 0.5, "crash_mode": 2.0}},
+                output={"csv": "out/b.csv"},
+            ),
+        ),
+        check=_second_run_failed_after_first,
+        stdout="closed",
+    ),
+    Case(
+        "Command line",
+        "standard output to a full device (`/dev/full`)",
+        "cosim run a.yaml b.yaml",
+        0,
+        "warning: standard output could not be written (No space left on device); the results are in their files",
+        "both runs complete in `out/a.csv`, `out/b.csv`",
+        lambda w: [w.scenario(f"{n}.yaml", name=n, output={"csv": f"out/{n}.csv"}) for n in "ab"],
+        check=_both_runs_complete,
+        stdout="/dev/full",
     ),
     Case("Command line", "`--version`", "cosim --version", 0, "cosim 0.1.0", NOTHING, lambda w: None),
     Case("Command line", "`-v` after the command", "cosim validate s.yaml -v", 0, "s.yaml: valid", NOTHING, lambda w: w.scenario()),

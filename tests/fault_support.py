@@ -10,6 +10,7 @@ runs its command, and checks all four; it also checks that ``docs/reliability.md
 from __future__ import annotations
 
 import copy
+import os
 import subprocess
 import sys
 import time
@@ -20,7 +21,7 @@ from typing import Any
 
 import yaml
 
-__all__ = ["NOTHING", "ROOT", "SCENARIO", "Case", "Check", "Workspace", "nothing_written", "render"]
+__all__ = ["NOTHING", "ROOT", "SCENARIO", "Case", "Check", "Workspace", "nothing_written", "render", "wait_until"]
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTHING = "nothing: no file written or changed"
@@ -43,6 +44,7 @@ class Workspace:
     request: Any  # pytest's FixtureRequest
     monkeypatch: Any
     _processes: list[subprocess.Popen] = field(default_factory=list)
+    _mounts: list[Path] = field(default_factory=list)
 
     def write(self, name: str, content: Any) -> Path:
         """Write a file: text as it is, anything else as YAML."""
@@ -51,15 +53,15 @@ class Workspace:
         path.write_text(content if isinstance(content, str) else yaml.safe_dump(content, sort_keys=False))
         return path
 
-    def scenario(self, name: str = "s.yaml", **changes: Any) -> Path:
-        """:data:`SCENARIO` with top-level sections replaced (None removes one)."""
+    def scenario(self, file: str = "s.yaml", /, **changes: Any) -> Path:
+        """:data:`SCENARIO` written to ``file``, with top-level keys replaced (None removes one)."""
         data = copy.deepcopy(SCENARIO)
         for key, value in changes.items():
             if value is None:
                 data.pop(key, None)
             else:
                 data[key] = value
-        return self.write(name, data)
+        return self.write(file, data)
 
     def batch(self, name: str = "b.yaml", base: str = "s.yaml", **keys: Any) -> Path:
         """A batch file over ``base`` writing into ``out/``, with the given keys."""
@@ -90,13 +92,37 @@ class Workspace:
         """Every file below the workspace, by relative path, with its modification time."""
         return {str(p.relative_to(self.root)): p.stat().st_mtime_ns for p in self.root.rglob("*") if p.is_file()}
 
+    def small_disk(self, name: str, size: str) -> Path:
+        """A directory of the workspace that is a file system of ``size`` (a tmpfs, ``96k``): a disk
+        that fills up. Unmounted when the case ends."""
+        path = self.root / name
+        path.mkdir(parents=True)
+        subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], check=True, capture_output=True)
+        self._mounts.append(path)
+        return path
+
     def cleanup(self) -> None:
+        for mount in self._mounts:
+            subprocess.run(["umount", "-l", str(mount)], check=False, capture_output=True)
         for process in self._processes:
             if process.poll() is None:
                 process.kill()
             process.wait()
             if process.stderr:
                 process.stderr.close()
+
+
+def wait_until(condition: Callable[[], bool], *, process: subprocess.Popen | None = None, timeout: float = 300.0) -> None:
+    """Return once ``condition()`` holds, looking every 20 ms: an event to wait for, never a fixed
+    time. Fails if ``process`` ends first, or after ``timeout`` s (a bound for a broken test on a
+    very busy machine, not a measure of anything)."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if process is not None and process.poll() is not None:
+            raise AssertionError(f"the process ended (exit code {process.returncode}) before the awaited event")
+        if time.monotonic() > deadline:
+            raise AssertionError(f"the awaited event did not happen within {timeout:g} s")
+        time.sleep(0.02)
 
 
 Check = Callable[[Workspace, dict[str, int], str], None]
@@ -131,6 +157,10 @@ class Case:
         command's output. Default: nothing written (what :data:`NOTHING` says).
     skip
         Why the case cannot be run here, or None.
+    stdout
+        Where the command's standard output goes, when that is the fault: ``"closed"`` (a pipe
+        whose reader has gone, as with ``| true``) or a file such as ``/dev/full``; the command
+        then runs in a process of its own. None: captured as usual.
     """
 
     area: str
@@ -142,6 +172,7 @@ class Case:
     build: Callable[[Workspace], object]
     check: Check = nothing_written
     skip: Callable[[], str | None] = lambda: None
+    stdout: str | None = None
 
     def __post_init__(self) -> None:
         assert self.command.startswith("cosim "), self.command
@@ -149,6 +180,31 @@ class Case:
     @property
     def id(self) -> str:
         return f"{self.area}: {self.what}"
+
+    @property
+    def shown(self) -> str:
+        """The command line as the page shows it, with where its output goes."""
+        if self.stdout is None:
+            return self.command
+        return f"{self.command} | true" if self.stdout == "closed" else f"{self.command} > {self.stdout}"
+
+    def run(self, root: Path) -> tuple[int, str]:
+        """Run the command in a process of its own with :attr:`stdout`: its exit code and stderr."""
+        import shlex
+
+        command = [sys.executable, "-m", "cosim.cli", *shlex.split(self.command)[1:]]
+        if self.stdout == "closed":
+            reader, writer = os.pipe()
+            os.close(reader)
+            try:
+                done = subprocess.run(command, cwd=root, stdout=writer, stderr=subprocess.PIPE, text=True, timeout=600)
+            finally:
+                os.close(writer)
+        else:
+            assert self.stdout is not None
+            with open(self.stdout, "w") as target:
+                done = subprocess.run(command, cwd=root, stdout=target, stderr=subprocess.PIPE, text=True, timeout=600)
+        return done.returncode, done.stderr
 
 
 INTRO = """# Reliability: bad input and faults
@@ -177,6 +233,6 @@ def render(cases: list[Case]) -> str:
     for area in areas:
         parts.append(f"\n## {area}\n\n| case | command | exit | message | kept on disk |\n| --- | --- | --- | --- | --- |\n")
         for case in (c for c in cases if c.area == area):
-            row = [case.what, f"`{case.command}`", str(case.exit), f"`{case.message}`", case.kept]
+            row = [case.what, f"`{case.shown}`", str(case.exit), f"`{case.message}`", case.kept]
             parts.append("| " + " | ".join(_cell(c) for c in row) + " |\n")
     return "".join(parts)

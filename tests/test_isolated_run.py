@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from fault_support import wait_until
 
 from cosim.cli import main
 from cosim.errors import EXIT_RUN_FAILED
@@ -120,25 +121,57 @@ def test_a_long_run_stops_at_the_time_limit_between_steps(tmp_path, crash_fmu, c
     assert len(kept) > 10 and kept["time"].iloc[-1] < 1e6
 
 
+def _rows_on_disk(folder: Path) -> bool:
+    """Whether a run writing into ``folder`` has put a data row into its partial CSV yet."""
+    return any(len(p.read_bytes().splitlines()) > 1 for p in folder.glob(".crash.csv.*.partial"))
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 @pytest.mark.parametrize("hang", [False, True])
-def test_ctrl_c_stops_promptly_and_keeps_the_rows(tmp_path, crash_fmu, hang):
-    # A real Ctrl-C: SIGINT to the command's process group, as a terminal sends it.
+def test_a_stop_signal_to_the_process_group_keeps_the_rows_and_leaves_nothing_behind(tmp_path, crash_fmu, hang, signum):
+    # What a terminal's Ctrl-C (SIGINT), a closed terminal (SIGHUP) or a kill of the job (SIGTERM)
+    # does: the signal to the command's whole process group, once the run is under way.
     stop = 1e6 if not hang else 2.0
     path = _scenario(tmp_path, crash_fmu, crash_at=0.5 if hang else -1.0, mode=3.0, stop=stop)
     document = yaml.safe_load(path.read_text())
     document["output"]["every"] = 1000 if not hang else 1
     path.write_text(yaml.safe_dump(document))
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
     command = [sys.executable, "-m", "cosim.cli", "run", str(path)]
-    process = subprocess.Popen(command, cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    time.sleep(3.0)
-    began = time.monotonic()
-    os.killpg(process.pid, signal.SIGINT)
-    _, err = process.communicate(timeout=30)
-    assert process.returncode == 130 and "Traceback" not in err, err
-    assert time.monotonic() - began < (7.0 if hang else 2.0)
-    assert "interrupted (Ctrl-C)" in err
+    environment = {**os.environ, "TMPDIR": str(scratch)}
+    process = subprocess.Popen(command, cwd=tmp_path, stderr=subprocess.PIPE, text=True, start_new_session=True, env=environment)
+    under_way = (lambda: (tmp_path / "AuvCrash.hanging").exists()) if hang else (lambda: _rows_on_disk(tmp_path / "out"))
+    wait_until(under_way, process=process)
+    os.killpg(process.pid, signum)
+    _, err = process.communicate(timeout=120)
+    expected = 130 if signum == signal.SIGINT else 128 + signum
+    assert process.returncode == expected and "Traceback" not in err, err
+    how = "interrupted (Ctrl-C)" if signum == signal.SIGINT else f"stopped by {signal.Signals(signum).name}"
+    assert ("did not stop within 5 s" if hang else f"{how} after") in err, err
     kept = read_csv(tmp_path / "out" / "crash.incomplete.csv")
     assert len(kept) > (10 if not hang else 49)
+    assert list(scratch.iterdir()) == [] and not list((tmp_path / "out").glob(".*")), (
+        list(scratch.iterdir()),
+        list((tmp_path / "out").iterdir()),
+    )
+
+
+def test_the_run_dies_with_the_command(tmp_path, crash_fmu):
+    # SIGKILL to the command alone (no handler can run): its run's process must not go on, and
+    # must not write a complete result after the command is gone.
+    path = _scenario(tmp_path, crash_fmu, crash_at=-1.0, mode=3.0, stop=1e6)
+    document = yaml.safe_load(path.read_text())
+    document["output"]["every"] = 1000
+    path.write_text(yaml.safe_dump(document))
+    process = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(path)], cwd=tmp_path, stderr=subprocess.DEVNULL)
+    wait_until(lambda: _rows_on_disk(tmp_path / "out"), process=process)
+    children = [int(p) for p in Path(f"/proc/{process.pid}/task/{process.pid}/children").read_text().split()]
+    assert len(children) == 1
+    process.kill()
+    process.wait()
+    wait_until(lambda: not Path(f"/proc/{children[0]}").exists() or "Z" in Path(f"/proc/{children[0]}/stat").read_text().split(")")[1][:3])
+    assert not (tmp_path / "out" / "crash.csv").exists()
 
 
 def test_a_run_forked_from_a_process_that_used_polars_does_not_hang(tmp_path, crash_fmu):

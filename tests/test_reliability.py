@@ -24,11 +24,15 @@ def test_a_fault_gives_its_exit_code_message_and_files(case: Case, tmp_path: Pat
         case.build(workspace)
         before = workspace.files()
         capsys.readouterr()
-        try:
-            code = main(shlex.split(case.command)[1:])
-        except SystemExit as stop:  # argparse's own exits: --version, usage errors
-            code = stop.code
-        out, err = capsys.readouterr()
+        if case.stdout is not None:
+            out = ""
+            code, err = case.run(tmp_path)
+        else:
+            try:
+                code = main(shlex.split(case.command)[1:])
+            except SystemExit as stop:  # argparse's own exits: --version, usage errors
+                code = stop.code
+            out, err = capsys.readouterr()
         assert code == case.exit, out + err
         assert case.message in out + err, out + err
         case.check(workspace, before, out + err)
