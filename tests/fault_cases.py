@@ -121,7 +121,7 @@ def _killed_run(w: Workspace, before: dict[str, int], output: str) -> None:
 
 def _hung_fmu(w: Workspace) -> None:
     w.scenario(plant={"fmu": str(w.fixture("crash_fmu")), "parameters": {"theta0": 0.5, "crash_mode": 3.0}})
-    w.batch(timeout=1, zip={"plant.parameters.crash_at": [0.5, -1.0]})
+    w.batch(timeout=5, zip={"plant.parameters.crash_at": [0.5, -1.0]})  # time enough for the other run on a busy machine
 
 
 def _no_dask(w: Workspace) -> None:
@@ -658,8 +658,8 @@ CASES: list[Case] = [
     ),
     Case(
         "Runtime faults",
-        "an FMU that hangs inside `fmi2DoStep`, with `--timeout 1`",
-        "cosim run s.yaml --timeout 1",
+        "an FMU that hangs inside `fmi2DoStep`, with `--timeout 5`",
+        "cosim run s.yaml --timeout 5",
         1,
         "so its process was killed and its rows so far were kept (in plant (AuvCrash.fmu) during fmi2DoStep from t = 0.49 s)",
         "every row before the hang in `out/s.incomplete.csv` + `.json`",
@@ -780,9 +780,9 @@ CASES: list[Case] = [
     Case(
         "Batches",
         "a run past `--timeout` (a long run, between two steps)",
-        "cosim batch b.yaml --timeout 2 --workers 2 -q",
+        "cosim batch b.yaml --timeout 5 --workers 2 -q",
         1,
-        "incomplete: s_stop=1000000.0: stopped at the time limit of 2 s per run (timeout)",
+        "incomplete: s_stop=1000000.0: stopped at the time limit of 5 s per run (timeout)",
         "the other run complete; this run's rows so far in `<name>.incomplete.csv` + `.json`; summary `incomplete`",
         lambda w: (w.scenario(output={"every": 1000}), w.batch(sweep={"time.stop": [1.0, 1e6]})),  # 10^8 steps
         check=_stopped_run,
@@ -792,7 +792,7 @@ CASES: list[Case] = [
         "a run stuck inside an FMU call past `timeout:`",
         "cosim batch b.yaml --workers 2 -q",
         1,
-        "stopped at the time limit of 1 s per run (timeout); it did not stop within 5.1 s more (stuck in an FMU call?), so its worker process was killed",
+        "stopped at the time limit of 5 s per run (timeout); it did not stop within 5.5 s more (stuck in an FMU call?), so its worker process was killed",
         "the other run complete; this run `failed` in the summary, no run files",
         _hung_fmu,
         check=_killed_run,

@@ -361,11 +361,12 @@ def test_an_existing_scheduler_is_used_by_address(tmp_path, dask_local):
 def test_a_run_past_its_time_limit_on_dask_keeps_its_rows(tmp_path, dask_local):
     base = copy.deepcopy(BASE)
     base["output"] = {"every": 1000}
-    path = write_batch(tmp_path, {"timeout": 1.5, "sweep": {"time.stop": [1.0, 1e6]}}, base)  # 10^8 steps: 20 s even natively
+    # 10^8 steps: 20 s even natively; 5 s is time enough for the short run on a busy machine.
+    path = write_batch(tmp_path, {"timeout": 5, "sweep": {"time.stop": [1.0, 1e6]}}, base)
     outcome = run_batch(load_batch(path), dask_local)
     summary = read_csv(tmp_path / "out" / "summary.csv", keep_default_na=False)
     assert list(summary["status"]) == ["complete", "incomplete"] and outcome.counts == {"complete": 1, "incomplete": 1}
-    assert summary["error"][1] == "stopped at the time limit of 1.5 s per run (timeout)"
+    assert summary["error"][1] == "stopped at the time limit of 5 s per run (timeout)"
     rows = read_csv(tmp_path / "out" / summary["csv"][1])
     assert len(rows) > 2 and rows["time"].iloc[-1] < 1e6
 

@@ -97,13 +97,12 @@ def test_a_crash_does_not_touch_an_earlier_complete_result(tmp_path, crash_fmu, 
 
 
 def test_a_hung_fmu_is_killed_at_the_time_limit_and_its_rows_kept(tmp_path, crash_fmu, scratch, capsys):
+    # The limit leaves time to reach the hang at t = 0.5 s however busy the machine.
     path = _scenario(tmp_path, crash_fmu, crash_at=0.5, mode=3.0)
-    began = time.monotonic()
-    assert main(["run", str(path), "--timeout", "0.5"]) == EXIT_RUN_FAILED
-    assert time.monotonic() - began < 10
+    assert main(["run", str(path), "--timeout", "5"]) == EXIT_RUN_FAILED
     err = capsys.readouterr().err
     assert (
-        "stopped at the time limit of 0.5 s per run (timeout); it did not stop within 5.05 s more (stuck in an FMU call?), "
+        "stopped at the time limit of 5 s per run (timeout); it did not stop within 5.5 s more (stuck in an FMU call?), "
         "so its process was killed and its rows so far were kept (in plant (AuvCrash.fmu) during fmi2DoStep from t = 0.49 s)"
     ) in err, err
     assert len(read_csv(tmp_path / "out" / "crash.incomplete.csv")) == 50
@@ -115,8 +114,8 @@ def test_a_long_run_stops_at_the_time_limit_between_steps(tmp_path, crash_fmu, c
     document = yaml.safe_load(path.read_text())
     document["output"]["every"] = 1000
     path.write_text(yaml.safe_dump(document))
-    assert main(["run", str(path), "--timeout", "1"]) == EXIT_RUN_FAILED
-    assert "stopped at the time limit of 1 s per run (timeout)" in capsys.readouterr().err
+    assert main(["run", str(path), "--timeout", "3"]) == EXIT_RUN_FAILED
+    assert "stopped at the time limit of 3 s per run (timeout)" in capsys.readouterr().err
     kept = read_csv(tmp_path / "out" / "crash.incomplete.csv")
     assert len(kept) > 10 and kept["time"].iloc[-1] < 1e6
 

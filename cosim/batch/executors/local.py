@@ -16,6 +16,7 @@ would hold its siblings' pipes open and hide their deaths).
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import logging
 import multiprocessing
 import shutil
@@ -52,6 +53,9 @@ def _worker_main(conn: Any, log_levels: dict[str, int], scratch: str) -> None:
     """
     # Ctrl-C reaches the whole process group; the parent decides what an interrupt means.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A crash is reported by the parent (the signal, the run); Python's own dump of it (pytest
+    # and PYTHONFAULTHANDLER turn it on) would only add a traceback of the worker loop.
+    faulthandler.disable()
     tempfile.tempdir = scratch
     share_extractions()
     logging.basicConfig(level=log_levels.get("", logging.WARNING), format="%(message)s")
