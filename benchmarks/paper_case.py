@@ -15,7 +15,6 @@ from typing import Any
 from child_process import COSIM
 
 from cosim.scenario import load_scenario
-from cosim.sim.closed_loop import build_components
 from cosim.sim.prepare import Prepared, prepare
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -30,7 +29,7 @@ def prepared_case() -> Prepared:
 
 def components_by_name(prepared: Prepared) -> dict[str, Any]:
     """Fresh components of the closed loop by name: observer, waves, plant, controller."""
-    components, _, _ = build_components(prepared)
+    components = prepared.loop.components()
     by_name = {c.name: c for c in components}
     if sorted(by_name) != ["controller", "observer", "plant", "waves"]:
         raise RuntimeError(f"expected the paper case's four components, found {sorted(by_name)}")

@@ -41,7 +41,6 @@ from floor_loop import floor_loop
 from libcosim_loops import manipulator_loop, ssp_loop
 from paper_case import H, export_case, prepared_case
 
-from cosim.sim.closed_loop import build_components
 from cosim.sim.master import Master, RunResult
 from cosim.sim.prepare import Prepared
 
@@ -67,7 +66,7 @@ ELSEWHERE = (SSP, SSP_OBSERVED, MANIPULATOR, CONTAINER, CONTAINER_BARE)
 
 def master_run(prepared: Prepared, steps: int, engine: str) -> RunResult:
     """A run of the master over ``steps`` steps, recording every step in memory."""
-    components, connections, _ = build_components(prepared)
+    components, connections = prepared.loop.components(), prepared.loop.connections
     spec = prepared.scenario.master
     master = Master(
         components,

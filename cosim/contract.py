@@ -45,3 +45,14 @@ MAX_EXOSYSTEM_STATES = 32
 
 #: The regulated output of the ``regulator`` controller: y = C x = z.
 DEPTH_ROW: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0)
+
+
+def exosystem_states(n: int) -> tuple[str, ...]:
+    """The names of the exosystem's first ``n`` states, as the wave FMU and the result call them:
+    ``xi[1]`` .. ``xi[n]``."""
+    return tuple(f"xi[{i + 1}]" for i in range(n))
+
+
+def estimates(n: int) -> tuple[str, ...]:
+    """The names of the observer's estimate of the exosystem state: ``xi_hat[1]`` .. ``xi_hat[n]``."""
+    return tuple(f"xi_hat[{i + 1}]" for i in range(n))

@@ -22,7 +22,6 @@ from cosim.errors import FMUError, InputError
 from cosim.fmu.slave import FmuSlave
 from cosim.plant.mapping import resolve_plant_map
 from cosim.scenario import validate
-from cosim.sim.closed_loop import build_components
 from cosim.sim.master import Connection, Master
 from cosim.sim.prepare import prepare
 
@@ -165,7 +164,7 @@ def test_plant_tolerance_in_a_scenario_reaches_the_plant_slave(tmp_path):
     data = copy.deepcopy(PAPER)
     data["plant"]["tolerance"] = 1e-8
     data["disturbance"]["tolerance"] = 1e-11
-    components, _, _ = build_components(prepare(validate(data, source="tol.yaml", base_dir=tmp_path)))
+    components = prepare(validate(data, source="tol.yaml", base_dir=tmp_path)).loop.components()
     by_name = {c.name: c for c in components}
     assert by_name["plant"].tolerance == 1e-8 and by_name["waves"].tolerance == 1e-11
 

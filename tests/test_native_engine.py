@@ -17,7 +17,7 @@ from cosim.batch.runs import load_batch
 from cosim.errors import CosimError, InputError
 from cosim.fmu.slave import FmuSlave
 from cosim.scenario import load_scenario, validate
-from cosim.sim.closed_loop import build_components, run_prepared
+from cosim.sim.closed_loop import run_prepared
 from cosim.sim.master import Connection, Master, RunResult
 from cosim.sim.prepare import Prepared, prepare
 
@@ -28,7 +28,7 @@ BATCHES = sorted(p for p in SCENARIOS.rglob("*.yaml") if "base:" in p.read_text(
 
 def _run(prepared: Prepared, engine: str, **master: object) -> RunResult:
     scenario = prepared.scenario
-    components, connections, _ = build_components(prepared)
+    components, connections = prepared.loop.components(), prepared.loop.connections
     options: dict[str, object] = {
         "start": scenario.time.start,
         "stop": scenario.time.stop,
@@ -170,7 +170,7 @@ def test_the_scenario_key_chooses_the_engine(paper_case1):
 
 
 def test_an_interrupt_keeps_the_rows_recorded_so_far(paper_case1):
-    components, connections, _ = build_components(paper_case1)
+    components, connections = paper_case1.loop.components(), paper_case1.loop.connections
 
     class CtrlC:
         """A Python component whose step at t = 1 is interrupted, as by Ctrl-C."""
@@ -213,7 +213,7 @@ def test_output_signals_name_only_recorded_columns(paper_case1):
 
 
 def test_prepared_columns_match_what_the_loop_records(paper_case1):
-    # Prepared.columns is computed without building the loop; run_prepared checks they agree.
+    # Prepared.columns come from the loop's description, without building a component.
     lqr = dataclasses.replace(paper_case1.scenario, controller=dataclasses.replace(paper_case1.scenario.controller, type="lqr"))
     assert prepare(lqr).columns == ["w", "q", "theta", "z", "delta_s", "F_w", "F_q", "F_theta", "F_z", "xi[1]", "xi[2]"]
     assert run_prepared(paper_case1).columns == ["time", *paper_case1.columns]

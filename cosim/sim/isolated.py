@@ -355,18 +355,18 @@ class _Child:
 def _where(prepared: Prepared, progress: np.ndarray) -> str:
     """Where the run was, from its progress record: the component, the call and the time."""
     from cosim.fmu.api import value_function_names
-    from cosim.sim.closed_loop import build_components
+    from cosim.sim.loop import FmuBlock
 
     k, index, phase, native = int(progress[0]), int(progress[1]), PHASES.get(int(progress[2]), "loop"), bool(progress[4])
     time_grid = prepared.scenario.time
     at = f"t = {time_grid.start + k * time_grid.step:.6g} s"
-    components = build_components(prepared)[0]
-    if not 0 <= index < len(components):
+    blocks = prepared.loop.blocks
+    if not 0 <= index < len(blocks):
         return f"during the step from {at}" + ("" if native else " (the Python loop does not record the component)")
-    component = components[index]
-    path = getattr(component, "path", None)
-    who = component.name + (f" ({path.name})" if path is not None else "")
-    version = str(getattr(component, "fmi_version", "2.0"))
+    block = blocks[index]
+    fmu = block.fmu if isinstance(block, FmuBlock) else None
+    who = block.name + (f" ({fmu.path.name})" if fmu is not None else "")
+    version = str(fmu.description.fmiVersion) if fmu is not None else "2.0"
     get, put = value_function_names(version, "real")  # the compiled loop's ports are reals
     calls = {
         "get": get,

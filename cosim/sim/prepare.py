@@ -10,15 +10,16 @@ of thousands of runs designs each distinct controller and observer once.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from cosim.contract import DEPTH_ROW, DISTURBANCES, FIN
+from cosim.contract import DEPTH_ROW
 from cosim.control.observer import (
     DiscreteObserver,
     discrete_kalman_observer,
@@ -32,6 +33,9 @@ from cosim.fmu.ref import FmuRef, locate_fmu
 from cosim.plant.mapping import PlantMapping, resolve_plant_map
 from cosim.scenario.model import ControllerSpec, DesignModelSpec, DisturbanceSpec, PlantSpec, Scenario
 from cosim.sim.result_size import size_problem
+
+if TYPE_CHECKING:
+    from cosim.sim.loop import ClosedLoop
 
 __all__ = ["DesignCache", "Exosystem", "Locator", "Prepared", "prepare"]
 
@@ -118,22 +122,18 @@ class Prepared:
     def source(self) -> str:
         return self.scenario.source
 
+    @functools.cached_property
+    def loop(self) -> ClosedLoop:
+        """The closed loop this scenario runs: blocks, connections, recorded columns
+        (:func:`cosim.sim.loop.describe_loop`)."""
+        from cosim.sim.loop import describe_loop
+
+        return describe_loop(self)
+
     @property
     def columns(self) -> list[str]:
-        """Every signal the run records, in the result's standard order (``time`` not included).
-
-        The plant states, the fin angle (when there is a controller), the wave forces and the
-        exosystem state (when there are waves) and the observer's estimate (when the control law
-        uses it): what :func:`cosim.sim.closed_loop.build_components` connects.
-        """
-        columns = [m.contract for m in self.plant_map.states]
-        if self.design is not None:
-            columns.append(FIN)
-        if self.exosystem is not None:
-            columns += [*DISTURBANCES, *(f"xi[{i + 1}]" for i in range(self.exosystem.G.shape[0]))]
-        if self.estimates:
-            columns += [f"xi_hat[{i + 1}]" for i in range(self.estimates)]
-        return columns
+        """Every signal the run records, in the result's standard order (``time`` not included)."""
+        return self.loop.columns
 
     @property
     def estimates(self) -> int:

@@ -18,13 +18,15 @@ scenario's start and stop time with its step in the Open Simulation Platform's a
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cosim.contract import DISTURBANCES, FIN, STATES, UNITS
+from cosim.contract import DISTURBANCES, FIN, STATES, UNITS, estimates, exosystem_states
 from cosim.errors import InputError
-from cosim.plant.mapping import MappedSignal, normalized_unit
+from cosim.plant.mapping import normalized_unit
+from cosim.sim.loop import ClosedLoop, FmuBlock
 from cosim.sim.prepare import Prepared
 from cosim.ssp.controller_fmu import SampledLaw, export_controller
 from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
@@ -56,70 +58,73 @@ def _parameters(values: dict[str, Any], description: Any) -> tuple[Parameter, ..
     return tuple(Parameter(name, _SSP_TYPES.get(types[name], "Real"), value) for name, value in values.items())  # type: ignore[arg-type]
 
 
-def _mapped(source: str, target: str, signal: MappedSignal, plant_unit: str | None, *, into_plant: bool) -> Connection:
-    """A connection to or from the plant's variable for a contract signal, converting its unit.
+def _connection(loop: ClosedLoop, source: str, target: str, units: Mapping[str, str | None]) -> Connection:
+    """The SSP connection of ``source`` to ``target``, converting units where one end is the plant.
 
-    FMU value = scale * contract value, so the factor is the scale into the plant and its
-    inverse out of it. SSP would convert differing declared units once more, so wherever the
-    plant's unit is not the contract's the connection suppresses that.
+    FMU value = scale * contract value, so the factor is the plant's scale into the plant and its
+    inverse out of it; the contract signal is the port at the other end (the controller's and the
+    waves' ports are contract names). SSP would convert differing declared units once more, so
+    wherever the plant's unit is not the contract's the connection suppresses that.
     """
-    factor = signal.scale if into_plant else 1.0 / signal.scale
-    transformation = None if signal.scale == 1.0 else LinearTransformation(factor=factor)
-    foreign_unit = plant_unit is not None and normalized_unit(plant_unit) != UNITS[signal.contract]
+    plant = loop.block("plant")
+    assert isinstance(plant, FmuBlock)
+    into_plant = target.startswith("plant.")
+    plant_port, other_port = (target, source) if into_plant else (source, target)
+    variable, contract = plant_port.split(".", 1)[1], other_port.split(".", 1)[1]
+    scale = float(plant.scales.get(variable, 1.0))
+    transformation = None if scale == 1.0 else LinearTransformation(factor=scale if into_plant else 1.0 / scale)
+    unit = units.get(variable)
+    foreign_unit = unit is not None and normalized_unit(unit) != UNITS[contract]
     return Connection(source, target, transformation, transformation is not None or foreign_unit)
 
 
 def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
     """The system of a prepared scenario whose controller FMU computes ``law``.
 
+    Its plant and waves are the loop's own blocks (:attr:`Prepared.loop`), and every connection
+    is the loop's: the controller FMU takes each contract signal from where the loop's controller
+    and observer take it, and drives the plant's fin as the loop's controller does.
+
     Raises
     ------
     InputError
         ``plant.disturbance_inputs``: a sum of wave channels into one input is no SSP connection.
     """
-    from cosim.sim.closed_loop import _wave_parameters
-
     scenario = prepared.scenario
-    mapping = prepared.plant_map
-    if mapping.disturbance_matrix:
+    loop = prepared.loop
+    if loop.block("wave_map") is not None:
         raise InputError(
             f"{scenario.source}: plant.disturbance_inputs: an input driven by a combination of wave channels is not an SSP 1.0 "
             "connection (one output to one input); map the channels one to one in plant.map to export"
         )
-    plant_units = {v.name: v.unit for v in prepared.plant.description.modelVariables}
-    plant_connectors = [Connector(mapping.fin.name, "input", unit=plant_units.get(mapping.fin.name))]
-    plant_connectors += [Connector(m.name, "input", unit=plant_units.get(m.name)) for m in mapping.disturbances]
-    plant_connectors += [Connector(m.name, "output", unit=plant_units.get(m.name)) for m in mapping.states]
-    plant = Component(
-        "plant", RESOURCES["plant"], tuple(plant_connectors), _parameters(dict(scenario.plant.parameters), prepared.plant.description)
-    )
-    xi_in = [f"xi[{i + 1}]" for i in range(law.nxi)] if law.feedforward == "ideal" else []
-    controller_connectors = [Connector(name, "input") for name in (*STATES, *DISTURBANCES, *xi_in)]
-    controller_connectors += [Connector(name, "output") for name in (FIN, *[f"xi_hat[{i + 1}]" for i in range(law.nxi)])]
+    plant = loop.block("plant")
+    assert isinstance(plant, FmuBlock)
+    units = {v.name: v.unit for v in plant.fmu.description.modelVariables}
+    plant_connectors = [Connector(name, "input", unit=units.get(name)) for name in plant.inputs]
+    plant_connectors += [Connector(name, "output", unit=units.get(name)) for name in plant.outputs]
+    components = [
+        Component("plant", RESOURCES["plant"], tuple(plant_connectors), _parameters(dict(plant.start_values), plant.fmu.description))
+    ]
+    xi_in = exosystem_states(law.nxi) if law.feedforward == "ideal" else ()
+    controller_inputs = (*STATES, *DISTURBANCES, *xi_in)
+    controller_connectors = [Connector(name, "input") for name in controller_inputs]
+    controller_connectors += [Connector(name, "output") for name in (FIN, *estimates(law.nxi))]
     controller_parameters = [Parameter("predict", "Integer", int(law.predict))]
     controller_parameters += [Parameter(f"x_hat0[{i + 1}]", "Real", float(v)) for i, v in enumerate(law.x_hat0)]
-    components = [plant]
+    waves = loop.block("waves")
+    if isinstance(waves, FmuBlock):
+        connectors = tuple(Connector(name, "output") for name in waves.outputs)
+        components.append(Component("waves", RESOURCES["waves"], connectors, _parameters(dict(waves.start_values), waves.fmu.description)))
+    # Into the plant: the loop's own drivers of its inputs (the fin from the controller, the waves).
     connections = [
-        _mapped(f"plant.{m.name}", f"controller.{m.contract}", m, plant_units.get(m.name), into_plant=False) for m in mapping.states
+        _connection(loop, driver, f"plant.{name}", units) for name in plant.inputs if (driver := loop.driver_of(f"plant.{name}"))
     ]
-    connections.append(
-        _mapped(f"controller.{FIN}", f"plant.{mapping.fin.name}", mapping.fin, plant_units.get(mapping.fin.name), into_plant=True)
-    )
-    exo = prepared.exosystem
-    if exo is not None and prepared.waves is not None:
-        xi_out = [f"xi[{i + 1}]" for i in range(exo.G.shape[0])]
-        waves = Component(
-            "waves",
-            RESOURCES["waves"],
-            tuple(Connector(name, "output") for name in (*DISTURBANCES, *xi_out)),
-            _parameters(_wave_parameters(exo.G, exo.H, exo.xi0), prepared.waves.description),
-        )
-        components.append(waves)
-        connections += [
-            _mapped(f"waves.{m.contract}", f"plant.{m.name}", m, plant_units.get(m.name), into_plant=True) for m in mapping.disturbances
-        ]
-        connections += [Connection(f"waves.{d}", f"controller.{d}") for d in DISTURBANCES]
-        connections += [Connection(f"waves.{x}", f"controller.{x}") for x in xi_in]
+    # Into the controller: each contract signal from the port the loop records it from.
+    for name in controller_inputs:
+        source = loop.source_of(name)
+        if source is not None:
+            target = f"controller.{name}"
+            connections.append(_connection(loop, source, target, units) if source.startswith("plant.") else Connection(source, target))
     components.append(Component("controller", RESOURCES["controller"], tuple(controller_connectors), tuple(controller_parameters)))
     grid = scenario.time
     return SystemStructure(

@@ -1,0 +1,305 @@
+"""The closed loop of a prepared scenario, described once: blocks, ports, connections, columns.
+
+:func:`describe_loop` says what a run is made of, as plain data, without instantiating anything:
+the blocks (the plant and wave FMUs, the gain that spreads the wave channels over a foreign
+plant's inputs, the observer, the controller) with their ports, the connections between the
+ports, and which port each column of the result records, under which name. Everything that
+needs the loop's shape derives it from here:
+
+- the master's components and connections (:meth:`ClosedLoop.components`,
+  :attr:`ClosedLoop.connections`), in :mod:`cosim.sim.closed_loop`;
+- the result's columns (:attr:`ClosedLoop.columns`) and where they sit in a recorded row
+  (:meth:`ClosedLoop.row_positions`), also for a process that never builds the loop (the parent
+  of a run's process, recovering a crashed child's rows);
+- the SSP export (:mod:`cosim.ssp.export`), which asks the loop where each contract signal comes
+  from (:meth:`ClosedLoop.source_of`) and goes to.
+
+A controller of any kind (the built-in state feedback, a Python object, a controller FMU) is one
+block with the contract signals as its ports.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from cosim.contract import DISTURBANCES, FIN, STATES, estimates, exosystem_states
+from cosim.fmu.ref import FmuRef
+from cosim.sim.master import Component, Connection
+from cosim.sim.recording import BLOCK_ROWS
+
+if TYPE_CHECKING:
+    from cosim.sim.prepare import Prepared
+
+__all__ = [
+    "Block",
+    "ClosedLoop",
+    "Column",
+    "FmuBlock",
+    "GainBlock",
+    "ObserverBlock",
+    "StateFeedbackBlock",
+    "describe_loop",
+    "wave_start_values",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class Block:
+    """One block of the loop: its name and ports; :meth:`build` makes the master's component.
+
+    ``inputs`` and ``outputs`` are the names the component knows its ports by (an FMU's own
+    variable names); ``feedthrough`` whether its outputs at t_k depend on its inputs at t_k.
+    """
+
+    name: str
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+
+    @property
+    def feedthrough(self) -> bool:
+        return False
+
+    def build(self) -> Component:
+        raise NotImplementedError(type(self).__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class FmuBlock(Block):
+    """An FMU instance (:class:`~cosim.fmu.slave.FmuSlave`): ports by the FMU's variable names,
+    ``scales`` where the FMU's unit is not the loop's (FMU value = scale * loop value)."""
+
+    fmu: FmuRef = field(kw_only=True)
+    start_values: Mapping[str, Any] = field(kw_only=True, default_factory=dict)
+    scales: Mapping[str, float] = field(kw_only=True, default_factory=dict)
+    tolerance: float | None = field(kw_only=True, default=None)
+
+    def build(self) -> Component:
+        from cosim.fmu.slave import FmuSlave
+
+        return FmuSlave(
+            self.fmu,
+            name=self.name,
+            inputs=self.inputs,
+            outputs=self.outputs,
+            start_values=self.start_values,
+            scales=self.scales,
+            tolerance=self.tolerance,
+            description=self.fmu.description,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class GainBlock(Block):
+    """``y = M u``: the wave channels onto a foreign plant's force inputs."""
+
+    matrix: np.ndarray = field(kw_only=True)
+
+    @property
+    def feedthrough(self) -> bool:
+        return True
+
+    def build(self) -> Component:
+        from cosim.sim.gain import MatrixGain
+
+        return MatrixGain(self.matrix, inputs=self.inputs, outputs=self.outputs, name=self.name)
+
+
+@dataclass(frozen=True, eq=False)
+class ObserverBlock(Block):
+    """The discrete disturbance observer (:class:`~cosim.control.blocks.DiscreteObserverBlock`)."""
+
+    Phi: np.ndarray = field(kw_only=True)
+    L: np.ndarray = field(kw_only=True)
+    H: np.ndarray = field(kw_only=True)
+    initial: np.ndarray | None = field(kw_only=True, default=None)
+
+    def build(self) -> Component:
+        from cosim.control.blocks import DiscreteObserverBlock
+
+        return DiscreteObserverBlock(
+            self.Phi, self.L, self.H, inputs=self.inputs, outputs=self.outputs, initial=self.initial, name=self.name
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class StateFeedbackBlock(Block):
+    """The built-in control law ``u = sat(-K x - K_xi xi)`` (:class:`~cosim.control.blocks.StateFeedbackController`)."""
+
+    K: np.ndarray = field(kw_only=True)
+    K_xi: np.ndarray = field(kw_only=True)
+    limit: float | None = field(kw_only=True, default=None)
+
+    @property
+    def feedthrough(self) -> bool:
+        return True
+
+    def build(self) -> Component:
+        from cosim.control.blocks import StateFeedbackController
+
+        states, feedforward = self.inputs[: len(STATES)], self.inputs[len(STATES) :]
+        return StateFeedbackController(
+            self.K, self.K_xi, state_inputs=states, feedforward_inputs=feedforward, output=self.outputs[0], limit=self.limit, name=self.name
+        )
+
+
+@dataclass(frozen=True)
+class Column:
+    """One column of the result: the port it records (``block.port``) and its name."""
+
+    source: str
+    name: str
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoop:
+    """The blocks (in the master's Gauss-Seidel order), their connections and the recorded columns
+    (in the result's standard order)."""
+
+    blocks: tuple[Block, ...]
+    connections: tuple[Connection, ...]
+    recorded: tuple[Column, ...]
+
+    @property
+    def columns(self) -> list[str]:
+        """The names of every recorded signal, in the result's standard order (no ``time``)."""
+        return [column.name for column in self.recorded]
+
+    def block(self, name: str) -> Block | None:
+        return next((b for b in self.blocks if b.name == name), None)
+
+    def components(self) -> list[Component]:
+        """A fresh component per block, in the master's order."""
+        return [block.build() for block in self.blocks]
+
+    @property
+    def row_layout(self) -> list[str]:
+        """A recorded row after ``time``: every output of every block (``block.port``), in order;
+        what :class:`~cosim.sim.master.Master` records."""
+        return [f"{block.name}.{port}" for block in self.blocks for port in block.outputs]
+
+    def row_positions(self, wanted: Sequence[str]) -> list[int]:
+        """Where in a recorded row (``[t, row_layout...]``) each of the ``wanted`` result columns is."""
+        at = {port: 1 + i for i, port in enumerate(self.row_layout)}
+        by_name = {column.name: at[column.source] for column in self.recorded}
+        return [0 if name == "time" else by_name[name] for name in wanted]
+
+    def block_shape(self, *, steps: int, every: int) -> tuple[int, int]:
+        """The rows and columns of the master's row block (:meth:`~cosim.sim.master.Master.block_shape`)."""
+        return min(BLOCK_ROWS, steps // every + 2), 1 + len(self.row_layout)
+
+    def source_of(self, name: str) -> str | None:
+        """The port (``block.port``) that carries the recorded signal ``name``, or None."""
+        return next((c.source for c in self.recorded if c.name == name), None)
+
+    def driver_of(self, target: str) -> str | None:
+        """The port (``block.port``) connected to the input ``target``, or None."""
+        return next((c.source for c in self.connections if c.target == target), None)
+
+
+def wave_start_values(G: np.ndarray, H: np.ndarray, xi0: np.ndarray) -> dict[str, Any]:
+    """Start values of the WaveExosystem FMU for the leading n x n block.
+
+    The FMU's defaults (paper case 1) are non-zero only in the first two states, so setting
+    the leading max(n, 2) block overrides every default that matters and leaves the rest zero.
+    """
+    n = G.shape[0]
+    m = max(n, 2)
+
+    def pad(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        return np.pad(a, [(0, s - d) for s, d in zip(shape, a.shape)])
+
+    G, H, xi0 = pad(G, (m, m)), pad(H, (4, m)), pad(xi0, (m,))
+    values: dict[str, Any] = {"n": n}
+    values.update({f"G[{i + 1},{j + 1}]": float(G[i, j]) for i in range(m) for j in range(m)})
+    values.update({f"H[{c + 1},{j + 1}]": float(H[c, j]) for c in range(4) for j in range(m)})
+    values.update({f"xi0[{i + 1}]": float(xi0[i]) for i in range(m)})
+    return values
+
+
+def describe_loop(prepared: Prepared) -> ClosedLoop:
+    """The closed loop of a prepared scenario: plant, waves, wave map, observer, controller.
+
+    Blocks in the master's Gauss-Seidel order: the observer first (it samples F_k before the waves
+    step), the waves before the plant (with Gauss-Seidel the plant sees F at t_k+1), then the
+    feedthrough blocks. Columns in the result's standard order: the plant states, the fin (with
+    a controller), the wave channels and the exosystem state (with waves), the estimate (when
+    the control law reads one).
+    """
+    scenario = prepared.scenario
+    mapping = prepared.plant_map
+    blocks: list[Block] = []
+    connections: list[Connection] = []
+    recorded = [Column(f"plant.{m.name}", m.contract) for m in mapping.states]
+    plant_inputs = (mapping.fin.name, *(m.name for m in mapping.disturbances), *mapping.disturbance_matrix)
+    plant = FmuBlock(
+        "plant",
+        plant_inputs,
+        tuple(m.name for m in mapping.states),
+        fmu=prepared.plant,
+        start_values=scenario.plant.parameters,
+        scales=mapping.scales(),
+        tolerance=scenario.plant.tolerance,
+    )
+    exo = prepared.exosystem
+    xi = exosystem_states(0 if exo is None else exo.G.shape[0])
+    waves_recorded: list[Column] = []
+    if exo is not None:
+        assert prepared.waves is not None and scenario.disturbance is not None
+        blocks.append(
+            FmuBlock(
+                "waves",
+                (),
+                (*DISTURBANCES, *xi),
+                fmu=prepared.waves,
+                start_values=wave_start_values(exo.G, exo.H, exo.xi0),
+                tolerance=scenario.disturbance.tolerance,
+            )
+        )
+        connections += [Connection(f"waves.{m.contract}", f"plant.{m.name}") for m in mapping.disturbances]
+        waves_recorded = [Column(f"waves.{name}", name) for name in (*DISTURBANCES, *xi)]
+    blocks.append(plant)
+    if exo is not None and mapping.disturbance_matrix:
+        targets = tuple(mapping.disturbance_matrix)
+        blocks.append(GainBlock("wave_map", DISTURBANCES, targets, matrix=np.array(list(mapping.disturbance_matrix.values()))))
+        connections += [Connection(f"waves.{d}", f"wave_map.{d}") for d in DISTURBANCES]
+        connections += [Connection(f"wave_map.{t}", f"plant.{t}") for t in targets]
+    estimates_recorded: list[Column] = []
+    controller_recorded: list[Column] = []
+    design = prepared.design
+    if design is not None:
+        controller = scenario.controller
+        feedforward = exosystem_states(design.K_xi.shape[1] if controller.type != "lqr" else 0)
+        gain_ff = design.K_xi if feedforward else np.zeros((1, 0))
+        blocks.append(
+            StateFeedbackBlock("controller", (*STATES, *feedforward), (FIN,), K=design.K, K_xi=gain_ff, limit=controller.fin_limit)
+        )
+        controller_recorded = [Column(f"controller.{FIN}", FIN)]
+        connections += [Connection(f"plant.{m.name}", f"controller.{m.contract}") for m in mapping.states]
+        connections.append(Connection(f"controller.{FIN}", f"plant.{mapping.fin.name}"))
+        if prepared.estimates:
+            assert prepared.observer is not None
+            hats = estimates(prepared.estimates)
+            initial = controller.observer.xi0 if controller.observer is not None else None
+            observer = prepared.observer
+            blocks.insert(
+                0,
+                ObserverBlock(
+                    "observer",
+                    DISTURBANCES,
+                    hats,
+                    Phi=observer.Phi,
+                    L=observer.L,
+                    H=observer.H,
+                    initial=None if initial is None else np.array(initial),
+                ),
+            )
+            connections += [Connection(f"waves.{d}", f"observer.{d}") for d in DISTURBANCES]
+            connections += [Connection(f"observer.{h}", f"controller.{x}") for h, x in zip(hats, feedforward)]
+            estimates_recorded = [Column(f"observer.{h}", h) for h in hats]
+        elif feedforward:  # ideal feedforward: the true exosystem state
+            connections += [Connection(f"waves.{x}", f"controller.{x}") for x in xi]
+    return ClosedLoop(tuple(blocks), tuple(connections), tuple(recorded + controller_recorded + waves_recorded + estimates_recorded))
