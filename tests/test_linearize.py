@@ -162,16 +162,16 @@ def test_foreign_vehicle_follows_auv_linear(foreign_vehicle_fmu: Path, auv_linea
     for slave in (ours, theirs):
         inputs, outputs = np.zeros(5), np.zeros(4)
         slave.setup(0.0)
-        slave.bind(inputs=inputs, outputs=outputs)
+        stepping = slave.bind(inputs=inputs, outputs=outputs)
         trajectory = np.zeros((steps + 1, 4))
         try:
             for k in range(steps + 1):
-                slave.read(k * h)
+                stepping.read(k * h)
                 trajectory[k] = outputs
                 inputs[0] = 0.01 * math.sin(k * h)
                 inputs[1:] = forces
                 if k < steps:
-                    slave.step(k * h, h)
+                    stepping.step(k * h, h)
         finally:
             slave.terminate()
         results.append(trajectory)

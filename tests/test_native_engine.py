@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from cosim.batch.runs import load_batch
+from cosim.components import Stepping
 from cosim.errors import CosimError, InputError
 from cosim.fmu.slave import FmuSlave
 from cosim.scenario import load_scenario, validate
@@ -224,14 +225,13 @@ def test_a_subclass_that_changes_a_step_takes_the_python_loop():
 
     class Doubled(MatrixGain):
         def bind(self, *, inputs, outputs):
-            super().bind(inputs=inputs, outputs=outputs)
-            product = self.read
+            product = super().bind(inputs=inputs, outputs=outputs).read
 
             def read(time):
                 product(time)
                 outputs[:] *= 2.0
 
-            self.read = read
+            return Stepping(read, lambda time, step_size: None)
 
     gain = Doubled(np.array([[1.0]]), inputs=["u"], outputs=["y"], name="g")
     result = Master([gain], [], start=0.0, stop=0.1, step=0.01, input_values={"g.u": 3.0}).run()
@@ -246,6 +246,49 @@ def test_a_subclass_that_changes_a_step_takes_the_python_loop():
         input_values={"g.u": 3.0},
     ).run()
     assert plain.engine == "native" and np.all(plain.column("g.y") == 3.5)
+
+
+def test_a_python_block_with_a_native_check_but_no_description_takes_the_python_loop():
+    # It defines native_unsupported but not native_part: not a compiled component.
+    class Half(Ramp):
+        def native_unsupported(self):
+            return None
+
+    result = Master([Half()], [], start=0.0, stop=0.1, step=0.01).run()
+    assert result.status == "complete" and result.engine == "python"
+    assert result.engine_reason == "half is a Python component (Half); the compiled loop runs FMUs and the project's linear blocks"
+
+
+def test_the_compiled_loop_and_python_share_one_table_of_codes():
+    from cosim.native import library
+    from cosim.native.codes import check_against, table
+
+    reported = library().cosim_engine_codes().decode()
+    assert check_against(reported) == []
+    assert {entry.split("=")[0] for entry in reported.split()} <= set(table())
+    # A table that disagrees is found, by name.
+    assert check_against(reported.replace("phase.STEP=2", "phase.STEP=7")) == ["phase.STEP is 7 in engine.c but 2 in cosim/native/codes.py"]
+
+
+class Ramp:
+    """A Python block stepped through its own methods (its bind returns None)."""
+
+    name, input_names, output_names, feedthrough = "half", (), ("y",), False
+
+    def setup(self, start_time, stop_time):
+        pass
+
+    def bind(self, *, inputs, outputs):
+        self._outputs = outputs
+
+    def read(self, time):
+        self._outputs[0] = time / 2
+
+    def step(self, time, step_size):
+        pass
+
+    def terminate(self):
+        pass
 
 
 def test_an_offset_gain_gives_the_same_bits_in_both_engines():

@@ -14,6 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from cosim.components import Stepping
+from cosim.errors import CosimError
+
 
 def bound_product(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray, limit: float | None = None) -> Callable[[], None]:
     """``f()`` that sets ``out = matrix @ vector`` (saturated at ``|out| <= limit``) in place.
@@ -38,10 +41,20 @@ def bound_product(matrix: np.ndarray, vector: np.ndarray, out: np.ndarray, limit
     return product
 
 
+def _nothing(time: float, step_size: float) -> None:
+    """The step of a block whose outputs depend on its inputs only."""
+
+
+def block_failure(name: str, call: str, status: int) -> CosimError:
+    """The error of a compiled-loop call on a linear block, which cannot fail: a bug if seen."""
+    return CosimError(f"{name}: the compiled loop reported status {status} in {call} of a linear block, which has no failing call")
+
+
 class StaticBlock:
     """A block without state, whose outputs are a function of its inputs at t_k (direct
     feedthrough): the parts of the component protocol it does nothing in. Subclasses set
-    ``name`` and define ``bind`` (which replaces ``read``) and ``native_part``."""
+    ``name`` and define ``bind`` (returning a :class:`~cosim.components.Stepping` whose ``read``
+    computes the outputs) and ``native_part``."""
 
     feedthrough = True
     name: str
@@ -49,17 +62,19 @@ class StaticBlock:
     def setup(self, start_time: float, stop_time: float | None) -> None:
         pass
 
-    def read(self, time: float) -> None:
-        raise RuntimeError(f"{self.name}: read before bind")
-
-    def step(self, time: float, step_size: float) -> None:
-        pass
+    @staticmethod
+    def stepping(read: Callable[[float], None]) -> Stepping:
+        """The per-step calls of a block that computes its outputs when read and has no step."""
+        return Stepping(read, _nothing)
 
     def terminate(self) -> None:
         pass
 
     def native_unsupported(self) -> str | None:
         return None
+
+    def native_failure(self, call: str, status: int) -> CosimError:
+        return block_failure(self.name, call, status)
 
 
 class StateFeedbackController(StaticBlock):
@@ -110,13 +125,13 @@ class StateFeedbackController(StaticBlock):
         self.matrix = np.ascontiguousarray(-np.hstack([K, K_xi]))
         self.limit = limit
 
-    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> Stepping:
         product = bound_product(self.matrix, inputs, outputs, self.limit)
 
         def read(time: float) -> None:
             product()
 
-        self.read = read  # type: ignore[method-assign]
+        return self.stepping(read)
 
     def native_part(self) -> Any:
         from cosim.native.engine import output_block
@@ -171,30 +186,30 @@ class DiscreteObserverBlock:
     def setup(self, start_time: float, stop_time: float | None) -> None:
         pass
 
-    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> Stepping:
         # The estimate lives in the output buffer itself: the master gathers every input before
         # any component steps, so updating it in step() is safe and saves a copy per step.
         outputs[:] = self.initial
         product, stacked, n = bound_product(self.matrix, self._stacked, outputs), self._stacked, self._n
+
+        def read(time: float) -> None:
+            pass  # the outputs already hold xi_hat[k]
 
         def step(time: float, step_size: float) -> None:
             stacked[:n] = outputs
             stacked[n:] = inputs
             product()
 
-        self.step = step  # type: ignore[method-assign]
-
-    def read(self, time: float) -> None:
-        pass  # the outputs already hold xi_hat[k]
-
-    def step(self, time: float, step_size: float) -> None:
-        raise RuntimeError(f"{self.name}: step before bind")
+        return Stepping(read, step)
 
     def terminate(self) -> None:
         pass
 
     def native_unsupported(self) -> str | None:
         return None
+
+    def native_failure(self, call: str, status: int) -> CosimError:
+        return block_failure(self.name, call, status)
 
     def native_part(self) -> Any:
         from cosim.native.engine import state_block

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from fmpy.model_description import ModelDescription, ScalarVariable
 
+from cosim.components import Stepping
 from cosim.errors import FMUError
 from cosim.fmu.api import KINDS, TERMINATE_REQUESTED, Fmi2Api, Fmi3Api, api_for, port_kind
 from cosim.fmu.messages import STATUS_NAMES, MessageLog, register
@@ -268,23 +269,19 @@ class FmuSlave:
         convert = {"real": float, "integer": int, "boolean": bool, "string": str}[kind]
         self._lifecycle(f"Set{variable.type} of {name!r}", self._api.set_values, kind, [variable.valueReference], [convert(value)])
 
-    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
-        """Bind the master's buffers: inputs are read from, outputs written to, at every step."""
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> Stepping:
+        """Bind the master's buffers: inputs are read from, outputs written to, at every step.
+
+        Returns the per-step calls: ``read(t)`` gets the outputs at the communication point t
+        into the bound buffer, ``step(t, h)`` sets the bound inputs and advances over [t, t + h].
+        """
         if inputs.dtype != np.float64 or outputs.dtype != np.float64:
             raise TypeError("the buffers must be float64 arrays")
         if not (inputs.flags.c_contiguous and outputs.flags.c_contiguous):
             raise TypeError("the buffers must be contiguous")
         self._inputs, self._outputs = inputs, outputs
         read, step = self._hot_path(inputs, outputs)
-        self.read, self.step = read, step  # type: ignore[method-assign,assignment]
-
-    def read(self, time: float) -> None:
-        """Read the outputs at the current communication point into the bound buffer."""
-        raise FMUError(f"{self.name}: read before bind")
-
-    def step(self, time: float, step_size: float) -> None:
-        """Set the bound inputs and advance over [time, time + step_size]."""
-        raise FMUError(f"{self.name}: step before bind")
+        return Stepping(read, step)
 
     # ------------------------------------------------------------------ the hot path
 
@@ -440,14 +437,15 @@ class FmuSlave:
 
     def native_part(self) -> Any:
         """This bound instance as the compiled loop sees it (:class:`cosim.native.engine.NativePart`)."""
-        from cosim.native.engine import KIND_FMI2, KIND_FMI3, NativePart
+        from cosim.native.codes import Kind
+        from cosim.native.engine import NativePart
 
         api = self._api
         assert api is not None and self.native_unsupported() is None
         get_name, set_name = api.value_function_names("real")
         inputs, outputs = self._input_scale, self._output_scale
         return NativePart(
-            kind=KIND_FMI3 if self.fmi_version.startswith("3") else KIND_FMI2,
+            kind=Kind.FMI3 if self.fmi_version.startswith("3") else Kind.FMI2,
             n_in=len(self.input_names),
             n_out=len(self.output_names),
             instance=int(api.component),  # FMPy returns the instance as the integer of a c_void_p

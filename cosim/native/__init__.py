@@ -90,6 +90,13 @@ def library() -> ctypes.CDLL:
         # The plan is passed as a pointer to engine.py's structure: void * here, byref there.
         lib.cosim_engine_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.POINTER(ctypes.c_int64)]
         lib.cosim_engine_run.restype = ctypes.c_int
+        lib.cosim_engine_codes.argtypes = []
+        lib.cosim_engine_codes.restype = ctypes.c_char_p
+        from cosim.native.codes import check_against
+
+        disagreements = check_against(lib.cosim_engine_codes().decode())
+        if disagreements:
+            raise BuildError(f"the native library {target} does not match the package: {'; '.join(disagreements)}")
         _library = lib
     return _library
 

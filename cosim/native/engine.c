@@ -18,14 +18,29 @@
  */
 #include <math.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "linear_block.h"
 
+/* The codes shared with Python, whose one table is cosim/native/codes.py: the loader compares
+ * it with cosim_engine_codes() below, so that a change here alone is a build error. */
 enum { KIND_FMI2 = 0, KIND_FMI3 = 1, KIND_OUTPUT_BLOCK = 2, KIND_STATE_BLOCK = 3 };
 enum { CALL_GET = 0, CALL_SET = 1, CALL_STEP = 2 };
 enum { RUN_DONE = 0, RUN_BUFFER_FULL = 1, RUN_FAILED = 2, RUN_DIVERGED = 3, RUN_PAUSED = 4 };
 #define TERMINATE_REQUESTED 9
+
+const char *cosim_engine_codes(void) {
+    static char codes[512];
+    snprintf(codes, sizeof codes,
+             "kind.FMI2=%d kind.FMI3=%d kind.OUTPUT_BLOCK=%d kind.STATE_BLOCK=%d "
+             "phase.GET=%d phase.SET=%d phase.STEP=%d "
+             "run.DONE=%d run.BUFFER_FULL=%d run.FAILED=%d run.DIVERGED=%d run.PAUSED=%d "
+             "status.TERMINATE_REQUESTED=%d",
+             KIND_FMI2, KIND_FMI3, KIND_OUTPUT_BLOCK, KIND_STATE_BLOCK, CALL_GET, CALL_SET, CALL_STEP, RUN_DONE,
+             RUN_BUFFER_FULL, RUN_FAILED, RUN_DIVERGED, RUN_PAUSED, TERMINATE_REQUESTED);
+    return codes;
+}
 
 typedef int (*fmi2_values)(void *, const unsigned int *, size_t, double *);
 typedef int (*fmi2_set_values)(void *, const unsigned int *, size_t, const double *);

@@ -17,40 +17,35 @@ from typing import Any
 import numpy as np
 
 from cosim.native import library
+from cosim.native.codes import Kind, Phase, RunState
 
-__all__ = [
-    "CALL_NAMES",
-    "KIND_FMI2",
-    "KIND_FMI3",
-    "KIND_OUTPUT_BLOCK",
-    "KIND_STATE_BLOCK",
-    "NativeLoop",
-    "NativePart",
-    "Outcome",
-    "output_block",
-    "state_block",
-]
+#: How :class:`Outcome` says each state.
+_STATE_WORDS = {
+    RunState.DONE: "done",
+    RunState.BUFFER_FULL: "full",
+    RunState.FAILED: "failed",
+    RunState.DIVERGED: "diverged",
+    RunState.PAUSED: "paused",
+}
 
-KIND_FMI2, KIND_FMI3, KIND_OUTPUT_BLOCK, KIND_STATE_BLOCK = 0, 1, 2, 3
-RUN_DONE, RUN_BUFFER_FULL, RUN_FAILED, RUN_DIVERGED, RUN_PAUSED = 0, 1, 2, 3, 4
+__all__ = ["NativeLoop", "NativePart", "Outcome", "output_block", "state_block"]
+
 #: Points the compiled loop runs before it hands control back (a few ms), so that Python sees a
 #: signal (Ctrl-C, a time limit) soon even when few rows are recorded.
 PAUSE_EVERY = 20_000
-#: The calls of a failure report: get outputs, set inputs, step.
-CALL_NAMES = ("get", "set", "step")
 
 
 @dataclass
 class NativePart:
     """One component as the compiled loop sees it.
 
-    FMUs (``KIND_FMI2``, ``KIND_FMI3``) give their instance, the addresses of their get/set of
-    reals and doStep, value references and scales (None: all 1). Blocks give their matrix:
-    ``KIND_OUTPUT_BLOCK`` computes y = M u + offset (saturated at ``limit``) when read, ``KIND_STATE_BLOCK``
-    steps x = M [x; u].
+    FMUs (:attr:`Kind.FMI2`, :attr:`Kind.FMI3`) give their instance, the addresses of their get/set
+    of reals and doStep, value references and scales (None: all 1). Blocks give their matrix:
+    :attr:`Kind.OUTPUT_BLOCK` computes y = M u + offset (saturated at ``limit``) when read,
+    :attr:`Kind.STATE_BLOCK` steps x = M [x; u].
     """
 
-    kind: int
+    kind: Kind
     n_in: int
     n_out: int
     instance: int = 0
@@ -134,13 +129,13 @@ def output_block(matrix: np.ndarray, limit: float | None = None, offset: np.ndar
     """A feedthrough block y = M u + offset, saturated at ``|y| <= limit`` (None: neither)."""
     rows, cols = matrix.shape
     return NativePart(
-        KIND_OUTPUT_BLOCK, n_in=cols, n_out=rows, matrix=matrix, limit=math.nan if limit is None else float(limit), offset=offset
+        Kind.OUTPUT_BLOCK, n_in=cols, n_out=rows, matrix=matrix, limit=math.nan if limit is None else float(limit), offset=offset
     )
 
 
 def state_block(matrix: np.ndarray, n_in: int) -> NativePart:
     """A state block x[k+1] = M [x[k]; u[k]] whose outputs are its state x."""
-    return NativePart(KIND_STATE_BLOCK, n_in=n_in, n_out=matrix.shape[0], matrix=matrix)
+    return NativePart(Kind.STATE_BLOCK, n_in=n_in, n_out=matrix.shape[0], matrix=matrix)
 
 
 def _address(array: np.ndarray | None) -> int | None:
@@ -166,7 +161,7 @@ class NativeLoop:
         Columns of a recorded row: time and every output.
     progress
         Four float64 the loop keeps up to date for a process that watches it: before every FMU
-        call the point k, the component and the call (an index of :data:`CALL_NAMES`); after
+        call the point k, the component and the call (a :class:`~cosim.native.codes.Phase`); after
         every recorded row the rows this call has written into its buffer. None: not written.
     """
 
@@ -194,7 +189,7 @@ class NativeLoop:
         for i, part in enumerate(parts):
             index = np.ascontiguousarray(in_indices[i], dtype=np.int64)
             buffer = np.zeros(max(1, part.n_in))
-            stacked = np.zeros(max(1, part.n_in + part.n_out)) if part.kind == KIND_STATE_BLOCK else None
+            stacked = np.zeros(max(1, part.n_in + part.n_out)) if part.kind == Kind.STATE_BLOCK else None
             arrays = [index, buffer, stacked, part.in_vrs, part.out_vrs, part.in_scale, part.out_scale, part.matrix, part.offset]
             self._keep += [a for a in arrays if a is not None] + part.keep
             c = components[i]
@@ -230,14 +225,13 @@ class NativeLoop:
         written = ctypes.c_int64(0)
         state = self._lib.cosim_engine_run(ctypes.byref(self._plan), rows.ctypes.data, rows.shape[0], ctypes.byref(written))
         plan = self._plan
-        names = {RUN_DONE: "done", RUN_BUFFER_FULL: "full", RUN_FAILED: "failed", RUN_DIVERGED: "diverged", RUN_PAUSED: "paused"}
-        outcome = Outcome(names[state], int(written.value), int(plan.k))
-        if state == RUN_FAILED:
+        outcome = Outcome(_STATE_WORDS[RunState(state)], int(written.value), int(plan.k))
+        if state == RunState.FAILED:
             outcome.component, outcome.call, outcome.status = (
                 int(plan.failed_component),
-                CALL_NAMES[plan.failed_call],
+                Phase(plan.failed_call).word,
                 int(plan.failed_status),
             )
-        elif state == RUN_DIVERGED:
+        elif state == RunState.DIVERGED:
             outcome.column = int(plan.diverged_column)
         return outcome

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim.components import Stepping
 from cosim.control.blocks import StaticBlock, bound_product
 
 
@@ -40,7 +41,7 @@ class MatrixGain(StaticBlock):
         if self.offset is not None and self.offset.shape != (len(outputs),):
             raise ValueError(f"MatrixGain {name}: offset of shape {self.offset.shape} for {len(outputs)} outputs")
 
-    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
+    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> Stepping:
         product, offset = bound_product(self.matrix, inputs, outputs), self.offset
 
         def read(time: float) -> None:
@@ -48,7 +49,7 @@ class MatrixGain(StaticBlock):
             if offset is not None:
                 np.add(outputs, offset, out=outputs)
 
-        self.read = read  # type: ignore[method-assign]
+        return self.stepping(read)
 
     def native_part(self) -> Any:
         from cosim.native.engine import output_block

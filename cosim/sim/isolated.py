@@ -55,7 +55,8 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import CosimError, OutputError, Stopped
-from cosim.sim.master import PHASES, PROGRESS_FIELDS, RunResult
+from cosim.native.codes import Phase
+from cosim.sim.master import PROGRESS_FIELDS, RunResult
 from cosim.sim.prepare import Prepared
 from cosim.sim.result_files import Result, atomic_write, metadata_text, partial_files, result_paths
 from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name
@@ -357,7 +358,8 @@ def _where(prepared: Prepared, progress: np.ndarray) -> str:
     from cosim.fmu.api import value_function_names
     from cosim.sim.loop import FmuBlock
 
-    k, index, phase, native = int(progress[0]), int(progress[1]), PHASES.get(int(progress[2]), "loop"), bool(progress[4])
+    k, index, native = int(progress[0]), int(progress[1]), bool(progress[4])
+    phase = Phase(int(progress[2])).word if int(progress[2]) in set(Phase) else "loop"
     time_grid = prepared.scenario.time
     at = f"t = {time_grid.start + k * time_grid.step:.6g} s"
     blocks = prepared.loop.blocks

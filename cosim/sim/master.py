@@ -18,50 +18,23 @@ import math
 import signal
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any, Literal
 
 import numpy as np
 
+from cosim.components import CompiledComponent, Component, HasStartValues, SteppedComponent, Stepping
 from cosim.errors import CosimError, Stopped
+from cosim.native.codes import Phase
 from cosim.sim.recording import BLOCK_ROWS, MemoryRows, RowSink, divergence
 from cosim.time_grid import step_count
 
 Algorithm = Literal["jacobi", "gauss-seidel"]
 
 #: The fields of a progress record (``Master(progress=...)``), float64 each: the point k the loop
-#: is at, the component (index in the master's order; -1: not known), the phase (:data:`PHASES`),
-#: the rows recorded into the block but not yet handed to the sink, and the engine (0 python,
-#: 1 native).
+#: is at, the component (index in the master's order; -1: not known), the phase (a
+#: :class:`~cosim.native.codes.Phase`), the rows recorded into the block but not yet handed to
+#: the sink, and the engine (0 python, 1 native).
 PROGRESS_FIELDS = 5
-#: Phases of a progress record: the compiled loop's FMU calls (get outputs, set inputs, step),
-#: then set-up and termination, and the Python loop (which does not say which call).
-PHASES = {0: "get", 1: "set", 2: "step", 3: "setup", 4: "terminate", -1: "loop"}
-
-
-class Component(Protocol):
-    """What the master needs of a component (an FMU slave or a Python block)."""
-
-    name: str
-    input_names: tuple[str, ...]
-    output_names: tuple[str, ...]
-    feedthrough: bool  # outputs at t_k depend on inputs at t_k (a controller), not only on state
-
-    def setup(self, start_time: float, stop_time: float | None) -> None: ...
-
-    def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
-        """Receive the buffers the component reads its inputs from and writes its outputs to."""
-
-    def read(self, time: float) -> None:
-        """Make the outputs at ``time`` available in the output buffer."""
-
-    def step(self, time: float, step_size: float) -> None:
-        """Advance over [time, time + step_size] with the inputs in the input buffer.
-
-        All inputs of a step are gathered before any component steps, so a component may
-        update its output buffer here; the master reads it again before using it.
-        """
-
-    def terminate(self) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -236,8 +209,7 @@ class Master:
                     index.append(1 + len(self.columns) + len(constants))
                     value = input_values.get(target)
                     if value is None:
-                        default = getattr(component, "default_input", None)
-                        value = float(default(port)) if default is not None else 0.0
+                        value = float(component.default_input(port)) if isinstance(component, HasStartValues) else 0.0
                         self.warnings.append(f"input {target} is not connected; it keeps {value:g}")
                     constants.append(float(value))
             indices.append(index)
@@ -288,17 +260,17 @@ class Master:
     def native_reason(self) -> str | None:
         """Why the compiled loop cannot run these components, or None when it can."""
         for component in self.components:
-            check = getattr(component, "native_unsupported", None)
-            if check is None:
+            if not isinstance(component, CompiledComponent):
                 return f"{component.name} is a Python component ({type(component).__name__}); the compiled loop runs FMUs and the project's linear blocks"
             # A subclass that changes what a step does, but not what the compiled loop is told,
             # would be run as its parent: it takes the Python loop.
             kind = type(component)
             describer = _defined_in(kind, "native_part")
-            changed = [m for m in ("bind", "read", "step") if not issubclass(describer, _defined_in(kind, m))]
+            stepping = [m for m in ("bind", "read", "step") if any(m in vars(base) for base in kind.__mro__)]
+            changed = [m for m in stepping if not issubclass(describer, _defined_in(kind, m))]
             if changed:
                 return f"{component.name} ({kind.__name__}) overrides {', '.join(changed)} of {describer.__name__}, which only the Python loop runs"
-            reason = check()
+            reason = component.native_unsupported()
             if reason:
                 return reason
         return None
@@ -332,15 +304,21 @@ class Master:
         interrupted = False
         self._progress = (0, 0)  # rows recorded, steps completed: what a failed run reports
         progress = self.progress
-        progress[:] = (0, -1, -1, 0, 1 if engine == "native" else 0)
+        progress[:] = (0, -1, Phase.LOOP, 0, 1 if engine == "native" else 0)
         try:
             for index, (component, _, _) in enumerate(self._wiring):
-                progress[1:3] = (index, 3)
+                progress[1:3] = (index, Phase.SETUP)
                 component.setup(self.start, self.stop)
                 started.append(component)
+            self._stepping = []
             for component, _, buffer in self._wiring:
                 offset = self._offsets[f"{component.name}.{component.output_names[0]}"] if component.output_names else 0
-                component.bind(inputs=buffer, outputs=self.signals[offset : offset + len(component.output_names)])
+                stepping = component.bind(inputs=buffer, outputs=self.signals[offset : offset + len(component.output_names)])
+                if stepping is None:
+                    if not isinstance(component, SteppedComponent):
+                        raise CosimError(f"{component.name}: bind() returned no Stepping and the component has no read and step methods")
+                    stepping = Stepping(component.read, component.step)
+                self._stepping.append(stepping)
             loop = self._native_loop if engine == "native" else self._python_loop
             reason = loop(target)
             status = "complete" if reason is None else "incomplete"
@@ -353,7 +331,7 @@ class Master:
             reason = f"{how} after {self._progress[1]} steps"
         finally:
             for component in reversed(started):
-                progress[1:3] = (self.components.index(component), 4)
+                progress[1:3] = (self.components.index(component), Phase.TERMINATE)
                 try:
                     component.terminate()
                 except CosimError as error:
@@ -379,17 +357,18 @@ class Master:
         """The loop in Python: None when it reaches the stop time, else why it stopped."""
         vector, row_values = self._vector, self._row
         take = vector.take  # mode="wrap" skips the bounds-check buffering of take(out=...)
-        reads = [c.read for c, _, _ in self._stateful]
-        feedthrough = [(c.read, index, buffer) for c, index, buffer in self._feedthrough]
-        steps = [(c.step, c.read, index if len(index) else None, buffer) for c, index, buffer in self._stateful]
-        step_calls = [c.step for c, _, _ in self._stateful]
+        calls = {id(w[0]): stepping for w, stepping in zip(self._wiring, self._stepping)}
+        reads = [calls[id(c)].read for c, _, _ in self._stateful]
+        feedthrough = [(calls[id(c)].read, index, buffer) for c, index, buffer in self._feedthrough]
+        steps = [(calls[id(c)].step, calls[id(c)].read, index if len(index) else None, buffer) for c, index, buffer in self._stateful]
+        step_calls = [calls[id(c)].step for c, _, _ in self._stateful]
         stateful_index, stateful_inputs = self._stateful_index, self._stateful_inputs
         start, h, n, every, limit = self.start, self.step_size, self.steps, self.record_every, self.divergence_limit
         gauss_seidel = self.algorithm == "gauss-seidel"
         block = self._new_block(*self.block_shape())
         points = np.empty(block.shape[0], dtype=np.int64)  # the k of each row in the block
         progress = self.progress
-        progress[1:3] = (-1, -1)  # the Python loop says where it is, not in which call
+        progress[1:3] = (-1, Phase.LOOP)  # the Python loop says where it is, not in which call
         count = checked = total = 0
         k = 0
 
@@ -479,7 +458,9 @@ class Master:
         """The loop in compiled code (cosim/native/engine.c): the same semantics, the same bits."""
         from cosim.native.engine import NativeLoop
 
-        parts = [component.native_part() for component, _, _ in self._wiring]  # type: ignore[attr-defined]
+        compiled = [component for component, _, _ in self._wiring if isinstance(component, CompiledComponent)]
+        assert len(compiled) == len(self._wiring), "native_reason() lets only compiled components here"
+        parts = [component.native_part() for component in compiled]
         position = {id(c): i for i, (c, _, _) in enumerate(self._wiring)}
         loop = NativeLoop(
             parts,
@@ -513,7 +494,6 @@ class Master:
                     return None
                 if outcome.state == "diverged":
                     return self._divergence_message(block[outcome.rows - 1], outcome.column)
-                component = self._wiring[outcome.component][0]
-                raise component.native_failure(outcome.call, outcome.status)  # type: ignore[attr-defined]
+                raise compiled[outcome.component].native_failure(outcome.call, outcome.status)
         finally:
             self._progress = (total, steps)
