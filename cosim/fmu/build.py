@@ -9,7 +9,11 @@ headers of the installed fmpy package), and the ``.fmu`` carries its sources so 
 can rebuild it.
 
 Built FMUs are cached by a hash of everything that goes into them: editing a model rebuilds it,
-and a fresh clone builds on first use.
+and a fresh clone builds on first use. A build is reproducible: the same sources built with the
+same compiler and fmpy give the same bytes wherever they are built (no build path, date or
+random id in the binary, :func:`cosim.toolchain.compiler_options`; fixed time stamps and order
+in the archive, :func:`write_archive`), so an FMU's sha256, and the run ids of a batch made
+with it, survive a rebuilt cache.
 """
 
 from __future__ import annotations
@@ -17,18 +21,21 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import stat
 import sys
 import tempfile
 import uuid
 import zipfile
+from collections.abc import Iterable
 from pathlib import Path
 
 from cosim.cache import cache_dir
 from cosim.errors import BuildError
 from cosim.fmu.model_table import ModelSpec, load_model
-from cosim.toolchain import COMMON_DIR, cmake_executable, run_cmake, sources_root
+from cosim.toolchain import COMMON_DIR, cmake_executable, compiler_options, run_cmake, sources_root
 
 __all__ = [
+    "ARCHIVE_TIME",
     "COMMON_DIR",
     "FMI_VERSIONS",
     "build_all",
@@ -39,6 +46,7 @@ __all__ = [
     "model_names",
     "source_hash",
     "sources_root",
+    "write_archive",
 ]
 
 GENERATOR_VERSION = "2"
@@ -74,7 +82,7 @@ def source_hash(spec: ModelSpec, root: Path, fmi_version: str = "2.0") -> str:
     version = _version(fmi_version)
     digest = hashlib.sha256()
     digest.update(f"{GENERATOR_VERSION} {sys.platform} {spec.identifier} FMI {version}\n".encode())
-    for module in (Path(__file__), Path(__file__).with_name("generate.py")):
+    for module in (Path(__file__), Path(__file__).with_name("generate.py"), Path(__file__).parents[1] / "toolchain.py"):
         digest.update(module.read_bytes())
     for path in source_files(spec, root, version):
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
@@ -115,17 +123,18 @@ def stage_model(spec: ModelSpec, root: Path, unzipdir: Path, fmi_version: str = 
 
 def compile_binary(unzipdir: Path) -> None:
     """Compile ``binaries/<platform>/`` with FMPy's CMake project, capturing the compiler output."""
+    import fmpy
     from fmpy.build import create_cmake_settings
 
     build_dir = Path(tempfile.mkdtemp(prefix="cosim-cmake-"))
     try:
-        # libm is linked explicitly: the nonlinear model calls sin and cos. No fused multiply-adds:
-        # the linear blocks must compute the same bits as the native library's.
-        options = {"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm", "CMAKE_C_FLAGS:STRING": "-ffp-contract=off"}
-        create_cmake_settings(unzipdir, build_dir, cmake_options=options)
-        import fmpy
-
         source_dir = Path(fmpy.__file__).parent / "c-code"
+        # libm is linked explicitly: the nonlinear model calls sin and cos. The flags are the
+        # native library's (the linear blocks compute the same bits), with the build's folders
+        # named as they are inside the archive.
+        options = {"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"}
+        options |= compiler_options(build_paths={unzipdir: unzipdir.name, build_dir: "build", source_dir: "fmpy"})
+        create_cmake_settings(unzipdir, build_dir, cmake_options=options)
         build = ["--build", str(build_dir), "--target", "install", "--config", "Release"]
         run_cmake([["-S", str(source_dir), "-B", str(build_dir)], build], what=unzipdir.name)
     finally:
@@ -146,13 +155,32 @@ def build_fmu(name: str, out_dir: Path, *, root: Path | None = None, fmi_version
         stage_model(spec, root, unzipdir, version)
         compile_binary(unzipdir)
         partial = out_dir / f".{name}.fmu.{os.getpid()}.partial"
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-            for path in sorted(unzipdir.rglob("*")):
-                if path.is_file():
-                    archive.write(path, path.relative_to(unzipdir).as_posix())
+        files = sorted(path.relative_to(unzipdir).as_posix() for path in unzipdir.rglob("*") if path.is_file())
+        write_archive(partial, [(file, unzipdir / file) for file in files])
         target = out_dir / f"{name}.fmu"
         os.replace(partial, target)
     return target
+
+
+#: The time stamp of every archive entry: the zip format's first day, not the build's.
+ARCHIVE_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+def write_archive(path: Path, members: Iterable[tuple[str, bytes | Path]]) -> None:
+    """Write a zip archive whose bytes depend on its members only: an FMU, an SSP.
+
+    ``members`` are (name in the archive, content or file to read) in the order they are
+    stored. Every entry gets the same time stamp (:data:`ARCHIVE_TIME`), the same permissions
+    (a regular file, ``rw-r--r--``) and the same compression, whatever the file's time, mode or
+    the umask of the machine that wrote it.
+    """
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in members:
+            info = zipfile.ZipInfo(name, date_time=ARCHIVE_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.create_system = 3  # Unix, as the permissions below are written
+            info.external_attr = (stat.S_IFREG | 0o644) << 16
+            archive.writestr(info, content.read_bytes() if isinstance(content, Path) else content)
 
 
 _build_keys: dict[tuple, str] = {}

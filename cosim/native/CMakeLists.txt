@@ -10,7 +10,8 @@ endif()
 file(GLOB SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
 add_library(cosim_native SHARED ${SOURCES})
 target_include_directories(cosim_native PRIVATE ${COSIM_FMU_COMMON})
-# The same arithmetic as the FMUs' and an exported controller's: no fused multiply-adds.
-target_compile_options(cosim_native PRIVATE -ffp-contract=off)
+# The compiler flags (no fused multiply-adds, so the same arithmetic as the FMUs' and an exported
+# controller's; no build paths or dates in the library) come from cosim/toolchain.py, which
+# passes them as CMAKE_C_FLAGS and CMAKE_SHARED_LINKER_FLAGS to the FMU builds too.
 target_link_libraries(cosim_native m)
 set_target_properties(cosim_native PROPERTIES PREFIX "lib" OUTPUT_NAME "cosim_native")

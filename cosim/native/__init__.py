@@ -39,7 +39,8 @@ def _common_dir() -> Path:
 
 def _source_files() -> list[Path]:
     shared = [_common_dir() / "linear_block.h"]
-    return sorted(_SOURCES.glob("*.c")) + sorted(_SOURCES.glob("*.h")) + [_SOURCES / "CMakeLists.txt", *shared]
+    toolchain = _SOURCES.parent / "toolchain.py"  # the compiler flags
+    return sorted(_SOURCES.glob("*.c")) + sorted(_SOURCES.glob("*.h")) + [_SOURCES / "CMakeLists.txt", *shared, toolchain]
 
 
 def _build_key() -> str:
@@ -50,11 +51,14 @@ def _build_key() -> str:
 
 
 def _build(target: Path) -> None:
-    from cosim.toolchain import run_cmake
+    from cosim.toolchain import compiler_options, run_cmake
 
     with tempfile.TemporaryDirectory(prefix="cosim-native-") as temp:
         build = Path(temp) / "build"
+        # The FMUs' flags: the same arithmetic, and no build path in the library.
+        options = compiler_options(build_paths={_SOURCES: "native", _common_dir(): "common", build: "build"})
         configure = ["-S", str(_SOURCES), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release", f"-DCOSIM_FMU_COMMON={_common_dir()}"]
+        configure += [f"-D{name}={value}" for name, value in options.items()]
         run_cmake([configure, ["--build", str(build), "--config", "Release"]], what="the native library")
         built = next(build.rglob("libcosim_native.*"), None)
         if built is None:

@@ -336,12 +336,9 @@ def build_controller_fmu(law: SampledLaw, out: Path, *, description: str, record
         members = [(info.filename, archive.read(info.filename)) for info in archive.infolist()]
     members.append((DESIGN_RESOURCE, metadata_text(record).encode("utf-8")))
 
-    def write(partial: Path) -> None:
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as target:
-            for name, data in members:
-                target.writestr(name, data)
+    from cosim.fmu.build import write_archive
 
-    atomic_write(Path(out), write)
+    atomic_write(Path(out), lambda partial: write_archive(partial, members))
     return Path(out)
 
 

@@ -9,7 +9,6 @@ the Open Simulation Platform's ``FixedStepAlgorithm`` annotation, since SSP 1.0'
 
 from __future__ import annotations
 
-import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -101,16 +100,13 @@ def ssd_bytes(system: SystemStructure) -> bytes:
 
 
 def write_ssp(path: Path, system: SystemStructure, files: Mapping[str, Path]) -> Path:
-    """Write the archive: ``SystemStructure.ssd`` and ``files`` (archive name -> file), atomically."""
+    """Write the archive: ``SystemStructure.ssd`` and ``files`` (archive name -> file), atomically.
+
+    The same system and files give the same bytes (:func:`cosim.fmu.build.write_archive`).
+    """
+    from cosim.fmu.build import write_archive
     from cosim.sim.result_files import atomic_write
 
-    content = ssd_bytes(system)
-
-    def write(partial: Path) -> None:
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr(SSD_NAME, content)
-            for name, file in files.items():
-                archive.write(file, name)
-
-    atomic_write(Path(path), write)
+    members: list[tuple[str, bytes | Path]] = [(SSD_NAME, ssd_bytes(system)), *((name, Path(file)) for name, file in files.items())]
+    atomic_write(Path(path), lambda partial: write_archive(partial, members))
     return Path(path)
