@@ -246,7 +246,7 @@ def _kept_after_death(
 def _append_pending_rows(prepared: Prepared, partial: Path, block_file: Path, pending: int) -> int:
     """Append to the partial CSV the rows the child recorded but had not written; how many."""
     from cosim.sim.closed_loop import written_selection
-    from cosim.sim.result_files import python_rows
+    from cosim.sim.result_files import format_rows
 
     if pending <= 0 or not block_file.is_file():
         return 0
@@ -256,9 +256,9 @@ def _append_pending_rows(prepared: Prepared, partial: Path, block_file: Path, pe
     last = _last_time(partial)
     rows = rows[rows[:, 0] > last] if last is not None else rows  # a write cut short may hold some
     if len(rows):
-        # Formatted by Python, not polars: this process forks the next run (see result_files).
+        # Formatted by Python, not polars, this process forking the next run; the same bytes.
         with open(partial, "ab") as handle:
-            handle.write(python_rows(rows))
+            handle.write(format_rows(rows))
     return len(rows)
 
 

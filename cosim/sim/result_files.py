@@ -43,6 +43,7 @@ __all__ = [
     "ResultWriter",
     "atomic_write",
     "csv_text",
+    "format_rows",
     "load_result",
     "load_results",
     "metadata_path",
@@ -186,9 +187,19 @@ def _csv_names(columns: list[str]) -> list[str]:
     return columns
 
 
+# ------------------------------------------------------------------------------------ numbers
+#
+# The one spelling of a number in a result file (docs/results.md): the shortest text that reads
+# back to the same float64, positional from 1e-5 up to 1e16 with ".0" on a whole number
+# (0.00001, 3.0, 1000000000000000.0), exponent form outside with the exponent as short as it
+# goes (1e-7, 1.5e-300, 1e+16, 5e-324), -0.0, NaN, inf and -inf. polars' CSV writer writes
+# exactly this, in compiled code and fast; format_rows writes the same bytes in Python, for a
+# process where polars cannot run (tests/test_csv_format.py compares the two over millions of
+# doubles). Never polars' float_precision=: it turns to fixed point.
+
 # polars' thread pool does not survive a fork: a process forked from one that had polars loaded
 # hangs in its first write. Such a child (cosim run's, when the parent is a Python program that
-# wrote results itself) formats with Python instead, which gives the same values.
+# wrote results itself) formats with format_rows instead: the same bytes.
 _polars_forked = False
 
 
@@ -200,26 +211,56 @@ def _note_fork() -> None:
 os.register_at_fork(after_in_child=_note_fork)
 
 
-def python_rows(rows: np.ndarray) -> bytes:
-    """CSV lines of ``rows`` formatted by Python: the shortest text that reads back to the same
-    float, in Python's spelling (``1e-07``, ``nan``; polars writes ``1e-7``, ``NaN``)."""
-    return "".join(",".join(map(repr, row)) + "\n" for row in np.asarray(rows, dtype=np.float64).tolist()).encode()
+def _positional(text: str) -> str:
+    # "1.5e-05" -> "0.000015"
+    sign, digits = ("-", text[1:-4]) if text.startswith("-") else ("", text[:-4])
+    return f"{sign}0.0000{digits.replace('.', '')}"
+
+
+def _python_line(row: list[float]) -> str:
+    line = ",".join(map(repr, row))
+    if "e-05" in line:
+        line = ",".join(_positional(field) if field.endswith("e-05") else field for field in line.split(","))
+    return line + "\n"
+
+
+def format_rows(rows: np.ndarray) -> bytes:
+    """CSV lines of ``rows`` (float64, one line per row; a 1-D array is one column) in the result
+    files' spelling, formatted by Python: the bytes polars writes, in a process that must not
+    start polars (one that forks later, or was forked after polars was loaded).
+
+    ``repr`` gives the shortest digits; its spelling differs from the result's in three ways,
+    mended here: exponent form below 1e-4 where the result's starts below 1e-5 (``1.5e-05``,
+    mended per line), an exponent padded to two digits (``1e-07``) and ``nan`` (over the whole
+    text).
+    """
+    values = np.asarray(rows, dtype=np.float64)
+    text = "".join(map(_python_line, (values[:, None] if values.ndim == 1 else values).tolist()))
+    return text.replace("e-0", "e-").replace("nan", "NaN").encode()
+
+
+def _header_line(columns: list[str]) -> bytes:
+    # Quoted where a CSV reader needs it, as polars quotes: a separator, a quote or a line break.
+    def field(name: str) -> str:
+        return f'"{name.replace(chr(34), chr(34) * 2)}"' if not name or any(c in name for c in ',"\r\n') else name
+
+    return (",".join(map(field, columns)) + "\n").encode()
 
 
 def _write_rows(handle: BinaryIO, columns: list[str], rows: np.ndarray, *, header: bool = False) -> None:
-    # polars formats in compiled code with the shortest text that reads back to the same float
-    # (as Python's repr: 0.1, 3.0, 1e-7, NaN). Never float_precision=: it turns to fixed point.
+    if header:
+        handle.write(_header_line(columns))
+    if not len(rows):
+        return
+    if _polars_forked:
+        handle.write(format_rows(rows))
+        return
     # Imported here, not at module level: a process that forks must not have started polars'
     # thread pool first (see _polars_forked).
-    if _polars_forked:
-        if header:
-            handle.write((",".join(columns) + "\n").encode())
-        handle.write(python_rows(rows))
-        return
     import polars as pl
 
     frame = pl.DataFrame([pl.Series(name, column) for name, column in zip(columns, np.ascontiguousarray(rows.T))])
-    frame.write_csv(handle, include_header=header)
+    frame.write_csv(handle, include_header=False)
 
 
 def csv_text(columns: list[str], data: np.ndarray) -> str:
