@@ -130,6 +130,43 @@ def _summary_file(w: Workspace) -> None:
     w.write("out/summary.csv", "run_id,name,status,error,wall_time_s,csv,iae_z\nabc,s,complete,,0.1,s.csv,1.0\n")
 
 
+# ------------------------------------------------------------------------ misbehaving schedulers
+
+# A server on a free localhost port, which it writes to the file ``port`` once it listens: it
+# accepts and stays silent, answers whatever it is sent with an HTTP error, or sends random bytes.
+SERVER = """
+import os, random, socket, sys
+kind = sys.argv[1]
+listener = socket.create_server(("127.0.0.1", 0))
+with open("port.partial", "w") as handle:
+    handle.write(str(listener.getsockname()[1]))
+os.replace("port.partial", "port")
+held = []
+while True:
+    connection, _ = listener.accept()
+    held.append(connection)
+    if kind == "http" and connection.recv(65536):
+        connection.sendall(b"HTTP/1.1 400 Bad Request\\r\\nContent-Length: 0\\r\\nConnection: close\\r\\n\\r\\n")
+    elif kind == "random":
+        connection.sendall(random.Random(1).randbytes(1 << 16))
+"""
+
+
+def _server(kind: str) -> Callable[[Workspace], None]:
+    def build(w: Workspace) -> None:
+        w.background("-c", SERVER, kind, ready=lambda: (w.root / "port").exists())
+        w.substitutions["PORT"] = (w.root / "port").read_text()
+        w.scenario()
+        w.batch()
+
+    return build
+
+
+def _no_output_dir(w: Workspace, before: dict[str, int], output: str) -> None:
+    nothing_written(w, before, output)
+    assert not (w.root / "out").exists(), "the output directory was created"
+
+
 # ------------------------------------------------------------------------- hostile FMU archives
 
 
@@ -546,6 +583,77 @@ CASES: list[Case] = [
         "the other run complete; this run `failed` in the summary, no run files",
         _hung_fmu,
         check=_killed_run,
+    ),
+    # --- Dask scheduler: checked and asked before the output directory is touched (cosim/batch/executors/dask.py)
+    Case(
+        "Dask scheduler",
+        "a server that accepts and never answers",
+        "cosim batch b.yaml --scheduler tcp://127.0.0.1:PORT --connect-timeout 1",
+        2,
+        "no answer within 1 s (--connect-timeout); expected a Dask scheduler listening there",
+        "nothing: no file written, no output directory or lock file",
+        _server("silent"),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "an HTTP server",
+        "cosim batch b.yaml --scheduler tcp://127.0.0.1:PORT",
+        2,
+        "the server there does not speak the Dask protocol",
+        "nothing: no file written, no output directory or lock file",
+        _server("http"),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "a server that sends random bytes",
+        "cosim batch b.yaml --scheduler tcp://127.0.0.1:PORT",
+        2,
+        "the server there does not speak the Dask protocol",
+        "nothing: no file written, no output directory or lock file",
+        _server("random"),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "a garbage address",
+        "cosim batch b.yaml --scheduler garbage",
+        2,
+        "--scheduler garbage: expected an address such as tcp://host:8786 (missing port number in address 'garbage')",
+        "nothing: no file written, no output directory or lock file",
+        lambda w: (w.scenario(), w.batch()),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "an empty address",
+        "cosim batch b.yaml --scheduler ''",
+        2,
+        "--scheduler: expected an address such as tcp://host:8786 but found ''",
+        "nothing: no file written, no output directory or lock file",
+        lambda w: (w.scenario(), w.batch()),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "port 99999",
+        "cosim batch b.yaml --scheduler tcp://127.0.0.1:99999",
+        2,
+        "--scheduler tcp://127.0.0.1:99999: the port 99999 is outside 1..65535",
+        "nothing: no file written, no output directory or lock file",
+        lambda w: (w.scenario(), w.batch()),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "`--connect-timeout` without `--scheduler`",
+        "cosim batch b.yaml --connect-timeout 5",
+        2,
+        "--connect-timeout: only used with --scheduler",
+        "nothing: no file written, no output directory or lock file",
+        lambda w: (w.scenario(), w.batch()),
+        check=_no_output_dir,
     ),
     # --- Command line
     Case(

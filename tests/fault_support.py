@@ -42,6 +42,9 @@ class Workspace:
     root: Path
     request: Any  # pytest's FixtureRequest
     monkeypatch: Any
+    #: Words of the case's command replaced before it runs, e.g. ``PORT`` by the port a helper
+    #: server listens on (known once it listens).
+    substitutions: dict[str, str] = field(default_factory=dict)
     _processes: list[subprocess.Popen] = field(default_factory=list)
 
     def write(self, name: str, content: Any) -> Path:
@@ -85,6 +88,12 @@ class Workspace:
                 )
             time.sleep(0.05)
         return process
+
+    def command(self, text: str) -> str:
+        """A case's command with the :attr:`substitutions` made."""
+        for word, value in self.substitutions.items():
+            text = text.replace(word, value)
+        return text
 
     def files(self) -> dict[str, int]:
         """Every file below the workspace, by relative path, with its modification time."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 import tempfile
 from pathlib import Path
 
@@ -356,6 +357,15 @@ def test_an_existing_scheduler_is_used_by_address(tmp_path, dask_local):
         assert dask.describe() == f"Dask {address}, 2 workers"
         outcome = run_batch(load_batch(path), dask)
     assert outcome.ok and outcome.executed == 2
+
+
+def test_a_dask_worker_address_is_refused_as_no_scheduler(dask_local):
+    from cosim.batch.executors.dask import DaskExecutor
+
+    worker = next(iter(dask_local.client.scheduler_info()["workers"]))
+    expected = re.escape(f"--scheduler {worker}: the server there is a Dask Worker, not a scheduler")
+    with pytest.raises(InputError, match=expected), DaskExecutor(scheduler=worker, connect_timeout=5.0):
+        pass
 
 
 def test_a_run_past_its_time_limit_on_dask_keeps_its_rows(tmp_path, dask_local):

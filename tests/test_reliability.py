@@ -25,7 +25,7 @@ def test_a_fault_gives_its_exit_code_message_and_files(case: Case, tmp_path: Pat
         before = workspace.files()
         capsys.readouterr()
         try:
-            code = main(shlex.split(case.command)[1:])
+            code = main(shlex.split(workspace.command(case.command))[1:])
         except SystemExit as stop:  # argparse's own exits: --version, usage errors
             code = stop.code
         out, err = capsys.readouterr()

@@ -31,6 +31,12 @@ def register(subparsers: Any) -> None:
         "--dask-local", type=positive_int_type, metavar="N", help="run on a Dask LocalCluster of N worker processes (1 thread each)"
     )
     parser.add_argument(
+        "--connect-timeout",
+        type=positive_float_type,
+        metavar="SECONDS",
+        help="with --scheduler: how long the scheduler has to answer before the batch is refused (default 10)",
+    )
+    parser.add_argument(
         "--timeout",
         type=positive_float_type,
         metavar="SECONDS",
@@ -114,6 +120,8 @@ def _dry_run(batch: Any) -> int:
 
 def _executor(args: argparse.Namespace) -> Any:
     """The local pool, or a Dask executor (its package is an optional dependency)."""
+    if args.connect_timeout is not None and args.scheduler is None:
+        raise InputError("--connect-timeout: only used with --scheduler (the time an existing scheduler has to answer)")
     if args.scheduler is None and args.dask_local is None:
         from cosim.batch.executors.local import LocalPool
 
@@ -124,33 +132,37 @@ def _executor(args: argparse.Namespace) -> Any:
         option = "--scheduler" if args.scheduler is not None else "--dask-local"
         raise InputError(f"{option}: the Dask executor needs dask.distributed: pip install 'auv-cosim[dask]'") from None
     if args.scheduler is not None:
-        return DaskExecutor(scheduler=args.scheduler)
+        if args.connect_timeout is None:
+            return DaskExecutor(scheduler=args.scheduler)
+        return DaskExecutor(scheduler=args.scheduler, connect_timeout=args.connect_timeout)
     return DaskExecutor(local_workers=args.dask_local)
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
     """Expand a batch file into runs, validate every run, then run those not complete yet; write one
     CSV + JSON per run and summary.csv into the batch's output.dir."""
-    from cosim.batch.lock import hold_output_dir
+    from cosim.batch.lock import hold_output_dir, refuse_if_held
     from cosim.batch.loop import run_batch
     from cosim.batch.runs import load_batch
 
     batch = load_batch(args.batch)
     if args.dry_run:
         return _dry_run(batch)
+    what = f"{batch.path}: output.dir"
+    # A second batch on the output directory is refused at once, not after starting a cluster;
+    # the directory and its lock are made only once the executor is up (a scheduler that never
+    # answers leaves nothing behind), and still before any run starts.
+    refuse_if_held(batch.output_dir, what=what)
     executor = _executor(args)
     display = _Display(total=len(batch.runs), bar=sys.stderr.isatty() and not args.quiet, stream=sys.stderr)
-    # The output directory is taken before the executor starts, so a second batch on it is
-    # refused at once, not after starting a cluster.
-    with hold_output_dir(batch.output_dir, what=f"{batch.path}: output.dir"):
-        try:
-            with executor:
-                print(f"{batch.path}: {len(batch.runs)} runs on {executor.describe()}", file=sys.stderr, flush=True)
-                outcome = run_batch(batch, executor, force=args.force, progress=display.update, timeout=args.timeout)
-        except KeyboardInterrupt:
-            display.close()
-            print(f"the runs finished so far are in {batch.summary_path}; run again to resume", file=sys.stderr)
-            raise
+    try:
+        with executor, hold_output_dir(batch.output_dir, what=what):
+            print(f"{batch.path}: {len(batch.runs)} runs on {executor.describe()}", file=sys.stderr, flush=True)
+            outcome = run_batch(batch, executor, force=args.force, progress=display.update, timeout=args.timeout)
+    except KeyboardInterrupt:
+        display.close()
+        print(f"the runs finished so far are in {batch.summary_path}; run again to resume", file=sys.stderr)
+        raise
     display.close()
     counts = ", ".join(f"{n} {status}" for status, n in sorted(outcome.counts.items()))
     print(

@@ -13,11 +13,18 @@ signal (no scheduler retries, which an existing cluster's ``allowed-failures`` w
 make, each killing a worker), and a run past its time limit is stopped, or killed, the same way
 as locally.
 
+An existing scheduler must answer within a time limit (:data:`CONNECT_TIMEOUT`, ``cosim batch
+--connect-timeout``): its address is checked first, then asked who it is before the client
+connects, since a server that accepts and never answers would otherwise hold ``cosim batch``
+forever, and one that answers in another protocol (HTTP, random bytes) makes Dask's reader
+allocate what the bytes declare. Either is bad input, refused before anything is written.
+
 This module imports ``distributed``; import it only for a Dask batch.
 """
 
 from __future__ import annotations
 
+import asyncio
 import dataclasses
 import hashlib
 import logging
@@ -34,7 +41,21 @@ from distributed.diagnostics.plugin import WorkerPlugin
 from cosim.batch.executors import RunRecord, RunTask
 from cosim.errors import CosimError, InputError
 
-__all__ = ["DaskExecutor", "FmuCache", "cached_fmu", "run_on_dask_worker", "worker_fmu_cache"]
+__all__ = [
+    "CONNECT_TIMEOUT",
+    "DaskExecutor",
+    "FmuCache",
+    "ask_scheduler",
+    "cached_fmu",
+    "check_scheduler_address",
+    "run_on_dask_worker",
+    "worker_fmu_cache",
+]
+
+#: Seconds an existing scheduler has to answer (``cosim batch --connect-timeout``).
+CONNECT_TIMEOUT = 10.0
+
+_EXAMPLE = "an address such as tcp://host:8786"
 
 
 def worker_fmu_cache() -> Path:
@@ -132,6 +153,75 @@ def run_on_dask_worker(task: RunTask, fmus: dict[str, tuple[str, str, str]]) -> 
     return record
 
 
+def check_scheduler_address(address: str) -> None:
+    """Refuse an address no scheduler can have: empty, of an unknown scheme, without a port or
+    with one outside 1..65535.
+
+    Raises
+    ------
+    InputError
+        Naming ``--scheduler`` and what was expected.
+    """
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import get_backend
+
+    option = f"--scheduler {address}"
+    if not address.strip():
+        raise InputError(f"--scheduler: expected {_EXAMPLE} but found {address!r}")
+    try:
+        scheme, location = parse_address(address)
+        get_backend(scheme)
+        if scheme == "inproc":
+            raise ValueError("an in-process address names no scheduler outside this process")
+        host, port = parse_host_port(location)
+    except ValueError as error:
+        raise InputError(f"{option}: expected {_EXAMPLE} ({error})") from None
+    if not host:
+        raise InputError(f"{option}: expected {_EXAMPLE}, found no host")
+    if not 1 <= port <= 65535:
+        raise InputError(f"{option}: the port {port} is outside 1..65535; expected {_EXAMPLE}")
+
+
+async def _identity(address: str, *, timeout: float) -> Any:
+    from distributed import rpc
+    from distributed.security import Security
+
+    connection_args = Security().get_connection_args("client")  # as the client will connect (tls:// too)
+    async with rpc(address, timeout=timeout, connection_args=connection_args) as server:
+        return await server.identity()
+
+
+def ask_scheduler(address: str, *, timeout: float) -> None:
+    """Ask the server at ``address`` who it is, waiting at most ``timeout`` seconds in all.
+
+    Dask's own connection times out only while the socket connects; its handshake then waits for
+    as long as the server keeps silent. Here the whole exchange has the one time limit.
+
+    Raises
+    ------
+    InputError
+        No answer in time, no connection, an answer that is not Dask's protocol, or one from
+        something other than a scheduler (a worker's address).
+    """
+    option = f"--scheduler {address}"
+    try:
+        reply = asyncio.run(asyncio.wait_for(_identity(address, timeout=timeout), timeout))
+    except TimeoutError:  # before OSError: it is one
+        raise InputError(
+            f"{option}: no answer within {timeout:g} s (--connect-timeout); expected a Dask scheduler listening there"
+        ) from None
+    except OSError as error:
+        raise InputError(f"{option}: cannot connect within {timeout:g} s ({error})") from None
+    except Exception as error:  # what Dask's reader makes of foreign bytes: MemoryError, ValueError, ...
+        raise InputError(
+            f"{option}: the server there does not speak the Dask protocol ({type(error).__name__}: {error}); "
+            "expected the address of a dask.distributed scheduler"
+        ) from None
+    kind = reply.get("type") if isinstance(reply, dict) else None
+    if kind != "Scheduler":
+        raise InputError(f"{option}: the server there is a Dask {kind or 'server'}, not a scheduler; expected the scheduler's address")
+
+
 class DaskExecutor:
     """Runs on a ``dask.distributed`` cluster: an existing one, or a LocalCluster to try it out.
 
@@ -141,17 +231,22 @@ class DaskExecutor:
         Address of an existing scheduler (``tcp://host:8786``).
     local_workers
         Otherwise, start a LocalCluster of this many worker processes, one thread each.
+    connect_timeout
+        Seconds the scheduler has to answer (:func:`ask_scheduler`).
     """
 
     writes_files = False  # workers may not share the client's disk: results come back to be written
 
-    def __init__(self, *, scheduler: str | None = None, local_workers: int | None = None) -> None:
+    def __init__(self, *, scheduler: str | None = None, local_workers: int | None = None, connect_timeout: float = CONNECT_TIMEOUT) -> None:
         if (scheduler is None) == (local_workers is None):
             raise ValueError("DaskExecutor: give exactly one of scheduler or local_workers")
         if local_workers is not None and local_workers < 1:
             raise ValueError(f"local_workers: expected a number >= 1 but found {local_workers}")
+        if not connect_timeout > 0:
+            raise ValueError(f"connect_timeout: expected a number > 0 but found {connect_timeout}")
         self.scheduler = scheduler
         self.local_workers = local_workers
+        self.connect_timeout = connect_timeout
         self.client: Any = None
         self._cluster: Any = None
 
@@ -171,8 +266,10 @@ class DaskExecutor:
         if logging.getLogger().getEffectiveLevel() > logging.INFO:
             logging.getLogger("distributed").setLevel(logging.CRITICAL)
         if self.scheduler is not None:
+            check_scheduler_address(self.scheduler)
+            ask_scheduler(self.scheduler, timeout=self.connect_timeout)
             try:
-                self.client = Client(self.scheduler, timeout="15s")
+                self.client = Client(self.scheduler, timeout=f"{self.connect_timeout}s")
             except (OSError, TimeoutError) as error:
                 raise InputError(f"--scheduler {self.scheduler}: cannot connect: {error}") from None
             return self
