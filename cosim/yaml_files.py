@@ -18,7 +18,8 @@ given twice in one mapping, a key that is not text, aliases that expand it beyon
 into independent copies, so that setting a value in one place never changes another.
 
 Every problem is an :class:`~cosim.errors.InputError` naming the file, the line and the column,
-never a parser traceback.
+never a parser traceback; a character YAML does not allow in a file (a NUL byte, most control
+characters) too.
 """
 
 from __future__ import annotations
@@ -182,6 +183,15 @@ def copy_tree(value: Any) -> Any:
     return value
 
 
+def _unprintable(text: str, error: yaml.reader.ReaderError) -> str:
+    """Where a character YAML does not allow (a NUL byte, another control character) is, and which."""
+    line = text.count("\n", 0, error.position) + 1
+    column = error.position - (text.rfind("\n", 0, error.position) + 1) + 1
+    code = error.character if isinstance(error.character, int) else ord(error.character)
+    what = "a NUL byte (U+0000)" if code == 0 else f"the control character U+{code:04X}"
+    return f"line {line}, column {column}: invalid YAML: {what} is not allowed; a YAML file holds printable text only"
+
+
 def read_yaml(path: Path | str) -> Any:
     """Parse a YAML file by the YAML 1.2 core schema, refusing hostile or ambiguous documents.
 
@@ -202,7 +212,10 @@ def read_yaml(path: Path | str) -> Any:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise InputError(f"{path}: cannot read the file ({error})") from None
-    loader = _CoreLoader(text)
+    try:
+        loader = _CoreLoader(text)
+    except yaml.reader.ReaderError as error:  # the reader checks every character before it parses
+        raise InputError(f"{path}: {_unprintable(text, error)}") from None
     try:
         node = loader.get_single_node()
         if node is None:

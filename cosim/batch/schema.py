@@ -12,7 +12,7 @@ import numpy as np
 from cosim.batch.expansion import MAX_RUNS, run_count
 from cosim.batch.keys import format_key, kind_of, parse_key, scenario_key_problem
 from cosim.errors import InputError
-from cosim.scenario.schema import describe_errors, dotted
+from cosim.scenario.schema import describe_errors, dotted, nul_problems
 
 __all__ = ["BATCH_SCHEMA", "DISTRIBUTIONS", "read_batch"]
 
@@ -174,7 +174,9 @@ def read_batch(path: Path | str) -> dict[str, Any]:
 
     path = Path(path)
     data = read_yaml(path)
-    problems = _schema_problems(data)
+    # Text with a NUL character first: the paths among it (base, output.dir, an FMU) cannot even
+    # be looked at, and a name with one would be made into a file name.
+    problems = nul_problems(data, []) or _schema_problems(data)
     if not problems:
         problems = _semantic_problems(data)
     if problems:

@@ -17,7 +17,7 @@ from typing import Any
 
 import jsonschema
 
-__all__ = ["CONTROLLER_TYPES", "SCHEMA", "describe_errors", "dotted", "schema_problems"]
+__all__ = ["CONTROLLER_TYPES", "SCHEMA", "describe_errors", "dotted", "nul_problems", "schema_problems", "shown_text"]
 
 NUMBER = {"type": "number"}
 MATRIX = {"type": "array", "items": {"type": "array", "items": NUMBER}}
@@ -178,6 +178,26 @@ def dotted(path: Any) -> str:
         else:
             parts.append(("." if parts else "") + str(part))
     return "".join(parts) or "(top level)"
+
+
+def shown_text(text: str, *, limit: int = 60) -> str:
+    """``text`` quoted for a message, cut after ``limit`` characters with its length said (a
+    message quotes what it refuses, not the 100,000 characters of it)."""
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}... ({len(text):,} characters)"
+
+
+def nul_problems(value: Any, path: list[Any]) -> list[str]:
+    """Every text in a tree of YAML values that holds a NUL character (YAML's ``"\\0"``): no file
+    name, FMI string or C library takes one, each would cut it short or refuse it."""
+    if isinstance(value, str):
+        return [f"{dotted(path)}: expected text without NUL characters (\\0) but found {shown_text(value)}"] if "\0" in value else []
+    if isinstance(value, dict):
+        return [p for key, item in value.items() for p in nul_problems(item, [*path, key])]
+    if isinstance(value, list):
+        return [p for i, item in enumerate(value) for p in nul_problems(item, [*path, i])]
+    return []
 
 
 _TYPE_NAMES = {
