@@ -203,7 +203,11 @@ def read_yaml(path: Path | str) -> Any:
         and the line.
     """
     path = Path(path)
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as error:  # a name too long for the file system, ...
+        raise InputError(f"{path}: cannot read the file ({error.strerror or error})") from None
+    if not found:
         raise InputError(f"{path}: file not found")
     try:
         size = path.stat().st_size

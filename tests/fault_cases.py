@@ -231,6 +231,9 @@ def _rows_before_the_fault(w: Workspace, before: dict[str, int], output: str) ->
 
 PHASES = {"runs": 10**7, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"omega": 1.0}}}}
 
+# 5,014 characters, absolute so that the message's numbers do not depend on the workspace; never created.
+LONG_PATH = "/cosim-nowhere" + "/abcd" * 1000
+
 CASES: list[Case] = [
     # --- YAML files: one reader (cosim/yaml_files.py) for scenario, batch and coefficient files
     Case(
@@ -417,6 +420,60 @@ CASES: list[Case] = [
         "(112 GB in memory, about 280 GB of CSV), more than the limit of 1e+08 values; record every m-th step with output.every: 141 or more",
         NOTHING,
         lambda w: w.scenario(time={"start": 0.0, "stop": 1e7, "step": 0.01}),
+    ),
+    Case(
+        "Size",
+        "a 300-character scenario name, which names the result file",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: name: the result file is named after it (no output.csv given), and the file name has 304 bytes, more than the 226 it may have",
+        NOTHING,
+        lambda w: _edited(w, ("name: s\n", f"name: {'n' * 300}\n"), ("output:\n  csv: out/s.csv\n", "")),
+    ),
+    Case(
+        "Size",
+        "a 300-character file name in `output.csv`",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: output.csv: the file name has 304 bytes, more than the 226 it may have: a file name may have 255 bytes on this file system (NAME_MAX)",
+        NOTHING,
+        lambda w: w.scenario(output={"csv": "out/" + "n" * 300 + ".csv"}),
+    ),
+    Case(
+        "Size",
+        "a 5,000-character path in `output.csv` (ENAMETOOLONG)",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: output.csv: the path has 5,018 bytes, more than the 4,066 it may have: a path may have 4,095 bytes (PATH_MAX)",
+        NOTHING,
+        lambda w: w.scenario(output={"csv": LONG_PATH + ".csv"}),
+    ),
+    Case(
+        "Size",
+        "a 100,000-character path in `plant.fmu`",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: plant.fmu: the path has 100,018 bytes, more than the 4,095 a path may have (PATH_MAX)",
+        NOTHING,
+        lambda w: w.scenario(plant={"fmu": "/cosim-nowhere" + "/abcd" * 20_000 + ".fmu"}),
+    ),
+    Case(
+        "Size",
+        "a 300-character file name in `controller.design_model.coefficients`",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: controller.design_model.coefficients: the path has a name of 305 bytes, more than the 255 a file name may have on this file system (NAME_MAX)",
+        NOTHING,
+        lambda w: w.scenario(controller={**SCENARIO["controller"], "design_model": {"coefficients": "c" * 300 + ".yaml"}}),
+    ),
+    Case(
+        "Size",
+        "a 5,000-character `output.dir` in a batch",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: output.dir: the path has 5,014 bytes, more than the 4,095 a path may have (PATH_MAX)",
+        NOTHING,
+        lambda w: (w.scenario(), w.write("b.yaml", {"base": "s.yaml", "output": {"dir": LONG_PATH}})),
     ),
     Case(
         "Size",

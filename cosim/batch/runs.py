@@ -194,7 +194,7 @@ def load_batch(path: Path | str) -> Batch:
     """
     from cosim.cache import computed_not_remembered
     from cosim.scenario import validate
-    from cosim.sim.output_paths import directory_problem, input_files, overwrite_problems, written_files
+    from cosim.sim.output_paths import directory_problem, input_files, name_problem, overwrite_problems, written_files, written_name_problem
     from cosim.sim.prepare import DesignCache, prepare
     from cosim.yaml_files import read_yaml
 
@@ -202,6 +202,9 @@ def load_batch(path: Path | str) -> Batch:
     data = read_batch(path)
     batch_dir = path.resolve().parent
     base_path = (batch_dir / data["base"]).resolve()
+    too_long = name_problem(base_path)
+    if too_long:
+        raise InputError(f"{path}: base: {too_long}")
     if not base_path.is_file():
         raise InputError(f"{path}: base: scenario file not found: {base_path}")
     base = read_yaml(base_path)
@@ -214,7 +217,7 @@ def load_batch(path: Path | str) -> Batch:
     except InputError:
         defaults = None
     output_dir = (batch_dir / data["output"]["dir"]).resolve()
-    not_writable = directory_problem(output_dir)
+    not_writable = name_problem(output_dir) or directory_problem(output_dir)
     if not_writable:  # found now, not after the runs
         raise InputError(f"{path}: output.dir: {not_writable}")
     inputs = {path: "the batch file", base_path: "the base scenario"}
@@ -234,6 +237,10 @@ def load_batch(path: Path | str) -> Batch:
             problems += [(spec.name, p) for p in key_problems]
             continue
         csv = output_dir / f"{spec.name}.csv"
+        too_long = written_name_problem(csv)  # a long output.dir (run names are kept short in expansion)
+        if too_long:
+            problems.append((spec.name, f"output.dir: {too_long}"))
+            continue
         scenario["name"] = spec.name
         output = scenario["output"] if isinstance(scenario.get("output"), dict) else {}
         scenario["output"] = {**output, "csv": str(csv)}

@@ -154,10 +154,13 @@ def find_fmu_file(reference: str | Path, *, what: str = "FMU") -> Path:
     from cosim.fmu.build import ensure_fmu, model_names
 
     path = Path(reference)
-    if path.is_file():
-        return path
-    if path.exists():
-        raise InputError(f"{what}: {path} is a directory, expected an .fmu file or a built-in FMU name")
+    try:
+        if path.is_file():
+            return path
+        if path.exists():
+            raise InputError(f"{what}: {path} is a directory, expected an .fmu file or a built-in FMU name")
+    except OSError as error:  # a name too long for the file system, ...
+        raise InputError(f"{what}: cannot read {path} ({error.strerror or error})") from None
     names = model_names()
     text = str(reference)
     if text in names:

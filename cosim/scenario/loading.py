@@ -7,6 +7,7 @@ caught. Relative paths resolve against the scenario file's directory.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -73,6 +74,32 @@ def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
     output["csv"] = str((base_dir / output["csv"]).resolve())
     output.setdefault("every", 1)
     return resolved
+
+
+def _name_problems(resolved: dict[str, Any], *, csv_from_name: bool) -> list[str]:
+    """Paths of a resolved scenario that the operating system would refuse as too long: the files
+    it reads, and those a run writes (named after ``name`` when ``output.csv`` is not given)."""
+    from cosim.sim.output_paths import name_problem, written_name_problem
+
+    controller = resolved["controller"]
+    read = {
+        "plant.fmu": resolved["plant"]["fmu"],
+        "disturbance.fmu": (resolved.get("disturbance") or {}).get("fmu", ""),
+        "controller.design_model.coefficients": controller.get("design_model", {}).get("coefficients", ""),
+    }
+    problems = [
+        f"{key}: {problem}"
+        for key, path in read.items()
+        if os.path.isabs(path) and (problem := name_problem(path))  # absolute: a file path, resolved
+    ]
+    written = written_name_problem(Path(resolved["output"]["csv"]))
+    if written and csv_from_name:
+        problems.append(
+            f"name: the result file is named after it (no output.csv given), and {written}; shorten the name or give output.csv"
+        )
+    elif written:
+        problems.append(f"output.csv: {written}")
+    return problems
 
 
 def _disturbance(block: dict[str, Any], key: str) -> DisturbanceSpec:
@@ -193,7 +220,11 @@ def validate(data: Any, *, source: str, base_dir: Path) -> Scenario:
             pass  # a section of the wrong type, already reported by the schema
     if problems:
         raise InputError([f"{source}: {p}" for p in problems])
-    return typed(resolve(data, base_dir), source=source)
+    resolved = resolve(data, base_dir)
+    problems = _name_problems(resolved, csv_from_name="csv" not in (data.get("output") or {}))
+    if problems:
+        raise InputError([f"{source}: {p}" for p in problems])
+    return typed(resolved, source=source)
 
 
 def load_scenario(path: Path | str) -> Scenario:

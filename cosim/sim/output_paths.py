@@ -6,25 +6,118 @@ one of the run's inputs (the scenario or batch file, an FMU, a coefficient file)
 would otherwise overwrite, and that their directory can be written (or created), so that a
 read-only or misplaced output directory is bad input (exit code 2) instead of a PermissionError
 after the whole run. Nothing is left behind by the checks.
+
+Names are checked before any of that: a path the operating system would refuse as too long
+(``ENAMETOOLONG``: more than ``PATH_MAX`` bytes in all, or a name of more than ``NAME_MAX``) is
+bad input, named by its key with the limit (:func:`name_problem`), whether it is read (an FMU, a
+coefficient file) or written (:func:`written_name_problem`: the longest name a run writes is
+its JSON's partial file, ``.<stem>.incomplete.json.<pid>.partial``).
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import stat
 import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from cosim.sim.prepare import Prepared
-from cosim.sim.result_files import result_paths
+from cosim.scenario.schema import shown_text
+from cosim.sim.result_files import partial_path, result_paths
 
-__all__ = ["directory_problem", "input_files", "output_problems", "overwrite_problems", "written_files"]
+if TYPE_CHECKING:
+    from cosim.sim.prepare import Prepared
+
+__all__ = [
+    "directory_problem",
+    "input_files",
+    "name_problem",
+    "output_problems",
+    "overwrite_problems",
+    "written_files",
+    "written_name_problem",
+]
+
+# The largest process id Linux hands out (kernel.pid_max is at most 2^22): partial files carry one.
+_LARGEST_PID = 4_194_304
+_PARTIAL_JSON = "'.<stem>.incomplete.json.<pid>.partial'"
 
 
 def written_files(csv: Path) -> list[Path]:
     """Every file a run with this ``output.csv`` may write: CSV and JSON, complete or incomplete."""
     return [*result_paths(csv, complete=True), *result_paths(csv, complete=False)]
+
+
+def _pathconf(directory: str, name: str, default: int) -> int:
+    try:
+        return os.pathconf(directory, name)
+    except (AttributeError, OSError, ValueError):  # no pathconf (Windows), or no answer
+        return default
+
+
+@functools.cache
+def _path_max() -> int:
+    """PATH_MAX in bytes, without the terminating NUL (the same for every path on Linux)."""
+    return _pathconf("/", "PC_PATH_MAX", 4096) - 1
+
+
+@functools.lru_cache(maxsize=256)
+def _name_max(directory: str) -> int:
+    """NAME_MAX in bytes on the file system of the nearest existing ancestor of ``directory``."""
+    existing = directory
+    while not os.path.isdir(existing) and os.path.dirname(existing) != existing:  # isdir never raises
+        existing = os.path.dirname(existing)
+    return _pathconf(existing, "PC_NAME_MAX", 255)
+
+
+def name_problem(path: Path | str, *, what: str = "the path") -> str | None:
+    """Why the operating system would refuse ``path`` as too long (``ENAMETOOLONG``), or None.
+
+    ``path`` should be absolute, as it is given to the operating system; ``what`` is how the
+    message names it. A path of more than ``PATH_MAX`` bytes in all, or with a name (a
+    component) of more than ``NAME_MAX`` bytes, is refused with the limit.
+    """
+    text = os.fspath(path)
+    size = len(os.fsencode(text))
+    if size > _path_max():
+        return f"{what} has {size:,} bytes, more than the {_path_max():,} a path may have (PATH_MAX): {shown_text(text)}"
+    name_max = _name_max(os.path.dirname(text))
+    for part in Path(text).parts:
+        length = len(os.fsencode(part))
+        if length > name_max:
+            return (
+                f"{what} has a name of {length:,} bytes, more than the {name_max} a file name may have "
+                f"on this file system (NAME_MAX): {shown_text(part)}"
+            )
+    return None
+
+
+def written_name_problem(csv: Path) -> str | None:
+    """Why a run with this (absolute) ``output.csv`` could not create its files because a path or
+    a name is too long, or None. The longest name a run writes is its JSON's partial file's,
+    ``.<stem>.incomplete.json.<pid>.partial``; the message says how long the CSV's may be."""
+    longest = max((partial_path(f, _LARGEST_PID) for f in written_files(csv)), key=lambda p: len(os.fsencode(p.name)))
+    extra = len(os.fsencode(longest.name)) - len(os.fsencode(csv.name))
+    beside = f"the run writes {_PARTIAL_JSON} beside it, {extra} bytes longer"
+    size = len(os.fsencode(str(csv)))
+    if size + extra > _path_max():
+        return (
+            f"the path has {size:,} bytes, more than the {_path_max() - extra:,} it may have: a path may have "
+            f"{_path_max():,} bytes (PATH_MAX), and {beside}: {shown_text(str(csv))}"
+        )
+    problem = name_problem(csv.parent, what="the directory")
+    if problem is not None:
+        return problem
+    name_max = _name_max(str(csv.parent))
+    size = len(os.fsencode(csv.name))
+    if size + extra > name_max:
+        return (
+            f"the file name has {size:,} bytes, more than the {name_max - extra} it may have: a file name may have "
+            f"{name_max} bytes on this file system (NAME_MAX), and {beside}: {shown_text(csv.name)}"
+        )
+    return None
 
 
 def input_files(prepared: Prepared) -> dict[Path, str]:
@@ -57,9 +150,9 @@ def directory_problem(directory: Path) -> str | None:
     once: the only thing the checks write).
     """
     existing = directory
-    while not existing.exists() and existing != existing.parent:
+    while not os.path.exists(existing) and existing != existing.parent:  # never raises, unlike Path.exists
         existing = existing.parent
-    if not existing.is_dir():
+    if not os.path.isdir(existing):
         return f"cannot create the directory {directory}: {existing} is a file, not a directory"
     access = {"effective_ids": True} if os.access in os.supports_effective_ids else {}
     if not os.access(existing, os.W_OK | os.X_OK, **access):
@@ -102,8 +195,14 @@ def overwrite_problems(outputs: Iterable[Path], *, inputs: Mapping[Path, str], k
 
 
 def output_problems(outputs: Iterable[Path], *, inputs: Mapping[Path, str], key: str) -> list[str]:
-    """:func:`overwrite_problems`, and the :func:`directory_problem` of each output's directory."""
+    """A path too long for the operating system (a result CSV's, with the files its run writes
+    beside it: :func:`written_name_problem`); else :func:`overwrite_problems`, and the
+    :func:`directory_problem` of each output's directory."""
     outputs = list(outputs)
+    csvs = [o for o in outputs if o.name.endswith(".csv") and not o.name.endswith(".incomplete.csv")]
+    too_long = [problem for csv in csvs if (problem := written_name_problem(csv))]
+    if too_long:
+        return [f"{key}: {too_long[0]}"]  # its other files say the same
     problems = overwrite_problems(outputs, inputs=inputs, key=key)
     directories = list(dict.fromkeys(output.parent for output in outputs))
     return problems + [f"{key}: {p}" for p in filter(None, map(directory_problem, directories))]
