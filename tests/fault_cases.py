@@ -405,6 +405,15 @@ CASES: list[Case] = [
     ),
     Case(
         "Size",
+        "`time: {stop: 1e300, step: 1e300}` (one step of 10^300 s)",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: time.stop: expected a time in [-1e+09, 1e+09] s (about 31.7 years either way) but found 1e+300",
+        NOTHING,
+        lambda w: w.scenario(time={"stop": 1e300, "step": 1e300}),
+    ),
+    Case(
+        "Size",
         "10^9 steps, every one recorded (validate)",
         "cosim validate s.yaml",
         2,
