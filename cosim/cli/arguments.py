@@ -14,7 +14,7 @@ from typing import Any
 from cosim.errors import InputError
 from cosim.numbers import positive_integer, positive_number
 
-__all__ = ["VERBOSE_HELP", "add_command", "parse_assignments", "positive_float_type", "positive_int_type"]
+__all__ = ["VERBOSE_HELP", "add_command", "parse_assignments", "positive_float_type", "positive_int_type", "timeout_type"]
 
 VERBOSE_HELP = "show FMU log messages and progress details (log level INFO)"
 
@@ -69,10 +69,22 @@ def _argparse_type(check: Any) -> Any:
     return convert
 
 
+def _time_limit(value: Any, name: str) -> float:
+    from cosim.sim.time_limits import timeout_problem
+
+    problem = timeout_problem(value, name)
+    if problem:
+        raise InputError(problem)
+    return float(value)
+
+
 #: argparse ``type=`` for a finite number > 0.
 positive_float_type = _argparse_type(positive_number)
 #: argparse ``type=`` for a whole number >= 1.
 positive_int_type = _argparse_type(positive_integer)
+#: argparse ``type=`` for a run's time limit (``--timeout``): seconds in [1 ms, 1e9 s], so that
+#: it neither fires before anything can be measured nor overflows the timer.
+timeout_type = _argparse_type(_time_limit)
 
 
 def add_command(commands: Any, name: str, handler: Callable[[argparse.Namespace], int], *, summary: str) -> Any:

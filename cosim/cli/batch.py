@@ -14,7 +14,7 @@ import sys
 import time
 from typing import Any, TextIO
 
-from cosim.cli.arguments import add_command, positive_float_type, positive_int_type
+from cosim.cli.arguments import add_command, positive_float_type, positive_int_type, timeout_type
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
 __all__ = ["register"]
@@ -38,7 +38,7 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--timeout",
-        type=positive_float_type,
+        type=timeout_type,
         metavar="SECONDS",
         help="wall-clock limit of each run; a run past it is stopped and recorded incomplete (default: the batch file's timeout, else none)",
     )

@@ -10,10 +10,27 @@ from __future__ import annotations
 import contextlib
 import signal
 from collections.abc import Callable, Iterator
+from typing import Any
 
 from cosim.errors import SimulationError
+from cosim.numbers import real_scalar
 
-__all__ = ["kill_deadline", "killed_reason", "signal_name", "time_limit", "timeout_reason"]
+__all__ = ["MAX_TIMEOUT", "MIN_TIMEOUT", "kill_deadline", "killed_reason", "signal_name", "time_limit", "timeout_problem", "timeout_reason"]
+
+#: The shortest time limit of a run, in seconds: a shorter one would fire before anything of the
+#: run could be measured (its process takes a tenth of a second to start).
+MIN_TIMEOUT = 1e-3
+#: The longest, in seconds (about 31.7 years): the interval timer holds at most 2^63 ns.
+MAX_TIMEOUT = 1e9
+
+
+def timeout_problem(value: Any, key: str) -> str | None:
+    """Why ``value`` (a number, or command-line text) is not a time limit, or None: it must be a
+    number of seconds in [:data:`MIN_TIMEOUT`, :data:`MAX_TIMEOUT`]."""
+    seconds = real_scalar(value)
+    if seconds is not None and MIN_TIMEOUT <= seconds <= MAX_TIMEOUT:
+        return None
+    return f"{key}: expected a number of seconds in [{MIN_TIMEOUT:g}, {MAX_TIMEOUT:g}] but found {value!r}"
 
 
 def timeout_reason(timeout: float) -> str:
