@@ -386,6 +386,45 @@ CASES: list[Case] = [
     ),
     Case(
         "YAML files",
+        "`timeout: .nan` in a batch file",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: timeout: expected a number of seconds in [0.001, 1e+09] but found nan",
+        NOTHING,
+        lambda w: (w.scenario(), w.write("b.yaml", "base: s.yaml\noutput: {dir: out}\ntimeout: .nan\n")),
+    ),
+    Case(
+        "YAML files",
+        "`draw: {uniform: [.nan, 1.0]}` in a batch's Monte Carlo",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: monte_carlo.draw.controller.alpha.uniform: expected finite numbers but found [nan, 1.0]",
+        NOTHING,
+        lambda w: (
+            w.scenario(),
+            w.write(
+                "b.yaml",
+                "base: s.yaml\noutput: {dir: out}\nmonte_carlo: {runs: 2, seed: 1, draw: {controller.alpha: {uniform: [.nan, 1.0]}}}\n",
+            ),
+        ),
+    ),
+    Case(
+        "YAML files",
+        "`draw: {uniform: [-1e308, 1e308]}`: a range beyond the float range",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: monte_carlo.draw.controller.alpha.uniform: expected high - low within the float range (about 1.8e308) but found [-1e+308, 1e+308]",
+        NOTHING,
+        lambda w: (
+            w.scenario(),
+            w.write(
+                "b.yaml",
+                "base: s.yaml\noutput: {dir: out}\nmonte_carlo: {runs: 2, seed: 1, draw: {controller.alpha: {uniform: [-1e308, 1e308]}}}\n",
+            ),
+        ),
+    ),
+    Case(
+        "YAML files",
         "a syntax error",
         "cosim validate s.yaml",
         2,

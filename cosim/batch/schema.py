@@ -12,7 +12,9 @@ import numpy as np
 from cosim.batch.expansion import MAX_RUNS, run_count
 from cosim.batch.keys import format_key, kind_of, parse_key, scenario_key_problem
 from cosim.errors import InputError
+from cosim.numbers import is_number
 from cosim.scenario.schema import describe_errors, dotted, nul_problems
+from cosim.sim.time_limits import timeout_problem
 
 __all__ = ["BATCH_SCHEMA", "DISTRIBUTIONS", "read_batch"]
 
@@ -54,7 +56,7 @@ BATCH_SCHEMA: dict[str, Any] = {
     "properties": {
         "description": {"type": "string"},
         "base": {"type": "string", "minLength": 1},
-        "timeout": {"type": "number", "exclusiveMinimum": 0},
+        "timeout": NUMBER,  # its range: _semantic_problems (the schema lets NaN through)
         "set": {"type": "object"},
         "cases": {
             "type": "object",
@@ -152,10 +154,21 @@ def _semantic_problems(data: Mapping[str, Any]) -> list[str]:
                 f"the batch expands to {count:,} runs ({' x '.join(factors)}), more than the limit of {MAX_RUNS:,} runs "
                 "per batch; split it into several batch files (each with its own output.dir)"
             )
+    if "timeout" in data and (problem := timeout_problem(data["timeout"], "timeout")):
+        problems.append(problem)
     for key, spec in data.get("monte_carlo", {}).get("draw", {}).items():
         ((kind, args),) = spec.items()
         where = f"monte_carlo.draw.{key}.{kind}"
-        if kind == "uniform" and args[0] > args[1]:
+        # Bounds, moments, amplitudes and frequencies (choice values are checked where they are set).
+        if kind == "phase":
+            numbers = [*np.atleast_1d(args.get("amplitude", 1.0)), *np.atleast_1d(args["omega"])]
+        else:
+            numbers = [] if kind == "choice" else list(args)
+        if not all(is_number(v) for v in numbers):
+            problems.append(f"{where}: expected finite numbers but found {args}")
+        elif kind == "uniform" and not np.isfinite(float(args[1]) - float(args[0])):
+            problems.append(f"{where}: expected high - low within the float range (about 1.8e308) but found {args}")
+        elif kind == "uniform" and args[0] > args[1]:
             problems.append(f"{where}: expected low <= high but found {args}")
         elif kind == "normal" and args[1] < 0:
             problems.append(f"{where}: expected [mean, std] with std >= 0 but found {args}")
