@@ -294,13 +294,19 @@ def _scenario_special(error: jsonschema.ValidationError, path: list[Any]) -> lis
 _TOP_LEVEL = {**SCHEMA, "properties": dict.fromkeys(SCHEMA["properties"], True)}
 
 
+def _checked_section(key: str, value: Any) -> list[str]:
+    # Text with a NUL character is no type's concern for the schema, but as much a wrong value.
+    return nul_problems(value, [key]) + describe_errors(value, SCHEMA["properties"][key], special=_scenario_special, at=[key])
+
+
 @functools.lru_cache(maxsize=4096)
 def _section_problems(key: str, pickled: bytes) -> tuple[str, ...]:
-    return tuple(describe_errors(pickle.loads(pickled), SCHEMA["properties"][key], special=_scenario_special, at=[key]))
+    return tuple(_checked_section(key, pickle.loads(pickled)))
 
 
 def schema_problems(data: Any) -> list[str]:
-    """Every schema violation of a scenario mapping, as 'dotted.key: what was expected'.
+    """Every schema violation of a scenario mapping, as 'dotted.key: what was expected', and
+    every text of a known section with a NUL character (:func:`nul_problems`).
 
     Each top-level section's problems are remembered by the section's exact content (its pickle:
     types, values and key order), so the thousands of runs of a batch, which share most sections
@@ -317,7 +323,7 @@ def schema_problems(data: Any) -> list[str]:
         try:
             pickled = pickle.dumps(data[key], protocol=pickle.HIGHEST_PROTOCOL)
         except Exception:  # a value of the Python API's that does not pickle: checked, not remembered
-            problems += describe_errors(data[key], SCHEMA["properties"][key], special=_scenario_special, at=[key])
+            problems += _checked_section(key, data[key])
             continue
         problems += _section_problems(key, pickled)
     return problems

@@ -1,5 +1,4 @@
-"""What the scenario schema cannot express: shapes, finiteness, NUL-free text, time grid,
-consistency of sections.
+"""What the scenario schema cannot express: shapes, finiteness, time grid, consistency of sections.
 
 Run after the schema (:mod:`cosim.scenario.schema`) on the raw mapping; each problem is a line
 ``dotted.key: expected ..., found ...``. A sea state's ``spectrum`` is checked here too, by the
@@ -16,7 +15,7 @@ import numpy as np
 
 from cosim.contract import MAX_EXOSYSTEM_STATES
 from cosim.errors import InputError
-from cosim.scenario.schema import dotted, nul_problems
+from cosim.scenario.schema import dotted
 from cosim.time_grid import step_count
 
 __all__ = ["semantic_problems"]
@@ -51,7 +50,7 @@ def _non_finite(value: Any, path: list[Any]) -> list[str]:
 
 def semantic_problems(data: dict[str, Any]) -> list[str]:
     """Problems that the schema cannot express: shapes, consistency between sections."""
-    problems: list[str] = _non_finite(data, []) + nul_problems(data, [])
+    problems: list[str] = _non_finite(data, [])
     time = data.get("time", {})
     start, stop, step = time.get("start", 0.0), time.get("stop"), time.get("step")
     if all(isinstance(v, (int, float)) for v in (start, stop, step)) and step > 0:

@@ -79,7 +79,12 @@ def name_problem(path: Path | str, *, what: str = "the path") -> str | None:
     message names it. A path of more than ``PATH_MAX`` bytes in all, or with a name (a
     component) of more than ``NAME_MAX`` bytes, is refused with the limit.
     """
-    text = os.fspath(path)
+    return _name_problem(os.fspath(path), what)
+
+
+# Remembered: the thousands of runs of a batch share their FMUs and their output directory.
+@functools.lru_cache(maxsize=1024)
+def _name_problem(text: str, what: str) -> str | None:
     size = len(os.fsencode(text))
     if size > _path_max():
         return f"{what} has {size:,} bytes, more than the {_path_max():,} a path may have (PATH_MAX): {shown_text(text)}"
@@ -94,28 +99,37 @@ def name_problem(path: Path | str, *, what: str = "the path") -> str | None:
     return None
 
 
+@functools.cache
+def _longest_extra(ends_in_csv: bool) -> int:
+    """How many bytes the longest name a run writes (a partial file's, with the largest pid) has
+    beyond its CSV's name, which depends only on whether that ends in ``.csv``."""
+    csv = Path("x.csv" if ends_in_csv else "x")
+    return max(len(partial_path(f, _LARGEST_PID).name) for f in written_files(csv)) - len(csv.name)
+
+
 def written_name_problem(csv: Path) -> str | None:
     """Why a run with this (absolute) ``output.csv`` could not create its files because a path or
     a name is too long, or None. The longest name a run writes is its JSON's partial file's,
     ``.<stem>.incomplete.json.<pid>.partial``; the message says how long the CSV's may be."""
-    longest = max((partial_path(f, _LARGEST_PID) for f in written_files(csv)), key=lambda p: len(os.fsencode(p.name)))
-    extra = len(os.fsencode(longest.name)) - len(os.fsencode(csv.name))
+    text = os.fspath(csv)
+    directory, name = os.path.split(text)
+    extra = _longest_extra(name.endswith(".csv"))
     beside = f"the run writes {_PARTIAL_JSON} beside it, {extra} bytes longer"
-    size = len(os.fsencode(str(csv)))
+    size = len(os.fsencode(text))
     if size + extra > _path_max():
         return (
             f"the path has {size:,} bytes, more than the {_path_max() - extra:,} it may have: a path may have "
-            f"{_path_max():,} bytes (PATH_MAX), and {beside}: {shown_text(str(csv))}"
+            f"{_path_max():,} bytes (PATH_MAX), and {beside}: {shown_text(text)}"
         )
-    problem = name_problem(csv.parent, what="the directory")
+    problem = _name_problem(directory, "the directory")
     if problem is not None:
         return problem
-    name_max = _name_max(str(csv.parent))
-    size = len(os.fsencode(csv.name))
+    name_max = _name_max(directory)
+    size = len(os.fsencode(name))
     if size + extra > name_max:
         return (
             f"the file name has {size:,} bytes, more than the {name_max - extra} it may have: a file name may have "
-            f"{name_max} bytes on this file system (NAME_MAX), and {beside}: {shown_text(csv.name)}"
+            f"{name_max} bytes on this file system (NAME_MAX), and {beside}: {shown_text(name)}"
         )
     return None
 
