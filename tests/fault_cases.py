@@ -197,6 +197,35 @@ def _declared_bomb(w: Workspace) -> None:
     path.write_bytes(bytes(data))
 
 
+def _damaged_binary(damage: str) -> Callable[[Workspace], None]:
+    """AuvLinear.fmu with its binary entry damaged: its deflate stream garbled, its encryption
+    flag set, or its compression method 99 (AES in WinZip's scheme), in the local header and the
+    central directory alike, as a broken or foreign zip tool would leave it."""
+
+    def build(w: Workspace) -> None:
+        path = _fmu_copy(w, "damaged.fmu")
+        with zipfile.ZipFile(path) as archive:
+            info = next(i for i in archive.infolist() if i.filename.startswith("binaries/"))
+        data = bytearray(path.read_bytes())
+        local = info.header_offset
+        name_length, extra_length = struct.unpack_from("<HH", data, local + 26)
+        central = data.find(b"PK\x01\x02")  # the central directory's records, to the entry's own
+        while data[central + 46 : central + 46 + name_length] != info.filename.encode():
+            central = data.find(b"PK\x01\x02", central + 4)
+        if damage == "deflate":
+            start = local + 30 + name_length + extra_length + 100
+            data[start : start + 40] = bytes(b ^ 0xFF for b in data[start : start + 40])
+        elif damage == "encrypted":
+            for flags in (local + 6, central + 8):
+                struct.pack_into("<H", data, flags, struct.unpack_from("<H", data, flags)[0] | 0x1)
+        else:
+            for method in (local + 8, central + 10):
+                struct.pack_into("<H", data, method, 99)
+        path.write_bytes(bytes(data))
+
+    return build
+
+
 def _model_exchange_only(text: str) -> str:
     return text.replace("<CoSimulation", "<ModelExchange").replace("</CoSimulation>", "</ModelExchange>")
 
@@ -661,6 +690,33 @@ CASES: list[Case] = [
         "expected a Co-Simulation FMU but it supports only Model Exchange",
         NOTHING,
         lambda w: _fmu_copy(w, "me.fmu", description=_model_exchange_only),
+    ),
+    Case(
+        "FMU archives",
+        "an FMU whose binary entry has a damaged deflate stream",
+        "cosim validate s.yaml",
+        2,
+        "entry 'binaries/linux64/AuvLinear.so' is damaged: its data cannot be read back (Error -3 while decompressing data",
+        NOTHING,
+        _damaged_binary("deflate"),
+    ),
+    Case(
+        "FMU archives",
+        "an FMU whose binary entry is marked encrypted",
+        "cosim run s.yaml",
+        2,
+        "entry 'binaries/linux64/AuvLinear.so' is encrypted; an FMU's entries must be readable without a password",
+        NOTHING,
+        _damaged_binary("encrypted"),
+    ),
+    Case(
+        "FMU archives",
+        "an FMU whose binary entry has compression method 99",
+        "cosim run s.yaml",
+        2,
+        "entry 'binaries/linux64/AuvLinear.so' uses compression method 99; an FMU's entries are stored (method 0) or deflated (method 8)",
+        NOTHING,
+        _damaged_binary("method99"),
     ),
     Case(
         "FMU archives",
