@@ -5,6 +5,11 @@ library and the remembered results of the controller design's scipy calls
 (:mod:`cosim.control.linalg`, the observer's pole placement), each under a key
 that changes with everything it depends on, so an entry is never stale: it is found again or
 not at all.
+
+The directory is checked once per process (and setting) when first asked for: it must be a
+directory in which this process can create files, made if missing. One that cannot be (``$COSIM_FMU_CACHE``
+is a file, or read-only; ``$HOME`` is ``/proc``) is bad input naming the variable it comes from
+and the directory, instead of an OSError in the middle of building an FMU.
 """
 
 from __future__ import annotations
@@ -23,9 +28,39 @@ __all__ = ["cache_dir", "computed_not_remembered", "remembered_array"]
 
 
 def cache_dir() -> Path:
-    """The cache directory: ``$COSIM_FMU_CACHE`` or ``~/.cache/auv-cosim/fmus``."""
+    """The cache directory: ``$COSIM_FMU_CACHE`` or ``~/.cache/auv-cosim/fmus``, created if missing.
+
+    Raises
+    ------
+    InputError
+        The directory cannot be created or written; the message names the variable it comes from
+        (``COSIM_FMU_CACHE``, else ``HOME``) and the directory.
+    """
     configured = os.environ.get("COSIM_FMU_CACHE")
-    return Path(configured) if configured else Path.home() / ".cache" / "auv-cosim" / "fmus"
+    if configured:
+        return _usable(configured, "COSIM_FMU_CACHE")
+    return _usable(str(Path.home() / ".cache" / "auv-cosim" / "fmus"), "HOME")
+
+
+@functools.lru_cache(maxsize=8)
+def _usable(directory: str, variable: str) -> Path:
+    """``directory``, made if missing, once it is known that files can be created in it."""
+    from cosim.errors import InputError
+    from cosim.sim.output_paths import directory_problem
+
+    path = Path(directory)
+    problem = directory_problem(path)
+    if problem is None:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            problem = f"cannot create the directory {path}: {error.strerror or error}"
+    if problem is not None:
+        origin = "" if variable == "COSIM_FMU_CACHE" else " (below HOME: COSIM_FMU_CACHE is not set)"
+        raise InputError(
+            f"{variable}: the FMU cache {path}{origin} cannot be used: {problem}; set COSIM_FMU_CACHE to a directory you can write"
+        )
+    return path
 
 
 _remembering = True
@@ -65,12 +100,18 @@ def remembered_array(kind: str, inputs: Sequence[np.ndarray], compute: Callable[
     and the machine, so an entry gives the bits the computation would. An entry that cannot be
     read is computed again; a cache that cannot be written is not used.
     """
-    if not _remembering:
+    from cosim.errors import InputError
+
+    try:
+        directory = cache_dir() if _remembering else None
+    except InputError:  # a cache that cannot be written is not used (building an FMU there says why)
+        directory = None
+    if directory is None:
         return np.asarray(compute())
     digest = hashlib.sha256(f"{kind}\n{_machine_key()}\n".encode())
     for array in inputs:
         digest.update(f"{array.dtype.str}{array.shape}".encode() + np.ascontiguousarray(array).tobytes())
-    path = cache_dir() / "remembered" / f"{kind}-{digest.hexdigest()[:32]}.npy"
+    path = directory / "remembered" / f"{kind}-{digest.hexdigest()[:32]}.npy"
     try:
         return np.load(path, allow_pickle=False)
     except (OSError, ValueError):

@@ -126,6 +126,21 @@ def _no_dask(w: Workspace) -> None:
         w.monkeypatch.setitem(sys.modules, module, None)  # as if dask were not installed
 
 
+def _environment(**variables: str | None) -> Callable[[Workspace], None]:
+    """A scenario, with environment variables set (None: unset) for the command."""
+
+    def build(w: Workspace) -> None:
+        w.scenario()
+        w.write("cache-file", "a file, not a directory\n")
+        for name, value in variables.items():
+            if value is None:
+                w.monkeypatch.delenv(name, raising=False)
+            else:
+                w.monkeypatch.setenv(name, value)
+
+    return build
+
+
 def _summary_file(w: Workspace) -> None:
     w.write("out/summary.csv", "run_id,name,status,error,wall_time_s,csv,iae_z\nabc,s,complete,,0.1,s.csv,1.0\n")
 
@@ -940,6 +955,33 @@ CASES: list[Case] = [
         "argument --timeout: expected a number of seconds in [0.001, 1e+09] but found '1e300'",
         NOTHING,
         lambda w: (w.scenario(), w.batch()),
+    ),
+    Case(
+        "Command line",
+        "`COSIM_FMU_CACHE` names a file",
+        "cosim validate s.yaml",
+        2,
+        "COSIM_FMU_CACHE: the FMU cache cache-file cannot be used: cannot create the directory cache-file: cache-file is a file, not a directory",
+        NOTHING,
+        _environment(COSIM_FMU_CACHE="cache-file"),
+    ),
+    Case(
+        "Command line",
+        "`COSIM_FMU_CACHE` where no file can be created (`/proc/cosim`)",
+        "cosim run s.yaml",
+        2,
+        "COSIM_FMU_CACHE: the FMU cache /proc/cosim cannot be used: cannot write into /proc",
+        NOTHING,
+        _environment(COSIM_FMU_CACHE="/proc/cosim"),
+    ),
+    Case(
+        "Command line",
+        "`HOME=/proc`, no `COSIM_FMU_CACHE`",
+        "cosim validate s.yaml",
+        2,
+        "HOME: the FMU cache /proc/.cache/auv-cosim/fmus (below HOME: COSIM_FMU_CACHE is not set) cannot be used: cannot write into /proc",
+        NOTHING,
+        _environment(COSIM_FMU_CACHE=None, HOME="/proc"),
     ),
     Case(
         "Command line",

@@ -343,6 +343,23 @@ def test_a_remembered_solver_result_is_scipys_bit_for_bit(tmp_path, monkeypatch,
         assert found.shape == direct.shape and np.array_equal(found.view(np.uint64), direct.view(np.uint64))
 
 
+def test_a_cache_that_cannot_be_written_is_not_used_by_the_design(tmp_path, monkeypatch):
+    # The design computes and remembers nothing; building an FMU there is what says why.
+    from cosim.cache import cache_dir
+    from cosim.control import linalg
+    from cosim.errors import InputError
+
+    (tmp_path / "file").write_text("a file, not a directory\n")
+    monkeypatch.setenv("COSIM_FMU_CACHE", str(tmp_path / "file"))
+    expected = scipy.linalg.expm(G2 * 0.05)
+    assert np.array_equal(linalg.expm(G2 * 0.05).view(np.uint64), expected.view(np.uint64))
+    assert (tmp_path / "file").read_text() == "a file, not a directory\n"
+    with pytest.raises(InputError, match=r"^COSIM_FMU_CACHE: the FMU cache .*file cannot be used: cannot create the directory"):
+        cache_dir()
+    monkeypatch.setenv("COSIM_FMU_CACHE", str(tmp_path / "new" / "cache"))
+    assert cache_dir() == tmp_path / "new" / "cache" and cache_dir().is_dir()  # a missing one is made
+
+
 def test_a_batch_computes_its_designs_and_remembers_none(tmp_path, monkeypatch):
     # A Monte Carlo of a thousand seas must not leave a thousand entries.
     from cosim.cache import computed_not_remembered

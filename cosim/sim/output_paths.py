@@ -24,7 +24,6 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cosim.scenario.schema import shown_text
 from cosim.sim.result_files import partial_path, result_paths
 
 if TYPE_CHECKING:
@@ -48,6 +47,14 @@ _PARTIAL_JSON = "'.<stem>.incomplete.json.<pid>.partial'"
 def written_files(csv: Path) -> list[Path]:
     """Every file a run with this ``output.csv`` may write: CSV and JSON, complete or incomplete."""
     return [*result_paths(csv, complete=True), *result_paths(csv, complete=False)]
+
+
+def _shown(text: str) -> str:
+    # Imported when a message is made: the FMU cache's check (cosim.cache) uses this module, and
+    # commands that read no scenario need not import the scenario package.
+    from cosim.scenario.schema import shown_text
+
+    return shown_text(text)
 
 
 def _pathconf(directory: str, name: str, default: int) -> int:
@@ -87,14 +94,14 @@ def name_problem(path: Path | str, *, what: str = "the path") -> str | None:
 def _name_problem(text: str, what: str) -> str | None:
     size = len(os.fsencode(text))
     if size > _path_max():
-        return f"{what} has {size:,} bytes, more than the {_path_max():,} a path may have (PATH_MAX): {shown_text(text)}"
+        return f"{what} has {size:,} bytes, more than the {_path_max():,} a path may have (PATH_MAX): {_shown(text)}"
     name_max = _name_max(os.path.dirname(text))
     for part in Path(text).parts:
         length = len(os.fsencode(part))
         if length > name_max:
             return (
                 f"{what} has a name of {length:,} bytes, more than the {name_max} a file name may have "
-                f"on this file system (NAME_MAX): {shown_text(part)}"
+                f"on this file system (NAME_MAX): {_shown(part)}"
             )
     return None
 
@@ -119,7 +126,7 @@ def written_name_problem(csv: Path) -> str | None:
     if size + extra > _path_max():
         return (
             f"the path has {size:,} bytes, more than the {_path_max() - extra:,} it may have: a path may have "
-            f"{_path_max():,} bytes (PATH_MAX), and {beside}: {shown_text(text)}"
+            f"{_path_max():,} bytes (PATH_MAX), and {beside}: {_shown(text)}"
         )
     problem = _name_problem(directory, "the directory")
     if problem is not None:
@@ -129,7 +136,7 @@ def written_name_problem(csv: Path) -> str | None:
     if size + extra > name_max:
         return (
             f"the file name has {size:,} bytes, more than the {name_max - extra} it may have: a file name may have "
-            f"{name_max} bytes on this file system (NAME_MAX), and {beside}: {shown_text(name)}"
+            f"{name_max} bytes on this file system (NAME_MAX), and {beside}: {_shown(name)}"
         )
     return None
 
