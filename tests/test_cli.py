@@ -196,3 +196,34 @@ def test_every_command_describes_itself_and_states_its_defaults():
             if action.default not in (None, False, argparse.SUPPRESS):
                 shown = f"{action.default:g}" if isinstance(action.default, float) else str(action.default)
                 assert f"default {shown}" in action.help, f"{name} {action.option_strings[0]}: default {shown!r} not in {action.help!r}"
+
+
+@pytest.mark.parametrize(("text", "expected"), [("", "''"), ("   ", "'   '")])
+def test_an_empty_output_path_is_refused_by_its_argument_type(text, expected, capsys):
+    # cosim run -o '' named no file and was taken for no -o at all: the type refuses it.
+    import argparse
+
+    from cosim.cli.arguments import output_path_type
+
+    parser = argparse.ArgumentParser(prog="cosim run")
+    parser.add_argument("-o", type=output_path_type)
+    assert parser.parse_args(["-o", "out/x.csv"]).o == "out/x.csv"
+    with pytest.raises(SystemExit) as stop:
+        parser.parse_args(["-o", text])
+    assert stop.value.code == EXIT_BAD_INPUT
+    assert f"argument -o: expected a file or directory path but found {expected}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text", ["1e-300", "0", "-1", "nan", "inf", "1e300", "x"])
+def test_a_time_limit_outside_1_ms_to_1e9_s_is_refused_by_its_argument_type(text, capsys):
+    import argparse
+
+    from cosim.cli.arguments import timeout_type
+
+    parser = argparse.ArgumentParser(prog="cosim run")
+    parser.add_argument("--timeout", type=timeout_type)
+    assert parser.parse_args(["--timeout", "0.001"]).timeout == 0.001
+    assert parser.parse_args(["--timeout", "1e9"]).timeout == 1e9
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--timeout", text])
+    assert f"argument --timeout: expected a number of seconds in [0.001, 1e+09] but found {text!r}" in capsys.readouterr().err

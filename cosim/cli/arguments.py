@@ -14,7 +14,15 @@ from typing import Any
 from cosim.errors import InputError
 from cosim.numbers import positive_integer, positive_number
 
-__all__ = ["VERBOSE_HELP", "add_command", "parse_assignments", "positive_float_type", "positive_int_type", "timeout_type"]
+__all__ = [
+    "VERBOSE_HELP",
+    "add_command",
+    "output_path_type",
+    "parse_assignments",
+    "positive_float_type",
+    "positive_int_type",
+    "timeout_type",
+]
 
 VERBOSE_HELP = "show FMU log messages and progress details (log level INFO)"
 
@@ -59,6 +67,14 @@ def parse_assignments(items: Sequence[str] | None, option: str, *, kind: str = "
     return result
 
 
+def output_path(value: str, name: str) -> str:
+    """A path to write to, as given: not empty (``-o ''`` names no file, and would otherwise be
+    taken for no option at all), else an InputError naming ``name``."""
+    if not value.strip():
+        raise InputError(f"{name}: expected a file or directory path but found {value!r}")
+    return value
+
+
 def _argparse_type(check: Any) -> Any:
     def convert(text: str) -> Any:
         try:
@@ -82,6 +98,8 @@ def _time_limit(value: Any, name: str) -> float:
 positive_float_type = _argparse_type(positive_number)
 #: argparse ``type=`` for a whole number >= 1.
 positive_int_type = _argparse_type(positive_integer)
+#: argparse ``type=`` for an output path (``-o``): not empty.
+output_path_type = _argparse_type(output_path)
 #: argparse ``type=`` for a run's time limit (``--timeout``): seconds in [1 ms, 1e9 s], so that
 #: it neither fires before anything can be measured nor overflows the timer.
 timeout_type = _argparse_type(_time_limit)
