@@ -131,8 +131,60 @@ def _no_dask(w: Workspace) -> None:
         w.monkeypatch.setitem(sys.modules, module, None)  # as if dask were not installed
 
 
+def _environment(**variables: str | None) -> Callable[[Workspace], None]:
+    """A scenario, with environment variables set (None: unset) for the command."""
+
+    def build(w: Workspace) -> None:
+        w.scenario()
+        w.write("cache-file", "a file, not a directory\n")
+        for name, value in variables.items():
+            if value is None:
+                w.monkeypatch.delenv(name, raising=False)
+            else:
+                w.monkeypatch.setenv(name, value)
+
+    return build
+
+
 def _summary_file(w: Workspace) -> None:
     w.write("out/summary.csv", "run_id,name,status,error,wall_time_s,csv,iae_z\nabc,s,complete,,0.1,s.csv,1.0\n")
+
+
+# ------------------------------------------------------------------------ misbehaving schedulers
+
+# A server on a free localhost port, which it writes to the file ``port`` once it listens: it
+# accepts and stays silent, answers whatever it is sent with an HTTP error, or sends random bytes.
+SERVER = """
+import os, random, socket, sys
+kind = sys.argv[1]
+listener = socket.create_server(("127.0.0.1", 0))
+with open("port.partial", "w") as handle:
+    handle.write(str(listener.getsockname()[1]))
+os.replace("port.partial", "port")
+held = []
+while True:
+    connection, _ = listener.accept()
+    held.append(connection)
+    if kind == "http" and connection.recv(65536):
+        connection.sendall(b"HTTP/1.1 400 Bad Request\\r\\nContent-Length: 0\\r\\nConnection: close\\r\\n\\r\\n")
+    elif kind == "random":
+        connection.sendall(random.Random(1).randbytes(1 << 16))
+"""
+
+
+def _server(kind: str) -> Callable[[Workspace], None]:
+    def build(w: Workspace) -> None:
+        w.background("-c", SERVER, kind, ready=lambda: (w.root / "port").exists())
+        w.substitutions["PORT"] = (w.root / "port").read_text()
+        w.scenario()
+        w.batch()
+
+    return build
+
+
+def _no_output_dir(w: Workspace, before: dict[str, int], output: str) -> None:
+    nothing_written(w, before, output)
+    assert not (w.root / "out").exists(), "the output directory was created"
 
 
 # ------------------------------------------------------------------------- hostile FMU archives
@@ -163,6 +215,35 @@ def _declared_bomb(w: Workspace) -> None:
     assert data[record + 46 : record + 46 + 19] == b"resources/zeros.bin"
     struct.pack_into("<I", data, record + 24, 3 << 30)  # its uncompressed size
     path.write_bytes(bytes(data))
+
+
+def _damaged_binary(damage: str) -> Callable[[Workspace], None]:
+    """AuvLinear.fmu with its binary entry damaged: its deflate stream garbled, its encryption
+    flag set, or its compression method 99 (AES in WinZip's scheme), in the local header and the
+    central directory alike, as a broken or foreign zip tool would leave it."""
+
+    def build(w: Workspace) -> None:
+        path = _fmu_copy(w, "damaged.fmu")
+        with zipfile.ZipFile(path) as archive:
+            info = next(i for i in archive.infolist() if i.filename.startswith("binaries/"))
+        data = bytearray(path.read_bytes())
+        local = info.header_offset
+        name_length, extra_length = struct.unpack_from("<HH", data, local + 26)
+        central = data.find(b"PK\x01\x02")  # the central directory's records, to the entry's own
+        while data[central + 46 : central + 46 + name_length] != info.filename.encode():
+            central = data.find(b"PK\x01\x02", central + 4)
+        if damage == "deflate":
+            start = local + 30 + name_length + extra_length + 100
+            data[start : start + 40] = bytes(b ^ 0xFF for b in data[start : start + 40])
+        elif damage == "encrypted":
+            for flags in (local + 6, central + 8):
+                struct.pack_into("<H", data, flags, struct.unpack_from("<H", data, flags)[0] | 0x1)
+        else:
+            for method in (local + 8, central + 10):
+                struct.pack_into("<H", data, method, 99)
+        path.write_bytes(bytes(data))
+
+    return build
 
 
 def _model_exchange_only(text: str) -> str:
@@ -287,6 +368,9 @@ def _rows_that_fit(w: Workspace, before: dict[str, int], output: str) -> None:
 
 PHASES = {"runs": 10**7, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"omega": 1.0}}}}
 
+# 5,014 characters, absolute so that the message's numbers do not depend on the workspace; never created.
+LONG_PATH = "/cosim-nowhere" + "/abcd" * 1000
+
 CASES: list[Case] = [
     # --- YAML files: one reader (cosim/yaml_files.py) for scenario, batch and coefficient files
     Case(
@@ -385,6 +469,99 @@ CASES: list[Case] = [
     ),
     Case(
         "YAML files",
+        "a NUL byte in a YAML file",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: line 1, column 8: invalid YAML: a NUL byte (U+0000) is not allowed; a YAML file holds printable text only",
+        NOTHING,
+        lambda w: w.write("s.yaml", "name: s\0x\ntime: {stop: 1.0, step: 0.01}\nplant: {fmu: AuvLinear}\n"),
+    ),
+    Case(
+        "YAML files",
+        'a NUL character in the scenario name (`name: "s\\0"`)',
+        "cosim run s.yaml",
+        2,
+        "s.yaml: name: expected text without NUL characters (\\0) but found 's\\x00'",
+        NOTHING,
+        lambda w: _edited(w, ("name: s\n", 'name: "s\\0"\n')),
+    ),
+    Case(
+        "YAML files",
+        "a NUL character in a path: `plant.fmu`",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: plant.fmu: expected text without NUL characters (\\0) but found 'plant\\x00.fmu'",
+        NOTHING,
+        lambda w: _edited(w, ("fmu: AuvLinear", 'fmu: "plant\\0.fmu"')),
+    ),
+    Case(
+        "YAML files",
+        "a NUL character in a path: `output.csv`",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: output.csv: expected text without NUL characters (\\0) but found 'out/s\\x00.csv'",
+        NOTHING,
+        lambda w: _edited(w, ("csv: out/s.csv", 'csv: "out/s\\0.csv"')),
+    ),
+    Case(
+        "YAML files",
+        "a NUL character in a path: `controller.design_model.coefficients`",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: controller.design_model.coefficients: expected text without NUL characters (\\0) but found 'remus\\x00.yaml'",
+        NOTHING,
+        lambda w: _edited(w, ("  type: odrc\n", '  type: odrc\n  design_model: {coefficients: "remus\\0.yaml"}\n')),
+    ),
+    Case(
+        "YAML files",
+        "a NUL character in a batch case's name",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: cases.calm.name: expected text without NUL characters (\\0) but found 'paper\\x00calm'",
+        NOTHING,
+        lambda w: (w.scenario(), w.write("b.yaml", 'base: s.yaml\noutput: {dir: out}\ncases: {calm: {name: "paper\\0calm"}}\n')),
+    ),
+    Case(
+        "YAML files",
+        "`timeout: .nan` in a batch file",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: timeout: expected a number of seconds in [0.001, 1e+09] but found nan",
+        NOTHING,
+        lambda w: (w.scenario(), w.write("b.yaml", "base: s.yaml\noutput: {dir: out}\ntimeout: .nan\n")),
+    ),
+    Case(
+        "YAML files",
+        "`draw: {uniform: [.nan, 1.0]}` in a batch's Monte Carlo",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: monte_carlo.draw.controller.alpha.uniform: expected finite numbers but found [nan, 1.0]",
+        NOTHING,
+        lambda w: (
+            w.scenario(),
+            w.write(
+                "b.yaml",
+                "base: s.yaml\noutput: {dir: out}\nmonte_carlo: {runs: 2, seed: 1, draw: {controller.alpha: {uniform: [.nan, 1.0]}}}\n",
+            ),
+        ),
+    ),
+    Case(
+        "YAML files",
+        "`draw: {uniform: [-1e308, 1e308]}`: a range beyond the float range",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: monte_carlo.draw.controller.alpha.uniform: expected high - low within the float range (about 1.8e308) but found [-1e+308, 1e+308]",
+        NOTHING,
+        lambda w: (
+            w.scenario(),
+            w.write(
+                "b.yaml",
+                "base: s.yaml\noutput: {dir: out}\nmonte_carlo: {runs: 2, seed: 1, draw: {controller.alpha: {uniform: [-1e308, 1e308]}}}\n",
+            ),
+        ),
+    ),
+    Case(
+        "YAML files",
         "a syntax error",
         "cosim validate s.yaml",
         2,
@@ -404,6 +581,15 @@ CASES: list[Case] = [
     ),
     Case(
         "Size",
+        "`time: {stop: 1e300, step: 1e300}` (one step of 10^300 s)",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: time.stop: expected a time in [-1e+09, 1e+09] s (about 31.7 years either way) but found 1e+300",
+        NOTHING,
+        lambda w: w.scenario(time={"stop": 1e300, "step": 1e300}),
+    ),
+    Case(
+        "Size",
         "10^9 steps, every one recorded (validate)",
         "cosim validate s.yaml",
         2,
@@ -419,6 +605,60 @@ CASES: list[Case] = [
         "(112 GB in memory, about 280 GB of CSV), more than the limit of 1e+08 values; record every m-th step with output.every: 141 or more",
         NOTHING,
         lambda w: w.scenario(time={"start": 0.0, "stop": 1e7, "step": 0.01}),
+    ),
+    Case(
+        "Size",
+        "a 300-character scenario name, which names the result file",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: name: the result file is named after it (no output.csv given), and the file name has 304 bytes, more than the 226 it may have",
+        NOTHING,
+        lambda w: _edited(w, ("name: s\n", f"name: {'n' * 300}\n"), ("output:\n  csv: out/s.csv\n", "")),
+    ),
+    Case(
+        "Size",
+        "a 300-character file name in `output.csv`",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: output.csv: the file name has 304 bytes, more than the 226 it may have: a file name may have 255 bytes on this file system (NAME_MAX)",
+        NOTHING,
+        lambda w: w.scenario(output={"csv": "out/" + "n" * 300 + ".csv"}),
+    ),
+    Case(
+        "Size",
+        "a 5,000-character path in `output.csv` (ENAMETOOLONG)",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: output.csv: the path has 5,018 bytes, more than the 4,066 it may have: a path may have 4,095 bytes (PATH_MAX)",
+        NOTHING,
+        lambda w: w.scenario(output={"csv": LONG_PATH + ".csv"}),
+    ),
+    Case(
+        "Size",
+        "a 100,000-character path in `plant.fmu`",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: plant.fmu: the path has 100,018 bytes, more than the 4,095 a path may have (PATH_MAX)",
+        NOTHING,
+        lambda w: w.scenario(plant={"fmu": "/cosim-nowhere" + "/abcd" * 20_000 + ".fmu"}),
+    ),
+    Case(
+        "Size",
+        "a 300-character file name in `controller.design_model.coefficients`",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: controller.design_model.coefficients: the path has a name of 305 bytes, more than the 255 a file name may have on this file system (NAME_MAX)",
+        NOTHING,
+        lambda w: w.scenario(controller={**SCENARIO["controller"], "design_model": {"coefficients": "c" * 300 + ".yaml"}}),
+    ),
+    Case(
+        "Size",
+        "a 5,000-character `output.dir` in a batch",
+        "cosim batch b.yaml",
+        2,
+        "b.yaml: output.dir: the path has 5,014 bytes, more than the 4,095 a path may have (PATH_MAX)",
+        NOTHING,
+        lambda w: (w.scenario(), w.write("b.yaml", {"base": "s.yaml", "output": {"dir": LONG_PATH}})),
     ),
     Case(
         "Size",
@@ -628,6 +868,33 @@ CASES: list[Case] = [
     ),
     Case(
         "FMU archives",
+        "an FMU whose binary entry has a damaged deflate stream",
+        "cosim validate s.yaml",
+        2,
+        "entry 'binaries/linux64/AuvLinear.so' is damaged: its data cannot be read back (Error -3 while decompressing data",
+        NOTHING,
+        _damaged_binary("deflate"),
+    ),
+    Case(
+        "FMU archives",
+        "an FMU whose binary entry is marked encrypted",
+        "cosim run s.yaml",
+        2,
+        "entry 'binaries/linux64/AuvLinear.so' is encrypted; an FMU's entries must be readable without a password",
+        NOTHING,
+        _damaged_binary("encrypted"),
+    ),
+    Case(
+        "FMU archives",
+        "an FMU whose binary entry has compression method 99",
+        "cosim run s.yaml",
+        2,
+        "entry 'binaries/linux64/AuvLinear.so' uses compression method 99; an FMU's entries are stored (method 0) or deflated (method 8)",
+        NOTHING,
+        _damaged_binary("method99"),
+    ),
+    Case(
+        "FMU archives",
         "a hostile FMU given to `cosim inspect`",
         "cosim inspect bomb.fmu",
         2,
@@ -797,6 +1064,77 @@ CASES: list[Case] = [
         _hung_fmu,
         check=_killed_run,
     ),
+    # --- Dask scheduler: checked and asked before the output directory is touched (cosim/batch/executors/dask.py)
+    Case(
+        "Dask scheduler",
+        "a server that accepts and never answers",
+        "cosim batch b.yaml --scheduler tcp://127.0.0.1:PORT --connect-timeout 1",
+        2,
+        "no answer within 1 s (--connect-timeout); expected a Dask scheduler listening there",
+        "nothing: no file written, no output directory or lock file",
+        _server("silent"),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "an HTTP server",
+        "cosim batch b.yaml --scheduler tcp://127.0.0.1:PORT",
+        2,
+        "the server there does not speak the Dask protocol",
+        "nothing: no file written, no output directory or lock file",
+        _server("http"),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "a server that sends random bytes",
+        "cosim batch b.yaml --scheduler tcp://127.0.0.1:PORT",
+        2,
+        "the server there does not speak the Dask protocol",
+        "nothing: no file written, no output directory or lock file",
+        _server("random"),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "a garbage address",
+        "cosim batch b.yaml --scheduler garbage",
+        2,
+        "--scheduler garbage: expected an address such as tcp://host:8786 (missing port number in address 'garbage')",
+        "nothing: no file written, no output directory or lock file",
+        lambda w: (w.scenario(), w.batch()),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "an empty address",
+        "cosim batch b.yaml --scheduler ''",
+        2,
+        "--scheduler: expected an address such as tcp://host:8786 but found ''",
+        "nothing: no file written, no output directory or lock file",
+        lambda w: (w.scenario(), w.batch()),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "port 99999",
+        "cosim batch b.yaml --scheduler tcp://127.0.0.1:99999",
+        2,
+        "--scheduler tcp://127.0.0.1:99999: the port 99999 is outside 1..65535",
+        "nothing: no file written, no output directory or lock file",
+        lambda w: (w.scenario(), w.batch()),
+        check=_no_output_dir,
+    ),
+    Case(
+        "Dask scheduler",
+        "`--connect-timeout` without `--scheduler`",
+        "cosim batch b.yaml --connect-timeout 5",
+        2,
+        "--connect-timeout: only used with --scheduler",
+        "nothing: no file written, no output directory or lock file",
+        lambda w: (w.scenario(), w.batch()),
+        check=_no_output_dir,
+    ),
     # --- Command line
     Case(
         "Command line",
@@ -887,9 +1225,72 @@ CASES: list[Case] = [
         "a non-positive `--timeout`",
         "cosim batch b.yaml --timeout -1",
         2,
-        "argument --timeout: expected a finite number > 0 but found '-1'",
+        "argument --timeout: expected a number of seconds in [0.001, 1e+09] but found '-1'",
         NOTHING,
         lambda w: (w.scenario(), w.batch()),
+    ),
+    Case(
+        "Command line",
+        "a time limit that would fire before anything can be measured (`--timeout 1e-300`)",
+        "cosim batch b.yaml --timeout 1e-300",
+        2,
+        "argument --timeout: expected a number of seconds in [0.001, 1e+09] but found '1e-300'",
+        NOTHING,
+        lambda w: (w.scenario(), w.batch()),
+    ),
+    Case(
+        "Command line",
+        "the same for `cosim run`",
+        "cosim run s.yaml --timeout 1e-300",
+        2,
+        "argument --timeout: expected a number of seconds in [0.001, 1e+09] but found '1e-300'",
+        NOTHING,
+        lambda w: w.scenario(),
+    ),
+    Case(
+        "Command line",
+        "an empty output path (`cosim run -o ''`)",
+        "cosim run s.yaml -o ''",
+        2,
+        "argument -o/--output: expected a file or directory path but found ''",
+        NOTHING,
+        lambda w: w.scenario(),
+    ),
+    Case(
+        "Command line",
+        "a time limit beyond the system's timer (`--timeout 1e300`)",
+        "cosim batch b.yaml --timeout 1e300",
+        2,
+        "argument --timeout: expected a number of seconds in [0.001, 1e+09] but found '1e300'",
+        NOTHING,
+        lambda w: (w.scenario(), w.batch()),
+    ),
+    Case(
+        "Command line",
+        "`COSIM_FMU_CACHE` names a file",
+        "cosim validate s.yaml",
+        2,
+        "COSIM_FMU_CACHE: the FMU cache cache-file cannot be used: cannot create the directory cache-file: cache-file is a file, not a directory",
+        NOTHING,
+        _environment(COSIM_FMU_CACHE="cache-file"),
+    ),
+    Case(
+        "Command line",
+        "`COSIM_FMU_CACHE` where no file can be created (`/proc/cosim`)",
+        "cosim run s.yaml",
+        2,
+        "COSIM_FMU_CACHE: the FMU cache /proc/cosim cannot be used: cannot write into /proc",
+        NOTHING,
+        _environment(COSIM_FMU_CACHE="/proc/cosim"),
+    ),
+    Case(
+        "Command line",
+        "`HOME=/proc`, no `COSIM_FMU_CACHE`",
+        "cosim validate s.yaml",
+        2,
+        "HOME: the FMU cache /proc/.cache/auv-cosim/fmus (below HOME: COSIM_FMU_CACHE is not set) cannot be used: cannot write into /proc",
+        NOTHING,
+        _environment(COSIM_FMU_CACHE=None, HOME="/proc"),
     ),
     Case(
         "Command line",

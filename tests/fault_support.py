@@ -43,6 +43,9 @@ class Workspace:
     root: Path
     request: Any  # pytest's FixtureRequest
     monkeypatch: Any
+    #: Words of the case's command replaced before it runs, e.g. ``PORT`` by the port a helper
+    #: server listens on (known once it listens).
+    substitutions: dict[str, str] = field(default_factory=dict)
     _processes: list[subprocess.Popen] = field(default_factory=list)
     _mounts: list[Path] = field(default_factory=list)
 
@@ -87,6 +90,12 @@ class Workspace:
                 )
             time.sleep(0.05)
         return process
+
+    def command(self, text: str) -> str:
+        """A case's command with the :attr:`substitutions` made."""
+        for word, value in self.substitutions.items():
+            text = text.replace(word, value)
+        return text
 
     def files(self) -> dict[str, int]:
         """Every file below the workspace, by relative path, with its modification time."""
@@ -188,11 +197,11 @@ class Case:
             return self.command
         return f"{self.command} | true" if self.stdout == "closed" else f"{self.command} > {self.stdout}"
 
-    def run(self, root: Path) -> tuple[int, str]:
-        """Run the command in a process of its own with :attr:`stdout`: its exit code and stderr."""
+    def run(self, root: Path, line: str) -> tuple[int, str]:
+        """Run the command ``line`` in a process of its own with :attr:`stdout`: its exit code and stderr."""
         import shlex
 
-        command = [sys.executable, "-m", "cosim.cli", *shlex.split(self.command)[1:]]
+        command = [sys.executable, "-m", "cosim.cli", *shlex.split(line)[1:]]
         if self.stdout == "closed":
             reader, writer = os.pipe()
             os.close(reader)

@@ -24,12 +24,13 @@ def test_a_fault_gives_its_exit_code_message_and_files(case: Case, tmp_path: Pat
         case.build(workspace)
         before = workspace.files()
         capsys.readouterr()
+        command = workspace.command(case.command)
         if case.stdout is not None:
             out = ""
-            code, err = case.run(tmp_path)
+            code, err = case.run(tmp_path, command)
         else:
             try:
-                code = main(shlex.split(case.command)[1:])
+                code = main(shlex.split(command)[1:])
             except SystemExit as stop:  # argparse's own exits: --version, usage errors
                 code = stop.code
             out, err = capsys.readouterr()

@@ -16,7 +16,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
-from cosim.cli.arguments import add_command
+from cosim.cli.arguments import add_command, output_path_type
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
 __all__ = ["register", "run_systems"]
@@ -140,10 +140,10 @@ def register(commands: Any) -> None:
         commands, "export-controller", _cmd_export_controller, summary="write a scenario's controller and observer as an FMI 2.0 CS FMU"
     )
     controller.add_argument("scenario", metavar="SCENARIO.yaml")
-    controller.add_argument("-o", "--output", required=True, metavar="CONTROLLER.fmu", help="the FMU to write")
+    controller.add_argument("-o", "--output", required=True, type=output_path_type, metavar="CONTROLLER.fmu", help="the FMU to write")
     controller.add_argument("--delay", choices=sorted(DELAY_CHOICES), default="predict", help=delay_help)
 
     export = add_command(commands, "export", _cmd_export, summary="write a scenario's closed loop as an SSP 1.0 archive")
     export.add_argument("scenario", metavar="SCENARIO.yaml")
-    export.add_argument("-o", "--output", required=True, metavar="STUDY.ssp", help="the archive to write")
+    export.add_argument("-o", "--output", required=True, type=output_path_type, metavar="STUDY.ssp", help="the archive to write")
     export.add_argument("--delay", choices=sorted(DELAY_CHOICES), default="predict", help=delay_help)

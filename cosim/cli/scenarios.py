@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from cosim.cli.arguments import add_command, positive_float_type
+from cosim.cli.arguments import add_command, output_path_type, positive_float_type, timeout_type
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError, Stopped
 
 __all__ = ["register"]
@@ -150,11 +150,15 @@ def register(commands: Any) -> None:
         "scenarios", nargs="+", metavar="SCENARIO.yaml", help="scenario files (or SSP systems); all are checked before any runs"
     )
     run.add_argument(
-        "-o", "--output", metavar="PATH", help="CSV path (one scenario) or directory (several); default: each scenario's output.csv"
+        "-o",
+        "--output",
+        type=output_path_type,
+        metavar="PATH",
+        help="CSV path (one scenario) or directory (several); default: each scenario's output.csv",
     )
     run.add_argument(
         "--timeout",
-        type=positive_float_type,
+        type=timeout_type,
         metavar="SECONDS",
         help="stop a run past this wall time (incomplete, its rows kept); one stuck in an FMU call is killed (default none)",
     )

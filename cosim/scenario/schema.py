@@ -17,7 +17,7 @@ from typing import Any
 
 import jsonschema
 
-__all__ = ["CONTROLLER_TYPES", "SCHEMA", "describe_errors", "dotted", "schema_problems"]
+__all__ = ["CONTROLLER_TYPES", "SCHEMA", "describe_errors", "dotted", "nul_problems", "schema_problems", "shown_text"]
 
 NUMBER = {"type": "number"}
 MATRIX = {"type": "array", "items": {"type": "array", "items": NUMBER}}
@@ -180,6 +180,26 @@ def dotted(path: Any) -> str:
     return "".join(parts) or "(top level)"
 
 
+def shown_text(text: str, *, limit: int = 60) -> str:
+    """``text`` quoted for a message, cut after ``limit`` characters with its length said (a
+    message quotes what it refuses, not the 100,000 characters of it)."""
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}... ({len(text):,} characters)"
+
+
+def nul_problems(value: Any, path: list[Any]) -> list[str]:
+    """Every text in a tree of YAML values that holds a NUL character (YAML's ``"\\0"``): no file
+    name, FMI string or C library takes one, each would cut it short or refuse it."""
+    if isinstance(value, str):
+        return [f"{dotted(path)}: expected text without NUL characters (\\0) but found {shown_text(value)}"] if "\0" in value else []
+    if isinstance(value, dict):
+        return [p for key, item in value.items() for p in nul_problems(item, [*path, key])]
+    if isinstance(value, list):
+        return [p for i, item in enumerate(value) for p in nul_problems(item, [*path, i])]
+    return []
+
+
 _TYPE_NAMES = {
     "number": "a number",
     "integer": "an integer",
@@ -274,13 +294,19 @@ def _scenario_special(error: jsonschema.ValidationError, path: list[Any]) -> lis
 _TOP_LEVEL = {**SCHEMA, "properties": dict.fromkeys(SCHEMA["properties"], True)}
 
 
+def _checked_section(key: str, value: Any) -> list[str]:
+    # Text with a NUL character is no type's concern for the schema, but as much a wrong value.
+    return nul_problems(value, [key]) + describe_errors(value, SCHEMA["properties"][key], special=_scenario_special, at=[key])
+
+
 @functools.lru_cache(maxsize=4096)
 def _section_problems(key: str, pickled: bytes) -> tuple[str, ...]:
-    return tuple(describe_errors(pickle.loads(pickled), SCHEMA["properties"][key], special=_scenario_special, at=[key]))
+    return tuple(_checked_section(key, pickle.loads(pickled)))
 
 
 def schema_problems(data: Any) -> list[str]:
-    """Every schema violation of a scenario mapping, as 'dotted.key: what was expected'.
+    """Every schema violation of a scenario mapping, as 'dotted.key: what was expected', and
+    every text of a known section with a NUL character (:func:`nul_problems`).
 
     Each top-level section's problems are remembered by the section's exact content (its pickle:
     types, values and key order), so the thousands of runs of a batch, which share most sections
@@ -297,7 +323,7 @@ def schema_problems(data: Any) -> list[str]:
         try:
             pickled = pickle.dumps(data[key], protocol=pickle.HIGHEST_PROTOCOL)
         except Exception:  # a value of the Python API's that does not pickle: checked, not remembered
-            problems += describe_errors(data[key], SCHEMA["properties"][key], special=_scenario_special, at=[key])
+            problems += _checked_section(key, data[key])
             continue
         problems += _section_problems(key, pickled)
     return problems
