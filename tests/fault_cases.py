@@ -190,6 +190,28 @@ def _rows_before_the_fault(w: Workspace, before: dict[str, int], output: str) ->
     assert not (w.root / "out" / "s.csv").exists() and not list((w.root / "out").glob(".*"))
 
 
+# ---------------------------------------------------------------------------------- SSP systems
+
+
+def _system(w: Workspace, *replacements: tuple[str, str], name: str = "sys/study.ssd") -> Path:
+    """The exported LQR loop of the paper's case (1) (the ``studies`` fixture) unpacked into
+    ``sys/``, its SSD written to ``name`` with ``(old, new)`` replaced, as people edit one."""
+    with zipfile.ZipFile(w.fixture("studies")["lqr"].predict) as archive:
+        archive.extractall(w.root / "sys")
+        text = archive.read("SystemStructure.ssd").decode()
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    return w.write(name, text)
+
+
+def _source_outside(w: Workspace) -> None:
+    plant = w.root / "elsewhere" / "AuvLinear.fmu"
+    plant.parent.mkdir()
+    plant.write_bytes(w.fixture("fmu_paths")["AuvLinear"].read_bytes())
+    _system(w, ('source="resources/plant.fmu"', 'source="../elsewhere/AuvLinear.fmu"'))
+
+
 # ---------------------------------------------------------------------------------------- the cases
 
 PHASES = {"runs": 10**7, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"omega": 1.0}}}}
@@ -505,6 +527,25 @@ CASES: list[Case] = [
         "every row before the hang in `out/s.incomplete.csv` + `.json`",
         _crashing_plant(3.0),
         check=_rows_before_the_fault,
+    ),
+    # --- SSP systems: cosim run STUDY.ssp / .ssd, everything checked before an FMU is loaded (cosim/ssp/reading.py)
+    Case(
+        "SSP systems",
+        "an SSD component whose source climbs out of its folder (`../elsewhere/AuvLinear.fmu`)",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssd:Component 'plant' source '../elsewhere/AuvLinear.fmu': points outside",
+        "nothing: the FMU beside the system is not loaded",
+        _source_outside,
+    ),
+    Case(
+        "SSP systems",
+        "an SSD component whose source is a URL (`https://...`)",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "a URI with scheme 'https'; expected a path relative to the SSD, inside the SSD's folder",
+        NOTHING,
+        lambda w: _system(w, ('source="resources/plant.fmu"', 'source="https://example.invalid/AuvLinear.fmu"')),
     ),
     # --- Batches
     Case(

@@ -431,3 +431,52 @@ def test_a_run_that_cannot_complete_is_exit_1_with_its_rows(studies, tmp_path, c
     assert main(["run", str(studies["odrc-poles"].predict), "-o", str(out), "--step", "0.02"]) == 1
     assert "discretised for communicationStepSize = 0.01" in capsys.readouterr().err
     assert not out.exists() and len(read_csv(tmp_path / "other-step.incomplete.csv")) == 1
+
+
+@pytest.mark.parametrize(
+    "source, problem",
+    [
+        ("../../elsewhere/AuvLinear.fmu", "points outside"),
+        ("ELSEWHERE", "an absolute path"),
+        ("file://ELSEWHERE", "a URI with scheme 'file'"),
+        ("https://example.invalid/AuvLinear.fmu", "a URI with scheme 'https'"),
+    ],
+)
+def test_a_component_source_outside_the_archive_is_refused(studies, tmp_path, capsys, monkeypatch, source, problem):
+    """An FMU that lies beside the archive, reached by '..', an absolute path or a URI, is never
+    loaded: the system is refused (exit 2) before any FMU is read, and nothing is written."""
+    elsewhere = tmp_path / "elsewhere" / "AuvLinear.fmu"
+    elsewhere.parent.mkdir()
+    with zipfile.ZipFile(studies["lqr"].predict) as good:
+        members = {name: good.read(name) for name in good.namelist()}
+    elsewhere.write_bytes(members["resources/plant.fmu"])
+    source = source.replace("ELSEWHERE", str(elsewhere))
+    ssd = members["SystemStructure.ssd"].decode().replace('source="resources/plant.fmu"', f'source="{source}"')
+    # The archive is extracted into tmp/cosim-ssp-*/, from where ../../elsewhere is the FMU above.
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    archive = tmp_path / "outside.ssp"
+    with zipfile.ZipFile(archive, "w") as opened:
+        for name, data in members.items():
+            opened.writestr(name, ssd if name == "SystemStructure.ssd" else data)
+    bare = tmp_path / "a" / "b" / "SystemStructure.ssd"  # ../../elsewhere is the FMU from here too
+    bare.parent.mkdir(parents=True)
+    bare.write_text(ssd)
+    for system in (archive, bare):
+        assert main(["run", str(system), "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+        error = capsys.readouterr().err
+        inside = "inside the archive" if system == archive else "inside the SSD's folder"
+        assert f"ssd:Component 'plant' source {source!r}: {problem}" in error and inside in error, error
+        assert "Traceback" not in error
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_source_that_leaves_the_folder_through_a_link_is_refused(studies, tmp_path, capsys):
+    ssd = _unpacked(studies["lqr"].predict, tmp_path / "unpacked")
+    outside = tmp_path / "outside"
+    (ssd.parent / "resources").rename(outside)
+    (ssd.parent / "resources").symlink_to(outside)
+    assert main(["run", str(ssd), "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert "source 'resources/plant.fmu': points outside" in error, error
+    assert not (tmp_path / "out").exists()

@@ -72,10 +72,13 @@ def _closest(name: str, names: list[str]) -> str:
 
 @dataclass
 class _Reader:
-    """One SSD being read: where messages point, and the problems found so far."""
+    """One SSD being read: where messages point, the folder its references must stay in, and the
+    problems found so far."""
 
     ssd: Path
     what: str
+    root: Path
+    container: str  # how messages name root: "the archive", "the SSD's folder"
     problems: list[str] = field(default_factory=list)
 
     def at(self, element: Any) -> str:
@@ -85,13 +88,27 @@ class _Reader:
         self.problems.append(f"{self.at(element)}: {text}")
 
     def resolve(self, element: Any, uri: str, what: str) -> Path | None:
-        """A relative (or file:) URI of the SSD as a path; other schemes are a problem."""
-        parsed = urllib.parse.urlparse(uri)
-        if parsed.scheme not in ("", "file") or parsed.netloc not in ("", "localhost"):
-            self.problem(element, f"{what} {uri!r}: expected a path relative to the SSD (or a file: URI), found scheme {parsed.scheme!r}")
+        """A relative URI of the SSD as a path inside :attr:`root`, or None (a problem noted).
+
+        A system is self-contained: an FMU or parameter file outside the archive (outside the
+        folder of a bare ``.ssd``) would be loaded and run from wherever the SSD points, so
+        absolute paths, URIs with a scheme (``file:``, ``http:``) and paths that climb out, by
+        ``..`` or through a symbolic link, are refused.
+        """
+        expected = f"expected a path relative to the SSD, inside {self.container}"
+        parsed = urllib.parse.urlsplit(uri)
+        if parsed.scheme or parsed.netloc:
+            self.problem(element, f"{what} {uri!r}: a URI with scheme {parsed.scheme!r}; {expected}")
             return None
         path = Path(urllib.parse.unquote(parsed.path))
-        return path if path.is_absolute() else (self.ssd.parent / path)
+        if path.is_absolute():
+            self.problem(element, f"{what} {uri!r}: an absolute path; {expected}")
+            return None
+        located = (self.ssd.parent / path).resolve()
+        if not located.is_relative_to(self.root.resolve()):
+            self.problem(element, f"{what} {uri!r}: points outside ({located}); {expected}")
+            return None
+        return located
 
 
 # ---------------------------------------------------------------------------- parameters
@@ -154,7 +171,7 @@ def _bindings(reader: _Reader, owner: Any, *, where: str) -> list[tuple[Any, Par
         if not path.is_file():
             reader.problem(binding, f"{label}: parameter file {source!r} not found (looked for {path})")
             continue
-        sub = _Reader(path, f"{reader.what} -> {source}")
+        sub = _Reader(path, f"{reader.what} -> {source}", reader.root, reader.container)
         document = parse_xml(path.read_bytes(), what=sub.what)
         problems = schema_problems(document, what=sub.what)
         root = document.getroot()
@@ -358,17 +375,20 @@ def _experiment(reader: _Reader, root: Any) -> Experiment:
 # ---------------------------------------------------------------------------- the system
 
 
-def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None) -> SystemStructure:
+def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None, archive: bool = False) -> SystemStructure:
     """Read and check one SSD file and everything it refers to.
 
     Parameters
     ----------
     ssd
-        The ``.ssd`` file; FMUs and parameter files resolve against its directory.
+        The ``.ssd`` file; FMUs and parameter files resolve against its directory and must lie
+        inside it (the extracted archive, or the folder of a bare ``.ssd``).
     source
         What to record as the system's source (default the SSD's path).
     what
         How messages name the SSD (default its path).
+    archive
+        Whether the SSD's folder is an extracted archive (for messages).
 
     Raises
     ------
@@ -383,7 +403,7 @@ def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None) -
     problems = schema_problems(document, what=what)
     if problems:
         raise InputError([*problems, f"{what}: expected an SSP 1.0 SystemStructureDescription (the SSP 1.0 schemas)"])
-    reader = _Reader(ssd, what)
+    reader = _Reader(ssd, what, ssd.parent, "the archive" if archive else "the SSD's folder")
     root = document.getroot()
     system = root.find(qualified("ssd:System"))
     parts: dict[str, tuple[str, FmuRef | None, list[Connector], list[tuple[Any, Parameter]]]] = {}
@@ -457,4 +477,4 @@ def open_system(path: Path | str) -> Iterator[SystemStructure]:
                 archive.extractall(temp)
         except zipfile.BadZipFile as error:
             raise InputError(f"{path}: not an SSP archive (a zip file): {error}") from None
-        yield read_ssd(Path(temp) / SSD_NAME, source=str(path), what=f"{path}: {SSD_NAME}")
+        yield read_ssd(Path(temp) / SSD_NAME, source=str(path), what=f"{path}: {SSD_NAME}", archive=True)
