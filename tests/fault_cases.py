@@ -547,6 +547,15 @@ CASES: list[Case] = [
         NOTHING,
         lambda w: _system(w, ('source="resources/plant.fmu"', 'source="https://example.invalid/AuvLinear.fmu"')),
     ),
+    Case(
+        "SSP systems",
+        'an SSD with an external entity (`<!ENTITY x SYSTEM "file:///etc/passwd">`, used in the content)',
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "a document type declaration (<!DOCTYPE>) declaring the entity 'x' (SYSTEM 'file:///etc/passwd'): not read",
+        "nothing: the entity is not opened",
+        lambda w: _system(w, ("?>", '?>\n<!DOCTYPE x [<!ENTITY x SYSTEM "file:///etc/passwd">]>'), ("<ssd:Elements>", "<ssd:Elements>&x;")),
+    ),
     # --- Batches
     Case(
         "Batches",

@@ -480,3 +480,25 @@ def test_a_source_that_leaves_the_folder_through_a_link_is_refused(studies, tmp_
     error = capsys.readouterr().err
     assert "source 'resources/plant.fmu': points outside" in error, error
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "declaration, use, problem",
+    [
+        ('<!DOCTYPE x [<!ENTITY secret SYSTEM "file://SECRET">]>', "&secret;", "declaring the entity 'secret' (SYSTEM 'file://SECRET')"),
+        ('<!DOCTYPE x [<!ENTITY inner "plant">]>', "&inner;", "declaring the entity 'inner'"),
+        ('<!DOCTYPE x SYSTEM "https://example.invalid/ssd.dtd">', "", "referring to 'https://example.invalid/ssd.dtd'"),
+    ],
+)
+def test_a_document_type_declaration_is_refused_and_its_entities_never_opened(studies, tmp_path, capsys, declaration, use, problem):
+    """An entity in element content once gave lxml's 'Internal error in XML Schema validation'
+    traceback; in an attribute, the parser's own error. Either way the file is never opened."""
+    secret = tmp_path / "secret.txt"
+    secret.write_text("not for the SSD\n")
+    ssd = _unpacked(studies["lqr"].predict, tmp_path)
+    text = ssd.read_text().replace("?>", "?>\n" + declaration.replace("SECRET", str(secret)), 1)
+    ssd.write_text(text.replace("<ssd:Elements>", f"<ssd:Elements>{use}", 1))
+    assert main(["run", str(ssd), "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert f"{ssd}: a document type declaration (<!DOCTYPE>) " in error and problem.replace("SECRET", str(secret)) in error, error
+    assert "Traceback" not in error and not (tmp_path / "out").exists()

@@ -59,14 +59,32 @@ def ssp_schema() -> Any:
 
 
 def parse_xml(content: bytes, *, what: str) -> Any:
-    """Parse an XML document (no entities, no network); a syntax error names the line."""
+    """Parse an XML document (no entities, no network); a syntax error names the line.
+
+    SSP documents are defined by XML schemas and need no document type declaration. One that
+    has a ``<!DOCTYPE>`` is refused: its entities are never opened, and an entity left
+    unexpanded is no document the schemas (or the reader) can check.
+    """
     from lxml import etree
 
-    parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True, load_dtd=False)
     try:
-        return etree.ElementTree(etree.fromstring(content, parser))
+        document = etree.ElementTree(etree.fromstring(content, parser))
     except etree.XMLSyntaxError as error:
         raise InputError(f"{what}: not well-formed XML: {error}") from None
+    info = document.docinfo
+    if info.internalDTD is not None or info.system_url or info.public_id:
+        entities = [
+            f"{entity.name!r}" + (f" (SYSTEM {entity.system_url!r})" if entity.system_url else "")
+            for entity in (info.internalDTD.iterentities() if info.internalDTD is not None else ())
+        ]
+        declares = f" declaring the entit{'y' if len(entities) == 1 else 'ies'} {', '.join(entities)}" if entities else ""
+        external = f" referring to {info.system_url!r}" if info.system_url else ""
+        raise InputError(
+            f"{what}: a document type declaration (<!DOCTYPE>){declares}{external}: not read; "
+            "expected an SSP 1.0 document without one (entities are not expanded)"
+        )
+    return document
 
 
 def schema_problems(document: Any, *, what: str) -> list[str]:
