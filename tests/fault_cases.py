@@ -556,6 +556,37 @@ CASES: list[Case] = [
         "nothing: the entity is not opened",
         lambda w: _system(w, ("?>", '?>\n<!DOCTYPE x [<!ENTITY x SYSTEM "file:///etc/passwd">]>'), ("<ssd:Elements>", "<ssd:Elements>&x;")),
     ),
+    Case(
+        "SSP systems",
+        "an ssc:LinearTransformation factor `NaN`",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssd:Connection controller.delta_s -> plant.delta_s: ssc:LinearTransformation: factor 'NaN': expected a finite number",
+        NOTHING,
+        lambda w: _system(
+            w, ('endConnector="delta_s"/>', 'endConnector="delta_s"><ssc:LinearTransformation factor="NaN"/></ssd:Connection>')
+        ),
+    ),
+    Case(
+        "SSP systems",
+        "an ssc:LinearTransformation offset `INF`",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssc:LinearTransformation: offset 'INF': expected a finite number",
+        NOTHING,
+        lambda w: _system(
+            w, ('endConnector="delta_s"/>', 'endConnector="delta_s"><ssc:LinearTransformation offset="INF"/></ssd:Connection>')
+        ),
+    ),
+    Case(
+        "SSP systems",
+        "a parameter binding `NaN`",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssv:Parameter 'theta0': ssv:Real: value 'NaN': expected a finite number",
+        NOTHING,
+        lambda w: _system(w, ('<ssv:Real value="5.0"/>', '<ssv:Real value="NaN"/>')),
+    ),
     # --- Batches
     Case(
         "Batches",

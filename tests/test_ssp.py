@@ -361,6 +361,14 @@ def _variant(ssd: Path, old: str, new: str, name: str) -> Path:
          'startElement="waves" startConnector="F_w" endElement="controller" endConnector="F_w"',
          r"ssd:Connection waves\.F_w -> controller\.F_w: input controller\.F_w is already driven by waves\.F_w"),
         ('<ssd:Component name="waves"', '<ssd:Component name="waves" implementation="ModelExchange"', r"implementation 'ModelExchange' is not supported"),
+        # xs:double admits NaN and INF, which no factor, offset, start value or time can be.
+        ('endConnector="F_w"/>', 'endConnector="F_w"><ssc:LinearTransformation factor="NaN"/></ssd:Connection>',
+         r"ssd:Connection waves\.F_w -> plant\.F_w: ssc:LinearTransformation: factor 'NaN': expected a finite number"),
+        ('endConnector="F_w"/>', 'endConnector="F_w"><ssc:LinearTransformation offset="INF"/></ssd:Connection>',
+         r"ssc:LinearTransformation: offset 'INF': expected a finite number"),
+        ('<ssv:Real value="5.0"/>', '<ssv:Real value="NaN"/>', r"ssv:Parameter 'theta0': ssv:Real: value 'NaN': expected a finite number"),
+        ('stopTime="30.0"', 'stopTime="INF"', r"ssd:DefaultExperiment: stopTime 'INF': expected a finite number"),
+        ('baseStepSize="0.01"', 'baseStepSize="-INF"', r"osp:FixedStepAlgorithm: baseStepSize '-INF': expected a finite number"),
     ],
 )  # fmt: skip
 def test_bad_or_unsupported_ssp_content_is_refused_naming_the_element(studies, tmp_path, capsys, old, new, message):

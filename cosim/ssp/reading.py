@@ -18,6 +18,7 @@ other than Real, Integer and Boolean, and unit conversions between connectors (`
 from __future__ import annotations
 
 import difflib
+import math
 import tempfile
 import urllib.parse
 import zipfile
@@ -111,6 +112,26 @@ class _Reader:
         return located
 
 
+def _finite(reader: _Reader, element: Any, attribute: str, label: str, *, default: float | None = None) -> float | None:
+    """A number attribute of ``element`` (``default`` when absent), or None with a problem noted.
+
+    The schemas type these as xs:double, which admits ``NaN``, ``INF`` and ``-INF``: no time, step,
+    factor, offset or start value can be one, and a run would only find out after it started.
+    """
+    text = element.get(attribute)
+    if text is None:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        reader.problem(element, f"{label}: {attribute} {text!r} is not a number")
+        return None
+    if not math.isfinite(value):
+        reader.problem(element, f"{label}: {attribute} {text!r}: expected a finite number")
+        return None
+    return value
+
+
 # ---------------------------------------------------------------------------- parameters
 
 
@@ -128,6 +149,8 @@ def _parameter_set(reader: _Reader, parameter_set: Any, *, prefix: str) -> list[
             )
             continue
         text = value.get("value")
+        if kind == "Real" and _finite(reader, value, "value", f"ssv:Parameter {name!r}: ssv:Real") is None:
+            continue
         converted: float | int | bool | str = (
             float(text)
             if kind == "Real"
@@ -290,7 +313,9 @@ def _transformation(reader: _Reader, element: Any, label: str) -> LinearTransfor
         if _namespace(child.tag) != NAMESPACES["ssc"]:
             continue
         if _local(child.tag) == "LinearTransformation":
-            return LinearTransformation(float(child.get("factor", 1.0)), float(child.get("offset", 0.0)))
+            what = f"{label}: ssc:LinearTransformation"
+            factor, offset = (_finite(reader, child, name, what, default=value) for name, value in (("factor", 1.0), ("offset", 0.0)))
+            return LinearTransformation(factor, offset) if factor is not None and offset is not None else None
         reader.problem(child, f"{label}: ssc:{_local(child.tag)} is not supported; expected ssc:LinearTransformation or none")
     return None
 
@@ -364,12 +389,10 @@ def _experiment(reader: _Reader, root: Any) -> Experiment:
                 annotation, "ssc:Annotation com.opensimulationplatform: expected osp:Algorithm/osp:FixedStepAlgorithm with baseStepSize"
             )
             continue
-        try:
-            step = float(algorithm.get("baseStepSize"))
-        except ValueError:
-            reader.problem(algorithm, f"osp:FixedStepAlgorithm: baseStepSize {algorithm.get('baseStepSize')!r} is not a number")
-    stop = element.get("stopTime")
-    return Experiment(float(element.get("startTime", 0.0)), float(stop) if stop is not None else None, step)
+        step = _finite(reader, algorithm, "baseStepSize", "osp:FixedStepAlgorithm")
+    start = _finite(reader, element, "startTime", "ssd:DefaultExperiment", default=0.0)
+    stop = _finite(reader, element, "stopTime", "ssd:DefaultExperiment")
+    return Experiment(start if start is not None else 0.0, stop, step)
 
 
 # ---------------------------------------------------------------------------- the system
