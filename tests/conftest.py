@@ -158,3 +158,12 @@ def crash_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     model = "#include <stdlib.h>\n#include <unistd.h>\n" + model.replace("    (void)u;\n", crash, 1)
     (root / "AuvCrash" / "model.c").write_text(model)
     return build_fmu("AuvCrash", tmp_path_factory.mktemp("crash-fmu"), root=root)
+
+
+@pytest.fixture(scope="session")
+def ending_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
+    """AuvLinear made to end the simulation itself once a step reaches end_at (tests/ending_fmu.py),
+    by FMI version: 2 (fmi2Discard with fmi2Terminated) and 3 (terminateSimulation)."""
+    from ending_fmu import build_ending_fmu
+
+    return {version: build_ending_fmu(tmp_path_factory.mktemp(f"ending-{version}"), fmi_version=f"{version}.0") for version in (2, 3)}

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import pandas as pd
 import yaml
+from ending_fmu import write_ending_system
 from fault_support import NOTHING, ROOT, SCENARIO, Case, Check, Workspace, nothing_written, render
 
 from cosim.sim.result_files import read_csv
@@ -203,6 +204,14 @@ def _system(w: Workspace, *replacements: tuple[str, str], name: str = "sys/study
         assert old in text, old
         text = text.replace(old, new, 1)
     return w.write(name, text)
+
+
+def _kept_until_the_fmu_ended(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = read_csv(w.root / "out" / "x.csv")
+    meta = yaml.safe_load((w.root / "out" / "x.json").read_text())
+    assert (len(rows), rows["time"].iloc[-1], meta["status"], meta["steps_completed"]) == (51, 0.5, "complete", 50)
+    assert meta["reason"].startswith("stair (AuvEnds.fmu) ended the simulation at t = 0.5")
+    assert not list((w.root / "out").glob("*incomplete*"))
 
 
 def _source_outside(w: Workspace) -> None:
@@ -586,6 +595,16 @@ CASES: list[Case] = [
         "ssv:Parameter 'theta0': ssv:Real: value 'NaN': expected a finite number",
         NOTHING,
         lambda w: _system(w, ('<ssv:Real value="5.0"/>', '<ssv:Real value="NaN"/>')),
+    ),
+    Case(
+        "SSP systems",
+        "an FMU that ends the simulation itself at t = 0.5 s of 1 s (fmi2Discard with fmi2Terminated, as the Reference FMUs' Stair)",
+        "cosim run ends.ssp -o out/x.csv",
+        0,
+        "stair (AuvEnds.fmu) ended the simulation at t = 0.5 (fmi2DoStep returned fmi2Discard with fmi2Terminated)",
+        "`out/x.csv` with every row to t = 0.5 s, the last one included, and `out/x.json` (`complete`, the reason)",
+        lambda w: write_ending_system(w.root / "ends.ssp", w.fixture("ending_fmus")[2]),
+        check=_kept_until_the_fmu_ended,
     ),
     # --- Batches
     Case(

@@ -114,6 +114,8 @@ def run_systems(args: argparse.Namespace) -> int | None:
             )
             if result.status == "complete":
                 print(f"{system.name}: complete, {result.steps} steps in {outcome.metadata['wall_time_s']:.3f} s")
+                if result.reason:  # an FMU ended the simulation before the stop time
+                    print(f"  {result.reason}")
                 print(f"  wrote {csv_file}\n  and   {json_file}")
             else:
                 print(f"{system.name}: INCOMPLETE after {result.steps} steps: {result.reason}", file=sys.stderr)

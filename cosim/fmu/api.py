@@ -20,10 +20,24 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from cosim.fmu import messages
 
-__all__ = ["KINDS", "TERMINATE_REQUESTED", "Fmi2Api", "Fmi3Api", "api_for", "port_kind", "value_function_names"]
+__all__ = [
+    "FMI2_LAST_SUCCESSFUL_TIME",
+    "FMI2_TERMINATED",
+    "KINDS",
+    "TERMINATE_REQUESTED",
+    "Fmi2Api",
+    "Fmi3Api",
+    "api_for",
+    "port_kind",
+    "value_function_names",
+]
 
-#: The status a step reports when an FMI 3.0 FMU sets terminateSimulation (above every FMI status).
+#: The status a step reports when the FMU ends the simulation itself (above every FMI status): FMI
+#: 3.0's terminateSimulation, FMI 2.0's fmi2Discard with fmi2Terminated true. The step is done up
+#: to the FMU's last successful time (:attr:`_Api.last_successful_time`).
 TERMINATE_REQUESTED = 9
+#: fmi2StatusKind values (FMI 2.0 section 4.2.3).
+FMI2_LAST_SUCCESSFUL_TIME, FMI2_TERMINATED = 2, 3
 
 KINDS = ("real", "integer", "boolean")
 _FMI2_KINDS = {"Real": "real", "Integer": "integer", "Enumeration": "integer", "Boolean": "boolean"}
@@ -72,6 +86,8 @@ class _Api:
         self.name = name
         self.fmu: Any = None
         self.component: Any = None
+        #: Where the last step that reported TERMINATE_REQUESTED ended.
+        self.last_successful_time = ctypes.c_double()
 
     def c_type(self, kind: str) -> Any:
         """The C type an array of ``kind`` values holds."""
@@ -148,13 +164,27 @@ class Fmi2Api(_Api):
         get, put = _FMI2_VALUES[kind]
         return self._typed(get, args), self._typed(put, args)
 
+    def status_functions(self) -> tuple[Any, Any]:
+        """fmi2GetBooleanStatus and fmi2GetRealStatus: f(component, kind, value) -> status."""
+        get_boolean = self._typed("fmi2GetBooleanStatus", [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_int32)])
+        get_real = self._typed("fmi2GetRealStatus", [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_double)])
+        return get_boolean, get_real
+
     def step_function(self) -> Callable[[float, float], int]:
-        """do_step(t, h) -> status, with noSetFMUStatePriorToCurrentPoint = true."""
+        """do_step(t, h) -> status, with noSetFMUStatePriorToCurrentPoint = true; fmi2Discard with
+        fmi2Terminated true (the FMU ends the simulation) is reported as TERMINATE_REQUESTED."""
         do_step = self._typed("fmi2DoStep", [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int])
-        component = self.component
+        get_boolean, get_real = self.status_functions()
+        component, last = self.component, self.last_successful_time
+        terminated = ctypes.c_int32()
 
         def step(time: float, step_size: float) -> int:
-            return int(do_step(component, time, step_size, 1))
+            status = int(do_step(component, time, step_size, 1))
+            if status == 2 and get_boolean(component, FMI2_TERMINATED, ctypes.byref(terminated)) <= 1 and terminated.value:
+                if get_real(component, FMI2_LAST_SUCCESSFUL_TIME, ctypes.byref(last)) > 1:
+                    last.value = time  # the FMU does not say how far it got: only the step's start is certain
+                return TERMINATE_REQUESTED
+            return status
 
         return step
 
@@ -236,7 +266,8 @@ class Fmi3Api(_Api):
         return self._typed(get, args), self._typed(put, args)
 
     def step_function(self) -> Callable[[float, float], int]:
-        """do_step(t, h) -> status; a request to terminate is reported as fmi3Error."""
+        """do_step(t, h) -> status; terminateSimulation (the FMU ends the simulation) is reported
+        as TERMINATE_REQUESTED."""
         flag = ctypes.POINTER(ctypes.c_bool)
         do_step = self._typed(
             "fmi3DoStep",
@@ -244,13 +275,13 @@ class Fmi3Api(_Api):
         )
         component = self.component
         event, terminate, early = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool()
-        last = ctypes.c_double()
+        last = self.last_successful_time
         refs = (ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last))
 
         def step(time: float, step_size: float) -> int:
             status = int(do_step(component, time, step_size, True, *refs))
             if status <= 1 and terminate.value:
-                return TERMINATE_REQUESTED  # the FMU asks to stop: the run cannot go on
+                return TERMINATE_REQUESTED  # the FMU ends the simulation at last.value
             return status
 
         return step

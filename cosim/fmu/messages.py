@@ -69,6 +69,10 @@ class MessageLog:
         """Forget earlier problems: the next :meth:`reason` is about what follows."""
         self._problems.clear()
 
+    def reported_error(self) -> bool:
+        """Whether a message since :meth:`mark` had the status Error or Fatal."""
+        return any(problem.status in ("Error", "Fatal") for problem in self._problems)
+
     def reason(self) -> str:
         """The FMU's own words about the latest problem, one line, or ``""``."""
         if not self._problems:

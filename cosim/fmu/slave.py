@@ -25,6 +25,7 @@ from cosim.errors import FMUError
 from cosim.fmu.api import KINDS, TERMINATE_REQUESTED, Fmi2Api, Fmi3Api, api_for, port_kind
 from cosim.fmu.messages import STATUS_NAMES, MessageLog, register
 from cosim.fmu.ref import FmuRef, load_model_description
+from cosim.sim.master import SimulationEnded
 
 __all__ = ["STATUS_NAMES", "FmuSlave"]
 
@@ -193,19 +194,36 @@ class FmuSlave:
         return str(status)
 
     def _failure(self, function: str, status: int | str) -> FMUError:
-        if status == TERMINATE_REQUESTED:
-            text = f"{self.name} ({self.path.name}): {function} asked to terminate the simulation"
-            label = "terminateSimulation"
-        else:
-            label = self._status_name(status)
-            text = f"{self.name} ({self.path.name}): {function} returned {label}"
+        label = self._status_name(status)
+        text = f"{self.name} ({self.path.name}): {function} returned {label}"
         reason = self.log.reason()
         error = FMUError(f"{text}: {reason}" if reason else text)
         error.status = label  # type: ignore[attr-defined]
         return error
 
+    def _ended(self, time: float) -> SimulationEnded:
+        """The FMU ended the simulation itself in its last step, having got to ``time``.
+
+        An FMU that logged an error (a message of status Error or Fatal) during the run ended it
+        for that error: a failure, as the status alone would have said (PythonFMU's FMUs, whose
+        ``do_step`` returns False on failure, answer fmi2Discard with fmi2Terminated true).
+        """
+        fmi3 = self.fmi_version.startswith("3")
+        reason = self.log.reason()
+        if self.log.reported_error():
+            function = "fmi3DoStep set terminateSimulation" if fmi3 else "fmi2DoStep returned fmi2Discard"
+            text = f"{self.name} ({self.path.name}): {function}"
+            return SimulationEnded(f"{text}: {reason}" if reason else text, time=time, failed=True)
+        how = "fmi3DoStep set terminateSimulation" if fmi3 else "fmi2DoStep returned fmi2Discard with fmi2Terminated"
+        text = f"{self.name} ({self.path.name}) ended the simulation at t = {time!r} ({how})"
+        return SimulationEnded(f"{text}: {reason}" if reason else text, time=time)
+
     def _check(self, function: str, status: int) -> None:
-        """The one place where a status is judged: Discard, Error, Fatal (and a requested stop) end the run."""
+        """The one place where a status is judged: Discard, Error and Fatal end the run as a failure;
+        a step in which the FMU ends the simulation ends it as complete (:class:`SimulationEnded`)."""
+        if status == TERMINATE_REQUESTED:
+            assert self._api is not None
+            raise self._ended(self._api.last_successful_time.value)
         if status > 1:
             raise self._failure(function, status)
 
@@ -446,14 +464,17 @@ class FmuSlave:
         assert api is not None and self.native_unsupported() is None
         get_name, set_name = api.value_function_names("real")
         inputs, outputs = self._input_scale, self._output_scale
+        fmi3 = self.fmi_version.startswith("3")
         return NativePart(
-            kind=KIND_FMI3 if self.fmi_version.startswith("3") else KIND_FMI2,
+            kind=KIND_FMI3 if fmi3 else KIND_FMI2,
             n_in=len(self.input_names),
             n_out=len(self.output_names),
             instance=int(api.component),  # FMPy returns the instance as the integer of a c_void_p
             get_values=api.address(get_name),
             set_values=api.address(set_name),
             do_step=api.address(api.step_function_name),
+            get_boolean_status=0 if fmi3 else api.address("fmi2GetBooleanStatus"),
+            get_real_status=0 if fmi3 else api.address("fmi2GetRealStatus"),
             in_vrs=np.array([self.value_reference(n) for n in self.input_names] or [0], dtype=np.uint32),
             out_vrs=np.array([self.value_reference(n) for n in self.output_names] or [0], dtype=np.uint32),
             in_scale=np.ascontiguousarray(inputs) if (inputs != 1.0).any() else None,
@@ -467,6 +488,10 @@ class FmuSlave:
         get_name, set_name = self._api.value_function_names("real")
         function = {"get": get_name, "set": set_name, "step": self._api.step_function_name}[call]
         return self._failure(function, status)
+
+    def native_ended(self, time: float) -> SimulationEnded:
+        """The compiled loop's report that this FMU ended the simulation, having got to ``time``."""
+        return self._ended(time)
 
     # ------------------------------------------------------------------ outside the hot path
 

@@ -12,9 +12,12 @@
  * every pause_every points, so that Python handles a signal (Ctrl-C, a batch's time limit)
  * within milliseconds however few rows are recorded.
  *
- * FMU calls go straight to the FMUs' own exported functions. A status above Warning (or an FMI
- * 3.0 request to terminate) stops the loop and is reported with the component and the call, for
- * the caller to explain with the FMU's own messages.
+ * FMU calls go straight to the FMUs' own exported functions. A status above Warning stops the
+ * loop and is reported with the component and the call, for the caller to explain with the FMU's
+ * own messages. An FMU that ends the simulation itself (FMI 3.0 terminateSimulation, FMI 2.0
+ * fmi2Discard with fmi2Terminated) is no failure: the other components finish the step, the
+ * point it led to is the last one if the FMU got there (else the point before), and the loop
+ * ends as done with the FMU and its last successful time reported.
  */
 #include <math.h>
 #include <stdint.h>
@@ -33,6 +36,9 @@ typedef int (*fmi2_step)(void *, double, double, int);
 typedef int (*fmi3_values)(void *, const unsigned int *, size_t, double *, size_t);
 typedef int (*fmi3_set_values)(void *, const unsigned int *, size_t, const double *, size_t);
 typedef int (*fmi3_step)(void *, double, double, _Bool, _Bool *, _Bool *, _Bool *, double *);
+typedef int (*fmi2_boolean_status)(void *, int, int *);
+typedef int (*fmi2_real_status)(void *, int, double *);
+enum { FMI2_LAST_SUCCESSFUL_TIME = 2, FMI2_TERMINATED = 3 }; /* fmi2StatusKind */
 
 /* One component. The layout is mirrored by ctypes in cosim/native/engine.py. */
 typedef struct {
@@ -54,6 +60,8 @@ typedef struct {
     double limit;           /* output block: |y| <= limit when limit > 0 */
     const double *offset;   /* output block: y = M u + offset; NULL: none */
     double *stacked;        /* state block: n_out + n_in scratch for [x; u] */
+    void *get_boolean_status; /* FMI 2.0: fmi2GetBooleanStatus, asked after fmi2Discard */
+    void *get_real_status;    /* FMI 2.0: fmi2GetRealStatus */
 } EngineComponent;
 
 typedef struct {
@@ -78,6 +86,8 @@ typedef struct {
     int32_t failed_call;
     int32_t failed_status;
     int32_t diverged_column;     /* recorded column (1-based) that diverged */
+    int32_t ended_component;     /* the FMU that ended the simulation (-1: none); n is then its last point */
+    double ended_time;           /* how far it got: its last successful time */
     /* Where the loop is, for a process that watches it (cosim run's parent): [k, component,
      * call] written before every FMU call, and [3] the rows written into the buffer by this
      * call; NULL: not watched. A crash leaves it naming the component, the call and the rows. */
@@ -111,8 +121,9 @@ static void gather(EngineComponent *c, const double *vector) {
     for (int i = 0; i < c->n_in; i++) c->in_buffer[i] = vector[c->in_index[i]];
 }
 
-/* Step a gathered component over [t, t + h]: 0, or the failing call and status. */
-static int step_component(EngineComponent *c, double *vector, double t, double h, int *call, double *progress) {
+/* Step a gathered component over [t, t + h]: 0, TERMINATE_REQUESTED with *last the FMU's last
+ * successful time, or the failing call and status. */
+static int step_component(EngineComponent *c, double *vector, double t, double h, int *call, double *progress, double *last) {
     int status = 0;
     switch (c->kind) {
     case KIND_FMI2:
@@ -132,10 +143,16 @@ static int step_component(EngineComponent *c, double *vector, double t, double h
         if (progress) progress[2] = CALL_STEP;
         if (c->kind == KIND_FMI2) {
             status = ((fmi2_step)c->do_step)(c->instance, t, h, 1);
+            int terminated = 0;
+            if (status == 2 && c->get_boolean_status &&
+                ((fmi2_boolean_status)c->get_boolean_status)(c->instance, FMI2_TERMINATED, &terminated) <= 1 && terminated) {
+                /* An FMU that does not say how far it got: only the step's start is certain. */
+                if (((fmi2_real_status)c->get_real_status)(c->instance, FMI2_LAST_SUCCESSFUL_TIME, last) > 1) *last = t;
+                status = TERMINATE_REQUESTED;
+            }
         } else {
             _Bool event = 0, terminate = 0, early = 0;
-            double last = 0.0;
-            status = ((fmi3_step)c->do_step)(c->instance, t, h, 1, &event, &terminate, &early, &last);
+            status = ((fmi3_step)c->do_step)(c->instance, t, h, 1, &event, &terminate, &early, last);
             if (status <= 1 && terminate) status = TERMINATE_REQUESTED;
         }
         return status > 1 ? status : 0;
@@ -150,6 +167,22 @@ static int step_component(EngineComponent *c, double *vector, double t, double h
     default:
         return 0;
     }
+}
+
+/* Whether an FMU that got to `time` reached the point t_next of a step h (cosim/sim/master.py reached). */
+static int reached(double time, double t_next, double h) {
+    return time >= t_next - (1e-12 * fmax(1.0, fabs(t_next)) + 1e-9 * h);
+}
+
+/* A step's outcome for the loop: 0 to go on, else the failing status. An FMU that ends the
+ * simulation is noted (the first one) and the others go on with their steps. */
+static int stepped(EnginePlan *plan, int index, int status, double last) {
+    if (status != TERMINATE_REQUESTED) return status;
+    if (plan->ended_component < 0) {
+        plan->ended_component = index;
+        plan->ended_time = last;
+    }
+    return 0;
 }
 
 static int fail(EnginePlan *plan, int component, int call, int status) {
@@ -225,14 +258,16 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
         /* The step to the next grid point: the last one ends exactly at the stop time. */
         double t_next = plan->start + (double)(k + 1) * plan->h;
         double h_k = t_next - t;
+        int ended_before = plan->ended_component >= 0;
         if (plan->gauss_seidel) {
             for (int s = 0; s < plan->n_stateful; s++) {
                 int index = plan->stateful[s];
                 EngineComponent *c = &components[index];
                 int call = CALL_STEP;
+                double last = t_next;
                 gather(c, vector);
                 mark(plan->progress, k, index, CALL_STEP);
-                int status = step_component(c, vector, t, h_k, &call, plan->progress);
+                int status = stepped(plan, index, step_component(c, vector, t, h_k, &call, plan->progress, &last), last);
                 if (status == 0 && (c->kind == KIND_FMI2 || c->kind == KIND_FMI3)) {
                     call = CALL_GET;
                     mark(plan->progress, k + 1, index, CALL_GET);
@@ -248,14 +283,21 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
             for (int s = 0; s < plan->n_stateful; s++) gather(&components[plan->stateful[s]], vector);
             for (int s = 0; s < plan->n_stateful; s++) {
                 int call = CALL_STEP;
+                double last = t_next;
                 mark(plan->progress, k, plan->stateful[s], CALL_STEP);
-                int status = step_component(&components[plan->stateful[s]], vector, t, h_k, &call, plan->progress);
+                int status = step_component(&components[plan->stateful[s]], vector, t, h_k, &call, plan->progress, &last);
+                status = stepped(plan, plan->stateful[s], status, last);
                 if (status) {
                     plan->k = k;
                     *written = count;
                     return fail(plan, plan->stateful[s], call, status);
                 }
             }
+        }
+        if (!ended_before && plan->ended_component >= 0) {
+            /* Its point t_k+1 is the last row if the FMU got there, else t_k was. */
+            plan->n = reached(plan->ended_time, t_next, h_k) ? k + 1 : k;
+            if (plan->n == k) break;
         }
     }
     plan->k = plan->n + 1;

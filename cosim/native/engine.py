@@ -45,7 +45,8 @@ class NativePart:
     """One component as the compiled loop sees it.
 
     FMUs (``KIND_FMI2``, ``KIND_FMI3``) give their instance, the addresses of their get/set of
-    reals and doStep, value references and scales (None: all 1). Blocks give their matrix:
+    reals and doStep (and for FMI 2.0 fmi2GetBooleanStatus and fmi2GetRealStatus, asked whether
+    an fmi2Discard ends the simulation), value references and scales (None: all 1). Blocks give their matrix:
     ``KIND_OUTPUT_BLOCK`` computes y = M u + offset (saturated at ``limit``) when read, ``KIND_STATE_BLOCK``
     steps x = M [x; u].
     """
@@ -57,6 +58,8 @@ class NativePart:
     get_values: int = 0
     set_values: int = 0
     do_step: int = 0
+    get_boolean_status: int = 0
+    get_real_status: int = 0
     in_vrs: np.ndarray | None = None
     out_vrs: np.ndarray | None = None
     in_scale: np.ndarray | None = None
@@ -87,6 +90,8 @@ class _Component(ctypes.Structure):
         ("limit", ctypes.c_double),
         ("offset", ctypes.c_void_p),
         ("stacked", ctypes.c_void_p),
+        ("get_boolean_status", ctypes.c_void_p),
+        ("get_real_status", ctypes.c_void_p),
     ]
 
 
@@ -112,6 +117,8 @@ class _Plan(ctypes.Structure):
         ("failed_call", ctypes.c_int32),
         ("failed_status", ctypes.c_int32),
         ("diverged_column", ctypes.c_int32),
+        ("ended_component", ctypes.c_int32),
+        ("ended_time", ctypes.c_double),
         ("progress", ctypes.c_void_p),
     ]
 
@@ -119,15 +126,19 @@ class _Plan(ctypes.Structure):
 @dataclass
 class Outcome:
     """How one call of :meth:`NativeLoop.run` ended: ``done``, ``full`` (the buffer), ``paused``
-    (call again), ``failed`` or ``diverged``."""
+    (call again), ``failed`` or ``diverged``. ``done`` with ``ended_component`` >= 0: that FMU
+    ended the simulation at ``ended_time``, and ``last`` is the last point."""
 
     state: str
     rows: int
     k: int  # the point the loop stopped at (the failed step, the diverged row's point)
+    last: int = 0  # the last point of the run: the steps, or fewer when an FMU ended it
     component: int = -1
     call: str = ""
     status: int = 0
     column: int = 0
+    ended_component: int = -1
+    ended_time: float = math.nan
 
 
 def output_block(matrix: np.ndarray, limit: float | None = None, offset: np.ndarray | None = None) -> NativePart:
@@ -209,6 +220,7 @@ class NativeLoop:
             )
             c.in_vrs, c.out_vrs, c.matrix = _address(part.in_vrs), _address(part.out_vrs), _address(part.matrix)
             c.limit, c.offset, c.stacked = part.limit, _address(part.offset), _address(stacked)
+            c.get_boolean_status, c.get_real_status = part.get_boolean_status or None, part.get_real_status or None
         order = np.array(list(stateful) or [0], dtype=np.int32), np.array(list(feedthrough) or [0], dtype=np.int32)
         self._keep += [components, *order]
         plan = _Plan()
@@ -217,6 +229,7 @@ class NativeLoop:
         plan.stateful, plan.feedthrough, plan.vector = _address(order[0]), _address(order[1]), _address(vector)
         plan.start, plan.h, plan.n, plan.every, plan.pause_every = float(start), float(step), int(steps), int(every), PAUSE_EVERY
         plan.gauss_seidel, plan.divergence_limit, plan.k = int(gauss_seidel), float(divergence_limit), 0
+        plan.ended_component = -1
         plan.progress = _address(progress)
         if progress is not None:
             self._keep.append(progress)
@@ -231,7 +244,9 @@ class NativeLoop:
         state = self._lib.cosim_engine_run(ctypes.byref(self._plan), rows.ctypes.data, rows.shape[0], ctypes.byref(written))
         plan = self._plan
         names = {RUN_DONE: "done", RUN_BUFFER_FULL: "full", RUN_FAILED: "failed", RUN_DIVERGED: "diverged", RUN_PAUSED: "paused"}
-        outcome = Outcome(names[state], int(written.value), int(plan.k))
+        outcome = Outcome(names[state], int(written.value), int(plan.k), int(plan.n), ended_component=int(plan.ended_component))
+        if outcome.ended_component >= 0:
+            outcome.ended_time = float(plan.ended_time)
         if state == RUN_FAILED:
             outcome.component, outcome.call, outcome.status = (
                 int(plan.failed_component),

@@ -63,6 +63,28 @@ class Component(Protocol):
     def terminate(self) -> None: ...
 
 
+class SimulationEnded(CosimError):
+    """Raised by a component's ``step`` that ends the simulation itself (an FMU requesting
+    termination).
+
+    The master finishes the step of every other component, records the point the step led to
+    if the component got there (``time`` is how far it got), and stops. The run is complete,
+    the message saying who ended it and when, unless ``failed``: the component ended it for an
+    error it reported (the run is then incomplete, the message its reason).
+    """
+
+    def __init__(self, reason: str, *, time: float, failed: bool = False) -> None:
+        super().__init__(reason)
+        self.time = float(time)
+        self.failed = failed
+
+
+def reached(time: float, point: float, step: float) -> bool:
+    """Whether a component that got to ``time`` reached the grid point ``point`` of a step of
+    size ``step``, to the rounding of a clock that adds up steps (the compiled loop's test too)."""
+    return time >= point - (1e-12 * max(1.0, abs(point)) + 1e-9 * step)
+
+
 @dataclass(frozen=True)
 class Connection:
     """Output ``source`` ("component.port") drives input ``target`` ("component.port")."""
@@ -83,7 +105,8 @@ class RunResult:
     data
         rows x len(columns), float64.
     status
-        ``"complete"`` or ``"incomplete"`` (stopped early, ``reason`` says why).
+        ``"complete"`` or ``"incomplete"`` (stopped early, ``reason`` says why). A run that a
+        component ended itself (:class:`SimulationEnded`) is complete, with its ``reason``.
     steps
         Communication steps completed.
     """
@@ -330,6 +353,8 @@ class Master:
         reason: str | None = None
         interrupted = False
         self._progress = (0, 0)  # rows recorded, steps completed: what a failed run reports
+        self._ended: SimulationEnded | None = None  # the component that ended the simulation, if one did
+        self._last_row = math.nan  # the time of the last row of a run a component ended
         progress = self.progress
         progress[:] = (0, -1, -1, 0, 1 if engine == "native" else 0)
         try:
@@ -343,6 +368,11 @@ class Master:
             loop = self._native_loop if engine == "native" else self._python_loop
             reason = loop(target)
             status = "complete" if reason is None else "incomplete"
+            ended = self._ended
+            if reason is None and ended is not None:
+                # A component ended the simulation: complete, unless it did so for an error.
+                status = "incomplete" if ended.failed else "complete"
+                reason = str(ended) if ended.failed else f"{ended}; the last row is t = {self._last_row!r}"
         except (CosimError, FloatingPointError) as error:
             reason = str(error)
         except KeyboardInterrupt:
@@ -390,6 +420,8 @@ class Master:
         progress[1:3] = (-1, -1)  # the Python loop says where it is, not in which call
         count = checked = total = 0
         k = 0
+        last = n  # the last point: earlier when a component ends the simulation
+        ended: SimulationEnded | None = None
 
         def flush(upto: int) -> None:
             nonlocal count, checked, total
@@ -420,13 +452,13 @@ class Master:
                 for read, index, buffer in feedthrough:
                     take(index, out=buffer, mode="wrap")
                     read(t)
-                if every == 1 or k % every == 0 or k == n:
+                if every == 1 or k % every == 0 or k == last:
                     block[count] = row_values
                     block[count, 0] = t
                     points[count] = k
                     count += 1
                     progress[3] = count
-                    if count - checked >= 64 or count == len(block) or k == n:
+                    if count - checked >= 64 or count == len(block) or k == last:
                         bad = first_divergence()
                         if bad is not None:
                             row = block[bad].copy()
@@ -435,26 +467,39 @@ class Master:
                             return self._divergence_message(row, divergence(row, limit) or 1)
                         if count == len(block):
                             flush(count)
-                if k == n:
+                if k == last:
                     break
                 # The step to the next grid point, t_k+1 - t_k: the last one ends exactly at the stop
                 # time (t_k + h can overshoot it by an ulp, which FMUs that check stopTime refuse).
                 t_next = start + (k + 1) * h
                 h_k = t_next - t
+                # A component that ends the simulation ends its step; the others finish theirs.
                 if gauss_seidel:
                     # Each component steps with the outputs of those stepped before it at t_k+1.
                     for step, read, gather, buffer in steps:
                         if gather is not None:
                             take(gather, out=buffer, mode="wrap")
-                        step(t, h_k)
+                        try:
+                            step(t, h_k)
+                        except SimulationEnded as end:
+                            ended = ended or end
                         read(t_next)
                 else:
                     # Jacobi: every stateful component's inputs at t_k in one gather, then the steps.
                     take(stateful_index, out=stateful_inputs, mode="wrap")
                     for step in step_calls:
-                        step(t, h_k)
+                        try:
+                            step(t, h_k)
+                        except SimulationEnded as end:
+                            ended = ended or end
+                if ended is not None and last == n:
+                    # Its point t_k+1 is the last row if the component got there, else t_k was.
+                    last = k + 1 if reached(ended.time, t_next, h_k) else k
+                    self._ended, self._last_row = ended, t if last == k else t_next
+                    if last == k:
+                        break
             flush(count)
-            k = n
+            k = last
             return None
         except BaseException:
             # The rows recorded so far are kept; the checked ones end at the first bad row.
@@ -497,10 +542,14 @@ class Master:
                     sink.write(block[: outcome.rows])
                     self.progress[3] = 0
                 total += outcome.rows
-                steps = self.steps if outcome.state == "done" else outcome.k
+                steps = outcome.last if outcome.state == "done" else outcome.k
                 if outcome.state in ("full", "paused"):
                     continue
                 if outcome.state == "done":
+                    if outcome.ended_component >= 0:
+                        component = self._wiring[outcome.ended_component][0]
+                        self._ended = component.native_ended(outcome.ended_time)  # type: ignore[attr-defined]
+                        self._last_row = self.start + outcome.last * self.step_size
                     return None
                 if outcome.state == "diverged":
                     return self._divergence_message(block[outcome.rows - 1], outcome.column)
