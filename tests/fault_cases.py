@@ -214,6 +214,24 @@ def _kept_until_the_fmu_ended(w: Workspace, before: dict[str, int], output: str)
     assert not list((w.root / "out").glob("*incomplete*"))
 
 
+def _gearbox(w: Workspace, connectors: str) -> None:
+    """An SSD of the zoo's FMI 3.0 Gearbox3 (Enumeration ports, Float64 arrays) with these connectors."""
+    (w.root / "Gearbox3.fmu").write_bytes(w.fixture("zoo")["Gearbox3"].read_bytes())
+    w.write(
+        "gearbox.ssd",
+        '<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription '
+        'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="gearbox">'
+        '<ssd:System name="gearbox"><ssd:Elements><ssd:Component name="box" source="Gearbox3.fmu">'
+        f"<ssd:Connectors>{connectors}</ssd:Connectors></ssd:Component></ssd:Elements></ssd:System>"
+        '<ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/></ssd:SystemStructureDescription>\n',
+    )
+
+
+def _enumerations_as_numbers(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = read_csv(w.root / "out" / "x.csv")
+    assert list(rows["box.gear"]) == list(rows["box.engaged"]) == [1] * 11  # the start value, set once and read back
+
+
 def _source_outside(w: Workspace) -> None:
     plant = w.root / "elsewhere" / "AuvLinear.fmu"
     plant.parent.mkdir()
@@ -605,6 +623,25 @@ CASES: list[Case] = [
         "`out/x.csv` with every row to t = 0.5 s, the last one included, and `out/x.json` (`complete`, the reason)",
         lambda w: write_ending_system(w.root / "ends.ssp", w.fixture("ending_fmus")[2]),
         check=_kept_until_the_fmu_ended,
+    ),
+    Case(
+        "SSP systems",
+        "an FMI 3.0 array connector (a Float64 `y` with a Dimension, as StateSpace's)",
+        "cosim run gearbox.ssd --step 0.01 -o out/x.csv",
+        2,
+        "ssd:Connector 'y': 'y' of Gearbox3.fmu is an array (3); expected a scalar variable (arrays are not supported)",
+        NOTHING,
+        lambda w: _gearbox(w, '<ssd:Connector name="gear" kind="input"/><ssd:Connector name="y" kind="output"/>'),
+    ),
+    Case(
+        "SSP systems",
+        "FMI 3.0 Enumeration ports (set and got as Int64)",
+        "cosim run gearbox.ssd --step 0.01 -o out/x.csv",
+        0,
+        "gearbox: complete, 10 steps",
+        "`out/x.csv` (the Enumerations as numbers) and `out/x.json`",
+        lambda w: _gearbox(w, '<ssd:Connector name="gear" kind="input"/><ssd:Connector name="engaged" kind="output"/>'),
+        check=_enumerations_as_numbers,
     ),
     # --- Batches
     Case(

@@ -194,6 +194,61 @@ class Counter3(Fmi3Slave):
         return True
 '''
 
+GEARBOX_3 = '''
+from enum import Enum
+
+import numpy as np
+from pythonfmu3 import Dimension, Enumeration, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64
+from pythonfmu3.variable_types import EnumerationType
+from pythonfmu3.variables import Arrayable
+
+
+class ScalarEnumeration(Enumeration, Arrayable):
+    """An Enumeration variable with the array interface that pythonfmu3 0.3.4's get_int64 and
+    set_int64 use (its Enumeration lacks it)."""
+
+    def __init__(self, name, **kwargs):
+        Enumeration.__init__(self, name, **kwargs)
+        Arrayable.__init__(self, [])
+
+
+class Gear(Enum):
+    low = 1
+    high = 2
+    reverse = 3
+
+
+class Gearbox3(Fmi3Slave):
+    """FMI 3.0 Enumeration ports (set and got as Int64): the input gear and the output engaged,
+    which follows it one step later; speed' = gear. And a Float64 array pair y = 2 u (three
+    elements each, as the Reference FMUs' StateSpace has them)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.time = 0.0
+        self.gear = 1
+        self.engaged = 1
+        self.speed = 0.0
+        self.u = np.array([1.0, 2.0, 3.0])
+        self.y = np.zeros(3)
+        gears = EnumerationType("Gear", values=Gear)
+        continuous, discrete = Fmi3Variability.continuous, Fmi3Variability.discrete
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent, variability=continuous))
+        self.register_variable(ScalarEnumeration("gear", causality=Fmi3Causality.input, variability=discrete, start=1), var_type=gears)
+        self.register_variable(ScalarEnumeration("engaged", causality=Fmi3Causality.output, variability=discrete), var_type=gears)
+        self.register_variable(Float64("speed", causality=Fmi3Causality.output, variability=continuous))
+        three = [Dimension(start="3")]
+        self.register_variable(Float64("u", causality=Fmi3Causality.input, variability=continuous, dimensions=three))
+        self.register_variable(Float64("y", causality=Fmi3Causality.output, variability=continuous, dimensions=three))
+
+    def do_step(self, current_time, step_size):
+        self.engaged = self.gear
+        self.speed += self.gear * step_size
+        self.y = 2.0 * self.u
+        self.time = current_time + step_size
+        return True
+'''
+
 MODELS_2 = {
     "StrictStop": STRICT_STOP,
     "ToleranceProbe": TOLERANCE,
@@ -202,7 +257,7 @@ MODELS_2 = {
     "NeedsPint": BROKEN_IMPORT,
     "FailsAt": FAILING_STEP,
 }
-MODELS_3 = {"Counter3": DISCRETE_PORTS_3}
+MODELS_3 = {"Counter3": DISCRETE_PORTS_3, "Gearbox3": GEARBOX_3}
 #: Modules that exist only while a model is built: the builder instantiates the class once, and
 #: PythonFMU bundles only the script, so inside the FMU the import fails.
 BUILD_ONLY_MODULES = {"NeedsPint": "a_module_this_machine_does_not_have"}

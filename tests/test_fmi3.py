@@ -13,6 +13,7 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 from fmpy import read_model_description, simulate_fmu
@@ -156,3 +157,81 @@ def test_fmi1_fmus_are_refused_naming_the_version(tmp_path, capsys):
     assert main(["validate", str(path)]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert "plant.fmu" in err and "FMI 1.0 is not supported" in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------------------- FMI 3.0 ports in SSP systems
+
+GEARBOXES = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="gearboxes">
+  <ssd:System name="gearboxes">
+    <ssd:Elements>
+      <ssd:Component name="first" source="Gearbox3.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="engaged" kind="output"/>
+          <ssd:Connector name="speed" kind="output"/>
+        </ssd:Connectors>
+        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="first">
+            <ssv:Parameters><ssv:Parameter name="gear"><ssv:Integer value="2"/></ssv:Parameter></ssv:Parameters>
+          </ssv:ParameterSet>
+        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="second" source="Gearbox3.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="gear" kind="input"><ssc:Integer/></ssd:Connector>
+          <ssd:Connector name="engaged" kind="output"/>
+          <ssd:Connector name="speed" kind="output"/>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="first" startConnector="engaged" endElement="second" endConnector="gear"/>
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/>
+</ssd:SystemStructureDescription>
+"""
+
+
+def test_fmi3_enumeration_ports_run_in_an_ssp_system(zoo, tmp_path):
+    """Set and got as Int64 (FMI 3.0), carried as numbers, as FMI 2.0 Enumerations are: first's
+    gear is bound to 2, its engaged output follows it a step later and drives second's gear."""
+    (tmp_path / "Gearbox3.fmu").write_bytes(zoo["Gearbox3"].read_bytes())
+    ssd = tmp_path / "gearboxes.ssd"
+    ssd.write_text(GEARBOXES)
+    assert main(["run", str(ssd), "--step", "0.01", "-o", str(tmp_path / "gears.csv")]) == 0
+    found = pd.read_csv(tmp_path / "gears.csv")
+    k = np.arange(11)
+    assert np.array_equal(found["first.engaged"], np.where(k == 0, 1, 2))  # the start value 1, then gear 2
+    assert np.array_equal(found["second.gear"], found["first.engaged"])
+    assert np.array_equal(found["second.engaged"], np.where(k <= 1, 1, 2))  # one step behind its input
+    # speed' = gear: first's is 2 t; second's integrates first's engaged of each step, 1 then 2.
+    assert np.allclose(found["first.speed"], 0.02 * k, rtol=0, atol=1e-15)
+    assert np.allclose(found["second.speed"], np.where(k == 0, 0.0, 0.01 * (2 * k - 1)), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ('<ssd:Connector name="speed" kind="output"/>\n        </ssd:Connectors>\n      </ssd:Component>\n    </ssd:Elements>',
+         '<ssd:Connector name="speed" kind="output"/>\n          <ssd:Connector name="y" kind="output"/>\n        </ssd:Connectors>\n      </ssd:Component>\n    </ssd:Elements>',
+         "ssd:Component 'second': ssd:Connector 'y': 'y' of Gearbox3.fmu is an array (3); expected a scalar variable"),
+        ('<ssd:Connector name="gear" kind="input"><ssc:Integer/></ssd:Connector>',
+         '<ssd:Connector name="gear" kind="input"><ssc:Integer/></ssd:Connector><ssd:Connector name="u" kind="input"/>',
+         "ssd:Connector 'u': 'u' of Gearbox3.fmu is an array (3)"),
+        ('<ssv:Parameter name="gear"><ssv:Integer value="2"/></ssv:Parameter>',
+         '<ssv:Parameter name="u"><ssv:Real value="1.0"/></ssv:Parameter>',
+         "ssd:Component 'first': parameter 'u': an array (3) of Gearbox3.fmu; expected a scalar variable"),
+    ],
+)  # fmt: skip
+def test_fmi3_arrays_are_refused_at_the_check(zoo, tmp_path, capsys, old, new, message):
+    (tmp_path / "Gearbox3.fmu").write_bytes(zoo["Gearbox3"].read_bytes())
+    ssd = tmp_path / "arrays.ssd"
+    assert old in GEARBOXES
+    ssd.write_text(GEARBOXES.replace(old, new, 1))
+    assert main(["run", str(ssd), "--step", "0.01", "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert message in error and "Traceback" not in error, error
+    assert not (tmp_path / "out").exists()

@@ -7,7 +7,8 @@ foreign call itself. Statuses are returned, not judged: :class:`cosim.fmu.slave.
 every status in one place.
 
 Port kinds: ``real`` (FMI 2.0 Real, FMI 3.0 Float64), ``integer`` (Integer and Enumeration,
-Int32) and ``boolean``; the master carries all of them as float64.
+Int32), ``int64`` (FMI 3.0 Enumeration, which the standard sets and gets as Int64) and
+``boolean``; the master carries all of them as float64.
 """
 
 from __future__ import annotations
@@ -39,9 +40,9 @@ TERMINATE_REQUESTED = 9
 #: fmi2StatusKind values (FMI 2.0 section 4.2.3).
 FMI2_LAST_SUCCESSFUL_TIME, FMI2_TERMINATED = 2, 3
 
-KINDS = ("real", "integer", "boolean")
+KINDS = ("real", "integer", "int64", "boolean")
 _FMI2_KINDS = {"Real": "real", "Integer": "integer", "Enumeration": "integer", "Boolean": "boolean"}
-_FMI3_KINDS = {"Float64": "real", "Int32": "integer", "Boolean": "boolean"}
+_FMI3_KINDS = {"Float64": "real", "Int32": "integer", "Enumeration": "int64", "Boolean": "boolean"}
 
 
 def port_kind(variable: ScalarVariable, fmi_version: str) -> str | None:
@@ -59,6 +60,7 @@ _FMI2_VALUES = {
 _FMI3_VALUES = {
     "real": ("fmi3GetFloat64", "fmi3SetFloat64"),
     "integer": ("fmi3GetInt32", "fmi3SetInt32"),
+    "int64": ("fmi3GetInt64", "fmi3SetInt64"),
     "boolean": ("fmi3GetBoolean", "fmi3SetBoolean"),
 }
 
@@ -70,7 +72,7 @@ def value_function_names(fmi_version: str, kind: str) -> tuple[str, str]:
 
 _C_TYPES = {
     "2": {"real": ctypes.c_double, "integer": ctypes.c_int32, "boolean": ctypes.c_int32},
-    "3": {"real": ctypes.c_double, "integer": ctypes.c_int32, "boolean": ctypes.c_bool},
+    "3": {"real": ctypes.c_double, "integer": ctypes.c_int32, "int64": ctypes.c_int64, "boolean": ctypes.c_bool},
 }
 
 
@@ -252,11 +254,17 @@ class Fmi3Api(_Api):
         self.fmu.exitInitializationMode()
 
     def set_values(self, kind: str, vrs: Sequence[int], values: Sequence[Any]) -> None:
-        setter = {"real": self.fmu.setFloat64, "integer": self.fmu.setInt32, "boolean": self.fmu.setBoolean, "string": self.fmu.setString}
+        setter = {
+            "real": self.fmu.setFloat64,
+            "integer": self.fmu.setInt32,
+            "int64": self.fmu.setInt64,
+            "boolean": self.fmu.setBoolean,
+            "string": self.fmu.setString,
+        }
         setter[kind](list(vrs), list(values))
 
     def get_values(self, kind: str, vrs: Sequence[int]) -> list[Any]:
-        getter = {"real": self.fmu.getFloat64, "integer": self.fmu.getInt32, "boolean": self.fmu.getBoolean}
+        getter = {"real": self.fmu.getFloat64, "integer": self.fmu.getInt32, "int64": self.fmu.getInt64, "boolean": self.fmu.getBoolean}
         return list(getter[kind](list(vrs)))
 
     def value_functions(self, kind: str) -> tuple[Any, Any]:

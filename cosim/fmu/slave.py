@@ -86,7 +86,7 @@ class FmuSlave:
     inputs, outputs
         The FMU's own variable names of the inputs the master sets (causality input) and the
         outputs it reads (causality output or local), in the order of the master's buffers.
-        Real, Integer, Enumeration and Boolean variables (FMI 3.0: Float64, Int32, Boolean).
+        Real, Integer, Enumeration and Boolean variables (FMI 3.0: Float64, Int32, Enumeration, Boolean).
     start_values
         Values set before initialisation, by the FMU's variable name.
     scales
@@ -164,7 +164,9 @@ class FmuSlave:
         if role == "input" and variable.variability in ("constant", "fixed"):
             return f"{where}: input {name!r} is {variable.variability} and cannot be set during the run"
         if port_kind(variable, self.fmi_version) is None:
-            kinds = "Float64, Int32 or Boolean" if self.fmi_version.startswith("3") else "Real, Integer, Enumeration or Boolean"
+            kinds = (
+                "Float64, Int32, Enumeration or Boolean" if self.fmi_version.startswith("3") else "Real, Integer, Enumeration or Boolean"
+            )
             return f"{where}: {role} {name!r} is {_article(variable.type)} {variable.type}; the master connects {kinds} variables"
         return None
 
@@ -283,7 +285,7 @@ class FmuSlave:
         kind = port_kind(variable, self.fmi_version) or ("string" if variable.type == "String" else None)
         if kind is None:
             raise FMUError(f"{self.name} ({self.path.name}): cannot set {name!r}, {_article(variable.type)} {variable.type}")
-        convert = {"real": float, "integer": int, "boolean": bool, "string": str}[kind]
+        convert = {"real": float, "integer": int, "int64": int, "boolean": bool, "string": str}[kind]
         self._lifecycle(f"Set{variable.type} of {name!r}", self._api.set_values, kind, [variable.valueReference], [convert(value)])
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> None:
@@ -383,7 +385,7 @@ class FmuSlave:
         check = self._check
         readers: list[Callable[[], None]] = []
         writers: list[Callable[[], None]] = []
-        for kind in KINDS:
+        for kind in (k for k in KINDS if k in self._input_kinds + self._output_kinds):
             get, put = api.value_functions(kind)
             out_index = [i for i, k in enumerate(self._output_kinds) if k == kind]
             in_index = [i for i, k in enumerate(self._input_kinds) if k == kind]
@@ -435,7 +437,7 @@ class FmuSlave:
 
         def writer() -> None:
             signal = inputs[positions] * scale
-            if kind == "integer":
+            if kind in ("integer", "int64"):
                 view[: len(positions)] = np.rint(signal)
             elif kind == "boolean":
                 view[: len(positions)] = signal != 0.0

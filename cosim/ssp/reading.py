@@ -66,6 +66,14 @@ def _prefixed(tag: Any) -> str:
     return _local(tag)
 
 
+def _array(variable: Any) -> str | None:
+    """An FMI 3.0 array variable's dimensions (``3``, ``2x2``), or None for a scalar."""
+    dimensions = getattr(variable, "dimensions", None)
+    if not dimensions:
+        return None
+    return "x".join(str(d.start) if d.start is not None else f"(set by value reference {d.valueReference})" for d in dimensions)
+
+
 def _closest(name: str, names: list[str]) -> str:
     close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
     return f" (closest: {', '.join(close)})" if close else ""
@@ -222,6 +230,10 @@ def _check_parameters(reader: _Reader, where: str, fmu: FmuRef, bound: list[tupl
             )
         elif variable.type not in FMU_TYPES[parameter.type]:
             reader.problem(element, f"{label}: an ssv:{parameter.type} value for the {variable.type} variable of {fmu.name}")
+        elif _array(variable):
+            reader.problem(
+                element, f"{label}: an array ({_array(variable)}) of {fmu.name}; expected a scalar variable (arrays are not supported)"
+            )
 
 
 # ---------------------------------------------------------------------------- components
@@ -267,6 +279,13 @@ def _connector(reader: _Reader, element: Any, where: str, fmu: FmuRef | None) ->
             return None
         if variable.causality not in _CONNECTOR_CAUSALITY[kind]:
             reader.problem(element, f"{label}: kind {kind!r} but {name!r} of {fmu.name} is a {variable.causality}")
+            return None
+        dimensions = _array(variable)
+        if dimensions:
+            reader.problem(
+                element,
+                f"{label}: {name!r} of {fmu.name} is an array ({dimensions}); expected a scalar variable (arrays are not supported)",
+            )
             return None
     if typed is not None:
         value_type = _local(typed.tag)
