@@ -232,6 +232,24 @@ def _enumerations_as_numbers(w: Workspace, before: dict[str, int], output: str) 
     assert list(rows["box.gear"]) == list(rows["box.engaged"]) == [1] * 11  # the start value, set once and read back
 
 
+def _set_once(w: Workspace) -> None:
+    (w.root / "SetOnce.fmu").write_bytes(w.fixture("zoo")["SetOnce"].read_bytes())
+    w.write(
+        "once.ssd",
+        '<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription '
+        'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="once">'
+        '<ssd:System name="once"><ssd:Elements><ssd:Component name="fmu" source="SetOnce.fmu"><ssd:Connectors>'
+        '<ssd:Connector name="charge" kind="input"/><ssd:Connector name="sets" kind="output"/></ssd:Connectors>'
+        '</ssd:Component></ssd:Elements></ssd:System><ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/>'
+        "</ssd:SystemStructureDescription>\n",
+    )
+
+
+def _never_set(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = read_csv(w.root / "out" / "x.csv")
+    assert len(rows) == 11 and (rows["fmu.sets"] == 0).all() and (rows["fmu.charge"] == 2.0).all()
+
+
 def _source_outside(w: Workspace) -> None:
     plant = w.root / "elsewhere" / "AuvLinear.fmu"
     plant.parent.mkdir()
@@ -642,6 +660,16 @@ CASES: list[Case] = [
         "`out/x.csv` (the Enumerations as numbers) and `out/x.json`",
         lambda w: _gearbox(w, '<ssd:Connector name="gear" kind="input"/><ssd:Connector name="engaged" kind="output"/>'),
         check=_enumerations_as_numbers,
+    ),
+    Case(
+        "SSP systems",
+        "an unconnected input that the FMU refuses to have set during the run (fmi2Fatal, as crane-fmu's MobileCrane)",
+        "cosim run once.ssd --step 0.01 -o out/x.csv",
+        0,
+        "once: complete, 10 steps",
+        "`out/x.csv`, the input's column its start value 2 (set before initialisation, never again), and `out/x.json`",
+        _set_once,
+        check=_never_set,
     ),
     # --- Batches
     Case(

@@ -159,6 +159,41 @@ class FailsAt(Fmi2Slave):
         return True
 '''
 
+SET_ONCE = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+
+
+class SetOnce(Fmi2Slave):
+    """An input whose start value is consumed at initialisation and that refuses to be set
+    afterwards (as crane-fmu's MobileCrane answers fmi2Fatal): y' = charge, charge = 2 by default.
+    `sets` counts the attempts to set charge during the run."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._charge = 2.0
+        self.y = 0.0
+        self.sets = 0
+        self.running = False
+        self.register_variable(
+            Real("charge", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous, getter=lambda: self._charge, setter=self._set)
+        )
+        self.register_variable(Real("y", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+        self.register_variable(Integer("sets", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete))
+
+    def _set(self, value):
+        if self.running:
+            self.sets += 1
+            raise RuntimeError("SetOnce: charge is consumed at initialisation and cannot be set during the run")
+        self._charge = value
+
+    def exit_initialization_mode(self):
+        self.running = True
+
+    def do_step(self, current_time, step_size):
+        self.y += self._charge * step_size
+        return True
+'''
+
 # ------------------------------------------------------------------ FMI 3.0 (pythonfmu3)
 
 DISCRETE_PORTS_3 = '''
@@ -256,6 +291,7 @@ MODELS_2 = {
     "Counter": DISCRETE_PORTS,
     "NeedsPint": BROKEN_IMPORT,
     "FailsAt": FAILING_STEP,
+    "SetOnce": SET_ONCE,
 }
 MODELS_3 = {"Counter3": DISCRETE_PORTS_3, "Gearbox3": GEARBOX_3}
 #: Modules that exist only while a model is built: the builder instantiates the class once, and

@@ -510,3 +510,54 @@ def test_a_document_type_declaration_is_refused_and_its_entities_never_opened(st
     error = capsys.readouterr().err
     assert f"{ssd}: a document type declaration (<!DOCTYPE>) " in error and problem.replace("SECRET", str(secret)) in error, error
     assert "Traceback" not in error and not (tmp_path / "out").exists()
+
+
+SET_ONCE = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="set-once">
+  <ssd:System name="set-once">
+    <ssd:Elements>
+      <ssd:Component name="bound" source="SetOnce.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="charge" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="y" kind="output"/>
+          <ssd:Connector name="sets" kind="output"/>
+        </ssd:Connectors>
+        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="bound">
+            <ssv:Parameters><ssv:Parameter name="charge"><ssv:Real value="3.0"/></ssv:Parameter></ssv:Parameters>
+          </ssv:ParameterSet>
+        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="default" source="SetOnce.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="charge" kind="input"/>
+          <ssd:Connector name="y" kind="output"/>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/>
+</ssd:SystemStructureDescription>
+"""
+
+
+def test_unconnected_inputs_get_their_start_value_before_initialisation_and_never_again(zoo, tmp_path):
+    """SetOnce consumes its input's start value at initialisation and answers fmi2Fatal to a set
+    during the run (as crane-fmu's MobileCrane): libcosim and FMPy never set an unconnected
+    input during the run, and neither does cosim run. Its column is the start value, bound or
+    the FMU's own."""
+    (tmp_path / "SetOnce.fmu").write_bytes(zoo["SetOnce"].read_bytes())
+    ssd = tmp_path / "set-once.ssd"
+    ssd.write_text(SET_ONCE)
+    assert main(["run", str(ssd), "--step", "0.01", "-o", str(tmp_path / "once.csv")]) == 0
+    found = read_csv(tmp_path / "once.csv")
+    assert list(found.columns) == ["time", "bound.charge", "bound.y", "bound.sets", "default.charge", "default.y"]
+    assert np.all(found["bound.sets"] == 0)  # never set during the run
+    assert np.all(found["bound.charge"] == 3.0) and np.all(found["default.charge"] == 2.0)
+    assert np.allclose(found["bound.y"], 3.0 * found["time"], rtol=0, atol=1e-14)  # y' = charge, from the bound value
+    assert np.allclose(found["default.y"], 2.0 * found["time"], rtol=0, atol=1e-14)
+    warnings = pd.read_json(tmp_path / "once.json", typ="series")["warnings"]
+    assert "input bound.charge is not connected: it keeps its start value 3, set before initialisation" in warnings
+    assert "input default.charge is not connected: it keeps its start value 2, set before initialisation" in warnings

@@ -1,8 +1,11 @@
 """An SSP system run by the workbench's master (``docs/ssp.md``).
 
 Each component is an :class:`~cosim.fmu.slave.FmuSlave` with the SSD's bound parameters as start
-values; each connection is a :class:`~cosim.sim.master.Connection`, through a direct-feedthrough
-block ``y = factor u + offset`` when it carries an ``ssc:LinearTransformation``. The master steps
+values, set before initialisation and never again; its inputs are the connected input connectors
+only, so an unconnected input is never set during the run (as libcosim and FMPy leave it: an FMU
+may consume an input's start value once, or refuse a set it does not expect). Each connection is
+a :class:`~cosim.sim.master.Connection`, through a direct-feedthrough block
+``y = factor u + offset`` when it carries an ``ssc:LinearTransformation``. The master steps
 them with fixed-step Jacobi (every FMU steps over [t_k, t_k + h] with the outputs of t_k), the
 algorithm libcosim's fixed-step execution also uses, so the two give the same results.
 
@@ -84,12 +87,13 @@ class SystemOutcome:
     metadata: dict[str, Any]
 
 
-def _slave(component: Component) -> FmuSlave:
+def _slave(component: Component, connected: set[str]) -> FmuSlave:
+    """The FMU slave of a component, whose inputs are its connected input connectors."""
     assert component.fmu is not None
     return FmuSlave(
         component.fmu,
         name=component.name,
-        inputs=[c.name for c in component.connectors if c.kind == "input"],
+        inputs=[c.name for c in component.connectors if c.kind == "input" and f"{component.name}.{c.name}" in connected],
         outputs=[c.name for c in component.connectors if c.kind == "output"],
         start_values=component.start_values,
         description=component.fmu.description,
@@ -100,7 +104,8 @@ def _wiring(
     system: SystemStructure,
 ) -> tuple[list[MasterComponent], list[MasterConnection], dict[str, tuple[str, LinearTransformation | None]]]:
     """The master's components and connections, and the source of each connected input."""
-    components: list[MasterComponent] = [_slave(c) for c in system.components]
+    connected = {connection.target for connection in system.connections}
+    components: list[MasterComponent] = [_slave(c, connected) for c in system.components]
     connections: list[MasterConnection] = []
     sources: dict[str, tuple[str, LinearTransformation | None]] = {}
     for index, connection in enumerate(system.connections):
@@ -131,14 +136,13 @@ def _columns(
                 source, transformation = sources[name]
                 column = result.column(source)
                 values.append(column if transformation is None else transformation.factor * column + transformation.offset)
-            elif connector.kind == "input":
-                values.append(np.full(rows, slave.default_input(connector.name)))
-            else:
-                values.append(np.full(rows, _parameter_value(slave, component, connector.name)))
+            else:  # a parameter, or an unconnected input: its start value throughout
+                values.append(np.full(rows, _start_value(slave, component, connector.name)))
     return columns, np.column_stack(values) if rows else np.empty((0, len(columns)))
 
 
-def _parameter_value(slave: FmuSlave, component: Component, name: str) -> float:
+def _start_value(slave: FmuSlave, component: Component, name: str) -> float:
+    """A variable's bound value, else the FMU's start value, as a number (NaN: none)."""
     value = component.start_values.get(name, slave.variables[name].start)
     if isinstance(value, str):
         text = value.strip().lower()
@@ -146,8 +150,24 @@ def _parameter_value(slave: FmuSlave, component: Component, name: str) -> float:
     return float(value) if value is not None else float("nan")
 
 
+def _unconnected(system: SystemStructure, slaves: dict[str, FmuSlave], sources: dict[str, Any]) -> list[str]:
+    """A warning for each input connector that no connection drives."""
+    return [
+        f"input {component.name}.{connector.name} is not connected: it keeps its start value "
+        f"{_start_value(slaves[component.name], component, connector.name):g}, set before initialisation"
+        for component in system.components
+        for connector in component.connectors
+        if connector.kind == "input" and f"{component.name}.{connector.name}" not in sources
+    ]
+
+
 def _metadata(
-    system: SystemStructure, result: RunResult, grid: tuple[float, float, float], given: dict[str, bool], elapsed: float
+    system: SystemStructure,
+    result: RunResult,
+    grid: tuple[float, float, float],
+    given: dict[str, bool],
+    elapsed: float,
+    warnings: list[str],
 ) -> dict[str, Any]:
     from cosim.sim.metadata import package_versions
 
@@ -199,7 +219,7 @@ def _metadata(
         },
         "master": {"algorithm": "jacobi", "step": step},
         "units": units,
-        "warnings": list(result.warnings),
+        "warnings": warnings + list(result.warnings),
         "versions": package_versions(),
     }
 
@@ -228,5 +248,6 @@ def run_system(system: SystemStructure, *, stop: float | None = None, step: floa
     elapsed = wallclock.perf_counter() - began
     slaves = {c.name: c for c in components if isinstance(c, FmuSlave)}
     columns, data = _columns(system, result, slaves, sources)
-    metadata = _metadata(system, result, grid, {"stop": stop is not None, "step": step is not None}, elapsed)
+    given = {"stop": stop is not None, "step": step is not None}
+    metadata = _metadata(system, result, grid, given, elapsed, _unconnected(system, slaves, sources))
     return SystemOutcome(columns, data, result, metadata)
