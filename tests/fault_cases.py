@@ -671,6 +671,31 @@ CASES: list[Case] = [
         _set_once,
         check=_never_set,
     ),
+    Case(
+        "SSP systems",
+        "OMSimulator's `relativeTolerance` annotation `-1e-4`",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssc:Annotation org.openmodelica: FixedStepMaster: relativeTolerance '-1e-4': expected a number > 0",
+        NOTHING,
+        lambda w: _system(
+            w,
+            (
+                "</ssd:Connections>",
+                '</ssd:Connections><ssd:Annotations><ssc:Annotation type="org.openmodelica"><Annotations><SimulationInformation>'
+                '<FixedStepMaster relativeTolerance="-1e-4"/></SimulationInformation></Annotations></ssc:Annotation></ssd:Annotations>',
+            ),
+        ),
+    ),
+    Case(
+        "SSP systems",
+        "`--tolerance` given for a scenario",
+        "cosim run s.yaml --tolerance 1e-6",
+        2,
+        "--tolerance: for SSP systems (.ssp, .ssd) only",
+        NOTHING,
+        lambda w: w.scenario(),
+    ),
     # --- Batches
     Case(
         "Batches",

@@ -561,3 +561,59 @@ def test_unconnected_inputs_get_their_start_value_before_initialisation_and_neve
     warnings = pd.read_json(tmp_path / "once.json", typ="series")["warnings"]
     assert "input bound.charge is not connected: it keeps its start value 3, set before initialisation" in warnings
     assert "input default.charge is not connected: it keeps its start value 2, set before initialisation" in warnings
+
+
+PROBE = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd" version="1.0" name="probe">
+  <ssd:System name="probe">
+    <ssd:Elements>
+      <ssd:Component name="probe" source="ToleranceProbe.fmu">
+        <ssd:Connectors><ssd:Connector name="tolerance_seen" kind="output"/></ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    ANNOTATION
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/>
+</ssd:SystemStructureDescription>
+"""
+#: As OMSimulator writes it on the system (its FixedStepMaster, or a solver element).
+OMS_TOLERANCE = """<ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations><oms:SimulationInformation>
+      <oms:FixedStepMaster description="oms-ma" stepSize="0.100000" absoluteTolerance="0.000100" relativeTolerance="TOL"/>
+    </oms:SimulationInformation></oms:Annotations></ssc:Annotation></ssd:Annotations>"""
+
+
+@pytest.mark.parametrize(
+    "annotation, options, seen, source",
+    [
+        ("", [], 1e-7, "each FMU's DefaultExperiment tolerance (system.components.*.tolerance)"),
+        (OMS_TOLERANCE.replace("TOL", "1e-05"), [], 1e-5, "ssc:Annotation org.openmodelica relativeTolerance"),
+        (OMS_TOLERANCE.replace("TOL", "1e-05"), ["--tolerance", "1e-9"], 1e-9, "--tolerance"),
+        ("", ["--tolerance", "2e-6"], 2e-6, "--tolerance"),
+    ],
+)
+def test_the_tolerance_of_a_system_reaches_its_fmus(zoo, tmp_path, annotation, options, seen, source):
+    """ToleranceProbe reports the tolerance fmi2SetupExperiment gave it (its own default 1e-7)."""
+    (tmp_path / "ToleranceProbe.fmu").write_bytes(zoo["ToleranceProbe"].read_bytes())
+    ssd = tmp_path / "probe.ssd"
+    ssd.write_text(PROBE.replace("ANNOTATION", annotation))
+    found = _cosim_run(ssd, tmp_path / "probe.csv", "--step", "0.1", *options)
+    assert found["probe.tolerance_seen"].iloc[-1] == seen
+    metadata = pd.read_json(tmp_path / "probe.json", typ="series")
+    assert metadata["experiment"]["tolerance_from"] == source
+    assert metadata["system"]["components"]["probe"]["tolerance"] == seen
+
+
+def test_a_bad_tolerance_is_refused(zoo, tmp_path, capsys):
+    (tmp_path / "ToleranceProbe.fmu").write_bytes(zoo["ToleranceProbe"].read_bytes())
+    ssd = tmp_path / "probe.ssd"
+    ssd.write_text(PROBE.replace("ANNOTATION", OMS_TOLERANCE.replace("TOL", "-1e-4")))
+    assert main(["run", str(ssd), "--step", "0.1", "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    assert "ssc:Annotation org.openmodelica: FixedStepMaster: relativeTolerance '-1e-4': expected a number > 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["run", str(ssd), "--tolerance", "0"])
+    assert "argument --tolerance: expected a finite number > 0" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "s.yaml"), "--tolerance", "1e-6"]) == EXIT_BAD_INPUT
+    assert "--tolerance: for SSP systems (.ssp, .ssd) only" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -81,7 +81,7 @@ def _output_path(file: Path, args: argparse.Namespace, *, several: bool) -> Path
 
 def run_systems(args: argparse.Namespace) -> int | None:
     """``cosim run`` for SSP systems: the exit code, or None when no file is one (then ``cosim run``
-    runs its scenario files, and ``--stop`` and ``--step`` are refused).
+    runs its scenario files, and ``--stop``, ``--step`` and ``--tolerance`` are refused).
 
     Every system is read and checked before any runs, so bad input (exit 2) runs and writes nothing.
     """
@@ -92,9 +92,13 @@ def run_systems(args: argparse.Namespace) -> int | None:
     files = [Path(f) for f in args.scenarios]
     systems = [f for f in files if f.suffix.lower() in SSP_SUFFIXES]
     if not systems:
-        given = [option for option, value in (("--stop", args.stop), ("--step", args.step)) if value is not None]
+        options = (("--stop", args.stop), ("--step", args.step), ("--tolerance", args.tolerance))
+        given = [option for option, value in options if value is not None]
         if given:
-            raise InputError(f"{', '.join(given)}: for SSP systems (.ssp, .ssd) only; a scenario's times are its time.stop and time.step")
+            raise InputError(
+                f"{', '.join(given)}: for SSP systems (.ssp, .ssd) only; a scenario's times are its time.stop and time.step, "
+                "its FMUs' tolerances plant.tolerance and disturbance.tolerance"
+            )
         return None
     if len(systems) != len(files):
         scenarios = [str(f) for f in files if f not in systems]
@@ -107,7 +111,7 @@ def run_systems(args: argparse.Namespace) -> int | None:
         for system in opened:
             time_grid(system, stop=args.stop, step=args.step)
         for file, system in zip(files, opened):
-            outcome = run_system(system, stop=args.stop, step=args.step)
+            outcome = run_system(system, stop=args.stop, step=args.step, tolerance=args.tolerance)
             result = outcome.result
             csv_file, json_file = write_result(
                 _output_path(file, args, several=len(files) > 1), outcome.columns, outcome.data, outcome.metadata

@@ -153,6 +153,12 @@ def register(commands: Any) -> None:
     run.add_argument(
         "--step", type=positive_float_type, metavar="H", help="SSP systems only: the step size (default the SSD's OSP annotation)"
     )
+    run.add_argument(
+        "--tolerance",
+        type=positive_float_type,
+        metavar="TOL",
+        help="SSP systems only: the relative tolerance of every FMU's solver (default the SSD's, else each FMU's own)",
+    )
 
     waves = add_command(commands, "waves", _cmd_waves, summary="plot a scenario's sea state: spectrum, components, force sample")
     waves.add_argument("scenario", metavar="SCENARIO.yaml", help="a scenario whose disturbance is a spectrum")

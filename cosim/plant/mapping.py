@@ -38,7 +38,8 @@ CONVERSIONS = {
     ("m", "mm"): 1000.0,
 }
 #: Spellings of the contract's units by other exporters (pint, as PythonFMU writes them: ``radian``,
-#: ``meter / second ** 2``; Modelica's ``deg``), word by word.
+#: ``meter / second ** 2``; Modelica's ``deg``), word by word; :func:`normalized_unit` reads the
+#: rest (Modelica's ``rad.s-1``, ``m.s-2``, ``N.m``).
 UNIT_WORDS = {
     "meter": "m",
     "meters": "m",
@@ -52,20 +53,46 @@ UNIT_WORDS = {
     "degrees": "deg",
     "second": "s",
     "seconds": "s",
+    "kilogram": "kg",
+    "newton": "N",
 }
-#: Whole spellings that word substitution does not cover.
-UNIT_ALIASES = {"m/s^2": "m/s2", "rad/s^2": "rad/s2", "deg/s^2": "deg/s2"}
 REAL_TYPES = ("Real", "Float64")  # FMI 2.0 and 3.0 names of a double
+#: One factor of a unit: a symbol and an optional integer exponent (``s``, ``s2``, ``s-1``, ``s^2``).
+_FACTOR = re.compile(r"(?P<symbol>[A-Za-z_%\u00b0\u00b5]+)\^?(?P<exponent>[+-]?\d+)?")
 
 
 def normalized_unit(text: str | None) -> str | None:
-    """A unit in the contract's spelling: ``radian / second`` is ``rad/s``, ``meter / second ** 2`` is ``m/s2``."""
+    """A unit in the contract's spelling, whatever the exporter's: ``radian / second``, Modelica's
+    ``rad.s-1`` and ``rad/s`` are all ``rad/s``; ``meter / second ** 2`` and ``m.s-2`` are ``m/s2``;
+    ``newton * meter`` and ``N.m`` are ``N.m``.
+
+    The unit is read as a product of symbols with integer exponents (``.``, ``*`` or a space
+    multiply, ``/`` divides what follows, Modelica and pint exponents), each symbol's exponents
+    added up, and written back as the numerator's factors, sorted, then ``/`` and the
+    denominator's. A spelling that is no such product is only cleaned of spaces.
+    """
     if not text:
         return None
-    words = re.split(r"(\s*[/*]\s*|\s+)", text.strip())
+    words = re.split(r"(\s*[/*.]\s*|\s+)", text.strip())
     spelled = "".join(UNIT_WORDS.get(w, w) for w in words)
-    spelled = re.sub(r"\s+", "", spelled).replace("**", "").replace("^", "")
-    return UNIT_ALIASES.get(text.strip(), spelled)
+    spelled = re.sub(r"\s*(\*\*|\^)\s*", "^", spelled)  # pint's "s ** 2", "s^2"
+    exponents: dict[str, int] = {}
+    for index, part in enumerate(spelled.split("/")):
+        for factor in filter(None, re.split(r"[.*\s]+", part.strip())):
+            if factor == "1":  # the numerator of "1/s"
+                continue
+            match = _FACTOR.fullmatch(factor)
+            if match is None:
+                return re.sub(r"\s+", "", spelled).replace("^", "")
+            power = int(match["exponent"] or 1) * (-1 if index else 1)
+            exponents[match["symbol"]] = exponents.get(match["symbol"], 0) + power
+
+    def product(factors: list[tuple[str, int]]) -> str:
+        return ".".join(symbol + (str(power) if power != 1 else "") for symbol, power in sorted(factors))
+
+    numerator = product([(s, e) for s, e in exponents.items() if e > 0])
+    denominator = product([(s, -e) for s, e in exponents.items() if e < 0])
+    return (numerator or "1") + (f"/{denominator}" if denominator else "") if exponents else "1"
 
 
 def _at(where: str, key: str) -> str:

@@ -112,11 +112,13 @@ class Connection:
 
 @dataclass(frozen=True)
 class Experiment:
-    """The default experiment: SSP's start and stop time, and the step from the OSP annotation."""
+    """The default experiment: SSP's start and stop time, the step from the OSP annotation, and
+    the relative tolerance from OMSimulator's (None: each FMU's own default)."""
 
     start: float = 0.0
     stop: float | None = None
     step: float | None = None
+    tolerance: float | None = None
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,8 @@ expected: component sources (FMI 2.0 or 3.0 Co-Simulation FMUs with a binary for
 connectors (the FMU has the variable, with that causality and type), parameter bindings (inline
 or ``.ssv`` files; every name must be a parameter or input of the FMU, where the standard would
 silently ignore it), connections (one output to one input, each input driven once) and the
-default experiment (the step size from the Open Simulation Platform's annotation).
+default experiment (the step size from the Open Simulation Platform's annotation, the relative
+tolerance from OMSimulator's).
 
 What the workbench does not run is refused by name: nested systems, signal dictionaries,
 parameter mappings, connections to the system's own connectors, transformations other than
@@ -43,6 +44,8 @@ SSP_SUFFIXES = (".ssp", ".ssd")
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 OSP_ANNOTATION = "com.opensimulationplatform"
+#: OMSimulator's annotation: its master or solver element carries relativeTolerance.
+OMS_ANNOTATION = "org.openmodelica"
 #: FMU variable types (FMI 2.0 and 3.0) that carry each SSP type.
 FMU_TYPES = {"Real": ("Real", "Float64"), "Integer": ("Integer", "Enumeration", "Int32"), "Boolean": ("Boolean",), "String": ("String",)}
 _CONNECTOR_CAUSALITY = {"input": ("input",), "output": ("output",), "parameter": ("parameter", "structuralParameter")}
@@ -394,10 +397,33 @@ def _connections(reader: _Reader, system: Any, components: dict[str, list[Connec
     return connections
 
 
+def _tolerance(reader: _Reader, root: Any) -> float | None:
+    """The relative tolerance of OMSimulator's annotation on the system or the default experiment
+    (``oms:SimulationInformation/oms:FixedStepMaster relativeTolerance``, or its solver elements'),
+    read by local name, since OMSimulator's namespace has changed between its versions."""
+    tolerance = None
+    for owner in (root.find(qualified("ssd:System")), root.find(qualified("ssd:DefaultExperiment"))):
+        if owner is None:
+            continue
+        for annotation in owner.iterfind(f"{qualified('ssd:Annotations')}/{qualified('ssc:Annotation')}"):
+            if annotation.get("type") != OMS_ANNOTATION:
+                continue
+            for information in (e for e in annotation.iter() if _local(e.tag) == "SimulationInformation"):
+                for element in (e for e in information if e.get("relativeTolerance") is not None):
+                    label = f"ssc:Annotation {OMS_ANNOTATION}: {_local(element.tag)}"
+                    value = _finite(reader, element, "relativeTolerance", label)
+                    if value is not None and value <= 0:
+                        reader.problem(element, f"{label}: relativeTolerance {element.get('relativeTolerance')!r}: expected a number > 0")
+                    elif value is not None:
+                        tolerance = value
+    return tolerance
+
+
 def _experiment(reader: _Reader, root: Any) -> Experiment:
+    tolerance = _tolerance(reader, root)
     element = root.find(qualified("ssd:DefaultExperiment"))
     if element is None:
-        return Experiment()
+        return Experiment(tolerance=tolerance)
     step = None
     for annotation in element.iterfind(f"{qualified('ssd:Annotations')}/{qualified('ssc:Annotation')}"):
         if annotation.get("type") != OSP_ANNOTATION:
@@ -411,7 +437,7 @@ def _experiment(reader: _Reader, root: Any) -> Experiment:
         step = _finite(reader, algorithm, "baseStepSize", "osp:FixedStepAlgorithm")
     start = _finite(reader, element, "startTime", "ssd:DefaultExperiment", default=0.0)
     stop = _finite(reader, element, "stopTime", "ssd:DefaultExperiment")
-    return Experiment(start if start is not None else 0.0, stop, step)
+    return Experiment(start if start is not None else 0.0, stop, step, tolerance)
 
 
 # ---------------------------------------------------------------------------- the system

@@ -30,6 +30,7 @@ from cosim.sim.master import Component as MasterComponent
 from cosim.sim.master import Connection as MasterConnection
 from cosim.sim.master import Master, RunResult
 from cosim.ssp.model import Component, LinearTransformation, SystemStructure
+from cosim.ssp.reading import OMS_ANNOTATION
 from cosim.time_grid import step_count
 
 __all__ = ["SSP_RESULT_FORMAT", "SystemOutcome", "TransformationBlock", "run_system", "time_grid"]
@@ -87,8 +88,10 @@ class SystemOutcome:
     metadata: dict[str, Any]
 
 
-def _slave(component: Component, connected: set[str]) -> FmuSlave:
-    """The FMU slave of a component, whose inputs are its connected input connectors."""
+def _slave(component: Component, connected: set[str], tolerance: float | None) -> FmuSlave:
+    """The FMU slave of a component, whose inputs are its connected input connectors.
+
+    ``tolerance`` goes to the FMU's solver (None: the FMU's own DefaultExperiment tolerance)."""
     assert component.fmu is not None
     return FmuSlave(
         component.fmu,
@@ -96,16 +99,17 @@ def _slave(component: Component, connected: set[str]) -> FmuSlave:
         inputs=[c.name for c in component.connectors if c.kind == "input" and f"{component.name}.{c.name}" in connected],
         outputs=[c.name for c in component.connectors if c.kind == "output"],
         start_values=component.start_values,
+        tolerance=tolerance,
         description=component.fmu.description,
     )
 
 
 def _wiring(
-    system: SystemStructure,
+    system: SystemStructure, tolerance: float | None
 ) -> tuple[list[MasterComponent], list[MasterConnection], dict[str, tuple[str, LinearTransformation | None]]]:
     """The master's components and connections, and the source of each connected input."""
     connected = {connection.target for connection in system.connections}
-    components: list[MasterComponent] = [_slave(c, connected) for c in system.components]
+    components: list[MasterComponent] = [_slave(c, connected, tolerance) for c in system.components]
     connections: list[MasterConnection] = []
     sources: dict[str, tuple[str, LinearTransformation | None]] = {}
     for index, connection in enumerate(system.connections):
@@ -168,8 +172,17 @@ def _metadata(
     given: dict[str, bool],
     elapsed: float,
     warnings: list[str],
+    slaves: dict[str, FmuSlave],
+    tolerance: float | None,
 ) -> dict[str, Any]:
     from cosim.sim.metadata import package_versions
+
+    if given["tolerance"]:
+        tolerance_from = "--tolerance"
+    elif tolerance is not None:
+        tolerance_from = f"ssc:Annotation {OMS_ANNOTATION} relativeTolerance"
+    else:
+        tolerance_from = "each FMU's DefaultExperiment tolerance (system.components.*.tolerance)"
 
     components = {}
     units: dict[str, str] = {"time": "s"}
@@ -185,6 +198,7 @@ def _metadata(
             "description": description.description,
             "generation_tool": description.generationTool,
             "parameters": {p.name: p.value for p in component.parameters},
+            "tolerance": slaves[component.name].tolerance,
         }
         for connector in component.connectors:
             units[f"{component.name}.{connector.name}"] = connector.unit or ""
@@ -214,8 +228,10 @@ def _metadata(
             "start": start,
             "stop": stop,
             "step": step,
+            "tolerance": tolerance,
             "stop_from": "--stop" if given["stop"] else "ssd:DefaultExperiment stopTime",
             "step_from": "--step" if given["step"] else "osp:FixedStepAlgorithm baseStepSize",
+            "tolerance_from": tolerance_from,
         },
         "master": {"algorithm": "jacobi", "step": step},
         "units": units,
@@ -224,7 +240,9 @@ def _metadata(
     }
 
 
-def run_system(system: SystemStructure, *, stop: float | None = None, step: float | None = None) -> SystemOutcome:
+def run_system(
+    system: SystemStructure, *, stop: float | None = None, step: float | None = None, tolerance: float | None = None
+) -> SystemOutcome:
     """Run a system read by :func:`cosim.ssp.reading.open_system` from its start time to ``stop``.
 
     Parameters
@@ -233,6 +251,9 @@ def run_system(system: SystemStructure, *, stop: float | None = None, step: floa
         The system, its FMUs located.
     stop, step
         Override the default experiment's stop time and the annotation's step size.
+    tolerance
+        The relative tolerance every FMU's solver is given, overriding the system's (OMSimulator's
+        annotation); without either, each FMU's own DefaultExperiment tolerance.
 
     Raises
     ------
@@ -241,13 +262,14 @@ def run_system(system: SystemStructure, *, stop: float | None = None, step: floa
         starts and fails is not raised: its outcome says ``incomplete`` and why.
     """
     start, stop_time, step_size = grid = time_grid(system, stop=stop, step=step)
-    components, connections, sources = _wiring(system)
+    used = tolerance if tolerance is not None else system.experiment.tolerance
+    components, connections, sources = _wiring(system, used)
     master = Master(components, connections, start=start, stop=stop_time, step=step_size)
     began = wallclock.perf_counter()
     result = master.run()
     elapsed = wallclock.perf_counter() - began
     slaves = {c.name: c for c in components if isinstance(c, FmuSlave)}
     columns, data = _columns(system, result, slaves, sources)
-    given = {"stop": stop is not None, "step": step is not None}
-    metadata = _metadata(system, result, grid, given, elapsed, _unconnected(system, slaves, sources))
+    given = {"stop": stop is not None, "step": step is not None, "tolerance": tolerance is not None}
+    metadata = _metadata(system, result, grid, given, elapsed, _unconnected(system, slaves, sources), slaves, used)
     return SystemOutcome(columns, data, result, metadata)
