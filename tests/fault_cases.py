@@ -696,6 +696,24 @@ CASES: list[Case] = [
         NOTHING,
         lambda w: w.scenario(),
     ),
+    Case(
+        "SSP systems",
+        "`cosim validate` on an SSP archive",
+        "cosim validate sys.ssp",
+        0,
+        "sys.ssp: valid (SSP system case1-lqr: 3 components, 13 connections, t = 0 .. 30 s, h = 0.01 s)",
+        NOTHING,
+        lambda w: (w.root / "sys.ssp").write_bytes(w.fixture("studies")["lqr"].predict.read_bytes()),
+    ),
+    Case(
+        "SSP systems",
+        "`cosim validate` on an SSD naming a component that does not exist",
+        "cosim validate sys/study.ssd",
+        2,
+        "ssd:Connection controller.delta_s -> plnat.delta_s: no component 'plnat' (closest: plant)",
+        NOTHING,
+        lambda w: _system(w, ('endElement="plant"', 'endElement="plnat"')),
+    ),
     # --- Batches
     Case(
         "Batches",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -204,3 +205,73 @@ def test_cli_inspect_bad_input(argv: list[str], pattern: str, tmp_path: Path, ca
     captured = capsys.readouterr()
     assert captured.err.startswith("error: ") and "Traceback" not in captured.err and captured.out == ""
     assert re.search(pattern, captured.err), captured.err
+
+
+# ---------------------------------------------------------------------------- FMUs of other kinds and names
+
+
+def fmu_copy(source: Path, target: Path, *, description=None, extra: dict[str, bytes] | None = None) -> Path:
+    """``source`` copied to ``target`` with its model description edited and entries added."""
+    with zipfile.ZipFile(source) as original, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as copy:
+        for info in original.infolist():
+            data = original.read(info)
+            if info.filename == "modelDescription.xml" and description is not None:
+                data = description(data.decode()).encode()
+            copy.writestr(info, data)
+        for name, data in (extra or {}).items():
+            copy.writestr(name, data)
+    return target
+
+
+def test_platforms_are_named_as_the_fmus_own_version_names_them(fmi3_paths, auv_linear_fmu, tmp_path):
+    import fmpy
+
+    assert describe_fmu(auv_linear_fmu)["platforms"] == ["c-code", fmpy.platform]  # FMI 2.0: linux64
+    other = fmu_copy(fmi3_paths["AuvLinear"], tmp_path / "two.fmu", extra={"binaries/aarch64-darwin/AuvLinear.dylib": b"\0"})
+    assert describe_fmu(other)["platforms"] == ["c-code", "aarch64-darwin", fmpy.platform_tuple]  # FMI 3.0: x86_64-linux
+
+
+def _renamed(text: str, old: str, new: str, unit: str) -> str:
+    """A Real variable renamed and its unit changed (FMI 2.0: the unit is on the type element)."""
+    start = text.index(f'name="{old}"')
+    end = text.index("</ScalarVariable>", start)
+    block = re.sub(r'unit="[^"]*"', f'unit="{unit}"', text[start:end].replace(f'name="{old}"', f'name="{new}"', 1))
+    return text[:start] + block + text[end:]
+
+
+def test_a_suggested_map_is_one_that_validate_accepts(auv_linear_fmu, tmp_path, capsys):
+    """pitch [deg] converts to the contract's theta [rad]: suggested with its unit, and a scenario
+    with the suggested map validates. wB [rad/s] cannot be w [m/s]: no such entry is suggested."""
+    plant = fmu_copy(
+        auv_linear_fmu, tmp_path / "other.fmu", description=lambda t: _renamed(_renamed(t, "theta", "pitch", "deg"), "z", "depth", "m")
+    )
+    text = format_description(describe_fmu(plant))
+    mapping = yaml.safe_load("\n".join(text.split("Suggested plant.map")[1].splitlines()[1:]))["map"]
+    assert mapping == {"theta": {"name": "pitch", "unit": "deg"}, "z": "depth"}
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(yaml.safe_dump({"name": "s", "time": {"stop": 1.0, "step": 0.01}, "plant": {"fmu": str(plant), "map": mapping}}))
+    assert main(["validate", str(scenario)]) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    wrong = fmu_copy(auv_linear_fmu, tmp_path / "wrong.fmu", description=lambda t: _renamed(t, "w", "wB", "rad/s"))
+    text = format_description(describe_fmu(wrong))
+    assert re.search(r"^  w +output +m/s +- +map it; candidates: wB \[rad/s\]", text, re.M)
+    assert "Suggested plant.map" not in text and "plant.map can stay empty" not in text
+    same_name = fmu_copy(auv_linear_fmu, tmp_path / "same.fmu", description=lambda t: _renamed(t, "w", "w", "rad/s"))
+    text = format_description(describe_fmu(same_name))
+    assert "same name, unit rad/s: no known conversion to m/s; give a scale" in text
+    assert "Suggested plant.map" not in text and "plant.map can stay empty" not in text
+
+
+def test_a_scheduled_execution_fmu_is_called_by_its_name(fmi3_paths, tmp_path, capsys):
+    def scheduled(text: str) -> str:
+        return re.sub(r"<CoSimulation\b[^>]*?(/?)>", r'<ScheduledExecution modelIdentifier="AuvLinear"\1>', text).replace(
+            "</CoSimulation>", "</ScheduledExecution>"
+        )
+
+    plant = fmu_copy(fmi3_paths["AuvLinear"], tmp_path / "scheduled.fmu", description=scheduled)
+    assert describe_fmu(plant)["kinds"] == ["Scheduled Execution"]
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(yaml.safe_dump({"name": "s", "time": {"stop": 1.0, "step": 0.01}, "plant": {"fmu": str(plant)}}))
+    assert main(["validate", str(scenario)]) == 2
+    error = capsys.readouterr().err
+    assert "expected a Co-Simulation FMU but it supports only Scheduled Execution" in error and "Model Exchange" not in error

@@ -617,3 +617,39 @@ def test_a_bad_tolerance_is_refused(zoo, tmp_path, capsys):
     assert main(["run", str(tmp_path / "s.yaml"), "--tolerance", "1e-6"]) == EXIT_BAD_INPUT
     assert "--tolerance: for SSP systems (.ssp, .ssd) only" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_cosim_validate_checks_ssp_systems_as_cosim_run_does(studies, tmp_path, capsys):
+    archive = studies["lqr"].predict
+    ssd = _unpacked(archive, tmp_path / "unpacked")
+    assert main(["validate", str(archive), str(ssd), str(studies["lqr"].scenario)]) == 0
+    out = capsys.readouterr().out
+    assert f"{archive}: valid (SSP system case1-lqr: 3 components, 13 connections, t = 0 .. 30 s, h = 0.01 s)" in out
+    assert f"{ssd}: valid (SSP system case1-lqr: " in out and f"{studies['lqr'].scenario}: valid (controller lqr" in out
+    text, bare = ssd.read_text(), ssd.with_name("bare.ssd")
+    bare.write_text(text[: text.index("<ssd:DefaultExperiment")] + "</ssd:SystemStructureDescription>\n")
+    assert main(["validate", str(bare)]) == 0
+    assert (
+        f"{bare}: valid (SSP system case1-lqr: 3 components, 13 connections, cosim run needs --stop T and --step H)"
+        in capsys.readouterr().out
+    )
+    broken = _variant(ssd, 'endElement="plant"', 'endElement="plnat"', "broken.ssd")
+    off_grid = _variant(ssd, 'stopTime="30.0"', 'stopTime="30.005"', "off-grid.ssd")
+    assert main(["validate", str(broken), str(off_grid), str(archive)]) == EXIT_BAD_INPUT
+    captured = capsys.readouterr()
+    assert "no component 'plnat' (closest: plant)" in captured.err and "multiple of step" in captured.err
+    assert f"{archive}: valid" in captured.out and "codec" not in captured.err and "mapping of scenario keys" not in captured.err
+
+
+def test_a_connector_of_the_wrong_kind_is_one_problem(studies, tmp_path, capsys):
+    """The connector's kind is the problem; its connections are not reported again as 'no connector'."""
+    ssd = _variant(
+        _unpacked(studies["lqr"].predict, tmp_path),
+        '<ssd:Connector name="z" kind="output">',
+        '<ssd:Connector name="z" kind="input">',
+        "kind.ssd",
+    )
+    assert main(["run", str(ssd)]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert "ssd:Connector 'z': kind 'input' but 'z' of plant.fmu has causality output" in error, error
+    assert "has no connector" not in error and len(error.strip().splitlines()) == 1

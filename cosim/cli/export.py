@@ -19,7 +19,7 @@ from typing import Any
 from cosim.cli.arguments import add_command
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
-__all__ = ["register", "run_systems"]
+__all__ = ["register", "run_systems", "validate_systems"]
 
 #: ``--delay`` choices: how the exported controller meets a standard master's one-step delay.
 DELAY_CHOICES = {"predict": True, "accept": False}
@@ -77,6 +77,42 @@ def _output_path(file: Path, args: argparse.Namespace, *, several: bool) -> Path
         return file.parent / "results" / f"{file.stem}.csv"
     output = Path(args.output)
     return output / f"{file.stem}.csv" if several else output
+
+
+def _grid_note(system: Any) -> str:
+    """The time grid a system runs on without options, or what ``cosim run`` will need."""
+    experiment = system.experiment
+    missing = [option for option, value in (("--stop T", experiment.stop), ("--step H", experiment.step)) if value is None]
+    if missing:
+        return f"cosim run needs {' and '.join(missing)}"
+    return f"t = {experiment.start:g} .. {experiment.stop:g} s, h = {experiment.step:g} s"
+
+
+def validate_systems(files: list[str]) -> tuple[list[str], list[str]]:
+    """``cosim validate`` for SSP systems: each ``.ssp`` and ``.ssd`` of ``files`` is read and
+    checked as ``cosim run`` checks it (every FMU located, connectors, bindings, connections, the
+    time grid), and ``FILE: valid (...)`` printed for a good one.
+
+    Returns the other files (scenarios, for the caller) and the problems of the bad systems.
+    """
+    from cosim.ssp.reading import SSP_SUFFIXES, open_system
+    from cosim.ssp.running import time_grid
+
+    others, problems = [], []
+    for file in files:
+        if Path(file).suffix.lower() not in SSP_SUFFIXES:
+            others.append(file)
+            continue
+        try:
+            with open_system(file) as system:
+                experiment = system.experiment
+                if experiment.stop is not None and experiment.step is not None:
+                    time_grid(system, stop=None, step=None)
+                size = f"{len(system.components)} components, {len(system.connections)} connections"
+                print(f"{file}: valid (SSP system {system.name}: {size}, {_grid_note(system)})")
+        except InputError as error:
+            problems += error.problems
+    return others, problems
 
 
 def run_systems(args: argparse.Namespace) -> int | None:

@@ -56,9 +56,13 @@ def _prepare_each(files: list[str], *, output: str | None = None) -> tuple[list[
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     """Check scenario files: schema, shapes, the controller design, the FMUs, the plant map and where
-    the results would go. Nothing runs. Every file is checked; the problems of all bad files are
-    reported at the end."""
-    prepared, problems = _prepare_each(args.scenarios)
+    the results would go; or SSP systems (.ssp, .ssd files), as cosim run checks them. Nothing runs.
+    Every file is checked; the problems of all bad files are reported at the end."""
+    from cosim.cli.export import validate_systems
+
+    scenarios, problems = validate_systems(args.scenarios)  # .ssp and .ssd files: docs/ssp.md
+    prepared, more = _prepare_each(scenarios)
+    problems += more
     for file, ready in prepared:
         design = ready.design
         summary = f"controller {ready.scenario.controller.type}"
@@ -133,8 +137,8 @@ def _cmd_waves(args: argparse.Namespace) -> int:
 
 def register(commands: Any) -> None:
     """Add ``validate``, ``run`` and ``waves`` to the ``cosim`` command."""
-    validate = add_command(commands, "validate", _cmd_validate, summary="check scenario files without running them")
-    validate.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml", help="scenario files; every one is checked")
+    validate = add_command(commands, "validate", _cmd_validate, summary="check scenario files (or SSP systems) without running them")
+    validate.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml", help="scenario files or SSP systems; every one is checked")
 
     run = add_command(commands, "run", _cmd_run, summary="run scenarios and write CSV + metadata JSON")
     run.add_argument(

@@ -10,18 +10,18 @@ from __future__ import annotations
 
 import difflib
 import re
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from cosim.contract import CONTRACT
 from cosim.errors import InputError
-from cosim.fmu.ref import FMI_VERSIONS, read_description
+from cosim.fmu.ref import FMI_VERSIONS, INTERFACES, read_description
 
 __all__ = ["describe_fmu", "format_description"]
 
 
-_KINDS = (("coSimulation", "Co-Simulation"), ("modelExchange", "Model Exchange"), ("scheduledExecution", "Scheduled Execution"))
 # Capability flags in the order of the FMI 2.0 standard, then those FMI 3.0 added.
 _FLAGS_FMI2 = (
     "needsExecutionTool",
@@ -117,6 +117,20 @@ def _variable(v: Any) -> dict[str, Any]:
     }
 
 
+def _platforms(path: Path) -> list[str]:
+    """The platforms an FMU has a binary for, by the folder names its FMI version uses
+    (``binaries/linux64`` in FMI 2.0, ``binaries/x86_64-linux`` or ``aarch64-darwin`` in 3.0), and
+    ``c-code`` when it carries C sources. (FMPy's ``supported_platforms`` gives FMI 2.0 names
+    for every version and knows only some platforms.)"""
+    with zipfile.ZipFile(path) as archive:  # read_description has checked the archive
+        names = archive.namelist()
+    folders = sorted(
+        {parts[1] for parts in (name.split("/") for name in names) if len(parts) >= 3 and parts[0] == "binaries" and parts[1] and parts[2]}
+    )
+    sources = any(name.startswith("sources/") and name.endswith(".c") for name in names)
+    return (["c-code"] if sources else []) + folders
+
+
 def describe_fmu(path: Path | str) -> dict[str, Any]:
     """Everything about an FMU that a user needs to connect it, as plain data.
 
@@ -132,14 +146,12 @@ def describe_fmu(path: Path | str) -> dict[str, Any]:
     InputError
         The file does not exist or is not a readable FMU.
     """
-    from fmpy import supported_platforms
-
     path = Path(path)
     if not path.is_file():
         raise InputError(f"FMU file not found: {path}")
     md = read_description(path, where=str(path))
     kinds, identifiers, capabilities = [], {}, {}
-    for attribute, label in _KINDS:
+    for attribute, label in INTERFACES:
         interface = getattr(md, attribute, None)
         if interface is None:
             continue
@@ -168,10 +180,7 @@ def describe_fmu(path: Path | str) -> dict[str, Any]:
             if base.offset != 0.0:
                 exponents["offset"] = base.offset
         units.append({"name": unit.name, "baseUnit": exponents})
-    try:
-        platforms = list(supported_platforms(str(path)))
-    except Exception:  # a broken archive was reported above; this is only extra information
-        platforms = []
+    platforms = _platforms(path)
     variables = [_variable(v) for v in md.modelVariables]
     counts: dict[str, int] = {}
     for v in variables:
@@ -305,39 +314,49 @@ def _variable_row(v: dict[str, Any], columns: Sequence[str]) -> list[str]:
 
 def _contract_lines(d: dict[str, Any]) -> list[str]:
     """How this FMU meets the plant contract, and a suggested plant.map (for FMUs with inputs)."""
-    from cosim.plant.mapping import CONVERSIONS, normalized_unit
+    from cosim.plant.mapping import CONVERSIONS, REAL_TYPES, normalized_unit
 
     def unit_of(v: dict[str, Any]) -> str | None:
         return normalized_unit(v["unit"])
+
+    def entry(contract: str, name: str, unit: str) -> str | None:
+        """The map entry for ``name``, if the map can take it: same unit, none, or a known conversion
+        (validate refuses any other unit without an explicit scale)."""
+        declared = unit_of(by_name[name])
+        if declared in (None, unit):
+            return f"{contract}: {name}"
+        return f"{contract}: {{name: {name}, unit: {declared}}}" if (unit, declared) in CONVERSIONS else None
 
     by_name = {v["name"]: v for v in d["variables"]}
     rows, suggestions = [], []
     for contract, (causality, unit) in CONTRACT.items():
         v = by_name.get(contract)
-        if v is not None and v["causality"] == causality:
+        if v is not None and v["causality"] == causality and v["type"] in REAL_TYPES:
             declared = unit_of(v)
             if declared in (None, unit):
                 rows.append([contract, causality, unit, contract, "same name"])
-            else:
+            elif (unit, declared) in CONVERSIONS:
                 rows.append([contract, causality, unit, contract, f"same name, unit {declared}: declare it in the map"])
                 suggestions.append(f"{contract}: {{name: {contract}, unit: {declared}}}")
+            else:
+                note = f"same name, unit {declared}: no known conversion to {unit}; give a scale (FMU value = scale * contract value)"
+                rows.append([contract, causality, unit, contract, note])
             continue
-        kin = [x for x in d["variables"] if x["causality"] == causality and x["type"] == "Real"]
+        kin = [x for x in d["variables"] if x["causality"] == causality and x["type"] in REAL_TYPES]
         close = difflib.get_close_matches(contract, [x["name"] for x in kin], n=3, cutoff=0.6)
         same_kind = [x["name"] for x in kin if unit_of(x) == unit or (unit, unit_of(x)) in CONVERSIONS]
         candidates = list(dict.fromkeys(close + same_kind))[:6]
         labels = [c if unit_of(by_name[c]) in (None, unit) else f"{c} [{unit_of(by_name[c])}]" for c in candidates]
         rows.append([contract, causality, unit, "-", "map it" + (f"; candidates: {', '.join(labels)}" if labels else "")])
-        if candidates:
-            first = candidates[0]
-            declared = unit_of(by_name[first])
-            suggestions.append(f"{contract}: {first}" if declared in (None, unit) else f"{contract}: {{name: {first}, unit: {declared}}}")
+        usable = next((e for e in (entry(contract, c, unit) for c in candidates) if e is not None), None)
+        if usable is not None:
+            suggestions.append(usable)
     lines = ["", "Plant contract (docs/contract.md; plant.map: contract name -> this FMU's name)"]
     lines += _table(["contract", "causality", "unit", "this FMU", "note"], rows)
     if suggestions:
         lines += ["", "Suggested plant.map (first candidates by name and unit: check each)", "  map:"]
         lines += [f"    {s}" for s in suggestions]
-    elif all(r[3] != "-" for r in rows):
+    elif all(r[4] == "same name" for r in rows):
         lines.append("  every contract name is present: plant.map can stay empty")
     return lines
 

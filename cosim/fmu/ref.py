@@ -21,10 +21,12 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FMI_VERSIONS",
+    "INTERFACES",
     "FmuLocator",
     "FmuRef",
     "binary_path",
     "find_fmu_file",
+    "interfaces",
     "load_model_description",
     "locate_fmu",
     "read_description",
@@ -43,6 +45,13 @@ def sha256_file(path: Path) -> str:
 
 #: The FMI versions the workbench runs.
 FMI_VERSIONS = ("2.0", "3.0")
+#: An FMU's interfaces: the model description's attribute and the standard's name.
+INTERFACES = (("coSimulation", "Co-Simulation"), ("modelExchange", "Model Exchange"), ("scheduledExecution", "Scheduled Execution"))
+
+
+def interfaces(description: ModelDescription) -> list[str]:
+    """The names of the interfaces an FMU has (``Co-Simulation``, ``Model Exchange``, ...)."""
+    return [label for attribute, label in INTERFACES if getattr(description, attribute, None) is not None]
 
 
 def binary_path(description: ModelDescription) -> str:
@@ -106,7 +115,12 @@ def load_model_description(path: Path, *, what: str | None = None) -> ModelDescr
     if description.fmiVersion not in FMI_VERSIONS:
         raise InputError(f"{where}: FMI {description.fmiVersion} is not supported; expected an FMI 2.0 or 3.0 Co-Simulation FMU")
     if description.coSimulation is None:
-        raise InputError(f"{where}: expected a Co-Simulation FMU but it supports only Model Exchange")
+        has = " and ".join(interfaces(description))
+        raise InputError(
+            f"{where}: expected a Co-Simulation FMU but it supports only {has}"
+            if has
+            else f"{where}: expected a Co-Simulation FMU but it declares no interface"
+        )
     problem = _binary_problem(path, description)
     if problem:
         raise InputError(f"{where}: {problem}")

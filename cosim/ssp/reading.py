@@ -281,7 +281,7 @@ def _connector(reader: _Reader, element: Any, where: str, fmu: FmuRef | None) ->
             reader.problem(element, f"{label}: {fmu.name} has no variable of that name{_closest(name, candidates)}")
             return None
         if variable.causality not in _CONNECTOR_CAUSALITY[kind]:
-            reader.problem(element, f"{label}: kind {kind!r} but {name!r} of {fmu.name} is a {variable.causality}")
+            reader.problem(element, f"{label}: kind {kind!r} but {name!r} of {fmu.name} has causality {variable.causality}")
             return None
         dimensions = _array(variable)
         if dimensions:
@@ -308,8 +308,9 @@ def _connector(reader: _Reader, element: Any, where: str, fmu: FmuRef | None) ->
     return Connector(name, kind, value_type, unit)  # type: ignore[arg-type]
 
 
-def _component(reader: _Reader, element: Any) -> tuple[str, FmuRef | None, list[Connector], list[tuple[Any, Parameter]]]:
-    """The name, FMU, connectors and bound parameters of one ssd:Component."""
+def _component(reader: _Reader, element: Any, refused: set[str]) -> tuple[str, FmuRef | None, list[Connector], list[tuple[Any, Parameter]]]:
+    """The name, FMU, connectors and bound parameters of one ssd:Component; the names of the
+    connectors that could not be read (a problem each, or an FMU that could not be) go to ``refused``."""
     name = element.get("name")
     fmu = _fmu(reader, element, name)
     where = f"ssd:Component {name!r}"
@@ -318,6 +319,7 @@ def _component(reader: _Reader, element: Any) -> tuple[str, FmuRef | None, list[
     for node in element.iterfind(f"{qualified('ssd:Connectors')}/{qualified('ssd:Connector')}"):
         connector = _connector(reader, node, where, fmu)
         if connector is None:
+            refused.add(node.get("name"))
             continue
         if connector.name in seen:
             reader.problem(node, f"{where}: ssd:Connector {connector.name!r} is declared twice")
@@ -342,7 +344,9 @@ def _transformation(reader: _Reader, element: Any, label: str) -> LinearTransfor
     return None
 
 
-def _connections(reader: _Reader, system: Any, components: dict[str, list[Connector]]) -> list[Connection]:
+def _connections(reader: _Reader, system: Any, components: dict[str, list[Connector]], refused: dict[str, set[str]]) -> list[Connection]:
+    """The connections between declared connectors; one to a connector refused already (its
+    problem says why) is left out without a second problem."""
     connections = []
     driven: dict[str, str] = {}
     for element in system.iterfind(f"{qualified('ssd:Connections')}/{qualified('ssd:Connection')}"):
@@ -359,6 +363,8 @@ def _connections(reader: _Reader, system: Any, components: dict[str, list[Connec
                 reader.problem(element, f"{label}: no component {component!r}{_closest(component, list(components))}")
                 break
             declared = next((c for c in components[component] if c.name == connector), None)
+            if declared is None and connector in refused[component]:
+                break
             if declared is None:
                 names = [c.name for c in components[component]]
                 reader.problem(element, f"{label}: {component!r} has no connector {connector!r}{_closest(connector, names)}")
@@ -475,6 +481,7 @@ def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None, a
     root = document.getroot()
     system = root.find(qualified("ssd:System"))
     parts: dict[str, tuple[str, FmuRef | None, list[Connector], list[tuple[Any, Parameter]]]] = {}
+    refused: dict[str, set[str]] = {}
     for element in system.iterfind(f"{qualified('ssd:Elements')}/*"):
         if element.tag != qualified("ssd:Component"):
             reader.problem(
@@ -482,11 +489,13 @@ def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None, a
                 f"{_prefixed(element.tag)} {element.get('name')!r}: nested systems and signal dictionaries are not supported; expected ssd:Component",
             )
             continue
-        name, fmu, connectors, bound = _component(reader, element)
+        unread: set[str] = set()
+        name, fmu, connectors, bound = _component(reader, element, unread)
         if name in parts:
             reader.problem(element, f"ssd:Component {name!r}: the name is used twice")
             continue
         parts[name] = (element.get("source"), fmu, connectors, bound)
+        refused[name] = unread
     # A system's bindings name component.variable and take precedence over the components' own.
     for element, parameter in _bindings(reader, system, where=f"ssd:System {system.get('name')!r}"):
         component, _, variable = parameter.name.partition(".")
@@ -499,7 +508,7 @@ def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None, a
     for name, (_, fmu, _, bound) in parts.items():
         if fmu is not None:
             _check_parameters(reader, f"ssd:Component {name!r}", fmu, bound)
-    connections = _connections(reader, system, {name: part[2] for name, part in parts.items()})
+    connections = _connections(reader, system, {name: part[2] for name, part in parts.items()}, refused)
     experiment = _experiment(reader, root)
     if reader.problems:
         raise InputError(reader.problems)
