@@ -143,6 +143,28 @@ def test_simulate_fmu_runs_the_sampled_law(studies, variant):
         assert np.max(np.abs(result["delta_s"])) == law["fin_limit"]  # random inputs drive it into the limit
 
 
+@pytest.mark.parametrize("variant", ["odrc-poles", "lqr"])
+def test_an_importers_defaults_run_it(studies, variant):
+    """The FMU takes the step h only and says so (canHandleVariableCommunicationStepSize false,
+    DefaultExperiment stepSize h); FMPy's simulate_fmu with its defaults then steps it at h (30 s
+    of h = 0.01 s would be 3000 intervals, which FMPy doubles: the default stop is the 1000th)."""
+    controller = studies[variant].controller
+    law = read_design(controller)["sampled_law"]
+    description = read_model_description(str(controller))
+    assert description.coSimulation.canHandleVariableCommunicationStepSize is False
+    experiment = description.defaultExperiment
+    assert (float(experiment.startTime), float(experiment.stopTime), float(experiment.stepSize)) == (0.0, 10.0, law["h"])
+    estimates = [f"xi_hat[{i + 1}]" for i in range(len(law["K_xi"]))]
+    result = simulate_fmu(str(controller), output=["delta_s", *estimates])
+    assert len(result) == 1001 and np.allclose(np.diff(result["time"]), law["h"], rtol=1e-9, atol=0)
+    zeros = np.zeros((1001, 4))  # every input at its start value 0
+    u, xi_hat = _reference(law, zeros, zeros, np.zeros((1001, len(law["K_xi"]))))
+    assert np.allclose(result["delta_s"], u, rtol=1e-12, atol=1e-12 * np.max(np.abs(u)))
+    for i, name in enumerate(estimates):
+        assert np.allclose(result[name], xi_hat[:, i], rtol=1e-12, atol=1e-12)
+    assert abs(u[0]) > 1.0  # the law acted: theta0 = 5 rad in x_hat0
+
+
 def test_a_step_other_than_the_design_step_is_refused(studies):
     controller = FmuSlave(studies["odrc-poles"].controller, name="controller", inputs=STATES + FORCES, outputs=["delta_s"])
     result = Master([controller], [], start=0.0, stop=0.2, step=0.02).run()

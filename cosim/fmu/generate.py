@@ -130,7 +130,7 @@ def generate_model_description(spec: ModelSpec, guid: str, sources: list[str]) -
         "CoSimulation",
         {
             "modelIdentifier": spec.identifier,
-            "canHandleVariableCommunicationStepSize": "true",
+            "canHandleVariableCommunicationStepSize": str(spec.can_handle_variable_step).lower(),
             "canInterpolateInputs": str(spec.can_interpolate_inputs).lower(),
             "maxOutputDerivativeOrder": str(spec.max_output_derivative_order),
             "canBeInstantiatedOnlyOncePerProcess": "false",
@@ -225,7 +225,7 @@ def generate_model_description_3(spec: ModelSpec, token: str) -> bytes:
         "CoSimulation",
         {
             "modelIdentifier": spec.identifier,
-            "canHandleVariableCommunicationStepSize": "true",
+            "canHandleVariableCommunicationStepSize": str(spec.can_handle_variable_step).lower(),
             "canGetAndSetFMUState": "true",
             "canSerializeFMUState": "true",
             "maxOutputDerivativeOrder": str(spec.max_output_derivative_order),

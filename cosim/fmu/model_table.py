@@ -68,6 +68,7 @@ class ModelSpec:
     states: int
     can_interpolate_inputs: bool
     max_output_derivative_order: int
+    can_handle_variable_step: bool  # canHandleVariableCommunicationStepSize: any step, or one only
     default_experiment: dict[str, float]
     variables: tuple[TableVariable, ...]
     arrays: dict[str, int]  # array name -> value reference of its first element
@@ -160,6 +161,7 @@ def load_model(directory: Path) -> ModelSpec:
         states=int(data["states"]),
         can_interpolate_inputs=bool(data.get("canInterpolateInputs", False)),
         max_output_derivative_order=int(data.get("maxOutputDerivativeOrder", 0)),
+        can_handle_variable_step=bool(data.get("canHandleVariableCommunicationStepSize", True)),
         default_experiment=dict(data.get("defaultExperiment", {})),
         variables=tuple(variables),
         arrays=arrays,

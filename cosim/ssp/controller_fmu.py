@@ -242,11 +242,30 @@ def _integer(name: str, value: int, description: str, *, minimum: int, maximum: 
     return _entry(name, "parameter", description, type="Integer", variability="fixed", start=value, min=minimum, max=maximum)
 
 
+#: The most steps of h an importer takes by default: FMPy's simulate_fmu samples the default
+#: experiment at its stepSize only while that gives at most 1000 intervals (it doubles it beyond).
+DEFAULT_STEPS = 1000
+
+
+def default_experiment(h: float, *, start_time: float, stop_time: float) -> dict[str, float]:
+    """The controller's DefaultExperiment: the step h, and the scenario's stop time or, when the
+    scenario has more than :data:`DEFAULT_STEPS` steps, the end of the first of them, so that an
+    importer's defaults step it at h (the only step it takes)."""
+    steps = min(DEFAULT_STEPS, max(1, round((stop_time - start_time) / h)))
+    stop = start_time + steps * h
+    while steps > 1 and (stop - start_time) / h > DEFAULT_STEPS:  # an ulp above the limit doubles it too
+        steps -= 1
+        stop = start_time + steps * h
+    return {"startTime": float(start_time), "stopTime": float(min(stop, stop_time)), "stepSize": float(h)}
+
+
 def controller_model(law: SampledLaw, *, description: str, stop_time: float, start_time: float = 0.0) -> dict[str, Any]:
     """The ``model.yaml`` of the ``DepthController`` FMU for ``law`` (see ``fmus/DepthController/model.c``).
 
     The measurements and the wave channels are listed in contract order, as the C code reads
-    each group as one vector; the arrays that the law does not use are left out.
+    each group as one vector; the arrays that the law does not use are left out. The FMU steps
+    by h only (``canHandleVariableCommunicationStepSize`` false), and its default experiment
+    says so (:func:`default_experiment`).
     """
     nxi, ideal = law.nxi, law.feedforward == "ideal"
     variables = [_entry(n, "input", f"measured {n}", unit=u, start=0.0) for n, u in zip(STATES, STATE_UNITS)]
@@ -291,7 +310,8 @@ def controller_model(law: SampledLaw, *, description: str, stop_time: float, sta
         "states": 0,
         "canInterpolateInputs": False,
         "maxOutputDerivativeOrder": 0,
-        "defaultExperiment": {"startTime": float(start_time), "stopTime": float(stop_time), "stepSize": law.h},
+        "canHandleVariableCommunicationStepSize": False,  # model.c refuses any step but h
+        "defaultExperiment": default_experiment(law.h, start_time=start_time, stop_time=stop_time),
         "variables": variables,
     }
 
