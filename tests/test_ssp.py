@@ -77,6 +77,31 @@ def test_the_exported_ssd_is_valid_against_the_ssp_1_0_schemas(studies):
     assert not ssd_schema.validate(broken)  # the check can fail
 
 
+#: The SI base-unit exponents of the units the exported loop names, written out independently.
+SI = {
+    "m": {"m": "1"},
+    "m/s": {"m": "1", "s": "-1"},
+    "m/s2": {"m": "1", "s": "-2"},
+    "rad": {"rad": "1"},
+    "rad/s": {"rad": "1", "s": "-1"},
+    "rad/s2": {"rad": "1", "s": "-2"},
+}
+
+
+def _declared_units(ssd: bytes) -> tuple[set[str], dict[str, dict[str, str]]]:
+    """The units the SSD's connectors name, and its ssd:Units by name (BaseUnit attributes)."""
+    root = ET.fromstring(ssd)
+    named = {e.get("unit") for e in root.iter() if e.get("unit") is not None}
+    declared = {u.get("name"): dict(u.find("ssc:BaseUnit", NS).attrib) for u in root.iterfind("ssd:Units/ssc:Unit", NS)}
+    return named, declared
+
+
+def test_the_exported_ssd_declares_every_unit_it_names(studies):
+    """SSP 1.0.1 sections 4.5.1.1 and 5.1: a unit a connector names is declared in ssd:Units."""
+    named, declared = _declared_units(_ssd(studies["odrc-poles"].predict))
+    assert named == set(SI) and declared == SI
+
+
 def test_the_archive_holds_the_three_fmus_and_the_scenarios_values(studies, fmu_paths):
     archive = studies["odrc-poles"].predict
     with zipfile.ZipFile(archive) as opened:
@@ -193,6 +218,9 @@ def test_a_plant_with_other_names_and_units_exports_through_linear_transformatio
     pitch = next(c for c in root.iterfind(".//ssd:Connection", NS) if c.get("startConnector") == "pitch_deg")
     assert float(pitch.find("ssc:LinearTransformation", NS).get("factor")) == pytest.approx(math.pi / 180, rel=1e-15)
     assert pitch.get("suppressUnitConversion") == "true"
+    named, declared = _declared_units(_ssd(archive))
+    assert named == set(SI) | {"deg"} and {k: v for k, v in declared.items() if k != "deg"} == SI
+    assert declared["deg"]["rad"] == "1" and float(declared["deg"]["factor"]) == math.pi / 180  # as the FMU defines it
     ours = _cosim_run(archive, tmp_path / "foreign.csv")
     own = run_scenario(load_scenario(scenario)).to_frame()
     assert len(ours) == len(own) == 3001
@@ -653,3 +681,24 @@ def test_a_connector_of_the_wrong_kind_is_one_problem(studies, tmp_path, capsys)
     error = capsys.readouterr().err
     assert "ssd:Connector 'z': kind 'input' but 'z' of plant.fmu has causality output" in error, error
     assert "has no connector" not in error and len(error.strip().splitlines()) == 1
+
+
+def test_a_unit_the_plant_does_not_define_is_not_named(auv_linear_fmu, tmp_path):
+    """A plant FMU whose z is in 'fathom', a unit it does not define: the archive's connector names
+    no unit (every unit named must be declared, and nothing says what a fathom is)."""
+    plant = tmp_path / "fathoms.fmu"
+    with zipfile.ZipFile(auv_linear_fmu) as original, zipfile.ZipFile(plant, "w") as edited:
+        for info in original.infolist():
+            data = original.read(info)
+            if info.filename == "modelDescription.xml":
+                text = data.decode()
+                start = text.index('name="z"')
+                data = (text[:start] + text[start:].replace('unit="m"', 'unit="fathom"', 1)).encode()
+            edited.writestr(info, data)
+    document = copy.deepcopy(CONTROLLER_VARIANTS["lqr"])
+    # The contract's z in m, taken as it is (an explicit scale: no unit compared).
+    document["plant"] = {"fmu": str(plant), "parameters": {"theta0": 5.0}, "map": {"z": {"name": "z", "scale": 1.0}}}
+    study = export_study(prepare(load_scenario(write_scenario(tmp_path, document))), tmp_path / "fathoms.ssp")
+    assert "the plant's z has unit 'fathom', which its FMU does not define: its connector names no unit" in study.warnings
+    named, declared = _declared_units(_ssd(study.path))
+    assert "fathom" not in named and named == set(declared) == set(SI) - {"m"}  # z was the one in m

@@ -11,8 +11,9 @@ state), connects
     controller.delta_s -> plant (the mapped fin)
     waves.xi[i] -> controller.xi[i]                (ideal feedforward only)
 
-with an ``ssc:LinearTransformation`` where ``plant.map`` converts units, and gives the
-scenario's start and stop time with its step in the Open Simulation Platform's annotation.
+with an ``ssc:LinearTransformation`` where ``plant.map`` converts units, declares the units its
+connectors name (the plant's, as its model description defines them), and gives the scenario's
+start and stop time with its step in the Open Simulation Platform's annotation.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from cosim.errors import InputError
 from cosim.plant.mapping import MappedSignal, normalized_unit
 from cosim.sim.prepare import Prepared
 from cosim.ssp.controller_fmu import SampledLaw, export_controller
-from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
+from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure, Unit
 from cosim.ssp.reading import FMU_TYPES
 from cosim.ssp.writing import write_ssp
 
@@ -37,6 +38,8 @@ __all__ = ["ExportedStudy", "export_study", "study_system"]
 RESOURCES = {"plant": "resources/plant.fmu", "waves": "resources/waves.fmu", "controller": "resources/controller.fmu"}
 #: The SSP type of each FMU variable type: what the reader accepts, read backwards.
 _SSP_TYPES = {fmu_type: ssp_type for ssp_type, fmu_types in FMU_TYPES.items() for fmu_type in fmu_types}
+#: The SI base units of a BaseUnit, in FMI and SSP alike.
+_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
 @dataclass(frozen=True)
@@ -69,8 +72,39 @@ def _mapped(source: str, target: str, signal: MappedSignal, plant_unit: str | No
     return Connection(source, target, transformation, transformation is not None or foreign_unit)
 
 
-def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
-    """The system of a prepared scenario whose controller FMU computes ``law``.
+def _unit_definitions(description: Any) -> dict[str, Unit]:
+    """The units an FMU defines (UnitDefinitions with a BaseUnit), by name; the workbench's own
+    table for a name the FMU uses without defining it."""
+    from cosim.fmu.model_table import BASE_UNITS
+
+    units = {name: Unit(name, dict(exponents)) for name, exponents in BASE_UNITS.items()}
+    for definition in description.unitDefinitions:
+        base = definition.baseUnit
+        if base is not None:
+            exponents = {k: int(getattr(base, k)) for k in _BASE if getattr(base, k)}
+            units[definition.name] = Unit(definition.name, exponents, float(base.factor), float(base.offset))
+    return units
+
+
+def _declared(connectors: list[Connector], definitions: dict[str, Unit], warnings: list[str]) -> tuple[list[Connector], list[Unit]]:
+    """The connectors naming only units that can be declared, and those units (SSP 1.0 requires
+    every unit an SSD names to be declared in its ssd:Units)."""
+    kept, units = [], {}
+    for connector in connectors:
+        if connector.unit is not None and connector.unit not in definitions:
+            warnings.append(
+                f"the plant's {connector.name} has unit {connector.unit!r}, which its FMU does not define: its connector names no unit"
+            )
+            connector = Connector(connector.name, connector.kind, connector.type)
+        elif connector.unit is not None:
+            units[connector.unit] = definitions[connector.unit]
+        kept.append(connector)
+    return kept, list(units.values())
+
+
+def study_system(prepared: Prepared, law: SampledLaw) -> tuple[SystemStructure, list[str]]:
+    """The system of a prepared scenario whose controller FMU computes ``law``, and warnings
+    about it.
 
     Raises
     ------
@@ -90,6 +124,8 @@ def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
     plant_connectors = [Connector(mapping.fin.name, "input", unit=plant_units.get(mapping.fin.name))]
     plant_connectors += [Connector(m.name, "input", unit=plant_units.get(m.name)) for m in mapping.disturbances]
     plant_connectors += [Connector(m.name, "output", unit=plant_units.get(m.name)) for m in mapping.states]
+    warnings: list[str] = []
+    plant_connectors, units = _declared(plant_connectors, _unit_definitions(prepared.plant.description), warnings)
     plant = Component(
         "plant", RESOURCES["plant"], tuple(plant_connectors), _parameters(dict(scenario.plant.parameters), prepared.plant.description)
     )
@@ -122,14 +158,16 @@ def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
         connections += [Connection(f"waves.{x}", f"controller.{x}") for x in xi_in]
     components.append(Component("controller", RESOURCES["controller"], tuple(controller_connectors), tuple(controller_parameters)))
     grid = scenario.time
-    return SystemStructure(
+    system = SystemStructure(
         name=scenario.name,
         components=tuple(components),
         connections=tuple(connections),
         experiment=Experiment(grid.start, grid.stop, grid.step),
         description=f"scenario {scenario.name} exported by auv-cosim: plant, waves and the {scenario.controller.type} controller in closed loop",
         source=scenario.source,
+        units=tuple(units),
     )
+    return system, warnings
 
 
 def export_study(prepared: Prepared, out: Path, *, predict: bool = True) -> ExportedStudy:
@@ -148,7 +186,8 @@ def export_study(prepared: Prepared, out: Path, *, predict: bool = True) -> Expo
         warnings.append(f"master.algorithm is {scenario.master.algorithm!r}; the archive's fixed-step masters step Jacobi")
     with tempfile.TemporaryDirectory(prefix="cosim-export-") as temp:
         controller = export_controller(prepared, Path(temp) / "controller.fmu", predict=predict)
-        system = study_system(prepared, controller.law)
+        system, unit_warnings = study_system(prepared, controller.law)
+        warnings += unit_warnings
         files = {RESOURCES["plant"]: prepared.plant.path, RESOURCES["controller"]: controller.path}
         if prepared.waves is not None and prepared.exosystem is not None:
             files[RESOURCES["waves"]] = prepared.waves.path

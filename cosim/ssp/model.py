@@ -23,6 +23,7 @@ __all__ = [
     "LinearTransformation",
     "Parameter",
     "SystemStructure",
+    "Unit",
 ]
 
 #: Connector kinds the workbench runs (SSP also has calculatedParameter and inout).
@@ -122,6 +123,17 @@ class Experiment:
 
 
 @dataclass(frozen=True)
+class Unit:
+    """A unit the system names (ssc:Unit): value in SI = factor * value + offset, in the SI base
+    units with these exponents (``{"m": 1, "s": -1}`` for m/s; ``rad`` counts as one)."""
+
+    name: str
+    exponents: dict[str, int] = field(default_factory=dict)
+    factor: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
 class SystemStructure:
     """A flat system of FMU components, its connections and default experiment.
 
@@ -139,6 +151,9 @@ class SystemStructure:
         Where it was read from (the ``.ssp`` or ``.ssd``), for messages and the metadata.
     ssd
         The SSD file (inside the extracted archive for an ``.ssp``).
+    units
+        The units its connectors name, declared as SSP 1.0 requires (set by the exporter; the
+        reader compares connector units by name).
     """
 
     name: str
@@ -148,6 +163,7 @@ class SystemStructure:
     description: str = ""
     source: str = "<memory>"
     ssd: Path | None = None
+    units: tuple[Unit, ...] = ()
 
     def component(self, name: str) -> Component | None:
         return next((c for c in self.components if c.name == name), None)

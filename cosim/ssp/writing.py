@@ -2,7 +2,8 @@
 
 The SSD uses the prefixes ``ssd:``, ``ssc:``, ``ssv:`` and ``osp:`` literally (libcosim reads them
 by prefix, not by namespace), gives every connector its type element (libcosim requires it),
-binds start values inline in one ``ssv:ParameterSet`` per component, and carries the step size in
+binds start values inline in one ``ssv:ParameterSet`` per component, declares every unit a
+connector names in ``ssd:Units`` (SSP 1.0.1 sections 4.5.1.1 and 5.1), and carries the step size in
 the Open Simulation Platform's ``FixedStepAlgorithm`` annotation, since SSP 1.0's
 ``DefaultExperiment`` has none.
 """
@@ -88,6 +89,15 @@ def ssd_bytes(system: SystemStructure) -> bytes:
                 element(
                     node, "ssc:LinearTransformation", {"factor": _number(transformation.factor), "offset": _number(transformation.offset)}
                 )
+    if system.units:
+        units = element(root, "ssd:Units")
+        for unit in system.units:
+            base = {name: str(power) for name, power in unit.exponents.items() if power}
+            if unit.factor != 1.0:
+                base["factor"] = _number(unit.factor)
+            if unit.offset != 0.0:
+                base["offset"] = _number(unit.offset)
+            element(element(units, "ssc:Unit", {"name": unit.name}), "ssc:BaseUnit", base)
     experiment = system.experiment
     attributes = {"startTime": _number(experiment.start)}
     if experiment.stop is not None:
