@@ -15,6 +15,8 @@ import shutil
 import zipfile
 from pathlib import Path
 
+from ssp_support import ssd_component, ssd_document
+
 from cosim.fmu.build import ensure_fmu, sources_root
 
 MODEL = "AuvEnds"
@@ -72,38 +74,16 @@ def build_ending_fmu(root: Path, *, fmi_version: str) -> Path:
     return ensure_fmu(MODEL, root=root, fmi_version=fmi_version)
 
 
-SSD = """<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-    xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations" version="1.0" name="ends">
-  <ssd:System name="ends">
-    <ssd:Elements>
-      <ssd:Component name="stair" source="resources/AuvEnds.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="z" kind="output"/>
-          <ssd:Connector name="theta" kind="output"/>
-        </ssd:Connectors>
-        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
-          <ssv:ParameterSet version="1.0" name="stair">
-            <ssv:Parameters>
-              <ssv:Parameter name="end_at"><ssv:Real value="0.5"/></ssv:Parameter>
-              <ssv:Parameter name="theta0"><ssv:Real value="0.5"/></ssv:Parameter>
-            </ssv:Parameters>
-          </ssv:ParameterSet>
-        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
-      </ssd:Component>
-    </ssd:Elements>
-  </ssd:System>
-  <ssd:DefaultExperiment startTime="0.0" stopTime="1.0">
-    <ssd:Annotations>
-      <ssc:Annotation type="com.opensimulationplatform">
-        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.01"/></osp:Algorithm>
-      </ssc:Annotation>
-    </ssd:Annotations>
-  </ssd:DefaultExperiment>
-</ssd:SystemStructureDescription>
-"""
+SSD = ssd_document(
+    "ends",
+    [
+        ssd_component(
+            "stair", "resources/AuvEnds.fmu", {"z": "output", "theta": "output"}, {"end_at": ("Real", "0.5"), "theta0": ("Real", "0.5")}
+        )
+    ],
+    stop=1.0,
+    step=0.01,
+)
 
 
 def write_ending_system(archive: Path, fmu: Path) -> Path:

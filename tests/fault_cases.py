@@ -26,6 +26,8 @@ import pandas as pd
 import yaml
 from ending_fmu import write_ending_system
 from fault_support import NOTHING, ROOT, SCENARIO, Case, Check, Workspace, nothing_written, render
+from fmu_support import fmu_copy
+from ssp_support import ssd_component, ssd_document
 
 from cosim.sim.result_files import read_csv
 
@@ -136,16 +138,7 @@ def _summary_file(w: Workspace) -> None:
 
 def _fmu_copy(w: Workspace, name: str, extra: dict[str, bytes] | None = None, description: Callable[[str], str] | None = None) -> Path:
     """AuvLinear.fmu copied to ``name``, with ``extra`` entries added and its model description edited."""
-    source = w.fixture("fmu_paths")["AuvLinear"]
-    target = w.root / name
-    with zipfile.ZipFile(source) as original, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as copy:
-        for info in original.infolist():
-            data = original.read(info)
-            if info.filename == "modelDescription.xml" and description is not None:
-                data = description(data.decode()).encode()
-            copy.writestr(info, data)
-        for entry, data in (extra or {}).items():
-            copy.writestr(zipfile.ZipInfo(entry), data)
+    target = fmu_copy(w.fixture("fmu_paths")["AuvLinear"], w.root / name, description=description, extra=extra)
     w.scenario(plant={"fmu": name, "parameters": {"theta0": 0.5}})
     return target
 
@@ -214,17 +207,10 @@ def _kept_until_the_fmu_ended(w: Workspace, before: dict[str, int], output: str)
     assert not list((w.root / "out").glob("*incomplete*"))
 
 
-def _gearbox(w: Workspace, connectors: str) -> None:
+def _gearbox(w: Workspace, connectors: dict[str, str]) -> None:
     """An SSD of the zoo's FMI 3.0 Gearbox3 (Enumeration ports, Float64 arrays) with these connectors."""
     (w.root / "Gearbox3.fmu").write_bytes(w.fixture("zoo")["Gearbox3"].read_bytes())
-    w.write(
-        "gearbox.ssd",
-        '<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription '
-        'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="gearbox">'
-        '<ssd:System name="gearbox"><ssd:Elements><ssd:Component name="box" source="Gearbox3.fmu">'
-        f"<ssd:Connectors>{connectors}</ssd:Connectors></ssd:Component></ssd:Elements></ssd:System>"
-        '<ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/></ssd:SystemStructureDescription>\n',
-    )
+    w.write("gearbox.ssd", ssd_document("gearbox", [ssd_component("box", "Gearbox3.fmu", connectors)]))
 
 
 def _enumerations_as_numbers(w: Workspace, before: dict[str, int], output: str) -> None:
@@ -234,15 +220,7 @@ def _enumerations_as_numbers(w: Workspace, before: dict[str, int], output: str) 
 
 def _set_once(w: Workspace) -> None:
     (w.root / "SetOnce.fmu").write_bytes(w.fixture("zoo")["SetOnce"].read_bytes())
-    w.write(
-        "once.ssd",
-        '<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription '
-        'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="once">'
-        '<ssd:System name="once"><ssd:Elements><ssd:Component name="fmu" source="SetOnce.fmu"><ssd:Connectors>'
-        '<ssd:Connector name="charge" kind="input"/><ssd:Connector name="sets" kind="output"/></ssd:Connectors>'
-        '</ssd:Component></ssd:Elements></ssd:System><ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/>'
-        "</ssd:SystemStructureDescription>\n",
-    )
+    w.write("once.ssd", ssd_document("once", [ssd_component("fmu", "SetOnce.fmu", {"charge": "input", "sets": "output"})]))
 
 
 def _never_set(w: Workspace, before: dict[str, int], output: str) -> None:
@@ -649,7 +627,7 @@ CASES: list[Case] = [
         2,
         "ssd:Connector 'y': 'y' of Gearbox3.fmu is an array (3); expected a scalar variable (arrays are not supported)",
         NOTHING,
-        lambda w: _gearbox(w, '<ssd:Connector name="gear" kind="input"/><ssd:Connector name="y" kind="output"/>'),
+        lambda w: _gearbox(w, {"gear": "input", "y": "output"}),
     ),
     Case(
         "SSP systems",
@@ -658,7 +636,7 @@ CASES: list[Case] = [
         0,
         "gearbox: complete, 10 steps",
         "`out/x.csv` (the Enumerations as numbers) and `out/x.json`",
-        lambda w: _gearbox(w, '<ssd:Connector name="gear" kind="input"/><ssd:Connector name="engaged" kind="output"/>'),
+        lambda w: _gearbox(w, {"gear": "input", "engaged": "output"}),
         check=_enumerations_as_numbers,
     ),
     Case(

@@ -8,6 +8,8 @@ The fixtures ``unpacked`` and ``open_slave`` (tests/conftest.py) make them per t
 from __future__ import annotations
 
 import re
+import zipfile
+from collections.abc import Callable
 from ctypes import byref
 from pathlib import Path
 
@@ -100,3 +102,17 @@ class Slave:
         status, category, message = new[-1]
         assert status == fmi2Error and category == "logStatusError"
         assert re.search(match, message), message
+
+
+def fmu_copy(source: Path, target: Path, *, description: Callable[[str], str] | None = None, extra: dict[str, bytes] | None = None) -> Path:
+    """``source`` copied to ``target``, its model description edited by ``description`` and the
+    ``extra`` entries added (their names exactly as given, hostile ones too)."""
+    with zipfile.ZipFile(source) as original, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as copy:
+        for info in original.infolist():
+            data = original.read(info)
+            if info.filename == "modelDescription.xml" and description is not None:
+                data = description(data.decode()).encode()
+            copy.writestr(info, data)
+        for entry, data in (extra or {}).items():
+            copy.writestr(zipfile.ZipInfo(entry), data)
+    return target

@@ -65,6 +65,74 @@ CONTROLLER_VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
+#: The SSP 1.0 namespaces under the prefixes libcosim reads (and OMSimulator's, for its annotation).
+_PREFIXES = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
+}
+
+
+def ssd_component(name: str, source: str, connectors: Mapping[str, str], parameters: Mapping[str, tuple[str, str]] | None = None) -> str:
+    """An ssd:Component written by hand: connectors name -> kind (``"input"``, or ``"input Integer"``
+    with its type element), parameters name -> (ssv type, value) in one inline parameter set."""
+    lines = [f'<ssd:Component name="{name}" source="{source}">', "  <ssd:Connectors>"]
+    for connector, kind in connectors.items():
+        kind, _, type_element = kind.partition(" ")
+        typed = f"<ssc:{type_element}/>" if type_element else ""
+        lines.append(f'    <ssd:Connector name="{connector}" kind="{kind}">{typed}</ssd:Connector>')
+    lines.append("  </ssd:Connectors>")
+    if parameters:
+        values = "".join(f'<ssv:Parameter name="{n}"><ssv:{kind} value="{v}"/></ssv:Parameter>' for n, (kind, v) in parameters.items())
+        lines.append(
+            f'  <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="{name}">'
+            f"<ssv:Parameters>{values}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>"
+        )
+    return "\n".join(lines + ["</ssd:Component>"])
+
+
+def ssd_document(
+    name: str,
+    components: Sequence[str],
+    *,
+    connections: Sequence[tuple[str, str]] = (),
+    annotations: str = "",
+    stop: float = 0.1,
+    step: float | None = None,
+) -> str:
+    """A hand-written SSD of ``components`` (:func:`ssd_component`), connections ("a.y", "b.u"),
+    system annotations, and a default experiment from 0 to ``stop`` (with the OSP step, if given)."""
+    namespaces = " ".join(f'xmlns:{prefix}="{uri}"' for prefix, uri in _PREFIXES.items())
+    wires = "".join(
+        f'<ssd:Connection startElement="{a}" startConnector="{x}" endElement="{b}" endConnector="{y}"/>'
+        for (a, _, x), (b, _, y) in ((s.partition("."), t.partition(".")) for s, t in connections)
+    )
+    osp = (
+        '<ssd:Annotations><ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>'
+        f'<osp:FixedStepAlgorithm baseStepSize="{step!r}"/></osp:Algorithm></ssc:Annotation></ssd:Annotations>'
+        if step is not None
+        else ""
+    )
+    return "\n".join(
+        [
+            '<?xml version="1.0" encoding="UTF-8"?>',
+            f'<ssd:SystemStructureDescription {namespaces} version="1.0" name="{name}">',
+            f'<ssd:System name="{name}">',
+            "<ssd:Elements>",
+            *components,
+            "</ssd:Elements>",
+            f"<ssd:Connections>{wires}</ssd:Connections>" if wires else "",
+            annotations,
+            "</ssd:System>",
+            f'<ssd:DefaultExperiment startTime="0.0" stopTime="{stop!r}">{osp}</ssd:DefaultExperiment>',
+            "</ssd:SystemStructureDescription>",
+            "",
+        ]
+    )
+
+
 def write_scenario(directory: Path, document: Mapping[str, Any]) -> Path:
     """A scenario file for ``document`` in ``directory``."""
     directory.mkdir(parents=True, exist_ok=True)

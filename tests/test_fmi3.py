@@ -18,6 +18,7 @@ import pytest
 import yaml
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
+from ssp_support import ssd_component, ssd_document
 
 from cosim.cli import EXIT_BAD_INPUT, main
 from cosim.fmu.inspect import describe_fmu, format_description
@@ -161,38 +162,18 @@ def test_fmi1_fmus_are_refused_naming_the_version(tmp_path, capsys):
 
 # ---------------------------------------------------------------------------- FMI 3.0 ports in SSP systems
 
-GEARBOXES = """<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="gearboxes">
-  <ssd:System name="gearboxes">
-    <ssd:Elements>
-      <ssd:Component name="first" source="Gearbox3.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="engaged" kind="output"/>
-          <ssd:Connector name="speed" kind="output"/>
-        </ssd:Connectors>
-        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
-          <ssv:ParameterSet version="1.0" name="first">
-            <ssv:Parameters><ssv:Parameter name="gear"><ssv:Integer value="2"/></ssv:Parameter></ssv:Parameters>
-          </ssv:ParameterSet>
-        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
-      </ssd:Component>
-      <ssd:Component name="second" source="Gearbox3.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="gear" kind="input"><ssc:Integer/></ssd:Connector>
-          <ssd:Connector name="engaged" kind="output"/>
-          <ssd:Connector name="speed" kind="output"/>
-        </ssd:Connectors>
-      </ssd:Component>
-    </ssd:Elements>
-    <ssd:Connections>
-      <ssd:Connection startElement="first" startConnector="engaged" endElement="second" endConnector="gear"/>
-    </ssd:Connections>
-  </ssd:System>
-  <ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/>
-</ssd:SystemStructureDescription>
-"""
+
+def gearboxes(first: dict[str, str] | None = None, second: dict[str, str] | None = None, gear: tuple[str, str] = ("gear", "2")) -> str:
+    """Two Gearbox3: first's gear bound (an ssv:Integer), its engaged driving second's gear."""
+    first = first or {"engaged": "output", "speed": "output"}
+    second = second or {"gear": "input Integer", "engaged": "output", "speed": "output"}
+    name, value = gear
+    kind = "Integer" if name == "gear" else "Real"
+    components = [
+        ssd_component("first", "Gearbox3.fmu", first, {name: (kind, value)}),
+        ssd_component("second", "Gearbox3.fmu", second),
+    ]
+    return ssd_document("gearboxes", components, connections=[("first.engaged", "second.gear")])
 
 
 def test_fmi3_enumeration_ports_run_in_an_ssp_system(zoo, tmp_path):
@@ -200,7 +181,7 @@ def test_fmi3_enumeration_ports_run_in_an_ssp_system(zoo, tmp_path):
     gear is bound to 2, its engaged output follows it a step later and drives second's gear."""
     (tmp_path / "Gearbox3.fmu").write_bytes(zoo["Gearbox3"].read_bytes())
     ssd = tmp_path / "gearboxes.ssd"
-    ssd.write_text(GEARBOXES)
+    ssd.write_text(gearboxes())
     assert main(["run", str(ssd), "--step", "0.01", "-o", str(tmp_path / "gears.csv")]) == 0
     found = pd.read_csv(tmp_path / "gears.csv")
     k = np.arange(11)
@@ -213,24 +194,18 @@ def test_fmi3_enumeration_ports_run_in_an_ssp_system(zoo, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "old, new, message",
+    "ssd, message",
     [
-        ('<ssd:Connector name="speed" kind="output"/>\n        </ssd:Connectors>\n      </ssd:Component>\n    </ssd:Elements>',
-         '<ssd:Connector name="speed" kind="output"/>\n          <ssd:Connector name="y" kind="output"/>\n        </ssd:Connectors>\n      </ssd:Component>\n    </ssd:Elements>',
+        (gearboxes(second={"gear": "input", "engaged": "output", "y": "output"}),
          "ssd:Component 'second': ssd:Connector 'y': 'y' of Gearbox3.fmu is an array (3); expected a scalar variable"),
-        ('<ssd:Connector name="gear" kind="input"><ssc:Integer/></ssd:Connector>',
-         '<ssd:Connector name="gear" kind="input"><ssc:Integer/></ssd:Connector><ssd:Connector name="u" kind="input"/>',
-         "ssd:Connector 'u': 'u' of Gearbox3.fmu is an array (3)"),
-        ('<ssv:Parameter name="gear"><ssv:Integer value="2"/></ssv:Parameter>',
-         '<ssv:Parameter name="u"><ssv:Real value="1.0"/></ssv:Parameter>',
-         "ssd:Component 'first': parameter 'u': an array (3) of Gearbox3.fmu; expected a scalar variable"),
+        (gearboxes(second={"gear": "input", "u": "input"}), "ssd:Connector 'u': 'u' of Gearbox3.fmu is an array (3)"),
+        (gearboxes(gear=("u", "1.0")), "ssd:Component 'first': parameter 'u': an array (3) of Gearbox3.fmu; expected a scalar variable"),
     ],
 )  # fmt: skip
-def test_fmi3_arrays_are_refused_at_the_check(zoo, tmp_path, capsys, old, new, message):
+def test_fmi3_arrays_are_refused_at_the_check(zoo, tmp_path, capsys, ssd, message):
     (tmp_path / "Gearbox3.fmu").write_bytes(zoo["Gearbox3"].read_bytes())
+    (tmp_path / "arrays.ssd").write_text(ssd)
     ssd = tmp_path / "arrays.ssd"
-    assert old in GEARBOXES
-    ssd.write_text(GEARBOXES.replace(old, new, 1))
     assert main(["run", str(ssd), "--step", "0.01", "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
     error = capsys.readouterr().err
     assert message in error and "Traceback" not in error, error

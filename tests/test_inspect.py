@@ -5,11 +5,11 @@ from __future__ import annotations
 import json
 import math
 import re
-import zipfile
 from pathlib import Path
 
 import pytest
 import yaml
+from fmu_support import fmu_copy
 from foreign_vehicle import UNITS, build_foreign_vehicle
 
 from cosim.cli import main
@@ -208,19 +208,6 @@ def test_cli_inspect_bad_input(argv: list[str], pattern: str, tmp_path: Path, ca
 
 
 # ---------------------------------------------------------------------------- FMUs of other kinds and names
-
-
-def fmu_copy(source: Path, target: Path, *, description=None, extra: dict[str, bytes] | None = None) -> Path:
-    """``source`` copied to ``target`` with its model description edited and entries added."""
-    with zipfile.ZipFile(source) as original, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as copy:
-        for info in original.infolist():
-            data = original.read(info)
-            if info.filename == "modelDescription.xml" and description is not None:
-                data = description(data.decode()).encode()
-            copy.writestr(info, data)
-        for name, data in (extra or {}).items():
-            copy.writestr(name, data)
-    return target
 
 
 def test_platforms_are_named_as_the_fmus_own_version_names_them(fmi3_paths, auv_linear_fmu, tmp_path):

@@ -20,7 +20,7 @@ from fmpy.ssp.ssd import read_ssd
 from fmpy.validation import validate_fmu
 from foreign_vehicle import CONTRACT_MAP
 from lxml import etree
-from ssp_support import CONTROLLER_VARIANTS, PAPER_CASE_1, run_in_libcosim, write_scenario
+from ssp_support import CONTROLLER_VARIANTS, PAPER_CASE_1, run_in_libcosim, ssd_component, ssd_document, write_scenario
 
 from cosim.cli import EXIT_BAD_INPUT, main
 from cosim.fmu.ref import sha256_file
@@ -540,35 +540,13 @@ def test_a_document_type_declaration_is_refused_and_its_entities_never_opened(st
     assert "Traceback" not in error and not (tmp_path / "out").exists()
 
 
-SET_ONCE = """<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="set-once">
-  <ssd:System name="set-once">
-    <ssd:Elements>
-      <ssd:Component name="bound" source="SetOnce.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="charge" kind="input"><ssc:Real/></ssd:Connector>
-          <ssd:Connector name="y" kind="output"/>
-          <ssd:Connector name="sets" kind="output"/>
-        </ssd:Connectors>
-        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
-          <ssv:ParameterSet version="1.0" name="bound">
-            <ssv:Parameters><ssv:Parameter name="charge"><ssv:Real value="3.0"/></ssv:Parameter></ssv:Parameters>
-          </ssv:ParameterSet>
-        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
-      </ssd:Component>
-      <ssd:Component name="default" source="SetOnce.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="charge" kind="input"/>
-          <ssd:Connector name="y" kind="output"/>
-        </ssd:Connectors>
-      </ssd:Component>
-    </ssd:Elements>
-  </ssd:System>
-  <ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/>
-</ssd:SystemStructureDescription>
-"""
+SET_ONCE = ssd_document(
+    "set-once",
+    [
+        ssd_component("bound", "SetOnce.fmu", {"charge": "input Real", "y": "output", "sets": "output"}, {"charge": ("Real", "3.0")}),
+        ssd_component("default", "SetOnce.fmu", {"charge": "input", "y": "output"}),
+    ],
+)
 
 
 def test_unconnected_inputs_get_their_start_value_before_initialisation_and_never_again(zoo, tmp_path):
@@ -591,21 +569,10 @@ def test_unconnected_inputs_get_their_start_value_before_initialisation_and_neve
     assert "input default.charge is not connected: it keeps its start value 2, set before initialisation" in warnings
 
 
-PROBE = """<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-    xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd" version="1.0" name="probe">
-  <ssd:System name="probe">
-    <ssd:Elements>
-      <ssd:Component name="probe" source="ToleranceProbe.fmu">
-        <ssd:Connectors><ssd:Connector name="tolerance_seen" kind="output"/></ssd:Connectors>
-      </ssd:Component>
-    </ssd:Elements>
-    ANNOTATION
-  </ssd:System>
-  <ssd:DefaultExperiment startTime="0.0" stopTime="0.1"/>
-</ssd:SystemStructureDescription>
-"""
+def probe(annotations: str = "") -> str:
+    return ssd_document("probe", [ssd_component("probe", "ToleranceProbe.fmu", {"tolerance_seen": "output"})], annotations=annotations)
+
+
 #: As OMSimulator writes it on the system (its FixedStepMaster, or a solver element).
 OMS_TOLERANCE = """<ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations><oms:SimulationInformation>
       <oms:FixedStepMaster description="oms-ma" stepSize="0.100000" absoluteTolerance="0.000100" relativeTolerance="TOL"/>
@@ -625,7 +592,7 @@ def test_the_tolerance_of_a_system_reaches_its_fmus(zoo, tmp_path, annotation, o
     """ToleranceProbe reports the tolerance fmi2SetupExperiment gave it (its own default 1e-7)."""
     (tmp_path / "ToleranceProbe.fmu").write_bytes(zoo["ToleranceProbe"].read_bytes())
     ssd = tmp_path / "probe.ssd"
-    ssd.write_text(PROBE.replace("ANNOTATION", annotation))
+    ssd.write_text(probe(annotation))
     found = _cosim_run(ssd, tmp_path / "probe.csv", "--step", "0.1", *options)
     assert found["probe.tolerance_seen"].iloc[-1] == seen
     metadata = pd.read_json(tmp_path / "probe.json", typ="series")
@@ -636,7 +603,7 @@ def test_the_tolerance_of_a_system_reaches_its_fmus(zoo, tmp_path, annotation, o
 def test_a_bad_tolerance_is_refused(zoo, tmp_path, capsys):
     (tmp_path / "ToleranceProbe.fmu").write_bytes(zoo["ToleranceProbe"].read_bytes())
     ssd = tmp_path / "probe.ssd"
-    ssd.write_text(PROBE.replace("ANNOTATION", OMS_TOLERANCE.replace("TOL", "-1e-4")))
+    ssd.write_text(probe(OMS_TOLERANCE.replace("TOL", "-1e-4")))
     assert main(["run", str(ssd), "--step", "0.1", "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
     assert "ssc:Annotation org.openmodelica: FixedStepMaster: relativeTolerance '-1e-4': expected a number > 0" in capsys.readouterr().err
     with pytest.raises(SystemExit):
