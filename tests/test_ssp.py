@@ -669,3 +669,18 @@ def test_a_unit_the_plant_does_not_define_is_not_named(auv_linear_fmu, tmp_path)
     assert "the plant's z has unit 'fathom', which its FMU does not define: its connector names no unit" in study.warnings
     named, declared = _declared_units(_ssd(study.path))
     assert "fathom" not in named and named == set(declared) == set(SI) - {"m"}  # z was the one in m
+
+
+def test_a_parameter_file_outside_the_folder_is_refused(studies, tmp_path, capsys):
+    """A binding's .ssv source resolves like a component's: inside the SSD's folder or refused."""
+    ssd = _unpacked(studies["lqr"].predict, tmp_path / "system")
+    (tmp_path / "outside.ssv").write_text(RIGHT_SSV.replace('"K3"', '"1.5"').replace('"K2"', '"0.5"'))
+    text = ssd.read_text().replace('<ssd:Component name="plant"', "X", 1)
+    start = text.index("<ssd:ParameterBindings>", text.index("X"))
+    end = text.index("</ssd:ParameterBindings>", start) + len("</ssd:ParameterBindings>")
+    text = text[:start] + '<ssd:ParameterBindings><ssd:ParameterBinding source="../outside.ssv"/></ssd:ParameterBindings>' + text[end:]
+    ssd.write_text(text.replace("X", '<ssd:Component name="plant"', 1))
+    assert main(["run", str(ssd), "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert "ssd:ParameterBinding source '../outside.ssv': points outside" in error and "inside the SSD's folder" in error, error
+    assert not (tmp_path / "out").exists()
