@@ -3,8 +3,9 @@
 The SSD is validated against the SSP 1.0 schemas (:mod:`cosim.ssp.schema`), then read by
 namespace, whatever prefixes it uses. Everything is checked before any FMU is instantiated, and
 every problem is reported at once, each naming the file, the line, the element and what was
-expected: component sources (FMI 2.0 or 3.0 Co-Simulation FMUs with a binary for this machine),
-connectors (the FMU has the variable, with that causality and type), parameter bindings (inline
+expected: component sources (FMI 2.0 or 3.0 Co-Simulation FMUs with a binary for this machine,
+inside the archive or the SSD's folder), connectors (the FMU has the variable, a scalar, with that
+causality and type), parameter bindings (inline
 or ``.ssv`` files; every name must be a parameter or input of the FMU, where the standard would
 silently ignore it), connections (one output to one input, each input driven once) and the
 default experiment (the step size from the Open Simulation Platform's annotation, the relative
@@ -13,7 +14,8 @@ tolerance from OMSimulator's).
 What the workbench does not run is refused by name: nested systems, signal dictionaries,
 parameter mappings, connections to the system's own connectors, transformations other than
 ``ssc:LinearTransformation``, connector kinds other than input, output and parameter, value types
-other than Real, Integer and Boolean, and unit conversions between connectors (``docs/ssp.md``).
+other than Real, Integer and Boolean, FMI 3.0 arrays, and unit conversions between connectors
+(``docs/ssp.md``). So is a document type declaration, and any number that is not finite.
 """
 
 from __future__ import annotations
