@@ -25,7 +25,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import yaml
+from ending_fmu import write_ending_system
 from fault_support import NOTHING, ROOT, SCENARIO, Case, Check, Workspace, nothing_written, render
+from fmu_support import fmu_copy
+from ssp_support import ssd_component, ssd_document
 
 from cosim.sim.result_files import read_csv
 
@@ -192,16 +195,7 @@ def _no_output_dir(w: Workspace, before: dict[str, int], output: str) -> None:
 
 def _fmu_copy(w: Workspace, name: str, extra: dict[str, bytes] | None = None, description: Callable[[str], str] | None = None) -> Path:
     """AuvLinear.fmu copied to ``name``, with ``extra`` entries added and its model description edited."""
-    source = w.fixture("fmu_paths")["AuvLinear"]
-    target = w.root / name
-    with zipfile.ZipFile(source) as original, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as copy:
-        for info in original.infolist():
-            data = original.read(info)
-            if info.filename == "modelDescription.xml" and description is not None:
-                data = description(data.decode()).encode()
-            copy.writestr(info, data)
-        for entry, data in (extra or {}).items():
-            copy.writestr(zipfile.ZipInfo(entry), data)
+    target = fmu_copy(w.fixture("fmu_paths")["AuvLinear"], w.root / name, description=description, extra=extra)
     w.scenario(plant={"fmu": name, "parameters": {"theta0": 0.5}})
     return target
 
@@ -362,6 +356,56 @@ def _rows_that_fit(w: Workspace, before: dict[str, int], output: str) -> None:
     assert 100 < len(rows) < 3001 and not list((w.root / "out").glob(".*"))
     clean = _clean_rows(w, stop=30.0)
     assert _bits(rows) == _bits(clean)[: len(rows)]
+
+# ---------------------------------------------------------------------------------- SSP systems
+
+
+def _system(w: Workspace, *replacements: tuple[str, str], name: str = "sys/study.ssd") -> Path:
+    """The exported LQR loop of the paper's case (1) (the ``studies`` fixture) unpacked into
+    ``sys/``, its SSD written to ``name`` with ``(old, new)`` replaced, as people edit one."""
+    with zipfile.ZipFile(w.fixture("studies")["lqr"].predict) as archive:
+        archive.extractall(w.root / "sys")
+        text = archive.read("SystemStructure.ssd").decode()
+    for old, new in replacements:
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    return w.write(name, text)
+
+
+def _kept_until_the_fmu_ended(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = read_csv(w.root / "out" / "x.csv")
+    meta = yaml.safe_load((w.root / "out" / "x.json").read_text())
+    assert (len(rows), rows["time"].iloc[-1], meta["status"], meta["steps_completed"]) == (51, 0.5, "complete", 50)
+    assert meta["reason"].startswith("stair (AuvEnds.fmu) ended the simulation at t = 0.5")
+    assert not list((w.root / "out").glob("*incomplete*"))
+
+
+def _gearbox(w: Workspace, connectors: dict[str, str]) -> None:
+    """An SSD of the zoo's FMI 3.0 Gearbox3 (Enumeration ports, Float64 arrays) with these connectors."""
+    (w.root / "Gearbox3.fmu").write_bytes(w.fixture("zoo")["Gearbox3"].read_bytes())
+    w.write("gearbox.ssd", ssd_document("gearbox", [ssd_component("box", "Gearbox3.fmu", connectors)]))
+
+
+def _enumerations_as_numbers(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = read_csv(w.root / "out" / "x.csv")
+    assert list(rows["box.gear"]) == list(rows["box.engaged"]) == [1] * 11  # the start value, set once and read back
+
+
+def _set_once(w: Workspace) -> None:
+    (w.root / "SetOnce.fmu").write_bytes(w.fixture("zoo")["SetOnce"].read_bytes())
+    w.write("once.ssd", ssd_document("once", [ssd_component("fmu", "SetOnce.fmu", {"charge": "input", "sets": "output"})]))
+
+
+def _never_set(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = read_csv(w.root / "out" / "x.csv")
+    assert len(rows) == 11 and (rows["fmu.sets"] == 0).all() and (rows["fmu.charge"] == 2.0).all()
+
+
+def _source_outside(w: Workspace) -> None:
+    plant = w.root / "elsewhere" / "AuvLinear.fmu"
+    plant.parent.mkdir()
+    plant.write_bytes(w.fixture("fmu_paths")["AuvLinear"].read_bytes())
+    _system(w, ('source="resources/plant.fmu"', 'source="../elsewhere/AuvLinear.fmu"'))
 
 
 # ---------------------------------------------------------------------------------------- the cases
@@ -1022,6 +1066,147 @@ CASES: list[Case] = [
         _full_disk,
         check=_rows_that_fit,
         skip=lambda: None if os.geteuid() == 0 else "mounting a small file system needs root",
+    ),
+    # --- SSP systems: cosim run STUDY.ssp / .ssd, everything checked before an FMU is loaded (cosim/ssp/reading.py)
+    Case(
+        "SSP systems",
+        "an SSD component whose source climbs out of its folder (`../elsewhere/AuvLinear.fmu`)",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssd:Component 'plant' source '../elsewhere/AuvLinear.fmu': points outside",
+        "nothing: the FMU beside the system is not loaded",
+        _source_outside,
+    ),
+    Case(
+        "SSP systems",
+        "an SSD component whose source is a URL (`https://...`)",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "a URI with scheme 'https'; expected a path relative to the SSD, inside the SSD's folder",
+        NOTHING,
+        lambda w: _system(w, ('source="resources/plant.fmu"', 'source="https://example.invalid/AuvLinear.fmu"')),
+    ),
+    Case(
+        "SSP systems",
+        'an SSD with an external entity (`<!ENTITY x SYSTEM "file:///etc/passwd">`, used in the content)',
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "a document type declaration (<!DOCTYPE>) declaring the entity 'x' (SYSTEM 'file:///etc/passwd'): not read",
+        "nothing: the entity is not opened",
+        lambda w: _system(w, ("?>", '?>\n<!DOCTYPE x [<!ENTITY x SYSTEM "file:///etc/passwd">]>'), ("<ssd:Elements>", "<ssd:Elements>&x;")),
+    ),
+    Case(
+        "SSP systems",
+        "an ssc:LinearTransformation factor `NaN`",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssd:Connection controller.delta_s -> plant.delta_s: ssc:LinearTransformation: factor 'NaN': expected a finite number",
+        NOTHING,
+        lambda w: _system(
+            w, ('endConnector="delta_s"/>', 'endConnector="delta_s"><ssc:LinearTransformation factor="NaN"/></ssd:Connection>')
+        ),
+    ),
+    Case(
+        "SSP systems",
+        "an ssc:LinearTransformation offset `INF`",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssc:LinearTransformation: offset 'INF': expected a finite number",
+        NOTHING,
+        lambda w: _system(
+            w, ('endConnector="delta_s"/>', 'endConnector="delta_s"><ssc:LinearTransformation offset="INF"/></ssd:Connection>')
+        ),
+    ),
+    Case(
+        "SSP systems",
+        "a parameter binding `NaN`",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssv:Parameter 'theta0': ssv:Real: value 'NaN': expected a finite number",
+        NOTHING,
+        lambda w: _system(w, ('<ssv:Real value="5.0"/>', '<ssv:Real value="NaN"/>')),
+    ),
+    Case(
+        "SSP systems",
+        "an FMU that ends the simulation itself at t = 0.5 s of 1 s (fmi2Discard with fmi2Terminated, as the Reference FMUs' Stair)",
+        "cosim run ends.ssp -o out/x.csv",
+        0,
+        "stair (AuvEnds.fmu) ended the simulation at t = 0.5 (fmi2DoStep returned fmi2Discard with fmi2Terminated)",
+        "`out/x.csv` with every row to t = 0.5 s, the last one included, and `out/x.json` (`complete`, the reason)",
+        lambda w: write_ending_system(w.root / "ends.ssp", w.fixture("ending_fmus")[2]),
+        check=_kept_until_the_fmu_ended,
+    ),
+    Case(
+        "SSP systems",
+        "an FMI 3.0 array connector (a Float64 `y` with a Dimension, as StateSpace's)",
+        "cosim run gearbox.ssd --step 0.01 -o out/x.csv",
+        2,
+        "ssd:Connector 'y': 'y' of Gearbox3.fmu is an array (3); expected a scalar variable (arrays are not supported)",
+        NOTHING,
+        lambda w: _gearbox(w, {"gear": "input", "y": "output"}),
+    ),
+    Case(
+        "SSP systems",
+        "FMI 3.0 Enumeration ports (set and got as Int64)",
+        "cosim run gearbox.ssd --step 0.01 -o out/x.csv",
+        0,
+        "gearbox: complete, 10 steps",
+        "`out/x.csv` (the Enumerations as numbers) and `out/x.json`",
+        lambda w: _gearbox(w, {"gear": "input", "engaged": "output"}),
+        check=_enumerations_as_numbers,
+    ),
+    Case(
+        "SSP systems",
+        "an unconnected input that the FMU refuses to have set during the run (fmi2Fatal, as crane-fmu's MobileCrane)",
+        "cosim run once.ssd --step 0.01 -o out/x.csv",
+        0,
+        "once: complete, 10 steps",
+        "`out/x.csv`, the input's column its start value 2 (set before initialisation, never again), and `out/x.json`",
+        _set_once,
+        check=_never_set,
+    ),
+    Case(
+        "SSP systems",
+        "OMSimulator's `relativeTolerance` annotation `-1e-4`",
+        "cosim run sys/study.ssd -o out/x.csv",
+        2,
+        "ssc:Annotation org.openmodelica: FixedStepMaster: relativeTolerance '-1e-4': expected a number > 0",
+        NOTHING,
+        lambda w: _system(
+            w,
+            (
+                "</ssd:Connections>",
+                '</ssd:Connections><ssd:Annotations><ssc:Annotation type="org.openmodelica"><Annotations><SimulationInformation>'
+                '<FixedStepMaster relativeTolerance="-1e-4"/></SimulationInformation></Annotations></ssc:Annotation></ssd:Annotations>',
+            ),
+        ),
+    ),
+    Case(
+        "SSP systems",
+        "`--tolerance` given for a scenario",
+        "cosim run s.yaml --tolerance 1e-6",
+        2,
+        "--tolerance: for SSP systems (.ssp, .ssd) only",
+        NOTHING,
+        lambda w: w.scenario(),
+    ),
+    Case(
+        "SSP systems",
+        "`cosim validate` on an SSP archive",
+        "cosim validate sys.ssp",
+        0,
+        "sys.ssp: valid (SSP system case1-lqr: 3 components, 13 connections, t = 0 .. 30 s, h = 0.01 s)",
+        NOTHING,
+        lambda w: (w.root / "sys.ssp").write_bytes(w.fixture("studies")["lqr"].predict.read_bytes()),
+    ),
+    Case(
+        "SSP systems",
+        "`cosim validate` on an SSD naming a component that does not exist",
+        "cosim validate sys/study.ssd",
+        2,
+        "ssd:Connection controller.delta_s -> plnat.delta_s: no component 'plnat' (closest: plant)",
+        NOTHING,
+        lambda w: _system(w, ('endElement="plant"', 'endElement="plnat"')),
     ),
     # --- Batches
     Case(

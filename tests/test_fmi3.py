@@ -13,10 +13,12 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
+from ssp_support import ssd_component, ssd_document
 
 from cosim.cli import EXIT_BAD_INPUT, main
 from cosim.fmu.inspect import describe_fmu, format_description
@@ -156,3 +158,55 @@ def test_fmi1_fmus_are_refused_naming_the_version(tmp_path, capsys):
     assert main(["validate", str(path)]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert "plant.fmu" in err and "FMI 1.0 is not supported" in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------------------- FMI 3.0 ports in SSP systems
+
+
+def gearboxes(first: dict[str, str] | None = None, second: dict[str, str] | None = None, gear: tuple[str, str] = ("gear", "2")) -> str:
+    """Two Gearbox3: first's gear bound (an ssv:Integer), its engaged driving second's gear."""
+    first = first or {"engaged": "output", "speed": "output"}
+    second = second or {"gear": "input Integer", "engaged": "output", "speed": "output"}
+    name, value = gear
+    kind = "Integer" if name == "gear" else "Real"
+    components = [
+        ssd_component("first", "Gearbox3.fmu", first, {name: (kind, value)}),
+        ssd_component("second", "Gearbox3.fmu", second),
+    ]
+    return ssd_document("gearboxes", components, connections=[("first.engaged", "second.gear")])
+
+
+def test_fmi3_enumeration_ports_run_in_an_ssp_system(zoo, tmp_path):
+    """Set and got as Int64 (FMI 3.0), carried as numbers, as FMI 2.0 Enumerations are: first's
+    gear is bound to 2, its engaged output follows it a step later and drives second's gear."""
+    (tmp_path / "Gearbox3.fmu").write_bytes(zoo["Gearbox3"].read_bytes())
+    ssd = tmp_path / "gearboxes.ssd"
+    ssd.write_text(gearboxes())
+    assert main(["run", str(ssd), "--step", "0.01", "-o", str(tmp_path / "gears.csv")]) == 0
+    found = pd.read_csv(tmp_path / "gears.csv")
+    k = np.arange(11)
+    assert np.array_equal(found["first.engaged"], np.where(k == 0, 1, 2))  # the start value 1, then gear 2
+    assert np.array_equal(found["second.gear"], found["first.engaged"])
+    assert np.array_equal(found["second.engaged"], np.where(k <= 1, 1, 2))  # one step behind its input
+    # speed' = gear: first's is 2 t; second's integrates first's engaged of each step, 1 then 2.
+    assert np.allclose(found["first.speed"], 0.02 * k, rtol=0, atol=1e-15)
+    assert np.allclose(found["second.speed"], np.where(k == 0, 0.0, 0.01 * (2 * k - 1)), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "ssd, message",
+    [
+        (gearboxes(second={"gear": "input", "engaged": "output", "y": "output"}),
+         "ssd:Component 'second': ssd:Connector 'y': 'y' of Gearbox3.fmu is an array (3); expected a scalar variable"),
+        (gearboxes(second={"gear": "input", "u": "input"}), "ssd:Connector 'u': 'u' of Gearbox3.fmu is an array (3)"),
+        (gearboxes(gear=("u", "1.0")), "ssd:Component 'first': parameter 'u': an array (3) of Gearbox3.fmu; expected a scalar variable"),
+    ],
+)  # fmt: skip
+def test_fmi3_arrays_are_refused_at_the_check(zoo, tmp_path, capsys, ssd, message):
+    (tmp_path / "Gearbox3.fmu").write_bytes(zoo["Gearbox3"].read_bytes())
+    (tmp_path / "arrays.ssd").write_text(ssd)
+    ssd = tmp_path / "arrays.ssd"
+    assert main(["run", str(ssd), "--step", "0.01", "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert message in error and "Traceback" not in error, error
+    assert not (tmp_path / "out").exists()

@@ -20,7 +20,7 @@ from fmpy.ssp.ssd import read_ssd
 from fmpy.validation import validate_fmu
 from foreign_vehicle import CONTRACT_MAP
 from lxml import etree
-from ssp_support import CONTROLLER_VARIANTS, PAPER_CASE_1, run_in_libcosim, write_scenario
+from ssp_support import CONTROLLER_VARIANTS, PAPER_CASE_1, run_in_libcosim, ssd_component, ssd_document, write_scenario
 
 from cosim.cli import EXIT_BAD_INPUT, main
 from cosim.fmu.ref import sha256_file
@@ -75,6 +75,31 @@ def test_the_exported_ssd_is_valid_against_the_ssp_1_0_schemas(studies):
     broken = copy.deepcopy(document)
     broken.find(".//ssd:Connector", NS).set("kind", "in")
     assert not ssd_schema.validate(broken)  # the check can fail
+
+
+#: The SI base-unit exponents of the units the exported loop names, written out independently.
+SI = {
+    "m": {"m": "1"},
+    "m/s": {"m": "1", "s": "-1"},
+    "m/s2": {"m": "1", "s": "-2"},
+    "rad": {"rad": "1"},
+    "rad/s": {"rad": "1", "s": "-1"},
+    "rad/s2": {"rad": "1", "s": "-2"},
+}
+
+
+def _declared_units(ssd: bytes) -> tuple[set[str], dict[str, dict[str, str]]]:
+    """The units the SSD's connectors name, and its ssd:Units by name (BaseUnit attributes)."""
+    root = ET.fromstring(ssd)
+    named = {e.get("unit") for e in root.iter() if e.get("unit") is not None}
+    declared = {u.get("name"): dict(u.find("ssc:BaseUnit", NS).attrib) for u in root.iterfind("ssd:Units/ssc:Unit", NS)}
+    return named, declared
+
+
+def test_the_exported_ssd_declares_every_unit_it_names(studies):
+    """SSP 1.0.1 sections 4.5.1.1 and 5.1: a unit a connector names is declared in ssd:Units."""
+    named, declared = _declared_units(_ssd(studies["odrc-poles"].predict))
+    assert named == set(SI) and declared == SI
 
 
 def test_the_archive_holds_the_three_fmus_and_the_scenarios_values(studies, fmu_paths):
@@ -193,6 +218,9 @@ def test_a_plant_with_other_names_and_units_exports_through_linear_transformatio
     pitch = next(c for c in root.iterfind(".//ssd:Connection", NS) if c.get("startConnector") == "pitch_deg")
     assert float(pitch.find("ssc:LinearTransformation", NS).get("factor")) == pytest.approx(math.pi / 180, rel=1e-15)
     assert pitch.get("suppressUnitConversion") == "true"
+    named, declared = _declared_units(_ssd(archive))
+    assert named == set(SI) | {"deg"} and {k: v for k, v in declared.items() if k != "deg"} == SI
+    assert declared["deg"]["rad"] == "1" and float(declared["deg"]["factor"]) == math.pi / 180  # as the FMU defines it
     ours = _cosim_run(archive, tmp_path / "foreign.csv")
     own = run_scenario(load_scenario(scenario)).to_frame()
     assert len(ours) == len(own) == 3001
@@ -361,6 +389,14 @@ def _variant(ssd: Path, old: str, new: str, name: str) -> Path:
          'startElement="waves" startConnector="F_w" endElement="controller" endConnector="F_w"',
          r"ssd:Connection waves\.F_w -> controller\.F_w: input controller\.F_w is already driven by waves\.F_w"),
         ('<ssd:Component name="waves"', '<ssd:Component name="waves" implementation="ModelExchange"', r"implementation 'ModelExchange' is not supported"),
+        # xs:double admits NaN and INF, which no factor, offset, start value or time can be.
+        ('endConnector="F_w"/>', 'endConnector="F_w"><ssc:LinearTransformation factor="NaN"/></ssd:Connection>',
+         r"ssd:Connection waves\.F_w -> plant\.F_w: ssc:LinearTransformation: factor 'NaN': expected a finite number"),
+        ('endConnector="F_w"/>', 'endConnector="F_w"><ssc:LinearTransformation offset="INF"/></ssd:Connection>',
+         r"ssc:LinearTransformation: offset 'INF': expected a finite number"),
+        ('<ssv:Real value="5.0"/>', '<ssv:Real value="NaN"/>', r"ssv:Parameter 'theta0': ssv:Real: value 'NaN': expected a finite number"),
+        ('stopTime="30.0"', 'stopTime="INF"', r"ssd:DefaultExperiment: stopTime 'INF': expected a finite number"),
+        ('baseStepSize="0.01"', 'baseStepSize="-INF"', r"osp:FixedStepAlgorithm: baseStepSize '-INF': expected a finite number"),
     ],
 )  # fmt: skip
 def test_bad_or_unsupported_ssp_content_is_refused_naming_the_element(studies, tmp_path, capsys, old, new, message):
@@ -431,3 +467,220 @@ def test_a_run_that_cannot_complete_is_exit_1_with_its_rows(studies, tmp_path, c
     assert main(["run", str(studies["odrc-poles"].predict), "-o", str(out), "--step", "0.02"]) == 1
     assert "discretised for communicationStepSize = 0.01" in capsys.readouterr().err
     assert not out.exists() and len(read_csv(tmp_path / "other-step.incomplete.csv")) == 1
+
+
+@pytest.mark.parametrize(
+    "source, problem",
+    [
+        ("../../elsewhere/AuvLinear.fmu", "points outside"),
+        ("ELSEWHERE", "an absolute path"),
+        ("file://ELSEWHERE", "a URI with scheme 'file'"),
+        ("https://example.invalid/AuvLinear.fmu", "a URI with scheme 'https'"),
+    ],
+)
+def test_a_component_source_outside_the_archive_is_refused(studies, tmp_path, capsys, monkeypatch, source, problem):
+    """An FMU that lies beside the archive, reached by '..', an absolute path or a URI, is never
+    loaded: the system is refused (exit 2) before any FMU is read, and nothing is written."""
+    elsewhere = tmp_path / "elsewhere" / "AuvLinear.fmu"
+    elsewhere.parent.mkdir()
+    with zipfile.ZipFile(studies["lqr"].predict) as good:
+        members = {name: good.read(name) for name in good.namelist()}
+    elsewhere.write_bytes(members["resources/plant.fmu"])
+    source = source.replace("ELSEWHERE", str(elsewhere))
+    ssd = members["SystemStructure.ssd"].decode().replace('source="resources/plant.fmu"', f'source="{source}"')
+    # The archive is extracted into tmp/cosim-ssp-*/, from where ../../elsewhere is the FMU above.
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    archive = tmp_path / "outside.ssp"
+    with zipfile.ZipFile(archive, "w") as opened:
+        for name, data in members.items():
+            opened.writestr(name, ssd if name == "SystemStructure.ssd" else data)
+    bare = tmp_path / "a" / "b" / "SystemStructure.ssd"  # ../../elsewhere is the FMU from here too
+    bare.parent.mkdir(parents=True)
+    bare.write_text(ssd)
+    for system in (archive, bare):
+        assert main(["run", str(system), "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+        error = capsys.readouterr().err
+        inside = "inside the archive" if system == archive else "inside the SSD's folder"
+        assert f"ssd:Component 'plant' source {source!r}: {problem}" in error and inside in error, error
+        assert "Traceback" not in error
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_source_that_leaves_the_folder_through_a_link_is_refused(studies, tmp_path, capsys):
+    ssd = _unpacked(studies["lqr"].predict, tmp_path / "unpacked")
+    outside = tmp_path / "outside"
+    (ssd.parent / "resources").rename(outside)
+    (ssd.parent / "resources").symlink_to(outside)
+    assert main(["run", str(ssd), "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert "source 'resources/plant.fmu': points outside" in error, error
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    "declaration, use, problem",
+    [
+        ('<!DOCTYPE x [<!ENTITY secret SYSTEM "file://SECRET">]>', "&secret;", "declaring the entity 'secret' (SYSTEM 'file://SECRET')"),
+        ('<!DOCTYPE x [<!ENTITY inner "plant">]>', "&inner;", "declaring the entity 'inner'"),
+        ('<!DOCTYPE x SYSTEM "https://example.invalid/ssd.dtd">', "", "referring to 'https://example.invalid/ssd.dtd'"),
+    ],
+)
+def test_a_document_type_declaration_is_refused_and_its_entities_never_opened(studies, tmp_path, capsys, declaration, use, problem):
+    """An entity in element content once gave lxml's 'Internal error in XML Schema validation'
+    traceback; in an attribute, the parser's own error. Either way the file is never opened."""
+    secret = tmp_path / "secret.txt"
+    secret.write_text("not for the SSD\n")
+    ssd = _unpacked(studies["lqr"].predict, tmp_path)
+    text = ssd.read_text().replace("?>", "?>\n" + declaration.replace("SECRET", str(secret)), 1)
+    ssd.write_text(text.replace("<ssd:Elements>", f"<ssd:Elements>{use}", 1))
+    assert main(["run", str(ssd), "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert f"{ssd}: a document type declaration (<!DOCTYPE>) " in error and problem.replace("SECRET", str(secret)) in error, error
+    assert "Traceback" not in error and not (tmp_path / "out").exists()
+
+
+SET_ONCE = ssd_document(
+    "set-once",
+    [
+        ssd_component("bound", "SetOnce.fmu", {"charge": "input Real", "y": "output", "sets": "output"}, {"charge": ("Real", "3.0")}),
+        ssd_component("default", "SetOnce.fmu", {"charge": "input", "y": "output"}),
+    ],
+)
+
+
+def test_unconnected_inputs_get_their_start_value_before_initialisation_and_never_again(zoo, tmp_path):
+    """SetOnce consumes its input's start value at initialisation and answers fmi2Fatal to a set
+    during the run (as crane-fmu's MobileCrane): libcosim and FMPy never set an unconnected
+    input during the run, and neither does cosim run. Its column is the start value, bound or
+    the FMU's own."""
+    (tmp_path / "SetOnce.fmu").write_bytes(zoo["SetOnce"].read_bytes())
+    ssd = tmp_path / "set-once.ssd"
+    ssd.write_text(SET_ONCE)
+    assert main(["run", str(ssd), "--step", "0.01", "-o", str(tmp_path / "once.csv")]) == 0
+    found = read_csv(tmp_path / "once.csv")
+    assert list(found.columns) == ["time", "bound.charge", "bound.y", "bound.sets", "default.charge", "default.y"]
+    assert np.all(found["bound.sets"] == 0)  # never set during the run
+    assert np.all(found["bound.charge"] == 3.0) and np.all(found["default.charge"] == 2.0)
+    assert np.allclose(found["bound.y"], 3.0 * found["time"], rtol=0, atol=1e-14)  # y' = charge, from the bound value
+    assert np.allclose(found["default.y"], 2.0 * found["time"], rtol=0, atol=1e-14)
+    warnings = pd.read_json(tmp_path / "once.json", typ="series")["warnings"]
+    assert "input bound.charge is not connected: it keeps its start value 3, set before initialisation" in warnings
+    assert "input default.charge is not connected: it keeps its start value 2, set before initialisation" in warnings
+
+
+def probe(annotations: str = "") -> str:
+    return ssd_document("probe", [ssd_component("probe", "ToleranceProbe.fmu", {"tolerance_seen": "output"})], annotations=annotations)
+
+
+#: As OMSimulator writes it on the system (its FixedStepMaster, or a solver element).
+OMS_TOLERANCE = """<ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations><oms:SimulationInformation>
+      <oms:FixedStepMaster description="oms-ma" stepSize="0.100000" absoluteTolerance="0.000100" relativeTolerance="TOL"/>
+    </oms:SimulationInformation></oms:Annotations></ssc:Annotation></ssd:Annotations>"""
+
+
+@pytest.mark.parametrize(
+    "annotation, options, seen, source",
+    [
+        ("", [], 1e-7, "each FMU's DefaultExperiment tolerance (system.components.*.tolerance)"),
+        (OMS_TOLERANCE.replace("TOL", "1e-05"), [], 1e-5, "ssc:Annotation org.openmodelica relativeTolerance"),
+        (OMS_TOLERANCE.replace("TOL", "1e-05"), ["--tolerance", "1e-9"], 1e-9, "--tolerance"),
+        ("", ["--tolerance", "2e-6"], 2e-6, "--tolerance"),
+    ],
+)
+def test_the_tolerance_of_a_system_reaches_its_fmus(zoo, tmp_path, annotation, options, seen, source):
+    """ToleranceProbe reports the tolerance fmi2SetupExperiment gave it (its own default 1e-7)."""
+    (tmp_path / "ToleranceProbe.fmu").write_bytes(zoo["ToleranceProbe"].read_bytes())
+    ssd = tmp_path / "probe.ssd"
+    ssd.write_text(probe(annotation))
+    found = _cosim_run(ssd, tmp_path / "probe.csv", "--step", "0.1", *options)
+    assert found["probe.tolerance_seen"].iloc[-1] == seen
+    metadata = pd.read_json(tmp_path / "probe.json", typ="series")
+    assert metadata["experiment"]["tolerance_from"] == source
+    assert metadata["system"]["components"]["probe"]["tolerance"] == seen
+
+
+def test_a_bad_tolerance_is_refused(zoo, tmp_path, capsys):
+    (tmp_path / "ToleranceProbe.fmu").write_bytes(zoo["ToleranceProbe"].read_bytes())
+    ssd = tmp_path / "probe.ssd"
+    ssd.write_text(probe(OMS_TOLERANCE.replace("TOL", "-1e-4")))
+    assert main(["run", str(ssd), "--step", "0.1", "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    assert "ssc:Annotation org.openmodelica: FixedStepMaster: relativeTolerance '-1e-4': expected a number > 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["run", str(ssd), "--tolerance", "0"])
+    assert "argument --tolerance: expected a finite number > 0" in capsys.readouterr().err
+    assert main(["run", str(tmp_path / "s.yaml"), "--tolerance", "1e-6"]) == EXIT_BAD_INPUT
+    assert "--tolerance: for SSP systems (.ssp, .ssd) only" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_cosim_validate_checks_ssp_systems_as_cosim_run_does(studies, tmp_path, capsys):
+    archive = studies["lqr"].predict
+    ssd = _unpacked(archive, tmp_path / "unpacked")
+    assert main(["validate", str(archive), str(ssd), str(studies["lqr"].scenario)]) == 0
+    out = capsys.readouterr().out
+    assert f"{archive}: valid (SSP system case1-lqr: 3 components, 13 connections, t = 0 .. 30 s, h = 0.01 s)" in out
+    assert f"{ssd}: valid (SSP system case1-lqr: " in out and f"{studies['lqr'].scenario}: valid (controller lqr" in out
+    text, bare = ssd.read_text(), ssd.with_name("bare.ssd")
+    bare.write_text(text[: text.index("<ssd:DefaultExperiment")] + "</ssd:SystemStructureDescription>\n")
+    assert main(["validate", str(bare)]) == 0
+    assert (
+        f"{bare}: valid (SSP system case1-lqr: 3 components, 13 connections, cosim run needs --stop T and --step H)"
+        in capsys.readouterr().out
+    )
+    broken = _variant(ssd, 'endElement="plant"', 'endElement="plnat"', "broken.ssd")
+    off_grid = _variant(ssd, 'stopTime="30.0"', 'stopTime="30.005"', "off-grid.ssd")
+    assert main(["validate", str(broken), str(off_grid), str(archive)]) == EXIT_BAD_INPUT
+    captured = capsys.readouterr()
+    assert "no component 'plnat' (closest: plant)" in captured.err and "multiple of step" in captured.err
+    assert f"{archive}: valid" in captured.out and "codec" not in captured.err and "mapping of scenario keys" not in captured.err
+
+
+def test_a_connector_of_the_wrong_kind_is_one_problem(studies, tmp_path, capsys):
+    """The connector's kind is the problem; its connections are not reported again as 'no connector'."""
+    ssd = _variant(
+        _unpacked(studies["lqr"].predict, tmp_path),
+        '<ssd:Connector name="z" kind="output">',
+        '<ssd:Connector name="z" kind="input">',
+        "kind.ssd",
+    )
+    assert main(["run", str(ssd)]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert "ssd:Connector 'z': kind 'input' but 'z' of plant.fmu has causality output" in error, error
+    assert "has no connector" not in error and len(error.strip().splitlines()) == 1
+
+
+def test_a_unit_the_plant_does_not_define_is_not_named(auv_linear_fmu, tmp_path):
+    """A plant FMU whose z is in 'fathom', a unit it does not define: the archive's connector names
+    no unit (every unit named must be declared, and nothing says what a fathom is)."""
+    plant = tmp_path / "fathoms.fmu"
+    with zipfile.ZipFile(auv_linear_fmu) as original, zipfile.ZipFile(plant, "w") as edited:
+        for info in original.infolist():
+            data = original.read(info)
+            if info.filename == "modelDescription.xml":
+                text = data.decode()
+                start = text.index('name="z"')
+                data = (text[:start] + text[start:].replace('unit="m"', 'unit="fathom"', 1)).encode()
+            edited.writestr(info, data)
+    document = copy.deepcopy(CONTROLLER_VARIANTS["lqr"])
+    # The contract's z in m, taken as it is (an explicit scale: no unit compared).
+    document["plant"] = {"fmu": str(plant), "parameters": {"theta0": 5.0}, "map": {"z": {"name": "z", "scale": 1.0}}}
+    study = export_study(prepare(load_scenario(write_scenario(tmp_path, document))), tmp_path / "fathoms.ssp")
+    assert "the plant's z has unit 'fathom', which its FMU does not define: its connector names no unit" in study.warnings
+    named, declared = _declared_units(_ssd(study.path))
+    assert "fathom" not in named and named == set(declared) == set(SI) - {"m"}  # z was the one in m
+
+
+def test_a_parameter_file_outside_the_folder_is_refused(studies, tmp_path, capsys):
+    """A binding's .ssv source resolves like a component's: inside the SSD's folder or refused."""
+    ssd = _unpacked(studies["lqr"].predict, tmp_path / "system")
+    (tmp_path / "outside.ssv").write_text(RIGHT_SSV.replace('"K3"', '"1.5"').replace('"K2"', '"0.5"'))
+    text = ssd.read_text().replace('<ssd:Component name="plant"', "X", 1)
+    start = text.index("<ssd:ParameterBindings>", text.index("X"))
+    end = text.index("</ssd:ParameterBindings>", start) + len("</ssd:ParameterBindings>")
+    text = text[:start] + '<ssd:ParameterBindings><ssd:ParameterBinding source="../outside.ssv"/></ssd:ParameterBindings>' + text[end:]
+    ssd.write_text(text.replace("X", '<ssd:Component name="plant"', 1))
+    assert main(["run", str(ssd), "-o", str(tmp_path / "out" / "x.csv")]) == EXIT_BAD_INPUT
+    error = capsys.readouterr().err
+    assert "ssd:ParameterBinding source '../outside.ssv': points outside" in error and "inside the SSD's folder" in error, error
+    assert not (tmp_path / "out").exists()

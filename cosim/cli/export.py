@@ -19,7 +19,7 @@ from typing import Any
 from cosim.cli.arguments import add_command, output_path_type
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
 
-__all__ = ["register", "run_systems"]
+__all__ = ["register", "run_systems", "validate_systems"]
 
 #: ``--delay`` choices: how the exported controller meets a standard master's one-step delay.
 DELAY_CHOICES = {"predict": True, "accept": False}
@@ -88,9 +88,45 @@ def _output_path(file: Path, args: argparse.Namespace, *, several: bool) -> Path
     return output / f"{file.stem}.csv" if several else output
 
 
+def _grid_note(system: Any) -> str:
+    """The time grid a system runs on without options, or what ``cosim run`` will need."""
+    experiment = system.experiment
+    missing = [option for option, value in (("--stop T", experiment.stop), ("--step H", experiment.step)) if value is None]
+    if missing:
+        return f"cosim run needs {' and '.join(missing)}"
+    return f"t = {experiment.start:g} .. {experiment.stop:g} s, h = {experiment.step:g} s"
+
+
+def validate_systems(files: list[str]) -> tuple[list[str], list[str]]:
+    """``cosim validate`` for SSP systems: each ``.ssp`` and ``.ssd`` of ``files`` is read and
+    checked as ``cosim run`` checks it (every FMU located, connectors, bindings, connections, the
+    time grid), and ``FILE: valid (...)`` printed for a good one.
+
+    Returns the other files (scenarios, for the caller) and the problems of the bad systems.
+    """
+    from cosim.ssp.reading import SSP_SUFFIXES, open_system
+    from cosim.ssp.running import time_grid
+
+    others, problems = [], []
+    for file in files:
+        if Path(file).suffix.lower() not in SSP_SUFFIXES:
+            others.append(file)
+            continue
+        try:
+            with open_system(file) as system:
+                experiment = system.experiment
+                if experiment.stop is not None and experiment.step is not None:
+                    time_grid(system, stop=None, step=None)
+                size = f"{len(system.components)} components, {len(system.connections)} connections"
+                print(f"{file}: valid (SSP system {system.name}: {size}, {_grid_note(system)})")
+        except InputError as error:
+            problems += error.problems
+    return others, problems
+
+
 def run_systems(args: argparse.Namespace) -> int | None:
     """``cosim run`` for SSP systems: the exit code, or None when no file is one (then ``cosim run``
-    runs its scenario files, and ``--stop`` and ``--step`` are refused).
+    runs its scenario files, and ``--stop``, ``--step`` and ``--tolerance`` are refused).
 
     Every system is read and checked before any runs, so bad input (exit 2) runs and writes nothing.
     """
@@ -101,9 +137,13 @@ def run_systems(args: argparse.Namespace) -> int | None:
     files = [Path(f) for f in args.scenarios]
     systems = [f for f in files if f.suffix.lower() in SSP_SUFFIXES]
     if not systems:
-        given = [option for option, value in (("--stop", args.stop), ("--step", args.step)) if value is not None]
+        options = (("--stop", args.stop), ("--step", args.step), ("--tolerance", args.tolerance))
+        given = [option for option, value in options if value is not None]
         if given:
-            raise InputError(f"{', '.join(given)}: for SSP systems (.ssp, .ssd) only; a scenario's times are its time.stop and time.step")
+            raise InputError(
+                f"{', '.join(given)}: for SSP systems (.ssp, .ssd) only; a scenario's times are its time.stop and time.step, "
+                "its FMUs' tolerances plant.tolerance and disturbance.tolerance"
+            )
         return None
     if len(systems) != len(files):
         scenarios = [str(f) for f in files if f not in systems]
@@ -116,13 +156,15 @@ def run_systems(args: argparse.Namespace) -> int | None:
         for system in opened:
             time_grid(system, stop=args.stop, step=args.step)
         for file, system in zip(files, opened):
-            outcome = run_system(system, stop=args.stop, step=args.step)
+            outcome = run_system(system, stop=args.stop, step=args.step, tolerance=args.tolerance)
             result = outcome.result
             csv_file, json_file = write_result(
                 _output_path(file, args, several=len(files) > 1), outcome.columns, outcome.data, outcome.metadata
             )
             if result.status == "complete":
                 print(f"{system.name}: complete, {result.steps} steps in {outcome.metadata['wall_time_s']:.3f} s")
+                if result.reason:  # an FMU ended the simulation before the stop time
+                    print(f"  {result.reason}")
                 print(f"  wrote {csv_file}\n  and   {json_file}")
             else:
                 print(f"{system.name}: INCOMPLETE after {result.steps} steps: {result.reason}", file=sys.stderr)

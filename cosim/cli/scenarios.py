@@ -67,9 +67,13 @@ def _prepare_each(files: list[str], *, output: str | None = None) -> tuple[list[
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     """Check scenario files: schema, shapes, the controller design, the FMUs, the plant map and where
-    the results would go. Nothing runs. Every file is checked; the problems of all bad files are
-    reported at the end."""
-    prepared, problems = _prepare_each(args.scenarios)
+    the results would go; or SSP systems (.ssp, .ssd files), as cosim run checks them. Nothing runs.
+    Every file is checked; the problems of all bad files are reported at the end."""
+    from cosim.cli.export import validate_systems
+
+    scenarios, problems = validate_systems(args.scenarios)  # .ssp and .ssd files: docs/ssp.md
+    prepared, more = _prepare_each(scenarios)
+    problems += more
     for file, ready in prepared:
         design = ready.design
         summary = f"controller {ready.scenario.controller.type}"
@@ -142,8 +146,8 @@ def _cmd_waves(args: argparse.Namespace) -> int:
 
 def register(commands: Any) -> None:
     """Add ``validate``, ``run`` and ``waves`` to the ``cosim`` command."""
-    validate = add_command(commands, "validate", _cmd_validate, summary="check scenario files without running them")
-    validate.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml", help="scenario files; every one is checked")
+    validate = add_command(commands, "validate", _cmd_validate, summary="check scenario files (or SSP systems) without running them")
+    validate.add_argument("scenarios", nargs="+", metavar="SCENARIO.yaml", help="scenario files or SSP systems; every one is checked")
 
     run = add_command(commands, "run", _cmd_run, summary="run scenarios and write CSV + metadata JSON")
     run.add_argument(
@@ -165,6 +169,12 @@ def register(commands: Any) -> None:
     run.add_argument("--stop", type=float, metavar="T", help="SSP systems only: the stop time (default the SSD's stopTime)")
     run.add_argument(
         "--step", type=positive_float_type, metavar="H", help="SSP systems only: the step size (default the SSD's OSP annotation)"
+    )
+    run.add_argument(
+        "--tolerance",
+        type=positive_float_type,
+        metavar="TOL",
+        help="SSP systems only: the relative tolerance of every FMU's solver (default the SSD's, else each FMU's own)",
     )
 
     waves = add_command(commands, "waves", _cmd_waves, summary="plot a scenario's sea state: spectrum, components, force sample")

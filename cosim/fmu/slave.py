@@ -26,6 +26,7 @@ from cosim.errors import FMUError
 from cosim.fmu.api import KINDS, TERMINATE_REQUESTED, Fmi2Api, Fmi3Api, api_for, port_kind
 from cosim.fmu.messages import STATUS_NAMES, MessageLog, register
 from cosim.fmu.ref import FmuRef, load_model_description
+from cosim.sim.master import SimulationEnded
 
 __all__ = ["STATUS_NAMES", "FmuSlave"]
 
@@ -86,7 +87,7 @@ class FmuSlave:
     inputs, outputs
         The FMU's own variable names of the inputs the master sets (causality input) and the
         outputs it reads (causality output or local), in the order of the master's buffers.
-        Real, Integer, Enumeration and Boolean variables (FMI 3.0: Float64, Int32, Boolean).
+        Real, Integer, Enumeration and Boolean variables (FMI 3.0: Float64, Int32, Enumeration, Boolean).
     start_values
         Values set before initialisation, by the FMU's variable name.
     scales
@@ -164,7 +165,9 @@ class FmuSlave:
         if role == "input" and variable.variability in ("constant", "fixed"):
             return f"{where}: input {name!r} is {variable.variability} and cannot be set during the run"
         if port_kind(variable, self.fmi_version) is None:
-            kinds = "Float64, Int32 or Boolean" if self.fmi_version.startswith("3") else "Real, Integer, Enumeration or Boolean"
+            kinds = (
+                "Float64, Int32, Enumeration or Boolean" if self.fmi_version.startswith("3") else "Real, Integer, Enumeration or Boolean"
+            )
             return f"{where}: {role} {name!r} is {_article(variable.type)} {variable.type}; the master connects {kinds} variables"
         return None
 
@@ -194,19 +197,36 @@ class FmuSlave:
         return str(status)
 
     def _failure(self, function: str, status: int | str) -> FMUError:
-        if status == TERMINATE_REQUESTED:
-            text = f"{self.name} ({self.path.name}): {function} asked to terminate the simulation"
-            label = "terminateSimulation"
-        else:
-            label = self._status_name(status)
-            text = f"{self.name} ({self.path.name}): {function} returned {label}"
+        label = self._status_name(status)
+        text = f"{self.name} ({self.path.name}): {function} returned {label}"
         reason = self.log.reason()
         error = FMUError(f"{text}: {reason}" if reason else text)
         error.status = label  # type: ignore[attr-defined]
         return error
 
+    def _ended(self, time: float) -> SimulationEnded:
+        """The FMU ended the simulation itself in its last step, having got to ``time``.
+
+        An FMU that logged an error (a message of status Error or Fatal) during the run ended it
+        for that error: a failure, as the status alone would have said (PythonFMU's FMUs, whose
+        ``do_step`` returns False on failure, answer fmi2Discard with fmi2Terminated true).
+        """
+        fmi3 = self.fmi_version.startswith("3")
+        reason = self.log.reason()
+        if self.log.reported_error():
+            function = "fmi3DoStep set terminateSimulation" if fmi3 else "fmi2DoStep returned fmi2Discard"
+            text = f"{self.name} ({self.path.name}): {function}"
+            return SimulationEnded(f"{text}: {reason}" if reason else text, time=time, failed=True)
+        how = "fmi3DoStep set terminateSimulation" if fmi3 else "fmi2DoStep returned fmi2Discard with fmi2Terminated"
+        text = f"{self.name} ({self.path.name}) ended the simulation at t = {time!r} ({how})"
+        return SimulationEnded(f"{text}: {reason}" if reason else text, time=time)
+
     def _check(self, function: str, status: int) -> None:
-        """The one place where a status is judged: Discard, Error, Fatal (and a requested stop) end the run."""
+        """The one place where a status is judged: Discard, Error and Fatal end the run as a failure;
+        a step in which the FMU ends the simulation ends it as complete (:class:`SimulationEnded`)."""
+        if status == TERMINATE_REQUESTED:
+            assert self._api is not None
+            raise self._ended(self._api.last_successful_time.value)
         if status > 1:
             raise self._failure(function, status)
 
@@ -266,7 +286,7 @@ class FmuSlave:
         kind = port_kind(variable, self.fmi_version) or ("string" if variable.type == "String" else None)
         if kind is None:
             raise FMUError(f"{self.name} ({self.path.name}): cannot set {name!r}, {_article(variable.type)} {variable.type}")
-        convert = {"real": float, "integer": int, "boolean": bool, "string": str}[kind]
+        convert = {"real": float, "integer": int, "int64": int, "boolean": bool, "string": str}[kind]
         self._lifecycle(f"Set{variable.type} of {name!r}", self._api.set_values, kind, [variable.valueReference], [convert(value)])
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> Stepping:
@@ -362,7 +382,7 @@ class FmuSlave:
         check = self._check
         readers: list[Callable[[], None]] = []
         writers: list[Callable[[], None]] = []
-        for kind in KINDS:
+        for kind in (k for k in KINDS if k in self._input_kinds + self._output_kinds):
             get, put = api.value_functions(kind)
             out_index = [i for i, k in enumerate(self._output_kinds) if k == kind]
             in_index = [i for i, k in enumerate(self._input_kinds) if k == kind]
@@ -414,7 +434,7 @@ class FmuSlave:
 
         def writer() -> None:
             signal = inputs[positions] * scale
-            if kind == "integer":
+            if kind in ("integer", "int64"):
                 view[: len(positions)] = np.rint(signal)
             elif kind == "boolean":
                 view[: len(positions)] = signal != 0.0
@@ -444,14 +464,17 @@ class FmuSlave:
         assert api is not None and self.native_unsupported() is None
         get_name, set_name = api.value_function_names("real")
         inputs, outputs = self._input_scale, self._output_scale
+        fmi3 = self.fmi_version.startswith("3")
         return NativePart(
-            kind=Kind.FMI3 if self.fmi_version.startswith("3") else Kind.FMI2,
+            kind=Kind.FMI3 if fmi3 else Kind.FMI2,
             n_in=len(self.input_names),
             n_out=len(self.output_names),
             instance=int(api.component),  # FMPy returns the instance as the integer of a c_void_p
             get_values=api.address(get_name),
             set_values=api.address(set_name),
             do_step=api.address(api.step_function_name),
+            get_boolean_status=0 if fmi3 else api.address("fmi2GetBooleanStatus"),
+            get_real_status=0 if fmi3 else api.address("fmi2GetRealStatus"),
             in_vrs=np.array([self.value_reference(n) for n in self.input_names] or [0], dtype=np.uint32),
             out_vrs=np.array([self.value_reference(n) for n in self.output_names] or [0], dtype=np.uint32),
             in_scale=np.ascontiguousarray(inputs) if (inputs != 1.0).any() else None,
@@ -465,6 +488,10 @@ class FmuSlave:
         get_name, set_name = self._api.value_function_names("real")
         function = {"get": get_name, "set": set_name, "step": self._api.step_function_name}[call]
         return self._failure(function, status)
+
+    def native_ended(self, time: float) -> SimulationEnded:
+        """The compiled loop's report that this FMU ended the simulation, having got to ``time``."""
+        return self._ended(time)
 
     # ------------------------------------------------------------------ outside the hot path
 

@@ -40,9 +40,10 @@ class NativePart:
     """One component as the compiled loop sees it.
 
     FMUs (:attr:`Kind.FMI2`, :attr:`Kind.FMI3`) give their instance, the addresses of their get/set
-    of reals and doStep, value references and scales (None: all 1). Blocks give their matrix:
-    :attr:`Kind.OUTPUT_BLOCK` computes y = M u + offset (saturated at ``limit``) when read,
-    :attr:`Kind.STATE_BLOCK` steps x = M [x; u].
+    of reals and doStep (and for FMI 2.0 fmi2GetBooleanStatus and fmi2GetRealStatus, asked whether
+    an fmi2Discard ends the simulation), value references and scales (None: all 1). Blocks give
+    their matrix: :attr:`Kind.OUTPUT_BLOCK` computes y = M u + offset (saturated at ``limit``)
+    when read, :attr:`Kind.STATE_BLOCK` steps x = M [x; u].
     """
 
     kind: Kind
@@ -52,6 +53,8 @@ class NativePart:
     get_values: int = 0
     set_values: int = 0
     do_step: int = 0
+    get_boolean_status: int = 0
+    get_real_status: int = 0
     in_vrs: np.ndarray | None = None
     out_vrs: np.ndarray | None = None
     in_scale: np.ndarray | None = None
@@ -82,6 +85,8 @@ class _Component(ctypes.Structure):
         ("limit", ctypes.c_double),
         ("offset", ctypes.c_void_p),
         ("stacked", ctypes.c_void_p),
+        ("get_boolean_status", ctypes.c_void_p),
+        ("get_real_status", ctypes.c_void_p),
     ]
 
 
@@ -107,6 +112,8 @@ class _Plan(ctypes.Structure):
         ("failed_call", ctypes.c_int32),
         ("failed_status", ctypes.c_int32),
         ("diverged_column", ctypes.c_int32),
+        ("ended_component", ctypes.c_int32),
+        ("ended_time", ctypes.c_double),
         ("progress", ctypes.c_void_p),
     ]
 
@@ -114,15 +121,19 @@ class _Plan(ctypes.Structure):
 @dataclass
 class Outcome:
     """How one call of :meth:`NativeLoop.run` ended: ``done``, ``full`` (the buffer), ``paused``
-    (call again), ``failed`` or ``diverged``."""
+    (call again), ``failed`` or ``diverged``. ``done`` with ``ended_component`` >= 0: that FMU
+    ended the simulation at ``ended_time``, and ``last`` is the last point."""
 
     state: str
     rows: int
     k: int  # the point the loop stopped at (the failed step, the diverged row's point)
+    last: int = 0  # the last point of the run: the steps, or fewer when an FMU ended it
     component: int = -1
     call: str = ""
     status: int = 0
     column: int = 0
+    ended_component: int = -1
+    ended_time: float = math.nan
 
 
 def output_block(matrix: np.ndarray, limit: float | None = None, offset: np.ndarray | None = None) -> NativePart:
@@ -204,6 +215,7 @@ class NativeLoop:
             )
             c.in_vrs, c.out_vrs, c.matrix = _address(part.in_vrs), _address(part.out_vrs), _address(part.matrix)
             c.limit, c.offset, c.stacked = part.limit, _address(part.offset), _address(stacked)
+            c.get_boolean_status, c.get_real_status = part.get_boolean_status or None, part.get_real_status or None
         order = np.array(list(stateful) or [0], dtype=np.int32), np.array(list(feedthrough) or [0], dtype=np.int32)
         self._keep += [components, *order]
         plan = _Plan()
@@ -212,6 +224,7 @@ class NativeLoop:
         plan.stateful, plan.feedthrough, plan.vector = _address(order[0]), _address(order[1]), _address(vector)
         plan.start, plan.h, plan.n, plan.every, plan.pause_every = float(start), float(step), int(steps), int(every), PAUSE_EVERY
         plan.gauss_seidel, plan.divergence_limit, plan.k = int(gauss_seidel), float(divergence_limit), 0
+        plan.ended_component = -1
         plan.progress = _address(progress)
         if progress is not None:
             self._keep.append(progress)
@@ -225,7 +238,11 @@ class NativeLoop:
         written = ctypes.c_int64(0)
         state = self._lib.cosim_engine_run(ctypes.byref(self._plan), rows.ctypes.data, rows.shape[0], ctypes.byref(written))
         plan = self._plan
-        outcome = Outcome(_STATE_WORDS[RunState(state)], int(written.value), int(plan.k))
+        outcome = Outcome(
+            _STATE_WORDS[RunState(state)], int(written.value), int(plan.k), int(plan.n), ended_component=int(plan.ended_component)
+        )
+        if outcome.ended_component >= 0:
+            outcome.ended_time = float(plan.ended_time)
         if state == RunState.FAILED:
             outcome.component, outcome.call, outcome.status = (
                 int(plan.failed_component),

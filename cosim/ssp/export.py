@@ -11,8 +11,9 @@ state), connects
     controller.delta_s -> plant (the mapped fin)
     waves.xi[i] -> controller.xi[i]                (ideal feedforward only)
 
-with an ``ssc:LinearTransformation`` where ``plant.map`` converts units, and gives the
-scenario's start and stop time with its step in the Open Simulation Platform's annotation.
+with an ``ssc:LinearTransformation`` where ``plant.map`` converts units, declares the units its
+connectors name (the plant's, as its model description defines them), and gives the scenario's
+start and stop time with its step in the Open Simulation Platform's annotation.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from cosim.plant.mapping import normalized_unit
 from cosim.sim.loop import ClosedLoop, FmuBlock
 from cosim.sim.prepare import Prepared
 from cosim.ssp.controller_fmu import SampledLaw, export_controller
-from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
+from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure, Unit
 from cosim.ssp.reading import FMU_TYPES
 from cosim.ssp.writing import write_ssp
 
@@ -39,6 +40,8 @@ __all__ = ["ExportedStudy", "export_study", "study_system"]
 RESOURCES = {"plant": "resources/plant.fmu", "waves": "resources/waves.fmu", "controller": "resources/controller.fmu"}
 #: The SSP type of each FMU variable type: what the reader accepts, read backwards.
 _SSP_TYPES = {fmu_type: ssp_type for ssp_type, fmu_types in FMU_TYPES.items() for fmu_type in fmu_types}
+#: The SI base units of a BaseUnit, in FMI and SSP alike.
+_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
 @dataclass(frozen=True)
@@ -78,8 +81,39 @@ def _connection(loop: ClosedLoop, source: str, target: str, units: Mapping[str, 
     return Connection(source, target, transformation, transformation is not None or foreign_unit)
 
 
-def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
-    """The system of a prepared scenario whose controller FMU computes ``law``.
+def _unit_definitions(description: Any) -> dict[str, Unit]:
+    """The units an FMU defines (UnitDefinitions with a BaseUnit), by name; the workbench's own
+    table for a name the FMU uses without defining it."""
+    from cosim.fmu.model_table import BASE_UNITS
+
+    units = {name: Unit(name, dict(exponents)) for name, exponents in BASE_UNITS.items()}
+    for definition in description.unitDefinitions:
+        base = definition.baseUnit
+        if base is not None:
+            exponents = {k: int(getattr(base, k)) for k in _BASE if getattr(base, k)}
+            units[definition.name] = Unit(definition.name, exponents, float(base.factor), float(base.offset))
+    return units
+
+
+def _declared(connectors: list[Connector], definitions: dict[str, Unit], warnings: list[str]) -> tuple[list[Connector], list[Unit]]:
+    """The connectors naming only units that can be declared, and those units (SSP 1.0 requires
+    every unit an SSD names to be declared in its ssd:Units)."""
+    kept, units = [], {}
+    for connector in connectors:
+        if connector.unit is not None and connector.unit not in definitions:
+            warnings.append(
+                f"the plant's {connector.name} has unit {connector.unit!r}, which its FMU does not define: its connector names no unit"
+            )
+            connector = Connector(connector.name, connector.kind, connector.type)
+        elif connector.unit is not None:
+            units[connector.unit] = definitions[connector.unit]
+        kept.append(connector)
+    return kept, list(units.values())
+
+
+def study_system(prepared: Prepared, law: SampledLaw) -> tuple[SystemStructure, list[str]]:
+    """The system of a prepared scenario whose controller FMU computes ``law``, and warnings
+    about it.
 
     Its plant and waves are the loop's own blocks (:attr:`Prepared.loop`), and every connection
     is the loop's: the controller FMU takes each contract signal from where the loop's controller
@@ -99,9 +133,11 @@ def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
         )
     plant = loop.block("plant")
     assert isinstance(plant, FmuBlock)
-    units = {v.name: v.unit for v in plant.fmu.description.modelVariables}
-    plant_connectors = [Connector(name, "input", unit=units.get(name)) for name in plant.inputs]
-    plant_connectors += [Connector(name, "output", unit=units.get(name)) for name in plant.outputs]
+    plant_units = {v.name: v.unit for v in plant.fmu.description.modelVariables}
+    plant_connectors = [Connector(name, "input", unit=plant_units.get(name)) for name in plant.inputs]
+    plant_connectors += [Connector(name, "output", unit=plant_units.get(name)) for name in plant.outputs]
+    warnings: list[str] = []
+    plant_connectors, units = _declared(plant_connectors, _unit_definitions(plant.fmu.description), warnings)
     components = [
         Component("plant", RESOURCES["plant"], tuple(plant_connectors), _parameters(dict(plant.start_values), plant.fmu.description))
     ]
@@ -117,24 +153,26 @@ def study_system(prepared: Prepared, law: SampledLaw) -> SystemStructure:
         components.append(Component("waves", RESOURCES["waves"], connectors, _parameters(dict(waves.start_values), waves.fmu.description)))
     # Into the plant: the loop's own drivers of its inputs (the fin from the controller, the waves).
     connections = [
-        _connection(loop, driver, f"plant.{name}", units) for name in plant.inputs if (driver := loop.driver_of(f"plant.{name}"))
+        _connection(loop, driver, f"plant.{name}", plant_units) for name in plant.inputs if (driver := loop.driver_of(f"plant.{name}"))
     ]
     # Into the controller: each contract signal from the port the loop records it from.
     for name in controller_inputs:
         source = loop.source_of(name)
         if source is not None:
             target = f"controller.{name}"
-            connections.append(_connection(loop, source, target, units) if source.startswith("plant.") else Connection(source, target))
+            connections.append(_connection(loop, source, target, plant_units) if source.startswith("plant.") else Connection(source, target))
     components.append(Component("controller", RESOURCES["controller"], tuple(controller_connectors), tuple(controller_parameters)))
     grid = scenario.time
-    return SystemStructure(
+    system = SystemStructure(
         name=scenario.name,
         components=tuple(components),
         connections=tuple(connections),
         experiment=Experiment(grid.start, grid.stop, grid.step),
         description=f"scenario {scenario.name} exported by auv-cosim: plant, waves and the {scenario.controller.type} controller in closed loop",
         source=scenario.source,
+        units=tuple(units),
     )
+    return system, warnings
 
 
 def export_study(prepared: Prepared, out: Path, *, predict: bool = True) -> ExportedStudy:
@@ -153,7 +191,8 @@ def export_study(prepared: Prepared, out: Path, *, predict: bool = True) -> Expo
         warnings.append(f"master.algorithm is {scenario.master.algorithm!r}; the archive's fixed-step masters step Jacobi")
     with tempfile.TemporaryDirectory(prefix="cosim-export-") as temp:
         controller = export_controller(prepared, Path(temp) / "controller.fmu", predict=predict)
-        system = study_system(prepared, controller.law)
+        system, unit_warnings = study_system(prepared, controller.law)
+        warnings += unit_warnings
         files = {RESOURCES["plant"]: prepared.plant.path, RESOURCES["controller"]: controller.path}
         if prepared.waves is not None and prepared.exosystem is not None:
             files[RESOURCES["waves"]] = prepared.waves.path

@@ -3,21 +3,25 @@
 The SSD is validated against the SSP 1.0 schemas (:mod:`cosim.ssp.schema`), then read by
 namespace, whatever prefixes it uses. Everything is checked before any FMU is instantiated, and
 every problem is reported at once, each naming the file, the line, the element and what was
-expected: component sources (FMI 2.0 or 3.0 Co-Simulation FMUs with a binary for this machine),
-connectors (the FMU has the variable, with that causality and type), parameter bindings (inline
+expected: component sources (FMI 2.0 or 3.0 Co-Simulation FMUs with a binary for this machine,
+inside the archive or the SSD's folder), connectors (the FMU has the variable, a scalar, with that
+causality and type), parameter bindings (inline
 or ``.ssv`` files; every name must be a parameter or input of the FMU, where the standard would
 silently ignore it), connections (one output to one input, each input driven once) and the
-default experiment (the step size from the Open Simulation Platform's annotation).
+default experiment (the step size from the Open Simulation Platform's annotation, the relative
+tolerance from OMSimulator's).
 
 What the workbench does not run is refused by name: nested systems, signal dictionaries,
 parameter mappings, connections to the system's own connectors, transformations other than
 ``ssc:LinearTransformation``, connector kinds other than input, output and parameter, value types
-other than Real, Integer and Boolean, and unit conversions between connectors (``docs/ssp.md``).
+other than Real, Integer and Boolean, FMI 3.0 arrays, and unit conversions between connectors
+(``docs/ssp.md``). So is a document type declaration, and any number that is not finite.
 """
 
 from __future__ import annotations
 
 import difflib
+import math
 import tempfile
 import urllib.parse
 import zipfile
@@ -42,6 +46,8 @@ SSP_SUFFIXES = (".ssp", ".ssd")
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 OSP_ANNOTATION = "com.opensimulationplatform"
+#: OMSimulator's annotation: its master or solver element carries relativeTolerance.
+OMS_ANNOTATION = "org.openmodelica"
 #: FMU variable types (FMI 2.0 and 3.0) that carry each SSP type.
 FMU_TYPES = {"Real": ("Real", "Float64"), "Integer": ("Integer", "Enumeration", "Int32"), "Boolean": ("Boolean",), "String": ("String",)}
 _CONNECTOR_CAUSALITY = {"input": ("input",), "output": ("output",), "parameter": ("parameter", "structuralParameter")}
@@ -65,6 +71,14 @@ def _prefixed(tag: Any) -> str:
     return _local(tag)
 
 
+def _array(variable: Any) -> str | None:
+    """An FMI 3.0 array variable's dimensions (``3``, ``2x2``), or None for a scalar."""
+    dimensions = getattr(variable, "dimensions", None)
+    if not dimensions:
+        return None
+    return "x".join(str(d.start) if d.start is not None else f"(set by value reference {d.valueReference})" for d in dimensions)
+
+
 def _closest(name: str, names: list[str]) -> str:
     close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
     return f" (closest: {', '.join(close)})" if close else ""
@@ -72,10 +86,13 @@ def _closest(name: str, names: list[str]) -> str:
 
 @dataclass
 class _Reader:
-    """One SSD being read: where messages point, and the problems found so far."""
+    """One SSD being read: where messages point, the folder its references must stay in, and the
+    problems found so far."""
 
     ssd: Path
     what: str
+    root: Path
+    container: str  # how messages name root: "the archive", "the SSD's folder"
     problems: list[str] = field(default_factory=list)
 
     def at(self, element: Any) -> str:
@@ -85,13 +102,47 @@ class _Reader:
         self.problems.append(f"{self.at(element)}: {text}")
 
     def resolve(self, element: Any, uri: str, what: str) -> Path | None:
-        """A relative (or file:) URI of the SSD as a path; other schemes are a problem."""
-        parsed = urllib.parse.urlparse(uri)
-        if parsed.scheme not in ("", "file") or parsed.netloc not in ("", "localhost"):
-            self.problem(element, f"{what} {uri!r}: expected a path relative to the SSD (or a file: URI), found scheme {parsed.scheme!r}")
+        """A relative URI of the SSD as a path inside :attr:`root`, or None (a problem noted).
+
+        A system is self-contained: an FMU or parameter file outside the archive (outside the
+        folder of a bare ``.ssd``) would be loaded and run from wherever the SSD points, so
+        absolute paths, URIs with a scheme (``file:``, ``http:``) and paths that climb out, by
+        ``..`` or through a symbolic link, are refused.
+        """
+        expected = f"expected a path relative to the SSD, inside {self.container}"
+        parsed = urllib.parse.urlsplit(uri)
+        if parsed.scheme or parsed.netloc:
+            self.problem(element, f"{what} {uri!r}: a URI with scheme {parsed.scheme!r}; {expected}")
             return None
         path = Path(urllib.parse.unquote(parsed.path))
-        return path if path.is_absolute() else (self.ssd.parent / path)
+        if path.is_absolute():
+            self.problem(element, f"{what} {uri!r}: an absolute path; {expected}")
+            return None
+        located = (self.ssd.parent / path).resolve()
+        if not located.is_relative_to(self.root.resolve()):
+            self.problem(element, f"{what} {uri!r}: points outside ({located}); {expected}")
+            return None
+        return located
+
+
+def _finite(reader: _Reader, element: Any, attribute: str, label: str, *, default: float | None = None) -> float | None:
+    """A number attribute of ``element`` (``default`` when absent), or None with a problem noted.
+
+    The schemas type these as xs:double, which admits ``NaN``, ``INF`` and ``-INF``: no time, step,
+    factor, offset or start value can be one, and a run would only find out after it started.
+    """
+    text = element.get(attribute)
+    if text is None:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        reader.problem(element, f"{label}: {attribute} {text!r} is not a number")
+        return None
+    if not math.isfinite(value):
+        reader.problem(element, f"{label}: {attribute} {text!r}: expected a finite number")
+        return None
+    return value
 
 
 # ---------------------------------------------------------------------------- parameters
@@ -111,6 +162,8 @@ def _parameter_set(reader: _Reader, parameter_set: Any, *, prefix: str) -> list[
             )
             continue
         text = value.get("value")
+        if kind == "Real" and _finite(reader, value, "value", f"ssv:Parameter {name!r}: ssv:Real") is None:
+            continue
         converted: float | int | bool | str = (
             float(text)
             if kind == "Real"
@@ -154,7 +207,7 @@ def _bindings(reader: _Reader, owner: Any, *, where: str) -> list[tuple[Any, Par
         if not path.is_file():
             reader.problem(binding, f"{label}: parameter file {source!r} not found (looked for {path})")
             continue
-        sub = _Reader(path, f"{reader.what} -> {source}")
+        sub = _Reader(path, f"{reader.what} -> {source}", reader.root, reader.container)
         document = parse_xml(path.read_bytes(), what=sub.what)
         problems = schema_problems(document, what=sub.what)
         root = document.getroot()
@@ -182,6 +235,10 @@ def _check_parameters(reader: _Reader, where: str, fmu: FmuRef, bound: list[tupl
             )
         elif variable.type not in FMU_TYPES[parameter.type]:
             reader.problem(element, f"{label}: an ssv:{parameter.type} value for the {variable.type} variable of {fmu.name}")
+        elif _array(variable):
+            reader.problem(
+                element, f"{label}: an array ({_array(variable)}) of {fmu.name}; expected a scalar variable (arrays are not supported)"
+            )
 
 
 # ---------------------------------------------------------------------------- components
@@ -226,7 +283,14 @@ def _connector(reader: _Reader, element: Any, where: str, fmu: FmuRef | None) ->
             reader.problem(element, f"{label}: {fmu.name} has no variable of that name{_closest(name, candidates)}")
             return None
         if variable.causality not in _CONNECTOR_CAUSALITY[kind]:
-            reader.problem(element, f"{label}: kind {kind!r} but {name!r} of {fmu.name} is a {variable.causality}")
+            reader.problem(element, f"{label}: kind {kind!r} but {name!r} of {fmu.name} has causality {variable.causality}")
+            return None
+        dimensions = _array(variable)
+        if dimensions:
+            reader.problem(
+                element,
+                f"{label}: {name!r} of {fmu.name} is an array ({dimensions}); expected a scalar variable (arrays are not supported)",
+            )
             return None
     if typed is not None:
         value_type = _local(typed.tag)
@@ -246,8 +310,9 @@ def _connector(reader: _Reader, element: Any, where: str, fmu: FmuRef | None) ->
     return Connector(name, kind, value_type, unit)  # type: ignore[arg-type]
 
 
-def _component(reader: _Reader, element: Any) -> tuple[str, FmuRef | None, list[Connector], list[tuple[Any, Parameter]]]:
-    """The name, FMU, connectors and bound parameters of one ssd:Component."""
+def _component(reader: _Reader, element: Any, refused: set[str]) -> tuple[str, FmuRef | None, list[Connector], list[tuple[Any, Parameter]]]:
+    """The name, FMU, connectors and bound parameters of one ssd:Component; the names of the
+    connectors that could not be read (a problem each, or an FMU that could not be) go to ``refused``."""
     name = element.get("name")
     fmu = _fmu(reader, element, name)
     where = f"ssd:Component {name!r}"
@@ -256,6 +321,7 @@ def _component(reader: _Reader, element: Any) -> tuple[str, FmuRef | None, list[
     for node in element.iterfind(f"{qualified('ssd:Connectors')}/{qualified('ssd:Connector')}"):
         connector = _connector(reader, node, where, fmu)
         if connector is None:
+            refused.add(node.get("name"))
             continue
         if connector.name in seen:
             reader.problem(node, f"{where}: ssd:Connector {connector.name!r} is declared twice")
@@ -273,12 +339,16 @@ def _transformation(reader: _Reader, element: Any, label: str) -> LinearTransfor
         if _namespace(child.tag) != NAMESPACES["ssc"]:
             continue
         if _local(child.tag) == "LinearTransformation":
-            return LinearTransformation(float(child.get("factor", 1.0)), float(child.get("offset", 0.0)))
+            what = f"{label}: ssc:LinearTransformation"
+            factor, offset = (_finite(reader, child, name, what, default=value) for name, value in (("factor", 1.0), ("offset", 0.0)))
+            return LinearTransformation(factor, offset) if factor is not None and offset is not None else None
         reader.problem(child, f"{label}: ssc:{_local(child.tag)} is not supported; expected ssc:LinearTransformation or none")
     return None
 
 
-def _connections(reader: _Reader, system: Any, components: dict[str, list[Connector]]) -> list[Connection]:
+def _connections(reader: _Reader, system: Any, components: dict[str, list[Connector]], refused: dict[str, set[str]]) -> list[Connection]:
+    """The connections between declared connectors; one to a connector refused already (its
+    problem says why) is left out without a second problem."""
     connections = []
     driven: dict[str, str] = {}
     for element in system.iterfind(f"{qualified('ssd:Connections')}/{qualified('ssd:Connection')}"):
@@ -295,6 +365,8 @@ def _connections(reader: _Reader, system: Any, components: dict[str, list[Connec
                 reader.problem(element, f"{label}: no component {component!r}{_closest(component, list(components))}")
                 break
             declared = next((c for c in components[component] if c.name == connector), None)
+            if declared is None and connector in refused[component]:
+                break
             if declared is None:
                 names = [c.name for c in components[component]]
                 reader.problem(element, f"{label}: {component!r} has no connector {connector!r}{_closest(connector, names)}")
@@ -333,10 +405,33 @@ def _connections(reader: _Reader, system: Any, components: dict[str, list[Connec
     return connections
 
 
+def _tolerance(reader: _Reader, root: Any) -> float | None:
+    """The relative tolerance of OMSimulator's annotation on the system or the default experiment
+    (``oms:SimulationInformation/oms:FixedStepMaster relativeTolerance``, or its solver elements'),
+    read by local name, since OMSimulator's namespace has changed between its versions."""
+    tolerance = None
+    for owner in (root.find(qualified("ssd:System")), root.find(qualified("ssd:DefaultExperiment"))):
+        if owner is None:
+            continue
+        for annotation in owner.iterfind(f"{qualified('ssd:Annotations')}/{qualified('ssc:Annotation')}"):
+            if annotation.get("type") != OMS_ANNOTATION:
+                continue
+            for information in (e for e in annotation.iter() if _local(e.tag) == "SimulationInformation"):
+                for element in (e for e in information if e.get("relativeTolerance") is not None):
+                    label = f"ssc:Annotation {OMS_ANNOTATION}: {_local(element.tag)}"
+                    value = _finite(reader, element, "relativeTolerance", label)
+                    if value is not None and value <= 0:
+                        reader.problem(element, f"{label}: relativeTolerance {element.get('relativeTolerance')!r}: expected a number > 0")
+                    elif value is not None:
+                        tolerance = value
+    return tolerance
+
+
 def _experiment(reader: _Reader, root: Any) -> Experiment:
+    tolerance = _tolerance(reader, root)
     element = root.find(qualified("ssd:DefaultExperiment"))
     if element is None:
-        return Experiment()
+        return Experiment(tolerance=tolerance)
     step = None
     for annotation in element.iterfind(f"{qualified('ssd:Annotations')}/{qualified('ssc:Annotation')}"):
         if annotation.get("type") != OSP_ANNOTATION:
@@ -347,28 +442,29 @@ def _experiment(reader: _Reader, root: Any) -> Experiment:
                 annotation, "ssc:Annotation com.opensimulationplatform: expected osp:Algorithm/osp:FixedStepAlgorithm with baseStepSize"
             )
             continue
-        try:
-            step = float(algorithm.get("baseStepSize"))
-        except ValueError:
-            reader.problem(algorithm, f"osp:FixedStepAlgorithm: baseStepSize {algorithm.get('baseStepSize')!r} is not a number")
-    stop = element.get("stopTime")
-    return Experiment(float(element.get("startTime", 0.0)), float(stop) if stop is not None else None, step)
+        step = _finite(reader, algorithm, "baseStepSize", "osp:FixedStepAlgorithm")
+    start = _finite(reader, element, "startTime", "ssd:DefaultExperiment", default=0.0)
+    stop = _finite(reader, element, "stopTime", "ssd:DefaultExperiment")
+    return Experiment(start if start is not None else 0.0, stop, step, tolerance)
 
 
 # ---------------------------------------------------------------------------- the system
 
 
-def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None) -> SystemStructure:
+def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None, archive: bool = False) -> SystemStructure:
     """Read and check one SSD file and everything it refers to.
 
     Parameters
     ----------
     ssd
-        The ``.ssd`` file; FMUs and parameter files resolve against its directory.
+        The ``.ssd`` file; FMUs and parameter files resolve against its directory and must lie
+        inside it (the extracted archive, or the folder of a bare ``.ssd``).
     source
         What to record as the system's source (default the SSD's path).
     what
         How messages name the SSD (default its path).
+    archive
+        Whether the SSD's folder is an extracted archive (for messages).
 
     Raises
     ------
@@ -383,10 +479,11 @@ def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None) -
     problems = schema_problems(document, what=what)
     if problems:
         raise InputError([*problems, f"{what}: expected an SSP 1.0 SystemStructureDescription (the SSP 1.0 schemas)"])
-    reader = _Reader(ssd, what)
+    reader = _Reader(ssd, what, ssd.parent, "the archive" if archive else "the SSD's folder")
     root = document.getroot()
     system = root.find(qualified("ssd:System"))
     parts: dict[str, tuple[str, FmuRef | None, list[Connector], list[tuple[Any, Parameter]]]] = {}
+    refused: dict[str, set[str]] = {}
     for element in system.iterfind(f"{qualified('ssd:Elements')}/*"):
         if element.tag != qualified("ssd:Component"):
             reader.problem(
@@ -394,11 +491,13 @@ def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None) -
                 f"{_prefixed(element.tag)} {element.get('name')!r}: nested systems and signal dictionaries are not supported; expected ssd:Component",
             )
             continue
-        name, fmu, connectors, bound = _component(reader, element)
+        unread: set[str] = set()
+        name, fmu, connectors, bound = _component(reader, element, unread)
         if name in parts:
             reader.problem(element, f"ssd:Component {name!r}: the name is used twice")
             continue
         parts[name] = (element.get("source"), fmu, connectors, bound)
+        refused[name] = unread
     # A system's bindings name component.variable and take precedence over the components' own.
     for element, parameter in _bindings(reader, system, where=f"ssd:System {system.get('name')!r}"):
         component, _, variable = parameter.name.partition(".")
@@ -411,7 +510,7 @@ def read_ssd(ssd: Path, *, source: str | None = None, what: str | None = None) -
     for name, (_, fmu, _, bound) in parts.items():
         if fmu is not None:
             _check_parameters(reader, f"ssd:Component {name!r}", fmu, bound)
-    connections = _connections(reader, system, {name: part[2] for name, part in parts.items()})
+    connections = _connections(reader, system, {name: part[2] for name, part in parts.items()}, refused)
     experiment = _experiment(reader, root)
     if reader.problems:
         raise InputError(reader.problems)
@@ -457,4 +556,4 @@ def open_system(path: Path | str) -> Iterator[SystemStructure]:
                 archive.extractall(temp)
         except zipfile.BadZipFile as error:
             raise InputError(f"{path}: not an SSP archive (a zip file): {error}") from None
-        yield read_ssd(Path(temp) / SSD_NAME, source=str(path), what=f"{path}: {SSD_NAME}")
+        yield read_ssd(Path(temp) / SSD_NAME, source=str(path), what=f"{path}: {SSD_NAME}", archive=True)

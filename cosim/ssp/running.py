@@ -1,8 +1,11 @@
 """An SSP system run by the workbench's master (``docs/ssp.md``).
 
 Each component is an :class:`~cosim.fmu.slave.FmuSlave` with the SSD's bound parameters as start
-values; each connection is a :class:`~cosim.sim.master.Connection`, through a direct-feedthrough
-block ``y = factor u + offset`` when it carries an ``ssc:LinearTransformation``. The master steps
+values, set before initialisation and never again; its inputs are the connected input connectors
+only, so an unconnected input is never set during the run (as libcosim and FMPy leave it: an FMU
+may consume an input's start value once, or refuse a set it does not expect). Each connection is
+a :class:`~cosim.sim.master.Connection`, through a direct-feedthrough block
+``y = factor u + offset`` when it carries an ``ssc:LinearTransformation``. The master steps
 them with fixed-step Jacobi (every FMU steps over [t_k, t_k + h] with the outputs of t_k), the
 algorithm libcosim's fixed-step execution also uses, so the two give the same results.
 
@@ -27,6 +30,7 @@ from cosim.sim.master import Component as MasterComponent
 from cosim.sim.master import Connection as MasterConnection
 from cosim.sim.master import Master, RunResult
 from cosim.ssp.model import Component, LinearTransformation, SystemStructure
+from cosim.ssp.reading import OMS_ANNOTATION
 from cosim.time_grid import step_count
 
 __all__ = ["SSP_RESULT_FORMAT", "SystemOutcome", "TransformationBlock", "run_system", "time_grid"]
@@ -84,23 +88,28 @@ class SystemOutcome:
     metadata: dict[str, Any]
 
 
-def _slave(component: Component) -> FmuSlave:
+def _slave(component: Component, connected: set[str], tolerance: float | None) -> FmuSlave:
+    """The FMU slave of a component, whose inputs are its connected input connectors.
+
+    ``tolerance`` goes to the FMU's solver (None: the FMU's own DefaultExperiment tolerance)."""
     assert component.fmu is not None
     return FmuSlave(
         component.fmu,
         name=component.name,
-        inputs=[c.name for c in component.connectors if c.kind == "input"],
+        inputs=[c.name for c in component.connectors if c.kind == "input" and f"{component.name}.{c.name}" in connected],
         outputs=[c.name for c in component.connectors if c.kind == "output"],
         start_values=component.start_values,
+        tolerance=tolerance,
         description=component.fmu.description,
     )
 
 
 def _wiring(
-    system: SystemStructure,
+    system: SystemStructure, tolerance: float | None
 ) -> tuple[list[MasterComponent], list[MasterConnection], dict[str, tuple[str, LinearTransformation | None]]]:
     """The master's components and connections, and the source of each connected input."""
-    components: list[MasterComponent] = [_slave(c) for c in system.components]
+    connected = {connection.target for connection in system.connections}
+    components: list[MasterComponent] = [_slave(c, connected, tolerance) for c in system.components]
     connections: list[MasterConnection] = []
     sources: dict[str, tuple[str, LinearTransformation | None]] = {}
     for index, connection in enumerate(system.connections):
@@ -131,14 +140,13 @@ def _columns(
                 source, transformation = sources[name]
                 column = result.column(source)
                 values.append(column if transformation is None else transformation.factor * column + transformation.offset)
-            elif connector.kind == "input":
-                values.append(np.full(rows, slave.default_input(connector.name)))
-            else:
-                values.append(np.full(rows, _parameter_value(slave, component, connector.name)))
+            else:  # a parameter, or an unconnected input: its start value throughout
+                values.append(np.full(rows, _start_value(slave, component, connector.name)))
     return columns, np.column_stack(values) if rows else np.empty((0, len(columns)))
 
 
-def _parameter_value(slave: FmuSlave, component: Component, name: str) -> float:
+def _start_value(slave: FmuSlave, component: Component, name: str) -> float:
+    """A variable's bound value, else the FMU's start value, as a number (NaN: none)."""
     value = component.start_values.get(name, slave.variables[name].start)
     if isinstance(value, str):
         text = value.strip().lower()
@@ -146,10 +154,35 @@ def _parameter_value(slave: FmuSlave, component: Component, name: str) -> float:
     return float(value) if value is not None else float("nan")
 
 
+def _unconnected(system: SystemStructure, slaves: dict[str, FmuSlave], sources: dict[str, Any]) -> list[str]:
+    """A warning for each input connector that no connection drives."""
+    return [
+        f"input {component.name}.{connector.name} is not connected: it keeps its start value "
+        f"{_start_value(slaves[component.name], component, connector.name):g}, set before initialisation"
+        for component in system.components
+        for connector in component.connectors
+        if connector.kind == "input" and f"{component.name}.{connector.name}" not in sources
+    ]
+
+
 def _metadata(
-    system: SystemStructure, result: RunResult, grid: tuple[float, float, float], given: dict[str, bool], elapsed: float
+    system: SystemStructure,
+    result: RunResult,
+    grid: tuple[float, float, float],
+    given: dict[str, bool],
+    elapsed: float,
+    warnings: list[str],
+    slaves: dict[str, FmuSlave],
+    tolerance: float | None,
 ) -> dict[str, Any]:
     from cosim.sim.metadata import package_versions
+
+    if given["tolerance"]:
+        tolerance_from = "--tolerance"
+    elif tolerance is not None:
+        tolerance_from = f"ssc:Annotation {OMS_ANNOTATION} relativeTolerance"
+    else:
+        tolerance_from = "each FMU's DefaultExperiment tolerance (system.components.*.tolerance)"
 
     components = {}
     units: dict[str, str] = {"time": "s"}
@@ -165,6 +198,7 @@ def _metadata(
             "description": description.description,
             "generation_tool": description.generationTool,
             "parameters": {p.name: p.value for p in component.parameters},
+            "tolerance": slaves[component.name].tolerance,
         }
         for connector in component.connectors:
             units[f"{component.name}.{connector.name}"] = connector.unit or ""
@@ -194,17 +228,21 @@ def _metadata(
             "start": start,
             "stop": stop,
             "step": step,
+            "tolerance": tolerance,
             "stop_from": "--stop" if given["stop"] else "ssd:DefaultExperiment stopTime",
             "step_from": "--step" if given["step"] else "osp:FixedStepAlgorithm baseStepSize",
+            "tolerance_from": tolerance_from,
         },
         "master": {"algorithm": "jacobi", "step": step},
         "units": units,
-        "warnings": list(result.warnings),
+        "warnings": warnings + list(result.warnings),
         "versions": package_versions(),
     }
 
 
-def run_system(system: SystemStructure, *, stop: float | None = None, step: float | None = None) -> SystemOutcome:
+def run_system(
+    system: SystemStructure, *, stop: float | None = None, step: float | None = None, tolerance: float | None = None
+) -> SystemOutcome:
     """Run a system read by :func:`cosim.ssp.reading.open_system` from its start time to ``stop``.
 
     Parameters
@@ -213,6 +251,9 @@ def run_system(system: SystemStructure, *, stop: float | None = None, step: floa
         The system, its FMUs located.
     stop, step
         Override the default experiment's stop time and the annotation's step size.
+    tolerance
+        The relative tolerance every FMU's solver is given, overriding the system's (OMSimulator's
+        annotation); without either, each FMU's own DefaultExperiment tolerance.
 
     Raises
     ------
@@ -221,12 +262,14 @@ def run_system(system: SystemStructure, *, stop: float | None = None, step: floa
         starts and fails is not raised: its outcome says ``incomplete`` and why.
     """
     start, stop_time, step_size = grid = time_grid(system, stop=stop, step=step)
-    components, connections, sources = _wiring(system)
+    used = tolerance if tolerance is not None else system.experiment.tolerance
+    components, connections, sources = _wiring(system, used)
     master = Master(components, connections, start=start, stop=stop_time, step=step_size)
     began = wallclock.perf_counter()
     result = master.run()
     elapsed = wallclock.perf_counter() - began
     slaves = {c.name: c for c in components if isinstance(c, FmuSlave)}
     columns, data = _columns(system, result, slaves, sources)
-    metadata = _metadata(system, result, grid, {"stop": stop is not None, "step": step is not None}, elapsed)
+    given = {"stop": stop is not None, "step": step is not None, "tolerance": tolerance is not None}
+    metadata = _metadata(system, result, grid, given, elapsed, _unconnected(system, slaves, sources), slaves, used)
     return SystemOutcome(columns, data, result, metadata)
