@@ -278,7 +278,9 @@ class PythonControllerBlock:
             try:
                 u = float(u)
             except (TypeError, ValueError):
-                raise SimulationError(f"controller ({self._where}): step returned {u!r} at t = {t!r}, expected a number (the fin angle)") from None
+                raise SimulationError(
+                    f"controller ({self._where}): step returned {u!r} at t = {t!r}, expected a number (the fin angle)"
+                ) from None
             outputs[0] = -limit if u < -limit else limit if u > limit else u
             if report is not None:
                 values = call(report, t, "report")
