@@ -357,6 +357,7 @@ def _rows_that_fit(w: Workspace, before: dict[str, int], output: str) -> None:
     clean = _clean_rows(w, stop=30.0)
     assert _bits(rows) == _bits(clean)[: len(rows)]
 
+
 # ---------------------------------------------------------------------------------- SSP systems
 
 
@@ -782,7 +783,7 @@ CASES: list[Case] = [
         "several scenarios, one of them bad",
         "cosim run good.yaml bad.yaml",
         2,
-        "bad.yaml: controller.type: expected one of odrc, lqr, regulator, none but found 'lqrr'",
+        "bad.yaml: controller.type: expected one of odrc, lqr, regulator, none, python, fmu but found 'lqrr'",
         NOTHING,
         lambda w: (w.scenario("good.yaml"), w.scenario("bad.yaml", controller={"type": "lqrr"})),
     ),

@@ -567,26 +567,33 @@ def test_a_time_limit_raises_in_the_run_and_disarming_cancels_it():
     import time
 
     from cosim.errors import SimulationError
-    from cosim.sim.time_limits import time_limit
+    from cosim.sim.time_limits import TimeLimit
 
     before = signal.getsignal(signal.SIGALRM)
-    with pytest.raises(SimulationError, match=r"^stopped at the time limit of 0\.05 s per run \(timeout\)$"), time_limit(0.05):
-        time.sleep(2.0)
-    with time_limit(0.05) as disarm:
-        disarm()
-        time.sleep(0.1)  # past the limit: nothing raised
+    limit = TimeLimit(0.05)
+    limit.arm()
+    with pytest.raises(SimulationError, match=r"^stopped at the time limit of 0\.05 s per run \(timeout\)$"):
+        time.sleep(2.0)  # the signal ends the sleep
+    limit.disarm()
+    limit = TimeLimit(0.05)
+    limit.arm()
+    limit.disarm()
+    limit.disarm()  # twice is allowed
     assert signal.getsignal(signal.SIGALRM) is before and signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
 
 
-def test_a_batch_run_ends_its_time_limit_before_it_writes_its_files(tmp_path):
-    # run_within disarms its time limit through loop_over: called once, after the loop and before
-    # the CSV exists, so a limit that falls while the files are written does not fail the run.
+def test_a_batch_run_ends_its_time_limit_with_its_loop(tmp_path):
+    # The limit is the master's: armed over the set-up and the steps, gone when the files are
+    # written (a limit that fell while they were written would fail a complete run).
+    import signal
+
     from cosim.batch.executors import RunTask, run_task
     from cosim.scenario import load_scenario
     from cosim.sim.prepare import prepare
 
     prepared = prepare(load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "paper" / "paper-case1-odrc.yaml"))
     csv = tmp_path / "run.csv"
-    seen: list[bool] = []
-    record = run_task(RunTask("x", prepared, timeout=60.0, csv=csv), loop_over=lambda: seen.append(csv.exists()))
-    assert record.status == "complete" and seen == [False] and csv.is_file()
+    before = signal.getsignal(signal.SIGALRM)
+    record = run_task(RunTask("x", prepared, timeout=60.0, csv=csv))
+    assert record.status == "complete" and csv.is_file()
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0) and signal.getsignal(signal.SIGALRM) is before

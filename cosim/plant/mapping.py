@@ -215,6 +215,94 @@ def _shared_variables(
     ]
 
 
+class _Mapper:
+    """The map entries of one FMU resolved into :class:`MappedSignal`, every problem collected.
+
+    Parameters
+    ----------
+    raw_map
+        Contract name -> the FMU's name, ``{name, unit | scale}`` or None, as the scenario gives it.
+    where
+        How messages name the map (``plant.map``, ``controller.map``, ``--map``).
+    problems
+        Where the problems go.
+    """
+
+    def __init__(
+        self, description: ModelDescription, *, fmu_name: str, raw_map: Mapping[str, Any], where: str, problems: list[str]
+    ) -> None:
+        self.variables = {v.name: v for v in description.modelVariables}
+        self.by_causality: dict[str, list[str]] = {}
+        for v in description.modelVariables:
+            self.by_causality.setdefault(v.causality, []).append(v.name)
+        self.fmu_name, self.raw_map, self.where, self.problems = fmu_name, raw_map, where, problems
+
+    def signal(self, contract: str, causality: str, *, required: bool, unit: str | None, needed: bool) -> MappedSignal | None:
+        """The FMU variable that carries ``contract`` (its map entry, else the same name), checked:
+        it exists (when ``required`` or mapped), has ``causality`` and a real type, and its unit
+        converts to ``unit`` (None: not checked). ``needed``: a null entry is a problem."""
+        raw_map, where, problems = self.raw_map, self.where, self.problems
+        present = contract in raw_map
+        name, scale, given_unit = _entry(contract, raw_map.get(contract, contract), where, problems)
+        if name is None:
+            if present and raw_map[contract] is None and needed:
+                problems.append(f"{_at(where, contract)}: null, but the controller needs it: map it to the FMU's {causality}")
+            return None
+        variable = self.variables.get(name)
+        if variable is None:
+            if required or present:
+                available = sorted(self.by_causality.get(causality, []))
+                problems.append(
+                    f"{_at(where, contract)}: the FMU {self.fmu_name} has no variable {name!r}{_closest(name, list(self.variables))}; "
+                    f"its {causality}s are {_listing(available)}"
+                )
+            return None
+        if variable.causality != causality or variable.type not in REAL_TYPES:
+            kind = f"{variable.type} {variable.causality}"
+            problems.append(f"{_at(where, contract)}: {name!r} must be a Real {causality} but is {_article(kind)} {kind}")
+            return None
+        if causality == "parameter" and variable.variability not in ("fixed", "tunable"):
+            problems.append(f"{_at(where, contract)}: {name!r} must be a fixed or tunable parameter but is {variable.variability}")
+        declared = variable_unit(variable)
+        if given_unit is not None and declared is not None and given_unit != declared:
+            problems.append(f"{_at(where, contract)}: the map says unit {given_unit!r} but the FMU declares {declared!r} for {name!r}")
+        fmu_unit = given_unit or declared
+        if scale is None:
+            if unit is None or fmu_unit is None or fmu_unit == unit:
+                scale = 1.0
+            elif (unit, fmu_unit) in CONVERSIONS:
+                if given_unit is None:  # declared by the FMU only: a conversion the user must ask for
+                    problems.append(
+                        f"{_at(where, contract)}: the FMU declares unit {fmu_unit!r} for {name!r} but the contract expects "
+                        f"{unit!r}; declare the conversion: {contract}: {{name: {name}, unit: {fmu_unit}}}"
+                    )
+                scale = CONVERSIONS[(unit, fmu_unit)]
+            else:
+                problems.append(
+                    f"{_at(where, contract)}: unit {fmu_unit!r} of {name!r} does not match the contract's {unit!r} "
+                    f"and there is no known conversion; give an explicit scale (FMU value = scale * contract value)"
+                )
+                scale = 1.0
+        return MappedSignal(contract, name, float(scale))
+
+
+def _start_value_problems(
+    start_values: Mapping[str, Any], variables: Mapping[str, ScalarVariable], *, key: str, fmu_name: str
+) -> list[str]:
+    """Start values by the FMU's variable names: each variable settable, each value of its type and range."""
+    problems = []
+    for name in start_values:
+        variable = variables.get(name)
+        if variable is None:
+            problems.append(f"{key}.{name}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}")
+        elif variable.causality not in ("parameter", "input") or variable.variability == "constant":
+            kind = f"{variable.variability} {variable.causality}"
+            problems.append(f"{key}.{name}: {name!r} is {_article(kind)} {kind} and cannot be set")
+        else:
+            problems += _value_problems(f"{key}.{name}", variable, start_values[name])
+    return problems
+
+
 def resolve_plant_map(
     description: ModelDescription,
     *,
@@ -250,10 +338,6 @@ def resolve_plant_map(
     InputError
         Every problem at once, each naming the key, the FMU's variable and what was expected.
     """
-    variables = {v.name: v for v in description.modelVariables}
-    by_causality: dict[str, list[str]] = {}
-    for v in description.modelVariables:
-        by_causality.setdefault(v.causality, []).append(v.name)
     raw_map = dict(name_map or {})
     matrix = {str(k): v for k, v in (disturbance_inputs or {}).items()}
     start_values = dict(parameters or {})
@@ -267,51 +351,12 @@ def resolve_plant_map(
                 f"{_at(where, key)}: not a contract name{_closest(key, list(contract_names))}; expected one of {', '.join(contract_names)}"
             )
 
+    mapper = _Mapper(description, fmu_name=fmu_name, raw_map=raw_map, where=where, problems=problems)
+    variables, by_causality = mapper.variables, mapper.by_causality
+
     def resolve(contract: str, causality: str, *, required: bool) -> MappedSignal | None:
-        present = contract in raw_map
-        name, scale, unit = _entry(contract, raw_map.get(contract, contract), where, problems)
-        if name is None:
-            if present and raw_map[contract] is None and contract in (FIN, *STATES):
-                # Only a wave channel may be left out: the loop needs the fin and every state.
-                problems.append(f"{_at(where, contract)}: null, but the controller needs it: map it to the FMU's {causality}")
-            return None
-        variable = variables.get(name)
-        if variable is None:
-            if required or present:
-                available = sorted(by_causality.get(causality, []))
-                problems.append(
-                    f"{_at(where, contract)}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}; "
-                    f"its {causality}s are {_listing(available)}"
-                )
-            return None
-        if variable.causality != causality or variable.type not in REAL_TYPES:
-            kind = f"{variable.type} {variable.causality}"
-            problems.append(f"{_at(where, contract)}: {name!r} must be a Real {causality} but is {_article(kind)} {kind}")
-            return None
-        if causality == "parameter" and variable.variability not in ("fixed", "tunable"):
-            problems.append(f"{_at(where, contract)}: {name!r} must be a fixed or tunable parameter but is {variable.variability}")
-        declared = variable_unit(variable)
-        expected = CONTRACT[contract][1]
-        if unit is not None and declared is not None and unit != declared:
-            problems.append(f"{_at(where, contract)}: the map says unit {unit!r} but the FMU declares {declared!r} for {name!r}")
-        fmu_unit = unit or declared
-        if scale is None:
-            if fmu_unit is None or fmu_unit == expected:
-                scale = 1.0
-            elif (expected, fmu_unit) in CONVERSIONS:
-                if unit is None:  # declared by the FMU only: a conversion the user must ask for
-                    problems.append(
-                        f"{_at(where, contract)}: the FMU declares unit {fmu_unit!r} for {name!r} but the contract expects "
-                        f"{expected!r}; declare the conversion: {contract}: {{name: {name}, unit: {fmu_unit}}}"
-                    )
-                scale = CONVERSIONS[(expected, fmu_unit)]
-            else:
-                problems.append(
-                    f"{_at(where, contract)}: unit {fmu_unit!r} of {name!r} does not match the contract's {expected!r} "
-                    f"and there is no known conversion; give an explicit scale (FMU value = scale * contract value)"
-                )
-                scale = 1.0
-        return MappedSignal(contract, name, float(scale))
+        # Only a wave channel may be left out: the loop needs the fin and every state.
+        return mapper.signal(contract, causality, required=required, unit=CONTRACT[contract][1], needed=contract in (FIN, *STATES))
 
     fin = resolve(FIN, "input", required=True)
     states = [resolve(s, "output", required=True) for s in STATES]
@@ -342,15 +387,7 @@ def resolve_plant_map(
             signal = resolve(contract, "parameter", required=False)
             if signal is not None:
                 initial[contract] = signal
-    for name in start_values:
-        variable = variables.get(name)
-        if variable is None:
-            problems.append(f"{parameters_key}.{name}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}")
-        elif variable.causality not in ("parameter", "input") or variable.variability == "constant":
-            kind = f"{variable.variability} {variable.causality}"
-            problems.append(f"{parameters_key}.{name}: {name!r} is {_article(kind)} {kind} and cannot be set")
-        else:
-            problems += _value_problems(f"{parameters_key}.{name}", variable, start_values[name])
+    problems += _start_value_problems(start_values, variables, key=parameters_key, fmu_name=fmu_name)
     problems += _shared_variables(fin, states, disturbances, matrix, where)
     if problems:
         raise InputError([f"{source}: {p}" for p in problems])
@@ -358,3 +395,65 @@ def resolve_plant_map(
     return PlantMapping(
         fin, [s for s in states if s is not None], disturbances, {k: list(map(float, v)) for k, v in matrix.items()}, initial, warnings
     )
+
+
+@dataclass
+class ControllerMapping:
+    """A controller FMU's variables for the contract signals it takes and gives."""
+
+    fin: MappedSignal  # its output: the fin command
+    inputs: list[MappedSignal]  # the contract signals it reads, in the loop's order
+    warnings: list[str] = field(default_factory=list)
+
+    def scales(self) -> dict[str, float]:
+        """FMU variable name -> scale, for the signals that are not 1:1."""
+        return {s.name: s.scale for s in [self.fin, *self.inputs] if s.scale != 1.0}
+
+
+def resolve_controller_map(
+    description: ModelDescription,
+    *,
+    fmu_name: str,
+    name_map: Mapping[str, Any] | None,
+    parameters: Mapping[str, Any] | None,
+    candidates: Mapping[str, str | None],
+    source: str,
+) -> ControllerMapping:
+    """Check ``controller.map`` and ``controller.parameters`` against a controller FMU.
+
+    The FMU gives ``delta_s`` (an output, under its own name if the map says so) and takes any of
+    the ``candidates`` (contract name -> its unit, None for no unit: the states, the wave
+    channels, the exosystem states the loop offers) that the map names or that the FMU has an
+    input of the same name for; a null entry leaves one out. The FMU's other inputs keep their
+    start values, with a warning.
+
+    Raises
+    ------
+    InputError
+        Every problem at once, each naming the key, the FMU's variable and what was expected.
+    """
+    raw_map = dict(name_map or {})
+    problems: list[str] = []
+    where = "controller.map"
+    mapper = _Mapper(description, fmu_name=fmu_name, raw_map=raw_map, where=where, problems=problems)
+    known = [FIN, *candidates]
+    for key in raw_map:
+        if key not in known:
+            problems.append(f"{_at(where, key)}: not a signal of this loop{_closest(key, known)}; expected one of {', '.join(known)}")
+    fin = mapper.signal(FIN, "output", required=True, unit=CONTRACT[FIN][1], needed=True)
+    inputs: list[MappedSignal] = []
+    for contract, unit in candidates.items():
+        if contract not in raw_map and contract not in mapper.variables:
+            continue  # the FMU does not take it
+        signal = mapper.signal(contract, "input", required=contract in raw_map, unit=unit, needed=False)
+        if signal is not None:
+            inputs.append(signal)
+    problems += _start_value_problems(dict(parameters or {}), mapper.variables, key="controller.parameters", fmu_name=fmu_name)
+    problems += _shared_variables(fin, [], inputs, {}, where)
+    if problems:
+        raise InputError([f"{source}: {p}" for p in problems])
+    assert fin is not None
+    connected = {s.name for s in inputs}
+    left = sorted(name for name in mapper.by_causality.get("input", []) if name not in connected)
+    warnings = [f"{where}: the controller FMU's inputs {_listing(left)} are not connected; they keep their start values"] if left else []
+    return ControllerMapping(fin, inputs, warnings)

@@ -12,8 +12,10 @@ import re
 from pathlib import Path
 from typing import Any
 
+from cosim.control.plugins import factory_ref
 from cosim.errors import InputError
 from cosim.scenario.model import (
+    DESIGNED_TYPES,
     ControllerSpec,
     DesignModelSpec,
     DisturbanceSpec,
@@ -23,6 +25,7 @@ from cosim.scenario.model import (
     PlantSpec,
     Scenario,
     TimeGrid,
+    field_defaults,
 )
 from cosim.scenario.schema import schema_problems
 from cosim.scenario.semantics import semantic_problems
@@ -40,9 +43,13 @@ def _file_name(name: str) -> str:
 
 
 def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
-    """Fill in defaults and make paths absolute, giving the mapping the metadata records."""
+    """Fill in defaults and make paths absolute, giving the mapping the metadata records.
+
+    The defaults are those of the typed objects' fields (:func:`~cosim.scenario.model.field_defaults`),
+    so that each is written once.
+    """
     resolved = copy_tree(data)
-    resolved["time"].setdefault("start", 0.0)
+    resolved["time"].setdefault("start", field_defaults(TimeGrid)["start"])
     plant = resolved["plant"]
     plant.setdefault("parameters", {})
     plant.setdefault("map", {})
@@ -50,29 +57,40 @@ def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
         plant["fmu"] = str((base_dir / plant["fmu"]).resolve())
     disturbance = resolved.get("disturbance")
     if isinstance(disturbance, dict):
-        disturbance.setdefault("fmu", "WaveExosystem")
+        disturbance.setdefault("fmu", field_defaults(DisturbanceSpec)["fmu"])
         if disturbance["fmu"].endswith(".fmu"):
             disturbance["fmu"] = str((base_dir / disturbance["fmu"]).resolve())
     controller = resolved.setdefault("controller", {"type": "none"})
-    if controller["type"] != "none":
+    kind = controller["type"]
+    if kind in DESIGNED_TYPES or kind == "python":  # a plug-in's context has the design model too
         controller.setdefault("design_model", {"model": "paper"})
         model = controller["design_model"]
         if not model:
             model["model"] = "paper"
         if "coefficients" in model:
             model["coefficients"] = str((base_dir / model["coefficients"]).resolve())
+    if kind in DESIGNED_TYPES:
         controller.setdefault("Q", copy_tree(_IDENTITY_4))
         controller.setdefault("R", [[1.0]])
-        controller.setdefault("alpha", 0.0)
-    controller.setdefault("fin_limit", None)
+        controller.setdefault("alpha", field_defaults(ControllerSpec)["alpha"])
+    if kind == "python":
+        where, _, name = controller["factory"].rpartition(":")
+        if where.endswith(".py"):
+            controller["factory"] = f"{(base_dir / where).resolve()}:{name}"
+        controller.setdefault("parameters", {})
+    if kind == "fmu":
+        if controller["fmu"].endswith(".fmu"):
+            controller["fmu"] = str((base_dir / controller["fmu"]).resolve())
+        controller.setdefault("map", {})
+        controller.setdefault("parameters", {})
+    controller.setdefault("fin_limit", field_defaults(ControllerSpec)["fin_limit"])
     master = resolved.setdefault("master", {})
-    master.setdefault("algorithm", "jacobi")
-    master.setdefault("divergence_limit", 1e6)
-    master.setdefault("engine", "auto")
+    for key, value in field_defaults(MasterSpec).items():
+        master.setdefault(key, value)
     output = resolved.setdefault("output", {})
     output.setdefault("csv", f"results/{_file_name(resolved['name'])}.csv")
     output["csv"] = str((base_dir / output["csv"]).resolve())
-    output.setdefault("every", 1)
+    output.setdefault("every", field_defaults(OutputSpec)["every"])
     return resolved
 
 
@@ -160,16 +178,17 @@ def _controller(block: dict[str, Any], plant: dict[str, Any]) -> ControllerSpec:
         "designed_for_other_sea": designed_for_other_sea,
         "design_disturbance": _disturbance(designed, "controller.design_disturbance") if designed is not None else None,
     }
+    if "design_model" in block:
+        common["design_model"] = _design_model(block["design_model"], plant)
+    if kind == "python":
+        factory = factory_ref(block["factory"], parameters=block["parameters"], base_dir=Path.cwd())
+        alpha = float(block["alpha"]) if "alpha" in block else None  # in the context as given, else None
+        return ControllerSpec(type="python", factory=factory, Q=block.get("Q"), R=block.get("R"), alpha=alpha, **common)
+    if kind == "fmu":
+        return ControllerSpec(type="fmu", fmu=block["fmu"], name_map=block["map"], parameters=block["parameters"], **common)
     if kind == "none":
         return ControllerSpec(type="none", **common)
-    return ControllerSpec(
-        type=kind,
-        design_model=_design_model(block["design_model"], plant),
-        Q=block["Q"],
-        R=block["R"],
-        alpha=float(block["alpha"]),
-        **common,
-    )
+    return ControllerSpec(type=kind, Q=block["Q"], R=block["R"], alpha=float(block["alpha"]), **common)
 
 
 def typed(resolved: dict[str, Any], *, source: str) -> Scenario:
@@ -179,7 +198,7 @@ def typed(resolved: dict[str, Any], *, source: str) -> Scenario:
     return Scenario(
         name=resolved["name"],
         description=resolved.get("description", ""),
-        time=TimeGrid(float(time["start"]), float(time["stop"]), float(time["step"])),
+        time=TimeGrid(start=float(time["start"]), stop=float(time["stop"]), step=float(time["step"])),
         plant=PlantSpec(
             fmu=plant["fmu"],
             tolerance=plant.get("tolerance"),
@@ -224,7 +243,10 @@ def validate(data: Any, *, source: str, base_dir: Path) -> Scenario:
     problems = _name_problems(resolved, csv_from_name="csv" not in (data.get("output") or {}))
     if problems:
         raise InputError([f"{source}: {p}" for p in problems])
-    return typed(resolved, source=source)
+    try:
+        return typed(resolved, source=source)
+    except InputError as error:  # a file the scenario names (a controller's factory) is not there
+        raise InputError([f"{source}: {p}" for p in error.problems]) from None
 
 
 def load_scenario(path: Path | str) -> Scenario:

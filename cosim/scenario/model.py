@@ -10,16 +10,21 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 
+from cosim.control.plugins import FactoryRef
 from cosim.time_grid import step_count
 from cosim.waves.sea_state import SeaState
 
 __all__ = [
+    "CONTROLLER_TYPES",
+    "DESIGNED_TYPES",
+    "FEEDFORWARD_TYPES",
+    "PLUGIN_TYPES",
     "ControllerSpec",
     "DesignModelSpec",
     "DisturbanceSpec",
@@ -29,9 +34,25 @@ __all__ = [
     "PlantSpec",
     "Scenario",
     "TimeGrid",
+    "field_defaults",
 ]
 
-ControllerType = Literal["odrc", "lqr", "regulator", "none"]
+ControllerType = Literal["odrc", "lqr", "regulator", "none", "python", "fmu"]
+#: Every controller type, in the order messages list them.
+CONTROLLER_TYPES: tuple[str, ...] = get_args(ControllerType)
+#: The types whose gains the workbench designs (Riccati with a prescribed stability degree).
+DESIGNED_TYPES = ("odrc", "lqr", "regulator")
+#: The designed types whose feedforward acts on the exosystem state xi (they need an observer).
+FEEDFORWARD_TYPES = ("odrc", "regulator")
+#: Controllers of one's own: a Python object (``factory``) or a controller FMU (``fmu``).
+PLUGIN_TYPES = ("python", "fmu")
+
+
+def field_defaults(kind: type) -> dict[str, Any]:
+    """The defaults of a dataclass's fields, by name (the fields that have one): what
+    :func:`cosim.scenario.loading.resolve` fills a scenario's mapping with, so that each default
+    is written once, here."""
+    return {f.name: f.default for f in fields(kind) if f.default is not MISSING}
 
 
 def _frozen_array(value: Any) -> np.ndarray:
@@ -58,9 +79,9 @@ def _own_mapping(value: Mapping[str, Any] | None) -> dict[str, Any]:
 class TimeGrid:
     """The communication grid t_k = start + k step, k = 0 .. steps."""
 
-    start: float
     stop: float
     step: float
+    start: float = 0.0
 
     @property
     def steps(self) -> int:
@@ -165,7 +186,8 @@ class DesignModelSpec:
 class ControllerSpec:
     """The controller to design and run (``docs/scenarios.md``, controller types).
 
-    ``design_model``, ``Q``, ``R`` are None for ``none``. ``designed_for_other_sea`` is true
+    ``design_model``, ``Q``, ``R`` are None for ``none`` and ``fmu``; for ``python`` they are
+    what the scenario gives (the factory's context), ``design_model`` defaulting to eq. 31. ``designed_for_other_sea`` is true
     when ``controller.design_disturbance`` is given: the synthesis then uses
     ``design_disturbance`` (None: designed for no disturbance) instead of the sea the run meets.
     """
@@ -174,19 +196,32 @@ class ControllerSpec:
     design_model: DesignModelSpec | None = None
     Q: np.ndarray | None = None
     R: np.ndarray | None = None
-    alpha: float = 0.0
+    alpha: float | None = 0.0  # None: a plug-in's scenario gives none
     observer: ObserverSpec | None = None
     fin_limit: float | None = None
     designed_for_other_sea: bool = False
     design_disturbance: DisturbanceSpec | None = None
+    #: ``type: python``: the factory (``FILE.py:NAME`` or ``module:NAME``) and its keyword arguments.
+    factory: FactoryRef | None = None
+    #: ``type: fmu``: the controller FMU, its map (contract name -> the FMU's variable) and start values.
+    fmu: str | None = None
+    name_map: Mapping[str, Any] = field(default_factory=dict)
+    parameters: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         _freeze_arrays(self, "Q", "R")
+        object.__setattr__(self, "name_map", _own_mapping(self.name_map))
+        object.__setattr__(self, "parameters", _own_mapping(self.parameters))
+
+    @property
+    def designed(self) -> bool:
+        """Whether the workbench designs this controller's gains (lqr, odrc, regulator)."""
+        return self.type in DESIGNED_TYPES
 
     @property
     def feedforward(self) -> Literal["none", "ideal", "observer"]:
-        """What the control law's xi comes from."""
-        if self.type in ("lqr", "none"):
+        """What the built-in control law's xi comes from (none for lqr, none and plug-ins)."""
+        if self.type not in FEEDFORWARD_TYPES:
             return "none"
         return "ideal" if self.observer is not None and self.observer.kind == "ideal" else "observer"
 

@@ -17,7 +17,9 @@ from typing import Any
 
 import jsonschema
 
-__all__ = ["CONTROLLER_TYPES", "SCHEMA", "describe_errors", "dotted", "nul_problems", "schema_problems", "shown_text"]
+from cosim.scenario.model import CONTROLLER_TYPES
+
+__all__ = ["SCHEMA", "describe_errors", "dotted", "nul_problems", "schema_problems", "shown_text"]
 
 NUMBER = {"type": "number"}
 MATRIX = {"type": "array", "items": {"type": "array", "items": NUMBER}}
@@ -27,7 +29,24 @@ COMPLEX_LIST = {
     "type": "array",
     "items": {"anyOf": [NUMBER, {"type": "array", "items": NUMBER, "minItems": 2, "maxItems": 2}]},
 }
-CONTROLLER_TYPES = ("odrc", "lqr", "regulator", "none")
+#: A map of contract names onto an FMU's variables (``plant.map``, ``controller.map``).
+SIGNAL_MAP = {
+    "type": "object",
+    "additionalProperties": {
+        "anyOf": [
+            {"type": "string", "minLength": 1},
+            {"type": "null"},
+            {
+                "type": "object",
+                "additionalProperties": False,
+                "required": ["name"],
+                "properties": {"name": {"type": "string"}, "unit": {"type": "string"}, "scale": NUMBER},
+            },
+        ]
+    },
+}
+#: FMU start values by variable name.
+START_VALUES = {"type": "object", "additionalProperties": {"type": ["number", "boolean", "string"]}}
 DISTURBANCE = {
     "type": ["object", "null"],
     "additionalProperties": False,
@@ -69,22 +88,8 @@ SCHEMA: dict[str, Any] = {
                 "fmu": {"type": "string", "minLength": 1},
                 # For an FMU with its own solver; default its DefaultExperiment tolerance.
                 "tolerance": {"type": "number", "exclusiveMinimum": 0},
-                "parameters": {"type": "object", "additionalProperties": {"type": ["number", "boolean", "string"]}},
-                "map": {
-                    "type": "object",
-                    "additionalProperties": {
-                        "anyOf": [
-                            {"type": "string", "minLength": 1},
-                            {"type": "null"},
-                            {
-                                "type": "object",
-                                "additionalProperties": False,
-                                "required": ["name"],
-                                "properties": {"name": {"type": "string"}, "unit": {"type": "string"}, "scale": NUMBER},
-                            },
-                        ]
-                    },
-                },
+                "parameters": START_VALUES,
+                "map": SIGNAL_MAP,
                 "disturbance_inputs": {
                     "type": "object",
                     "additionalProperties": {"type": "array", "items": NUMBER, "minItems": 4, "maxItems": 4},
@@ -140,6 +145,12 @@ SCHEMA: dict[str, Any] = {
                 # The sea the controller is designed for, when it differs from the one it meets
                 # (null: designed for no disturbance, i.e. no feedforward).
                 "design_disturbance": DISTURBANCE,
+                # type: python: a factory FILE.py:NAME or module:NAME; type: fmu: a controller FMU.
+                "factory": {"type": "string", "minLength": 1},
+                "fmu": {"type": "string", "minLength": 1},
+                "map": SIGNAL_MAP,
+                # The factory's keyword arguments (python) or the FMU's start values (fmu).
+                "parameters": {"type": "object"},
             },
         },
         "master": {

@@ -15,6 +15,7 @@ import numpy as np
 
 from cosim.contract import MAX_EXOSYSTEM_STATES
 from cosim.errors import InputError
+from cosim.scenario.model import CONTROLLER_TYPES, FEEDFORWARD_TYPES, PLUGIN_TYPES
 from cosim.scenario.schema import dotted
 from cosim.time_grid import step_count
 
@@ -104,13 +105,14 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
                 problems.append(
                     "controller.observer: 'ideal' feeds the true sea's state, which a design for another sea cannot use; give poles or kalman"
                 )
-        if kind in ("odrc", "regulator"):
+        if kind in FEEDFORWARD_TYPES:
             if not isinstance(disturbance, dict):
                 problems.append(f"controller.type: {kind} needs a disturbance section (its feedforward acts on xi)")
             if observer is None:
                 problems.append(f"controller.observer: required for {kind}: 'ideal' or {{poles: [...]}} or {{kalman: ...}}")
-        elif observer is not None and kind in ("lqr", "none"):
+        elif observer is not None and kind in CONTROLLER_TYPES:
             problems.append(f"controller.observer: not used by controller type {kind}")
+        problems += _plugin_problems(controller, kind)
         if isinstance(observer, dict):
             if ("poles" in observer) == ("kalman" in observer):
                 problems.append("controller.observer: expected exactly one of poles or kalman")
@@ -122,6 +124,37 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
                 problems.append("controller.observer.method: only used with poles (the Kalman gain is designed on the sampled exosystem)")
             if nxi is not None and "xi0" in observer and len(observer["xi0"]) != nxi:
                 problems.append(f"controller.observer.xi0: expected {nxi} values but found {len(observer['xi0'])}")
+    return problems
+
+
+#: The controller keys each plug-in type needs, and the keys only one of them takes.
+_PLUGIN_KEYS = {"python": ("factory",), "fmu": ("fmu",)}
+_DESIGN_KEYS = ("Q", "R", "alpha", "design_model", "design_disturbance")
+
+
+def _plugin_problems(controller: dict[str, Any], kind: Any) -> list[str]:
+    """The keys of a controller of one's own: ``factory`` for python, ``fmu`` (and its ``map``) for
+    fmu, ``parameters`` for either; none of them for a built-in type."""
+    problems = []
+    for plugin, keys in _PLUGIN_KEYS.items():
+        for key in keys:
+            if kind == plugin and key not in controller:
+                problems.append(f"controller.{key}: required for controller type {plugin}")
+            elif kind != plugin and key in controller:
+                problems.append(f"controller.{key}: only used with controller type {plugin}, not {kind}")
+    if "map" in controller and kind != "fmu":
+        problems.append(f"controller.map: only used with controller type fmu (the controller FMU's variables), not {kind}")
+    if "parameters" in controller and kind not in PLUGIN_TYPES:
+        problems.append(f"controller.parameters: only used with controller types {' and '.join(PLUGIN_TYPES)}, not {kind}")
+    if kind == "fmu":
+        problems += [
+            f"controller.{key}: not used by controller type fmu (the FMU has its own law)" for key in _DESIGN_KEYS if key in controller
+        ]
+        for name, value in (controller.get("parameters") or {}).items():
+            if not isinstance(value, (int, float, bool, str)):
+                problems.append(
+                    f"controller.parameters.{name}: expected a number, true or false or text (an FMU start value), found {value!r}"
+                )
     return problems
 
 

@@ -24,7 +24,6 @@ from cosim.sim.metadata import run_metadata
 from cosim.sim.prepare import Prepared, prepare
 from cosim.sim.recording import MemoryRows, SelectedColumns
 from cosim.sim.result_files import ResultWriter
-from cosim.sim.time_limits import time_limit
 
 __all__ = ["KEPT_IN_MEMORY", "Outcome", "Prepared", "prepare", "run_prepared", "run_scenario", "run_to_files", "written_selection"]
 
@@ -86,13 +85,14 @@ def written_selection(prepared: Prepared) -> tuple[tuple[int, int], list[int]]:
     return shape, loop.row_positions(prepared.written_columns)
 
 
-def run_prepared(prepared: Prepared) -> Outcome:
-    """Run a prepared scenario through the master, every written column kept in memory."""
+def run_prepared(prepared: Prepared, *, timeout: float | None = None) -> Outcome:
+    """Run a prepared scenario through the master, every written column kept in memory;
+    ``timeout`` [s] limits the run itself, as in :func:`run_to_files`."""
     master, loop = _master(prepared)
     columns = prepared.written_columns
     memory = MemoryRows()
     began = wallclock.perf_counter()
-    result = master.run(SelectedColumns([(loop.row_positions(columns), memory)]))
+    result = master.run(SelectedColumns([(loop.row_positions(columns), memory)]), timeout=timeout)
     elapsed = wallclock.perf_counter() - began
     result.columns, result.data = columns, memory.array(len(columns))
     return Outcome(result, run_metadata(prepared, result, elapsed))
@@ -126,8 +126,7 @@ def run_to_files(
     with ResultWriter(csv or prepared.scenario.output.csv, columns) as writer:
         sink = SelectedColumns([(loop.row_positions(columns), writer), (loop.row_positions(kept), memory)])
         began = wallclock.perf_counter()
-        with time_limit(timeout):
-            result = master.run(sink)
+        result = master.run(sink, timeout=timeout)
         elapsed = wallclock.perf_counter() - began
         result.columns, result.data = kept, memory.array(len(kept))
         metadata = run_metadata(prepared, result, elapsed, columns=columns)

@@ -110,6 +110,14 @@ def _summary(summarize: Summary | None, result: RunResult, metadata: dict[str, A
 # ------------------------------------------------------------------------------ the child's side
 
 
+def _max_descriptor() -> int:
+    """One past the highest file descriptor this process may have."""
+    try:
+        return os.sysconf("SC_OPEN_MAX")
+    except (OSError, ValueError):
+        return 1 << 16
+
+
 def _die_with_parent(parent: int) -> None:
     """Ask the kernel to kill this process when its parent dies (Linux); if it already has, go."""
     if sys.platform.startswith("linux"):
@@ -207,7 +215,11 @@ def run_isolated(prepared: Prepared, *, timeout: float | None = None, summarize:
     if pid == 0:  # the child
         code = 1
         try:
-            os.close(channel)
+            # No descriptor of the parent's goes with the run (the parent's files, a test runner's
+            # captured output): an FMU that writes into or closes what it inherits reaches only
+            # stdio and the channel.
+            os.closerange(3, child_end)
+            os.closerange(child_end + 1, _max_descriptor())
             _die_with_parent(parent)
             _child(prepared, memory, scratch, timeout, summarize, lambda: _say_done(child_end, token))
             code = 0

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from cosim.contract import DISTURBANCES, FIN, STATES, estimates, exosystem_states
+from cosim.control.plugins import ControllerContext, FactoryRef
 from cosim.fmu.ref import FmuRef
 from cosim.sim.master import Component, Connection
 from cosim.sim.recording import BLOCK_ROWS
@@ -40,7 +41,9 @@ __all__ = [
     "Column",
     "FmuBlock",
     "GainBlock",
+    "LimiterBlock",
     "ObserverBlock",
+    "PythonControllerSpec",
     "StateFeedbackBlock",
     "describe_loop",
     "wave_start_values",
@@ -146,6 +149,48 @@ class StateFeedbackBlock(Block):
         )
 
 
+@dataclass(frozen=True, eq=False)
+class LimiterBlock(Block):
+    """``y = sat(u)`` at ``|y| <= limit``: a controller FMU's command limited to ``controller.fin_limit``."""
+
+    limit: float = field(kw_only=True)
+
+    @property
+    def feedthrough(self) -> bool:
+        return True
+
+    def build(self) -> Component:
+        from cosim.sim.gain import MatrixGain
+
+        return MatrixGain(np.eye(1), inputs=self.inputs, outputs=self.outputs, name=self.name, limit=self.limit)
+
+
+@dataclass(frozen=True, eq=False)
+class PythonControllerSpec(Block):
+    """A controller of one's own (``type: python``): its object made from the factory in the run's
+    process (:class:`~cosim.control.plugins.PythonControllerBlock`)."""
+
+    factory: FactoryRef = field(kw_only=True)
+    context: ControllerContext = field(kw_only=True)
+    limit: float | None = field(kw_only=True, default=None)
+
+    @property
+    def feedthrough(self) -> bool:
+        return True
+
+    def build(self) -> Component:
+        from cosim.control.plugins import PythonControllerBlock, load_controller
+
+        return PythonControllerBlock(
+            lambda: load_controller(self.factory, self.context),
+            signals=self.outputs[1:],
+            with_waves=len(self.inputs) > len(STATES),
+            limit=self.limit,
+            where=self.factory.shown,
+            name=self.name,
+        )
+
+
 @dataclass(frozen=True)
 class Column:
     """One column of the result: the port it records (``block.port``) and its name."""
@@ -229,6 +274,8 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
     a controller), the wave channels and the exosystem state (with waves), the estimate (when
     the control law reads one).
     """
+    from cosim.sim.prepare import FmuController, PythonController
+
     scenario = prepared.scenario
     mapping = prepared.plant_map
     blocks: list[Block] = []
@@ -270,7 +317,41 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
     estimates_recorded: list[Column] = []
     controller_recorded: list[Column] = []
     design = prepared.design
-    if design is not None:
+    plugin = prepared.plugin
+    if isinstance(plugin, PythonController):
+        inputs = (*STATES, *(DISTURBANCES if exo is not None else ()))
+        signals = tuple(f"controller.{name}" for name in plugin.signals)
+        limit = scenario.controller.fin_limit
+        blocks.append(
+            PythonControllerSpec("controller", inputs, (FIN, *plugin.signals), factory=plugin.factory, context=plugin.context, limit=limit)
+        )
+        connections += [Connection(f"plant.{m.name}", f"controller.{m.contract}") for m in mapping.states]
+        connections += [Connection(f"waves.{d}", f"controller.{d}") for d in inputs[len(STATES) :]]
+        connections.append(Connection(f"controller.{FIN}", f"plant.{mapping.fin.name}"))
+        controller_recorded = [Column(f"controller.{FIN}", FIN)]
+        controller_recorded += [Column(f"controller.{name}", column) for name, column in zip(plugin.signals, signals)]
+    elif isinstance(plugin, FmuController):
+        own = plugin.mapping
+        blocks.append(
+            FmuBlock(
+                "controller",
+                tuple(m.name for m in own.inputs),
+                (own.fin.name,),
+                fmu=plugin.fmu,
+                start_values=scenario.controller.parameters,
+                scales=own.scales(),
+            )
+        )
+        sources = {column.name: column.source for column in recorded + waves_recorded}
+        connections += [Connection(sources[m.contract], f"controller.{m.name}") for m in own.inputs]
+        command = f"controller.{own.fin.name}"
+        if scenario.controller.fin_limit is not None:
+            blocks.append(LimiterBlock("limiter", (FIN,), (FIN,), limit=scenario.controller.fin_limit))
+            connections.append(Connection(command, f"limiter.{FIN}"))
+            command = f"limiter.{FIN}"
+        connections.append(Connection(command, f"plant.{mapping.fin.name}"))
+        controller_recorded = [Column(command, FIN)]
+    elif design is not None:
         controller = scenario.controller
         feedforward = exosystem_states(design.K_xi.shape[1] if controller.type != "lqr" else 0)
         gain_ff = design.K_xi if feedforward else np.zeros((1, 0))

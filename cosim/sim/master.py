@@ -26,6 +26,7 @@ from cosim.components import CompiledComponent, Component, HasStartValues, Stepp
 from cosim.errors import CosimError, Stopped
 from cosim.native.codes import Phase
 from cosim.sim.recording import BLOCK_ROWS, MemoryRows, RowSink, divergence
+from cosim.sim.time_limits import TimeLimit
 from cosim.time_grid import step_count
 
 Algorithm = Literal["jacobi", "gauss-seidel"]
@@ -309,7 +310,7 @@ class Master:
             raise CosimError(f"engine: native is not possible: {reason}")
         return "python", reason
 
-    def run(self, sink: RowSink | None = None) -> RunResult:
+    def run(self, sink: RowSink | None = None, *, timeout: float | None = None) -> RunResult:
         """Set up every component, run to the stop time and terminate, whatever happens.
 
         Parameters
@@ -317,6 +318,11 @@ class Master:
         sink
             Where the recorded rows go, block by block; by default they are kept in memory and
             returned in :attr:`RunResult.data` (with a sink, ``data`` holds no rows).
+        timeout
+            Seconds the set-up and the steps may take (None: no limit): past it the run stops
+            between two steps, incomplete with the reason (:class:`~cosim.sim.time_limits.TimeLimit`).
+            The limit is armed only where its stop is caught, and ends with the loop, so that it
+            never cuts short the termination of the components, or anything after the run.
         """
         memory = MemoryRows() if sink is None else None
         target: RowSink = sink if sink is not None else memory  # type: ignore[assignment]
@@ -330,6 +336,8 @@ class Master:
         self._last_row = math.nan  # the time of the last row of a run a component ended
         progress = self.progress
         progress[:] = (0, -1, Phase.LOOP, 0, 1 if engine == "native" else 0)
+        limit = TimeLimit(timeout)
+        limit.arm()
         try:
             for index, (component, _, _) in enumerate(self._wiring):
                 progress[1:3] = (index, Phase.SETUP)
@@ -346,6 +354,7 @@ class Master:
                 self._stepping.append(stepping)
             loop = self._native_loop if engine == "native" else self._python_loop
             reason = loop(target)
+            limit.disarm()
             status = "complete" if reason is None else "incomplete"
             ended = self._ended
             if reason is None and ended is not None:
@@ -360,6 +369,7 @@ class Master:
             how = f"stopped by {signal.Signals(stop.signum).name}" if isinstance(stop, Stopped) else "interrupted (Ctrl-C)"
             reason = f"{how} after {self._progress[1]} steps"
         finally:
+            limit.disarm()
             for component in reversed(started):
                 progress[1:3] = (self.components.index(component), Phase.TERMINATE)
                 try:

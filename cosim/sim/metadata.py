@@ -48,11 +48,17 @@ def _package_versions() -> dict[str, str]:
 
 def design_metadata(prepared: Prepared) -> dict[str, Any] | None:
     """The design of a prepared scenario as plain data (gains, eigenvalues, residuals, Q, R, alpha,
-    design model, observer); None without a controller."""
+    design model, observer); for a ``type: python`` controller what its context had (the design
+    model, and Q, R, alpha where the scenario gives them, which the cost metrics then use); None
+    otherwise."""
     controller = prepared.scenario.controller
     design = prepared.design
     if design is None:
-        return None
+        if controller.type != "python":
+            return None
+        given = {"Q": controller.Q, "R": controller.R, "alpha": controller.alpha}
+        context = {key: value.tolist() if hasattr(value, "tolist") else value for key, value in given.items() if value is not None}
+        return {**context, "design_model": prepared.design_model}
     assert controller.Q is not None and controller.R is not None
     design_info = design.to_dict()
     design_info.update(
@@ -69,6 +75,35 @@ def design_metadata(prepared: Prepared) -> dict[str, Any] | None:
     return design_info
 
 
+def controller_metadata(prepared: Prepared) -> dict[str, Any]:
+    """What ran as the controller: its type, and for a controller of one's own where it came
+    from (the factory's file and its sha256, its parameters, the signals it reports; the
+    controller FMU's map)."""
+    from cosim.sim.prepare import FmuController, PythonController
+
+    controller = prepared.scenario.controller
+    record: dict[str, Any] = {"type": controller.type}
+    plugin = prepared.plugin
+    if isinstance(plugin, PythonController):
+        factory = plugin.factory
+        record.update(
+            factory=factory.spec,
+            file=None if factory.path is None else str(factory.path),
+            module=factory.module,
+            sha256=factory.sha256,
+            parameters=dict(factory.parameters),
+            signals=list(plugin.signals),
+        )
+    elif isinstance(plugin, FmuController):
+        record.update(
+            fmu=str(plugin.fmu.path),
+            sha256=plugin.fmu.sha256,
+            parameters=dict(controller.parameters),
+            map={"fin": vars(plugin.mapping.fin), "inputs": [vars(m) for m in plugin.mapping.inputs]},
+        )
+    return record
+
+
 def run_metadata(prepared: Prepared, result: RunResult, elapsed: float, *, columns: list[str] | None = None) -> dict[str, Any]:
     """The metadata of one run of ``prepared`` that ended as ``result`` after ``elapsed`` s.
 
@@ -79,6 +114,13 @@ def run_metadata(prepared: Prepared, result: RunResult, elapsed: float, *, colum
     fmus = {"plant": {"path": str(prepared.plant.path), "sha256": prepared.plant.sha256}}
     if prepared.waves is not None:
         fmus["disturbance"] = {"path": str(prepared.waves.path), "sha256": prepared.waves.sha256}
+    from cosim.sim.prepare import FmuController
+
+    plugin = controller_metadata(prepared)
+    warnings = list(prepared.plant_map.warnings)
+    if isinstance(prepared.plugin, FmuController):
+        fmus["controller"] = {"path": str(prepared.plugin.fmu.path), "sha256": prepared.plugin.fmu.sha256}
+        warnings += prepared.plugin.mapping.warnings
     design_info = design_metadata(prepared)
     mapping = prepared.plant_map
     return {
@@ -91,6 +133,7 @@ def run_metadata(prepared: Prepared, result: RunResult, elapsed: float, *, colum
         "scenario": scenario.document,
         "source": scenario.source,
         "design": design_info,
+        "controller": plugin,
         "fin_limit": controller.fin_limit,
         "rows": result.rows,
         "units": {c: UNITS.get(c, "1") for c in (columns or result.columns)},
@@ -101,7 +144,7 @@ def run_metadata(prepared: Prepared, result: RunResult, elapsed: float, *, colum
             "engine": result.engine,
             "engine_reason": result.engine_reason,
         },
-        "warnings": mapping.warnings + result.warnings,
+        "warnings": warnings + result.warnings,
         "plant_map": {
             "fin": vars(mapping.fin),
             "states": [vars(m) for m in mapping.states],

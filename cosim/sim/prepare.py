@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from cosim.contract import DEPTH_ROW
+from cosim.contract import DEPTH_ROW, DISTURBANCES, STATES, UNITS, exosystem_states
 from cosim.control.observer import (
     DiscreteObserver,
     discrete_kalman_observer,
@@ -27,17 +27,18 @@ from cosim.control.observer import (
     observer_gain,
     zoh_observer,
 )
+from cosim.control.plugins import ControllerContext, FactoryRef, load_controller, signal_names
 from cosim.control.synthesis import Design, design_lqr, design_odrc, design_regulator
 from cosim.errors import InputError
 from cosim.fmu.ref import FmuRef, locate_fmu
-from cosim.plant.mapping import PlantMapping, resolve_plant_map
+from cosim.plant.mapping import ControllerMapping, PlantMapping, resolve_controller_map, resolve_plant_map
 from cosim.scenario.model import ControllerSpec, DesignModelSpec, DisturbanceSpec, PlantSpec, Scenario
 from cosim.sim.result_size import size_problem
 
 if TYPE_CHECKING:
     from cosim.sim.loop import ClosedLoop
 
-__all__ = ["DesignCache", "Exosystem", "Locator", "Prepared", "prepare"]
+__all__ = ["DesignCache", "Exosystem", "FmuController", "Locator", "Prepared", "PythonController", "prepare"]
 
 #: Finds an FMU by what a scenario names: :func:`cosim.fmu.ref.locate_fmu`, or a batch's cache.
 Locator = Callable[..., FmuRef]
@@ -103,6 +104,24 @@ class Exosystem:
     record: dict[str, Any] = field(default_factory=dict)  # the sea state's components, for the metadata
 
 
+@dataclass(frozen=True)
+class PythonController:
+    """A ``type: python`` controller: its factory, the context it is made with, the signals it
+    reports. The object itself is made again for each run, in the run's process."""
+
+    factory: FactoryRef
+    context: ControllerContext
+    signals: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class FmuController:
+    """A ``type: fmu`` controller: its FMU and how the contract signals meet its variables."""
+
+    fmu: FmuRef
+    mapping: ControllerMapping
+
+
 @dataclass
 class Prepared:
     """A scenario checked and designed, ready to run."""
@@ -117,6 +136,7 @@ class Prepared:
     observer: DiscreteObserver | None
     wave_info: dict[str, Any] = field(default_factory=dict)
     design_plant: tuple[np.ndarray, np.ndarray] | None = None  # the design model's A, B
+    plugin: PythonController | FmuController | None = None  # a controller of one's own
 
     @property
     def source(self) -> str:
@@ -138,7 +158,7 @@ class Prepared:
     @property
     def estimates(self) -> int:
         """How many observer states the control law reads (0: no observer in the loop)."""
-        if self.design is None or self.observer is None or self.scenario.controller.type == "lqr":
+        if self.design is None or self.observer is None or self.scenario.controller.feedforward != "observer":
             return 0
         return int(self.design.K_xi.shape[1])
 
@@ -202,6 +222,7 @@ def _design_model(
 
 
 def _synthesise(controller: ControllerSpec, A: np.ndarray, B: np.ndarray, G: np.ndarray | None, H: np.ndarray | None) -> Design:
+    assert controller.alpha is not None  # a designed type always has one (a default)
     common: dict[str, Any] = {"alpha": controller.alpha, "G": G, "H": H}
     if controller.type == "lqr":
         return design_lqr(A, B, controller.Q, controller.R, **common)
@@ -224,6 +245,66 @@ def _observer(controller: ControllerSpec, G: np.ndarray, H: np.ndarray, h: float
     if spec.method == "zoh":
         return zoh_observer(G, H, observer_gain(G, H, list(spec.poles)), h=h)
     return discrete_observer_from_poles(G, H, list(spec.poles), h=h)
+
+
+def _python_controller(scenario: Scenario, design_plant: tuple[np.ndarray, np.ndarray], designed_for: Exosystem | None) -> PythonController:
+    """The context of a ``type: python`` controller, and the controller made once from it: its
+    file imports, its factory runs and returns a controller (``cosim validate`` says so now, not
+    the run)."""
+    controller = scenario.controller
+    assert controller.factory is not None
+    A, B = design_plant
+    context = ControllerContext(
+        h=scenario.time.step,
+        start=scenario.time.start,
+        stop=scenario.time.stop,
+        A=A,
+        B=B,
+        G=None if designed_for is None else designed_for.G,
+        H=None if designed_for is None else designed_for.H,
+        xi0=None if designed_for is None else designed_for.xi0,
+        fin_limit=controller.fin_limit,
+        Q=controller.Q,
+        R=controller.R,
+        alpha=controller.alpha,
+    )
+    try:
+        made = load_controller(controller.factory, context)
+    except InputError as error:
+        raise InputError([f"{scenario.source}: {p}" for p in error.problems]) from None
+    return PythonController(controller.factory, context, signal_names(made) or ())
+
+
+def _remembered_python_controller(
+    scenario: Scenario, design_plant: tuple[np.ndarray, np.ndarray], designed_for: Exosystem | None, cache: DesignCache
+) -> PythonController:
+    """:func:`_python_controller`, once per distinct factory (its file's content), parameters and
+    context in a batch; its messages name the scenario, so a failure is not remembered."""
+    controller, time = scenario.controller, scenario.time
+    key: tuple[Any, ...] = ("python controller", controller.factory, design_plant, designed_for, controller.fin_limit)
+    key += (controller.Q, controller.R, controller.alpha, time.start, time.stop, time.step)
+    return cache.get(key, partial(_python_controller, scenario, design_plant, designed_for), remember_errors=False)
+
+
+def _fmu_controller(scenario: Scenario, locate: Locator, exosystem: Exosystem | None) -> FmuController:
+    """A ``type: fmu`` controller: its FMU located and its map checked (the contract signals it
+    takes from the loop, the fin command it gives)."""
+    controller = scenario.controller
+    assert controller.fmu is not None
+    fmu = locate(controller.fmu, what=f"{scenario.source}: controller.fmu")
+    candidates: dict[str, str | None] = {name: UNITS[name] for name in STATES}
+    if exosystem is not None:
+        candidates.update({name: UNITS[name] for name in DISTURBANCES})
+        candidates.update(dict.fromkeys(exosystem_states(exosystem.G.shape[0])))
+    mapping = resolve_controller_map(
+        fmu.description,
+        fmu_name=fmu.name,
+        name_map=controller.name_map,
+        parameters=controller.parameters,
+        candidates=candidates,
+        source=scenario.source,
+    )
+    return FmuController(fmu, mapping)
 
 
 def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: DesignCache | None = None) -> Prepared:
@@ -272,11 +353,12 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
     G = designed_for.G if designed_for is not None else None
     H = designed_for.H if designed_for is not None else None
     design = observer = None
+    plugin: PythonController | FmuController | None = None
     model_info: dict[str, Any] = {}
     design_plant = None
     cache = designs if designs is not None else DesignCache()
     try:
-        if controller.type != "none":
+        if controller.design_model is not None:  # a designed controller's, or a plug-in's context
             spec = controller.design_model
             assert spec is not None
             # A linearisation depends on the plant FMU and its start values and map too; its
@@ -287,9 +369,12 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
                 partial(_design_model, spec, scenario.plant, plant_fmu, source),
                 remember_errors=False,
             )
+            design_plant = (A, B)
+        if controller.designed:
+            assert design_plant is not None
+            A, B = design_plant
             synthesis = (controller.type, controller.alpha, controller.Q, controller.R)
             design = cache.get(("design", synthesis, A, B, G, H), partial(_synthesise, controller, A, B, G, H))
-            design_plant = (A, B)
             if G is not None and H is not None:
                 observer = cache.get(
                     ("observer", controller.type, controller.observer, G, H, scenario.time.step),
@@ -299,10 +384,15 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         if error.problems and error.problems[0].startswith(source):
             raise
         raise InputError(f"{source}: controller: {error}") from None
+    if controller.type == "python":
+        assert design_plant is not None
+        plugin = _remembered_python_controller(scenario, design_plant, designed_for, cache)
+    elif controller.type == "fmu":
+        plugin = _fmu_controller(scenario, locate, exosystem)
     waves = None
     if scenario.disturbance is not None:
         waves = locate(scenario.disturbance.fmu, what=f"{source}: disturbance.fmu")
-    prepared = Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info, design_plant)
+    prepared = Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info, design_plant, plugin)
     _check_signals(prepared)
     too_big = size_problem(steps=scenario.time.steps, every=scenario.output.every, columns=len(prepared.written_columns))
     if too_big:

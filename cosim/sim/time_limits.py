@@ -7,15 +7,13 @@ killed. A process that dies is described by its signal (:func:`signal_name`).
 
 from __future__ import annotations
 
-import contextlib
 import signal
-from collections.abc import Callable, Iterator
 from typing import Any
 
 from cosim.errors import SimulationError
 from cosim.numbers import real_scalar
 
-__all__ = ["MAX_TIMEOUT", "MIN_TIMEOUT", "kill_deadline", "killed_reason", "signal_name", "time_limit", "timeout_problem", "timeout_reason"]
+__all__ = ["MAX_TIMEOUT", "MIN_TIMEOUT", "TimeLimit", "kill_deadline", "killed_reason", "signal_name", "timeout_problem", "timeout_reason"]
 
 #: The shortest time limit of a run, in seconds: a shorter one would fire before anything of the
 #: run could be measured (its process takes a tenth of a second to start).
@@ -38,37 +36,36 @@ def timeout_reason(timeout: float) -> str:
     return f"stopped at the time limit of {timeout:g} s per run (timeout)"
 
 
-@contextlib.contextmanager
-def time_limit(timeout: float | None) -> Iterator[Callable[[], None]]:
-    """Inside, ``timeout`` seconds after entry, SIGALRM raises :class:`SimulationError` with
+class TimeLimit:
+    """SIGALRM, ``timeout`` seconds after :meth:`arm`, raises :class:`SimulationError` with
     :func:`timeout_reason` wherever the main thread is (the master then stops between two steps);
-    None: no limit.
-
-    Yields ``disarm()``, which cancels the limit early: call it when the loop is over, so that
-    writing the result is never cut short. On exit the limit is cancelled and the previous
-    handler restored.
+    None: no limit. :meth:`disarm` cancels it and puts the previous handler back; it may be called
+    any number of times, and a signal already on its way when it is called raises nothing.
     """
-    if timeout is None:
-        yield lambda: None
-        return
-    armed = True
 
-    def past_limit(signum: int, frame: object) -> None:
-        if armed:  # not once disarmed: the signal may already be on its way
-            raise SimulationError(timeout_reason(timeout))
+    def __init__(self, timeout: float | None) -> None:
+        self.timeout = timeout
+        self._armed = False
+        self._previous: Any = None
 
-    def disarm() -> None:
-        nonlocal armed
-        armed = False
+    def _past_limit(self, signum: int, frame: object) -> None:
+        if self._armed:
+            assert self.timeout is not None
+            raise SimulationError(timeout_reason(self.timeout))
+
+    def arm(self) -> None:
+        if self.timeout is None or self._armed:
+            return
+        self._previous = signal.signal(signal.SIGALRM, self._past_limit)
+        self._armed = True
+        signal.setitimer(signal.ITIMER_REAL, self.timeout)
+
+    def disarm(self) -> None:
+        if not self._armed:
+            return
+        self._armed = False
         signal.setitimer(signal.ITIMER_REAL, 0)
-
-    previous = signal.signal(signal.SIGALRM, past_limit)
-    signal.setitimer(signal.ITIMER_REAL, timeout)
-    try:
-        yield disarm
-    finally:
-        disarm()
-        signal.signal(signal.SIGALRM, previous)
+        signal.signal(signal.SIGALRM, self._previous)
 
 
 def kill_deadline(timeout: float) -> float:

@@ -160,7 +160,9 @@ def study_system(prepared: Prepared, law: SampledLaw) -> tuple[SystemStructure, 
         source = loop.source_of(name)
         if source is not None:
             target = f"controller.{name}"
-            connections.append(_connection(loop, source, target, plant_units) if source.startswith("plant.") else Connection(source, target))
+            connections.append(
+                _connection(loop, source, target, plant_units) if source.startswith("plant.") else Connection(source, target)
+            )
     components.append(Component("controller", RESOURCES["controller"], tuple(controller_connectors), tuple(controller_parameters)))
     grid = scenario.time
     system = SystemStructure(

@@ -19,18 +19,18 @@ import logging
 import math
 import os
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from cosim.errors import CosimError, SimulationError
+from cosim.errors import CosimError
 from cosim.post.metrics import headline_metrics
 from cosim.sim.closed_loop import run_prepared, run_to_files
 from cosim.sim.master import RunResult
 from cosim.sim.prepare import Prepared
 from cosim.sim.result_files import Result, csv_text
-from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name, time_limit, timeout_reason
+from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name, timeout_reason
 
 __all__ = [
     "Executor",
@@ -41,7 +41,6 @@ __all__ = [
     "kill_deadline",
     "killed_reason",
     "run_task",
-    "run_within",
     "timeout_reason",
 ]
 
@@ -53,7 +52,7 @@ class RunTask:
     """What an executor runs: a prepared scenario under its run id.
 
     ``timeout`` is the wall-clock limit of the run in seconds (None: none), enforced by the
-    process that runs it (:func:`run_within`) and by the executor (:func:`kill_deadline`).
+    process that runs it (the master: :func:`run_task`) and by the executor (:func:`kill_deadline`).
     """
 
     run_id: str
@@ -110,17 +109,19 @@ def _metrics(columns: list[str], data: Any, metadata: dict[str, Any]) -> dict[st
         return {}
 
 
-def run_task(task: RunTask, *, loop_over: Callable[[], None] | None = None) -> RunRecord:
+def run_task(task: RunTask) -> RunRecord:
     """Run one prepared scenario and return its record (never raises for a failing run).
 
-    ``loop_over`` is called once the co-simulation has ended, before the metrics and the files.
+    The task's time limit is the master's (:meth:`cosim.sim.master.Master.run`): armed over the
+    set-up and the steps only, so that a run past it stops between two steps and comes back
+    incomplete with its rows, and writing its files is never cut short. (A run stuck inside an
+    FMU call does not see the signal until the call returns; the executor kills such a run's
+    process at :func:`kill_deadline`.)
     """
     began = time.perf_counter()
     found: dict[str, Any] = {}
 
     def annotate(metadata: dict[str, Any], result: RunResult) -> None:
-        if loop_over is not None:
-            loop_over()
         # The worker writes the files: the metrics come from the columns kept in memory.
         found["metrics"] = _metrics(result.columns, result.data, metadata)
         found["wall_time_s"] = time.perf_counter() - began  # what the metadata and the summary say
@@ -128,12 +129,10 @@ def run_task(task: RunTask, *, loop_over: Callable[[], None] | None = None) -> R
 
     try:
         if task.csv is not None:
-            outcome = run_to_files(task.prepared, csv=task.csv, annotate=annotate)
+            outcome = run_to_files(task.prepared, csv=task.csv, annotate=annotate, timeout=task.timeout)
             text, metadata, metrics = None, None, found["metrics"]
         else:
-            outcome = run_prepared(task.prepared)
-            if loop_over is not None:
-                loop_over()
+            outcome = run_prepared(task.prepared, timeout=task.timeout)
             text = csv_text(outcome.columns, outcome.result.data)
             metadata, metrics = outcome.metadata, _metrics(outcome.columns, outcome.result.data, outcome.metadata)
         result = outcome.result
@@ -152,23 +151,6 @@ def run_task(task: RunTask, *, loop_over: Callable[[], None] | None = None) -> R
         metrics,
         written=text is None,
     )
-
-
-def run_within(task: RunTask) -> RunRecord:
-    """:func:`run_task`, stopped at the task's time limit, in a process that runs nothing else.
-
-    At the limit SIGALRM raises a :class:`~cosim.errors.SimulationError` in the run: the master
-    then stops like a failing run, and the rows recorded so far come back as an incomplete
-    result. (A run stuck inside an FMU call does not see the signal until the call returns; the
-    executor kills such a run's process at :func:`kill_deadline`.)
-    """
-    if task.timeout is None:
-        return run_task(task)
-    with time_limit(task.timeout) as disarm:
-        try:
-            return run_task(task, loop_over=disarm)  # writing the files is never cut short
-        except SimulationError as error:  # the signal came between two steps of run_task, not in the master
-            return RunRecord(task.run_id, "failed", str(error))
 
 
 class Executor(Protocol):

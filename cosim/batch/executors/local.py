@@ -31,7 +31,7 @@ from typing import Any
 
 # Imported at module level on purpose: the forkserver preloads this module, so every worker
 # forked from it starts with the package, numpy, scipy and FMPy already imported.
-from cosim.batch.executors import RunRecord, RunTask, death_reason, default_workers, kill_deadline, killed_reason, run_within
+from cosim.batch.executors import RunRecord, RunTask, death_reason, default_workers, kill_deadline, killed_reason, run_task
 from cosim.fmu.slave import share_extractions
 from cosim.sim.result_files import partial_files
 
@@ -68,7 +68,7 @@ def _worker_main(conn: Any, log_levels: dict[str, int], scratch: str) -> None:
             return
         if task is None:
             return
-        record = run_within(task)
+        record = run_task(task)
         try:
             conn.send(record)
         except (BrokenPipeError, EOFError, OSError):
