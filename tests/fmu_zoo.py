@@ -284,6 +284,69 @@ class Gearbox3(Fmi3Slave):
         return True
 '''
 
+
+# ------------------------------------------------------------------ controllers of other exporters
+
+DEPTH_PD = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+
+class DepthPd(Fmi2Slave):
+    """A depth autopilot another tool exported: stern = -(k_z depth + k_theta pitch + k_q pitch_rate),
+    its own names and the pitch in degrees; computed in its step from the inputs of that step, as
+    a Co-Simulation FMU does, so its output at t_k is what it computed from the inputs at t_k-1."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.depth = 0.0
+        self.pitch_deg = 0.0
+        self.pitch_rate = 0.0
+        self.k_z = 2.0  # a stable law on the paper's eq. 31
+        self.k_theta = -10.0
+        self.k_q = -4.0
+        self.stern = 0.0
+        for name in ("depth", "pitch_deg", "pitch_rate"):
+            self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous))
+        for gain in ("k_z", "k_theta", "k_q"):
+            self.register_variable(Real(gain, causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
+        self.register_variable(Real("stern", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+
+    def do_step(self, current_time, step_size):
+        pitch = self.pitch_deg * 3.141592653589793 / 180.0
+        self.stern = -(self.k_z * self.depth + self.k_theta * pitch + self.k_q * self.pitch_rate)
+        return True
+'''
+
+DEPTH_PD_3 = '''
+from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64
+
+
+class DepthPd3(Fmi3Slave):
+    """The FMI 3.0 twin of DepthPd, under the contract's own names: delta_s = -(k_z z + k_theta theta + k_q q)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.time = 0.0
+        self.z = 0.0
+        self.theta = 0.0
+        self.q = 0.0
+        self.k_z = 2.0  # a stable law on the paper's eq. 31
+        self.k_theta = -10.0
+        self.k_q = -4.0
+        self.delta_s = 0.0
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous))
+        for name in ("z", "theta", "q"):
+            self.register_variable(Float64(name, causality=Fmi3Causality.input, variability=Fmi3Variability.continuous))
+        for gain in ("k_z", "k_theta", "k_q"):
+            self.register_variable(Float64(gain, causality=Fmi3Causality.parameter, variability=Fmi3Variability.tunable))
+        self.register_variable(Float64("delta_s", causality=Fmi3Causality.output, variability=Fmi3Variability.continuous))
+
+    def do_step(self, current_time, step_size):
+        self.delta_s = -(self.k_z * self.z + self.k_theta * self.theta + self.k_q * self.q)
+        self.time = current_time + step_size
+        return True
+'''
+
 MODELS_2 = {
     "StrictStop": STRICT_STOP,
     "ToleranceProbe": TOLERANCE,
@@ -292,11 +355,14 @@ MODELS_2 = {
     "NeedsPint": BROKEN_IMPORT,
     "FailsAt": FAILING_STEP,
     "SetOnce": SET_ONCE,
+    "DepthPd": DEPTH_PD,
 }
-MODELS_3 = {"Counter3": DISCRETE_PORTS_3, "Gearbox3": GEARBOX_3}
+MODELS_3 = {"Counter3": DISCRETE_PORTS_3, "Gearbox3": GEARBOX_3, "DepthPd3": DEPTH_PD_3}
 #: Modules that exist only while a model is built: the builder instantiates the class once, and
 #: PythonFMU bundles only the script, so inside the FMU the import fails.
 BUILD_ONLY_MODULES = {"NeedsPint": "a_module_this_machine_does_not_have"}
+#: Units written into a model's description after the build (PythonFMU's Real takes none).
+UNITS = {"DepthPd": {"depth": "m", "pitch_deg": "deg", "pitch_rate": "rad/s", "stern": "rad"}}
 
 
 def build_zoo_fmu(name: str, out_dir: Path) -> Path:
@@ -329,4 +395,8 @@ def build_zoo_fmu(name: str, out_dir: Path) -> Path:
     target = out_dir / f"{name}.fmu"
     if built != target:
         built.replace(target)
+    if name in UNITS:
+        from foreign_vehicle import add_units
+
+        add_units(target, UNITS[name])
     return target

@@ -163,6 +163,19 @@ def _strip_source(line: str, source: str) -> str:
     return line[len(source) + 2 :] if line.startswith(source + ": ") else line
 
 
+def controller_digest(prepared: Any) -> str:
+    """The sha256 of what a prepared run's controller is made of, when it is a file of one's own:
+    the factory's file (``type: python``) or the controller FMU (``type: fmu``); empty otherwise."""
+    from cosim.sim.prepare import FmuController, PythonController
+
+    plugin = prepared.plugin
+    if isinstance(plugin, PythonController):
+        return plugin.factory.sha256
+    if isinstance(plugin, FmuController):
+        return plugin.fmu.sha256
+    return ""
+
+
 def run_id(scenario: Mapping[str, Any], fmu_sha256: Mapping[str, str]) -> str:
     """The stable id of a run: sha256 of its resolved scenario and FMU contents.
 
@@ -263,6 +276,9 @@ def load_batch(path: Path | str) -> Batch:
         digests = {"plant": prepared.plant.sha256}
         if prepared.waves is not None:
             digests["disturbance"] = prepared.waves.sha256
+        controller = controller_digest(prepared)
+        if controller:  # a run is redone when its controller's file changes
+            digests["controller"] = controller
         runs.append(Run(spec, run_id(resolved.document, digests), resolved.document, prepared, csv))
     if problems:
         raise InputError(_group_problems(path, problems, len(specs)))

@@ -152,6 +152,13 @@ def input_files(prepared: Prepared) -> dict[Path, str]:
     model = prepared.scenario.controller.design_model
     if model is not None and model.coefficients is not None:
         inputs[model.coefficients] = "the coefficient file (controller.design_model.coefficients)"
+    from cosim.sim.prepare import FmuController, PythonController
+
+    plugin = prepared.plugin
+    if isinstance(plugin, PythonController) and plugin.factory.path is not None:
+        inputs[plugin.factory.path] = "the controller's factory file (controller.factory)"
+    elif isinstance(plugin, FmuController):
+        inputs[plugin.fmu.path] = "the controller FMU (controller.fmu)"
     return inputs
 
 
