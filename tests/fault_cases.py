@@ -409,6 +409,28 @@ def _source_outside(w: Workspace) -> None:
     _system(w, ('source="resources/plant.fmu"', 'source="../elsewhere/AuvLinear.fmu"'))
 
 
+def _crashing_system(mode: float) -> Callable[[Workspace], None]:
+    """The exported LQR loop with its plant replaced by the crash FMU (fault at t >= 0.5 s)."""
+
+    def build(w: Workspace) -> None:
+        binding = '<ssv:Parameter name="theta0">'
+        fault = (
+            f'<ssv:Parameter name="crash_at"><ssv:Real value="0.5"/></ssv:Parameter>'
+            f'<ssv:Parameter name="crash_mode"><ssv:Real value="{mode}"/></ssv:Parameter>{binding}'
+        )
+        _system(w, ('source="resources/plant.fmu"', 'source="resources/crash.fmu"'), (binding, fault))
+        (w.root / "sys" / "resources" / "crash.fmu").write_bytes(w.fixture("crash_fmu").read_bytes())
+
+    return build
+
+
+def _system_rows_before_the_fault(w: Workspace, before: dict[str, int], output: str) -> None:
+    rows = read_csv(w.root / "out" / "study.incomplete.csv")
+    meta = yaml.safe_load((w.root / "out" / "study.incomplete.json").read_text())
+    assert (len(rows), rows["time"].iloc[-1], meta["status"], meta["format"]) == (50, 0.49, "incomplete", "auv-cosim-ssp-result/1")
+    assert "plant.z" in rows.columns and not (w.root / "out" / "study.csv").exists() and not list((w.root / "out").glob(".*"))
+
+
 # ---------------------------------------------------------------------------------------- the cases
 
 PHASES = {"runs": 10**7, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"omega": 1.0}}}}
@@ -1208,6 +1230,44 @@ CASES: list[Case] = [
         "ssd:Connection controller.delta_s -> plnat.delta_s: no component 'plnat' (closest: plant)",
         NOTHING,
         lambda w: _system(w, ('endElement="plant"', 'endElement="plnat"')),
+    ),
+    Case(
+        "SSP systems",
+        "an SSP system whose default experiment means 10^9 rows",
+        "cosim run sys/study.ssd -o out/study.csv",
+        2,
+        "sys/study.ssd: output: the result would hold 1,000,000,001 rows",
+        NOTHING,
+        lambda w: _system(w, ('stopTime="30.0"', 'stopTime="10000000.0"')),
+    ),
+    Case(
+        "SSP systems",
+        "the same through `--stop`",
+        "cosim run sys/study.ssd --stop 1e7 -o out/study.csv",
+        2,
+        "sys/study.ssd: output: the result would hold 1,000,000,001 rows",
+        NOTHING,
+        lambda w: _system(w),
+    ),
+    Case(
+        "SSP systems",
+        "an FMU of an SSP system that segfaults at t = 0.5 s",
+        "cosim run sys/study.ssd -o out/study.csv",
+        1,
+        "the run's process died (signal SIGSEGV) in plant (crash.fmu) during fmi2DoStep from t = 0.49 s",
+        "every row before the crash in `out/study.incomplete.csv` + `.json`",
+        _crashing_system(2.0),
+        check=_system_rows_before_the_fault,
+    ),
+    Case(
+        "SSP systems",
+        "an FMU of an SSP system that hangs inside `fmi2DoStep`, with `--timeout 5`",
+        "cosim run sys/study.ssd -o out/study.csv --timeout 5",
+        1,
+        "so its process was killed and its rows so far were kept (in plant (crash.fmu) during fmi2DoStep from t = 0.49 s)",
+        "every row before the hang in `out/study.incomplete.csv` + `.json`",
+        _crashing_system(3.0),
+        check=_system_rows_before_the_fault,
     ),
     # --- Batches
     Case(

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.cli.arguments import add_command, output_path_type
-from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError
+from cosim.errors import EXIT_OK, InputError
 
 __all__ = ["register", "run_systems", "validate_systems"]
 
@@ -130,9 +130,9 @@ def run_systems(args: argparse.Namespace) -> int | None:
 
     Every system is read and checked before any runs, so bad input (exit 2) runs and writes nothing.
     """
-    from cosim.sim.result_files import write_result
+    from cosim.cli.runs import report_run
+    from cosim.sim.isolated import run_isolated
     from cosim.ssp.reading import SSP_SUFFIXES, open_system
-    from cosim.ssp.running import run_system, time_grid
 
     files = [Path(f) for f in args.scenarios]
     systems = [f for f in files if f.suffix.lower() in SSP_SUFFIXES]
@@ -153,24 +153,44 @@ def run_systems(args: argparse.Namespace) -> int | None:
     status = EXIT_OK
     with ExitStack() as stack:
         opened = [stack.enter_context(open_system(f)) for f in files]
-        for system in opened:
-            time_grid(system, stop=args.stop, step=args.step)
-        for file, system in zip(files, opened):
-            outcome = run_system(system, stop=args.stop, step=args.step, tolerance=args.tolerance)
-            result = outcome.result
-            csv_file, json_file = write_result(
-                _output_path(file, args, several=len(files) > 1), outcome.columns, outcome.data, outcome.metadata
-            )
-            if result.status == "complete":
-                print(f"{system.name}: complete, {result.steps} steps in {outcome.metadata['wall_time_s']:.3f} s")
-                if result.reason:  # an FMU ended the simulation before the stop time
-                    print(f"  {result.reason}")
-                print(f"  wrote {csv_file}\n  and   {json_file}")
-            else:
-                print(f"{system.name}: INCOMPLETE after {result.steps} steps: {result.reason}", file=sys.stderr)
-                print(f"  wrote the rows so far to {csv_file}", file=sys.stderr)
-                status = EXIT_RUN_FAILED
+        jobs = _system_jobs(files, opened, args)
+        for job in jobs:
+            outcome = run_isolated(job, timeout=args.timeout)
+            status = max(status, report_run(job.name, outcome))
     return status
+
+
+def _system_jobs(files: list[Path], systems: list[Any], args: argparse.Namespace) -> list[Any]:
+    """Every system made ready to run (grid, tolerance, size, output), each problem of each at
+    once; nothing runs and nothing is written when one has a problem."""
+    from cosim.sim.output_paths import output_problems, written_files
+    from cosim.sim.result_files import reserved_name_problem
+    from cosim.ssp.running import SystemJob
+
+    jobs, problems = [], []
+    written_by: dict[Path, Path] = {}
+    for file, system in zip(files, systems):
+        csv = _output_path(file, args, several=len(files) > 1).resolve()
+        key = "-o" if args.output else "the result"
+        try:
+            job = SystemJob(system, csv=csv, stop=args.stop, step=args.step, tolerance=args.tolerance)
+        except InputError as error:
+            problems += error.problems
+            continue
+        inputs = {file.resolve(): "the system file itself"}
+        inputs.update({c.fmu.path: f"the FMU of component {c.name}" for c in system.components if c.fmu is not None})
+        found = output_problems(written_files(csv), inputs=inputs, key=key)
+        if (reserved := reserved_name_problem(csv)) is not None:
+            found.append(f"{key}: {reserved}")
+        found += [f"{key}: {path} is written by {written_by[path]} too" for path in written_files(csv) if path in written_by][:1]
+        written_by.update(dict.fromkeys(written_files(csv), file))
+        if found:
+            problems += [f"{file}: {p}" for p in found]
+            continue
+        jobs.append(job)
+    if problems:
+        raise InputError(problems)
+    return jobs
 
 
 def register(commands: Any) -> None:

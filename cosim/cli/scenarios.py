@@ -3,19 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import math
-import signal
-import sys
 from pathlib import Path
 from typing import Any
 
 from cosim.cli.arguments import add_command, output_path_type, positive_float_type, timeout_type
-from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, InputError, Stopped
+from cosim.errors import EXIT_OK, InputError
 
 __all__ = ["register"]
-
-#: The headline metrics ``cosim run`` prints after a complete run.
-SHOWN_METRICS = ("iae_z", "rms_z", "max_abs_z", "max_abs_theta", "rms_delta_s", "cost_weighted", "cost_average")
 
 
 def _prepare_each(files: list[str], *, output: str | None = None) -> tuple[list[tuple[str, Any]], list[str]]:
@@ -92,8 +86,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cosim validate: if any has a problem, none runs. Each run has a process of its own, so an FMU
     that crashes or hangs ends only its run, which keeps its rows."""
     from cosim.cli.export import run_systems
+    from cosim.cli.runs import report_run
     from cosim.post.metrics import headline_metrics
-    from cosim.sim.isolated import run_isolated
+    from cosim.sim.isolated import ScenarioJob, run_isolated
 
     if (systems_status := run_systems(args)) is not None:  # .ssp and .ssd files: docs/ssp.md
         return systems_status
@@ -102,22 +97,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise InputError(problems)
     status = EXIT_OK
     for _, ready in prepared:
-        name = ready.scenario.name
-        outcome = run_isolated(ready, timeout=args.timeout, summarize=headline_metrics)
-        if outcome.status == "complete" and outcome.files is not None:
-            csv_file, json_file = outcome.files
-            print(f"{name}: complete, {outcome.steps} steps in {outcome.wall_time_s:.3f} s")
-            print(f"  wrote {csv_file}\n  and   {json_file}")
-            shown = [f"{k} {outcome.metrics[k]:.6g}" for k in SHOWN_METRICS if outcome.metrics.get(k, math.nan) == outcome.metrics.get(k)]
-            if shown:
-                print("  " + "  ".join(shown))
-        else:
-            print(f"{name}: INCOMPLETE after {outcome.steps} steps: {outcome.reason}", file=sys.stderr)
-            kept = f"wrote the rows so far to {outcome.files[0]}" if outcome.files else "no rows were written"
-            print(f"  {kept}", file=sys.stderr)
-            if outcome.interrupted:  # the rows are kept; the scenarios after this one do not run
-                raise KeyboardInterrupt if outcome.stopped_by in (None, signal.SIGINT) else Stopped(outcome.stopped_by)
-            status = EXIT_RUN_FAILED
+        outcome = run_isolated(ScenarioJob(ready, summarize=headline_metrics), timeout=args.timeout)
+        status = max(status, report_run(ready.scenario.name, outcome))
     return status
 
 

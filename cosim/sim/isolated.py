@@ -47,10 +47,10 @@ import signal
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -58,10 +58,10 @@ from cosim.errors import CosimError, OutputError, Stopped
 from cosim.native.codes import Phase
 from cosim.sim.master import PROGRESS_FIELDS, RunResult
 from cosim.sim.prepare import Prepared
-from cosim.sim.result_files import Result, atomic_write, metadata_text, partial_files, result_paths
+from cosim.sim.result_files import Result, atomic_write, header_line, metadata_text, partial_files, result_paths
 from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name
 
-__all__ = ["INTERRUPT_GRACE", "IsolatedOutcome", "run_isolated"]
+__all__ = ["INTERRUPT_GRACE", "IsolatedJob", "IsolatedOutcome", "ScenarioJob", "run_isolated", "where_in"]
 
 #: Seconds an interrupted child has to write its incomplete result before it is killed.
 INTERRUPT_GRACE = 5.0
@@ -101,10 +101,112 @@ class IsolatedOutcome:
 Summary = Callable[[Result], dict[str, float]]
 
 
-def _summary(summarize: Summary | None, result: RunResult, metadata: dict[str, Any], csv: Path) -> dict[str, float]:
-    if summarize is None or result.status != "complete" or len(result.data) < 2:
-        return {}
-    return summarize(Result.from_arrays(result.columns, result.data, metadata, csv))
+class IsolatedJob(Protocol):
+    """A run that can go to a child process: a scenario (:class:`ScenarioJob`) or an SSP system
+    (:class:`cosim.ssp.running.SystemJob`).
+
+    ``csv`` is the result's path (its complete form) and ``columns`` its columns, ``time`` first;
+    ``block_shape`` the master's row block, which the parent keeps in shared memory.
+    """
+
+    csv: Path
+    columns: list[str]
+    block_shape: tuple[int, int]
+
+    def run(
+        self,
+        *,
+        progress: np.ndarray | None,
+        block: Callable[[int, int], np.ndarray] | None,
+        timeout: float | None,
+        loop_over: Callable[[], None],
+    ) -> tuple[Any, dict[str, float]]:
+        """In the child: the run, its files written; its :class:`cosim.sim.closed_loop.Outcome` and
+        headline metrics. ``loop_over()`` is called once the loop has ended."""
+
+    def result_rows(self, rows: np.ndarray) -> np.ndarray:
+        """Rows of the master's block (``[t, outputs...]``) as rows of the result's columns."""
+
+    def where(self, progress: np.ndarray) -> str:
+        """Where the run was, from its progress record: the component, the call and the time."""
+
+    def metadata(self, result: RunResult, elapsed: float) -> dict[str, Any]:
+        """The metadata of a run that ended as ``result`` (a crashed child's, kept by the parent)."""
+
+
+class ScenarioJob:
+    """A prepared scenario as an :class:`IsolatedJob`; ``summarize`` makes the headline metrics of
+    a complete run, in the child."""
+
+    def __init__(self, prepared: Prepared, *, summarize: Summary | None = None) -> None:
+        from cosim.sim.closed_loop import written_selection
+
+        self.prepared = prepared
+        self.summarize = summarize
+        self.csv = prepared.scenario.output.csv
+        self.columns = prepared.written_columns
+        self.block_shape, self._selection = written_selection(prepared)
+
+    def run(
+        self,
+        *,
+        progress: np.ndarray | None,
+        block: Callable[[int, int], np.ndarray] | None,
+        timeout: float | None,
+        loop_over: Callable[[], None],
+    ) -> tuple[Any, dict[str, float]]:
+        from cosim.sim.closed_loop import run_to_files
+
+        found: dict[str, float] = {}
+
+        def annotate(metadata: dict[str, Any], result: RunResult) -> None:
+            loop_over()
+            if self.summarize is not None and result.status == "complete" and len(result.data) >= 2:
+                found.update(self.summarize(Result.from_arrays(result.columns, result.data, metadata, self.csv)))
+
+        outcome = run_to_files(self.prepared, annotate=annotate, progress=progress, block=block, timeout=timeout)
+        return outcome, found
+
+    def result_rows(self, rows: np.ndarray) -> np.ndarray:
+        return rows[:, self._selection]
+
+    def where(self, progress: np.ndarray) -> str:
+        from cosim.sim.loop import FmuBlock
+
+        grid = self.prepared.scenario.time
+        components = [
+            (b.name, b.fmu.path, str(b.fmu.description.fmiVersion)) if isinstance(b, FmuBlock) else (b.name, None, "2.0")
+            for b in self.prepared.loop.blocks
+        ]
+        return where_in(progress, start=grid.start, step=grid.step, components=components)
+
+    def metadata(self, result: RunResult, elapsed: float) -> dict[str, Any]:
+        from cosim.sim.metadata import run_metadata
+
+        return run_metadata(self.prepared, result, elapsed, columns=self.columns)
+
+
+def where_in(progress: np.ndarray, *, start: float, step: float, components: Sequence[tuple[str, Path | None, str]]) -> str:
+    """Where a run was, from its progress record: the component (by the master's order: its name,
+    its FMU file if it is one, the FMI version), the call and the time t = start + k step."""
+    from cosim.fmu.api import value_function_names
+
+    k, index, native = int(progress[0]), int(progress[1]), bool(progress[4])
+    phase = Phase(int(progress[2])).word if int(progress[2]) in set(Phase) else "loop"
+    at = f"t = {start + k * step:.6g} s"
+    if not 0 <= index < len(components):
+        return f"during the step from {at}" + ("" if native else " (the Python loop does not record the component)")
+    name, path, version = components[index]
+    who = name + (f" ({path.name})" if path is not None else "")
+    get, put = value_function_names(version, "real")  # the compiled loop's ports are reals
+    calls = {
+        "get": get,
+        "set": put,
+        "step": f"fmi{version[0]}DoStep",
+        "setup": "instantiation and initialisation",
+        "terminate": "termination",
+    }
+    return f"in {who} during {calls.get(phase, 'the step')} {'from' if phase in ('step', 'set') else 'at'} {at}"
 
 
 # ------------------------------------------------------------------------------ the child's side
@@ -132,12 +234,8 @@ def _say_done(channel: int, token: bytes) -> None:
     os.write(channel, token)
 
 
-def _child(
-    prepared: Prepared, memory: _SharedMemory, scratch: str, timeout: float | None, summarize: Summary | None, done: Callable[[], None]
-) -> None:
+def _child(job: IsolatedJob, memory: _SharedMemory, scratch: str, timeout: float | None, done: Callable[[], None]) -> None:
     """The child's side: run, write the files, leave how it ended in the scratch folder."""
-    from cosim.sim.closed_loop import run_to_files
-
     # A crash is explained by the parent (signal, component, FMI call, time); Python's own dump
     # of it (pytest and PYTHONFAULTHANDLER turn it on) would only add a traceback of this file.
     faulthandler.disable()
@@ -150,17 +248,15 @@ def _child(
 
     for each in STOP_SIGNALS:
         signal.signal(each, stop)
-    found: dict[str, Any] = {}
 
-    def annotate(metadata: dict[str, Any], result: RunResult) -> None:
+    def loop_over() -> None:
         for each in STOP_SIGNALS:  # the loop is over: writing is never cut short
             signal.signal(each, signal.SIG_IGN)
-        found["metrics"] = _summary(summarize, result, metadata, prepared.scenario.output.csv)
 
     message: tuple[str, Any]
     try:
-        outcome = run_to_files(prepared, annotate=annotate, progress=memory.progress, block=memory.block, timeout=timeout)
-        message = ("done", _finished(outcome, found.get("metrics", {})))
+        outcome, metrics = job.run(progress=memory.progress, block=memory.block, timeout=timeout, loop_over=loop_over)
+        message = ("done", _finished(outcome, metrics))
     except CosimError as error:
         message = ("error", error)
     except KeyboardInterrupt:
@@ -193,16 +289,12 @@ class _SharedMemory:
         return np.frombuffer(self._block_memory, dtype=np.float64, count=rows * columns).reshape(rows, columns)
 
 
-def run_isolated(prepared: Prepared, *, timeout: float | None = None, summarize: Summary | None = None) -> IsolatedOutcome:
-    """Run a prepared scenario in a child process, writing its result files; see the module notes.
-
-    ``summarize`` makes :attr:`IsolatedOutcome.metrics` of a complete run, in the child.
-    """
+def run_isolated(job: IsolatedJob, *, timeout: float | None = None) -> IsolatedOutcome:
+    """Run a job (a scenario: :class:`ScenarioJob`; an SSP system) in a child process, writing its
+    result files; see the module notes."""
     if not hasattr(os, "fork"):
-        return _run_here(prepared, summarize, timeout)
-    from cosim.sim.closed_loop import written_selection
-
-    block_shape, selection = written_selection(prepared)
+        return _run_here(job, timeout)
+    block_shape = job.block_shape
     memory = _SharedMemory(block_shape)
     scratch = tempfile.mkdtemp(prefix="cosim-run-")
     channel, child_end = os.pipe()
@@ -221,7 +313,7 @@ def run_isolated(prepared: Prepared, *, timeout: float | None = None, summarize:
             os.closerange(3, child_end)
             os.closerange(child_end + 1, _max_descriptor())
             _die_with_parent(parent)
-            _child(prepared, memory, scratch, timeout, summarize, lambda: _say_done(child_end, token))
+            _child(job, memory, scratch, timeout, lambda: _say_done(child_end, token))
             code = 0
         finally:
             try:
@@ -247,8 +339,8 @@ def run_isolated(prepared: Prepared, *, timeout: float | None = None, summarize:
         message = _message(Path(scratch)) if ended == "exited" and watch.exitcode == 0 else None
         if message is None:
             watch.kill()
-            reason = _death_reason(prepared, watch, ended, memory.progress, elapsed, timeout, interrupted)
-            outcome = _kept_after_death(prepared, watch.pid, memory, selection, reason, elapsed, interrupted)
+            reason = _death_reason(job, watch, ended, memory.progress, timeout, interrupted)
+            outcome = _kept_after_death(job, watch.pid, memory, reason, elapsed, interrupted)
         elif message[0] == "error":
             outcome = IsolatedOutcome("incomplete", str(message[1]), 0, elapsed, None, error=message[1])
         elif message[0] == "interrupted":
@@ -365,38 +457,9 @@ class _Child:
             self._reap(block=True)
 
 
-def _where(prepared: Prepared, progress: np.ndarray) -> str:
-    """Where the run was, from its progress record: the component, the call and the time."""
-    from cosim.fmu.api import value_function_names
-    from cosim.sim.loop import FmuBlock
-
-    k, index, native = int(progress[0]), int(progress[1]), bool(progress[4])
-    phase = Phase(int(progress[2])).word if int(progress[2]) in set(Phase) else "loop"
-    time_grid = prepared.scenario.time
-    at = f"t = {time_grid.start + k * time_grid.step:.6g} s"
-    blocks = prepared.loop.blocks
-    if not 0 <= index < len(blocks):
-        return f"during the step from {at}" + ("" if native else " (the Python loop does not record the component)")
-    block = blocks[index]
-    fmu = block.fmu if isinstance(block, FmuBlock) else None
-    who = block.name + (f" ({fmu.path.name})" if fmu is not None else "")
-    version = str(fmu.description.fmiVersion) if fmu is not None else "2.0"
-    get, put = value_function_names(version, "real")  # the compiled loop's ports are reals
-    calls = {
-        "get": get,
-        "set": put,
-        "step": f"fmi{version[0]}DoStep",
-        "setup": "instantiation and initialisation",
-        "terminate": "termination",
-    }
-    return f"in {who} during {calls.get(phase, 'the step')} {'from' if phase in ('step', 'set') else 'at'} {at}"
-
-
-def _death_reason(
-    prepared: Prepared, watch: _Child, ended: str, progress: np.ndarray, elapsed: float, timeout: float | None, interrupted: bool
-) -> str:
+def _death_reason(job: IsolatedJob, watch: _Child, ended: str, progress: np.ndarray, timeout: float | None, interrupted: bool) -> str:
     """Why a child that left no outcome ended, and where the run was."""
-    where = _where(prepared, progress)
+    where = job.where(progress)
     if interrupted:
         return f"interrupted; the run did not stop within {INTERRUPT_GRACE:g} s ({where}), so its process was killed"
     if ended == "deadline" and timeout is not None:
@@ -409,34 +472,28 @@ def _death_reason(
     return f"the run's process died ({signal_name(watch.exitcode)}) {where}"
 
 
-def _kept_after_death(
-    prepared: Prepared, pid: int, memory: _SharedMemory, selection: list[int], reason: str, elapsed: float, interrupted: bool
-) -> IsolatedOutcome:
+def _kept_after_death(job: IsolatedJob, pid: int, memory: _SharedMemory, reason: str, elapsed: float, interrupted: bool) -> IsolatedOutcome:
     """The incomplete result of a child that died or was killed: the rows it had written, and why."""
-    from cosim.sim.metadata import run_metadata
-
     progress = memory.progress.copy()
-    csv = prepared.scenario.output.csv
-    columns = prepared.written_columns
     steps = int(progress[0])
-    partial, *half_written = partial_files(csv, pid)
+    partial, *half_written = partial_files(job.csv, pid)
     for leftover in half_written:  # it may have died writing its JSON
         leftover.unlink(missing_ok=True)
-    rows = _cut_after_last_line(partial, header=",".join(columns))
+    rows = _cut_after_last_line(partial, header=header_line(job.columns))
     if rows is None:
         return IsolatedOutcome("incomplete", reason, steps, elapsed, None, interrupted=interrupted)
-    rows += _append_pending_rows(partial, memory, selection, int(progress[3]))
-    result = RunResult(
-        columns, np.empty((0, len(columns))), "incomplete", reason, steps, engine="native" if progress[4] else "python", rows=rows
-    )
-    metadata = run_metadata(prepared, result, elapsed, columns=columns)
-    csv_file, json_file = result_paths(csv, complete=False)
+    rows += _append_pending_rows(job, partial, memory, int(progress[3]))
+    columns = job.columns
+    engine = "native" if progress[4] else "python"
+    result = RunResult(columns, np.empty((0, len(columns))), "incomplete", reason, steps, engine=engine, rows=rows)
+    metadata = job.metadata(result, elapsed)
+    csv_file, json_file = result_paths(job.csv, complete=False)
     os.replace(partial, csv_file)
     atomic_write(json_file, metadata_text(metadata))
     return IsolatedOutcome("incomplete", reason, steps, elapsed, (csv_file, json_file), interrupted=interrupted)
 
 
-def _append_pending_rows(partial: Path, memory: _SharedMemory, selection: list[int], pending: int) -> int:
+def _append_pending_rows(job: IsolatedJob, partial: Path, memory: _SharedMemory, pending: int) -> int:
     """Append to the partial CSV the rows the child recorded but had not written; how many."""
     from cosim.sim.result_files import format_rows
 
@@ -444,7 +501,7 @@ def _append_pending_rows(partial: Path, memory: _SharedMemory, selection: list[i
         return 0
     capacity, width = memory.block_shape
     block = memory.block(capacity, width)
-    rows = np.array(block[: min(pending, capacity)])[:, selection]
+    rows = job.result_rows(np.array(block[: min(pending, capacity)]))
     last = _last_time(partial)
     rows = rows[rows[:, 0] > last] if last is not None else rows  # a write cut short may hold some
     if len(rows):
@@ -466,7 +523,7 @@ def _last_time(partial: Path) -> float | None:
         return None  # the header: "time,..."
 
 
-def _cut_after_last_line(partial: Path, header: str) -> int | None:
+def _cut_after_last_line(partial: Path, header: bytes) -> int | None:
     """Drop a half-written last line of the partial CSV, putting ``header`` back if even that
     was cut; the number of rows in it (None: no file)."""
     try:
@@ -476,27 +533,22 @@ def _cut_after_last_line(partial: Path, header: str) -> int | None:
             handle.truncate(end)
             if end == 0:
                 handle.seek(0)
-                handle.write(header.encode() + b"\n")
+                handle.write(header)
     except FileNotFoundError:
         return None
     return max(0, data.count(b"\n", 0, end) - 1)
 
 
-def _run_here(prepared: Prepared, summarize: Summary | None, timeout: float | None) -> IsolatedOutcome:
+def _run_here(job: IsolatedJob, timeout: float | None) -> IsolatedOutcome:
     """Where there is no fork: the run in this process."""
-    from cosim.sim.closed_loop import run_to_files
-
-    found: dict[str, Any] = {}
-
-    def annotate(metadata: dict[str, Any], result: RunResult) -> None:
-        found["metrics"] = _summary(summarize, result, metadata, prepared.scenario.output.csv)
-
     began = time.monotonic()
     try:
-        outcome = run_to_files(prepared, annotate=annotate, timeout=timeout if hasattr(signal, "setitimer") else None)
+        outcome, metrics = job.run(
+            progress=None, block=None, timeout=timeout if hasattr(signal, "setitimer") else None, loop_over=lambda: None
+        )
     except CosimError as error:
         return IsolatedOutcome("incomplete", str(error), 0, time.monotonic() - began, None, error=error)
-    return _finished(outcome, found.get("metrics", {}))
+    return _finished(outcome, metrics)
 
 
 def _finished(outcome: Any, metrics: dict[str, float]) -> IsolatedOutcome:

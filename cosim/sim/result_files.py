@@ -44,6 +44,7 @@ __all__ = [
     "atomic_write",
     "csv_text",
     "format_rows",
+    "header_line",
     "load_result",
     "load_results",
     "metadata_path",
@@ -252,8 +253,9 @@ def format_rows(rows: np.ndarray) -> bytes:
     return text.replace("e-0", "e-").replace("nan", "NaN").encode()
 
 
-def _header_line(columns: list[str]) -> bytes:
-    # Quoted where a CSV reader needs it, as polars quotes: a separator, a quote or a line break.
+def header_line(columns: list[str]) -> bytes:
+    """The CSV's header line. Quoted where a CSV reader needs it, as polars quotes: a separator, a quote or a line break."""
+
     def field(name: str) -> str:
         return f'"{name.replace(chr(34), chr(34) * 2)}"' if not name or any(c in name for c in ',"\r\n') else name
 
@@ -262,7 +264,7 @@ def _header_line(columns: list[str]) -> bytes:
 
 def _write_rows(handle: BinaryIO, columns: list[str], rows: np.ndarray, *, header: bool = False) -> None:
     if header:
-        handle.write(_header_line(columns))
+        handle.write(header_line(columns))
     if not len(rows):
         return
     if _polars_forked:

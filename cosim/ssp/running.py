@@ -18,22 +18,26 @@ bound (or start) value.
 from __future__ import annotations
 
 import time as wallclock
-from dataclasses import dataclass
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from cosim.errors import InputError
 from cosim.fmu.slave import FmuSlave
+from cosim.sim.closed_loop import Outcome
 from cosim.sim.gain import MatrixGain
 from cosim.sim.master import Component as MasterComponent
 from cosim.sim.master import Connection as MasterConnection
 from cosim.sim.master import Master, RunResult
+from cosim.sim.result_files import ResultWriter
+from cosim.sim.result_size import size_problem
 from cosim.ssp.model import Component, LinearTransformation, SystemStructure
 from cosim.ssp.reading import OMS_ANNOTATION
 from cosim.time_grid import step_count
 
-__all__ = ["SSP_RESULT_FORMAT", "SystemOutcome", "TransformationBlock", "run_system", "time_grid"]
+__all__ = ["SSP_RESULT_FORMAT", "SystemJob", "TransformationBlock", "time_grid"]
 
 #: The ``format`` field of an SSP run's metadata JSON.
 SSP_RESULT_FORMAT = "auv-cosim-ssp-result/1"
@@ -78,16 +82,6 @@ def time_grid(system: SystemStructure, *, stop: float | None, step: float | None
     return start, stop, step
 
 
-@dataclass
-class SystemOutcome:
-    """A finished SSP run: the rows under their CSV names (``time`` first) and the metadata."""
-
-    columns: list[str]
-    data: np.ndarray
-    result: RunResult
-    metadata: dict[str, Any]
-
-
 def _slave(component: Component, connected: set[str], tolerance: float | None) -> FmuSlave:
     """The FMU slave of a component, whose inputs are its connected input connectors.
 
@@ -123,26 +117,33 @@ def _wiring(
     return components, connections, sources
 
 
-def _columns(
-    system: SystemStructure, result: RunResult, slaves: dict[str, FmuSlave], sources: dict[str, tuple[str, LinearTransformation | None]]
-) -> tuple[list[str], np.ndarray]:
-    """``time`` and one column per connector, from the master's recorded outputs."""
-    rows = result.data.shape[0]
-    columns, values = ["time"], [result.data[:, 0]]
+def _result_plan(
+    system: SystemStructure, layout: list[str], slaves: dict[str, FmuSlave], sources: dict[str, tuple[str, LinearTransformation | None]]
+) -> tuple[list[str], np.ndarray, dict[int, tuple[float, float]], dict[int, float]]:
+    """The result's columns (``time`` and one per connector) and how each comes from a recorded row
+    (``[t, layout...]``): the row position it copies, the linear transformation applied to it (a
+    connected input's), or the constant it holds (a parameter, an unconnected input)."""
+    at = {port: 1 + i for i, port in enumerate(layout)}
+    columns, positions = ["time"], [0]
+    transformed: dict[int, tuple[float, float]] = {}
+    constants: dict[int, float] = {}
     for component in system.components:
         slave = slaves[component.name]
         for connector in component.connectors:
             name = f"{component.name}.{connector.name}"
+            j = len(columns)
             columns.append(name)
             if connector.kind == "output":
-                values.append(result.column(name))
+                positions.append(at[name])
             elif name in sources:
                 source, transformation = sources[name]
-                column = result.column(source)
-                values.append(column if transformation is None else transformation.factor * column + transformation.offset)
+                positions.append(at[source])
+                if transformation is not None:
+                    transformed[j] = (transformation.factor, transformation.offset)
             else:  # a parameter, or an unconnected input: its start value throughout
-                values.append(np.full(rows, _start_value(slave, component, connector.name)))
-    return columns, np.column_stack(values) if rows else np.empty((0, len(columns)))
+                positions.append(0)
+                constants[j] = _start_value(slave, component, connector.name)
+    return columns, np.array(positions, dtype=np.intp), transformed, constants
 
 
 def _start_value(slave: FmuSlave, component: Component, name: str) -> float:
@@ -240,15 +241,16 @@ def _metadata(
     }
 
 
-def run_system(
-    system: SystemStructure, *, stop: float | None = None, step: float | None = None, tolerance: float | None = None
-) -> SystemOutcome:
-    """Run a system read by :func:`cosim.ssp.reading.open_system` from its start time to ``stop``.
+class SystemJob:
+    """An SSP system made ready to run (:class:`cosim.sim.isolated.IsolatedJob`): its master's
+    components and connections, its grid and tolerance, the result's columns and file.
 
     Parameters
     ----------
     system
-        The system, its FMUs located.
+        Read by :func:`cosim.ssp.reading.open_system`, its FMUs located.
+    csv
+        Where the result goes.
     stop, step
         Override the default experiment's stop time and the annotation's step size.
     tolerance
@@ -258,18 +260,80 @@ def run_system(
     Raises
     ------
     InputError
-        No stop time or step size, or a grid that does not end at the stop time. A run that
-        starts and fails is not raised: its outcome says ``incomplete`` and why.
+        No stop time or step size, a grid that does not end at the stop time, or a result too
+        big to hold. A run that starts and fails is not raised: its outcome says ``incomplete``.
     """
-    start, stop_time, step_size = grid = time_grid(system, stop=stop, step=step)
-    used = tolerance if tolerance is not None else system.experiment.tolerance
-    components, connections, sources = _wiring(system, used)
-    master = Master(components, connections, start=start, stop=stop_time, step=step_size)
-    began = wallclock.perf_counter()
-    result = master.run()
-    elapsed = wallclock.perf_counter() - began
-    slaves = {c.name: c for c in components if isinstance(c, FmuSlave)}
-    columns, data = _columns(system, result, slaves, sources)
-    given = {"stop": stop is not None, "step": step is not None, "tolerance": tolerance is not None}
-    metadata = _metadata(system, result, grid, given, elapsed, _unconnected(system, slaves, sources), slaves, used)
-    return SystemOutcome(columns, data, result, metadata)
+
+    def __init__(
+        self, system: SystemStructure, *, csv: Path, stop: float | None = None, step: float | None = None, tolerance: float | None = None
+    ) -> None:
+        self.system = system
+        self.name = system.name
+        self.csv = csv
+        self.grid = time_grid(system, stop=stop, step=step)
+        self.given = {"stop": stop is not None, "step": step is not None, "tolerance": tolerance is not None}
+        self.tolerance = tolerance if tolerance is not None else system.experiment.tolerance
+        self._components, self._connections, self._sources = _wiring(system, self.tolerance)
+        self._slaves = {c.name: c for c in self._components if isinstance(c, FmuSlave)}
+        master = self._master()
+        self.columns, self._positions, self._transformed, self._constants = _result_plan(
+            system, master.columns, self._slaves, self._sources
+        )
+        too_big = size_problem(steps=master.steps, every=1, columns=len(self.columns))
+        if too_big:  # also with --stop and --step: before anything runs
+            raise InputError(f"{system.source}: {too_big}")
+        self.block_shape = master.block_shape()
+
+    def _master(self, progress: np.ndarray | None = None, block: Callable[[int, int], np.ndarray] | None = None) -> Master:
+        start, stop, step = self.grid
+        return Master(self._components, self._connections, start=start, stop=stop, step=step, progress=progress, block=block)
+
+    def result_rows(self, rows: np.ndarray) -> np.ndarray:
+        """Rows of the master's block as rows of the result's columns."""
+        out = rows[:, self._positions]
+        for j, (factor, offset) in self._transformed.items():
+            out[:, j] = factor * out[:, j] + offset
+        for j, value in self._constants.items():
+            out[:, j] = value
+        return out
+
+    def run(
+        self,
+        *,
+        progress: np.ndarray | None = None,
+        block: Callable[[int, int], np.ndarray] | None = None,
+        timeout: float | None = None,
+        loop_over: Callable[[], None] = lambda: None,
+    ) -> tuple[Outcome, dict[str, float]]:
+        """Run the system, writing its result as the rows come; its outcome (no headline metrics:
+        they are the AUV loop's)."""
+        master = self._master(progress, block)
+        with ResultWriter(self.csv, self.columns) as writer:
+            began = wallclock.perf_counter()
+            result = master.run(_Transformed(self, writer), timeout=timeout)
+            loop_over()
+            elapsed = wallclock.perf_counter() - began
+            metadata = self.metadata(result, elapsed)
+            files = writer.finish(metadata)
+        return Outcome(result, metadata, files), {}
+
+    def where(self, progress: np.ndarray) -> str:
+        from cosim.sim.isolated import where_in
+
+        start, _, step = self.grid
+        components = [(c.name, c.path, str(c.fmi_version)) if isinstance(c, FmuSlave) else (c.name, None, "2.0") for c in self._components]
+        return where_in(progress, start=start, step=step, components=components)
+
+    def metadata(self, result: RunResult, elapsed: float) -> dict[str, Any]:
+        warnings = _unconnected(self.system, self._slaves, self._sources)
+        return _metadata(self.system, result, self.grid, self.given, elapsed, warnings, self._slaves, self.tolerance)
+
+
+class _Transformed:
+    """A row sink that hands the result's columns of every block to ``writer``."""
+
+    def __init__(self, job: SystemJob, writer: ResultWriter) -> None:
+        self._job, self._writer = job, writer
+
+    def write(self, rows: np.ndarray) -> None:
+        self._writer.write(self._job.result_rows(rows))
