@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.files import atomic_write
+
 __all__ = ["cache_dir", "computed_not_remembered", "remembered_array"]
 
 
@@ -117,12 +119,13 @@ def remembered_array(kind: str, inputs: Sequence[np.ndarray], compute: Callable[
     except (OSError, ValueError):
         pass
     value = np.asarray(compute())
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(partial, "wb") as handle:
+
+    def save(partial: Path) -> None:
+        with open(partial, "wb") as handle:  # a handle: given a name, np.save would add .npy to it
             np.save(handle, value, allow_pickle=False)
-        os.replace(partial, path)
+
+    try:  # a file that can be made again: not flushed to disk
+        atomic_write(path, save, durable=False)
     except OSError:
-        partial.unlink(missing_ok=True)
+        pass  # remembered another time
     return value

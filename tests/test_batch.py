@@ -197,11 +197,11 @@ def test_lqr_runs_of_an_odrc_base_drop_the_observer(tmp_path, fmu_paths):
         (
             {"sweep": {"controller.alpah": [0.3]}},
             r"batch\.yaml: sweep: controller\.alpah: unknown scenario key 'alpah' under controller "
-            r"\(did you mean 'controller\.alpha'\?\)",
+            r"\(closest: controller\.alpha",
         ),
         ({"sweep": {"controller.alpha[0]": [0.3]}}, r"batch\.yaml: sweep: controller\.alpha\[0\]: controller\.alpha is not a list"),
         ({"sweep": {"controller.alpha": 0.3}}, r"batch\.yaml: sweep\.controller\.alpha: expected a list of values but found 0\.3"),
-        ({"swep": {"controller.alpha": [0.3]}}, r"batch\.yaml: swep: unknown key \(did you mean 'sweep'\?\)"),
+        ({"swep": {"controller.alpha": [0.3]}}, r"batch\.yaml: swep: unknown key \(closest: sweep\)"),
         (
             {"monte_carlo": {"runs": 3, "seed": 1, "draw": {"controller.alpha": {"uniform": [1.0]}}}},
             r"batch\.yaml: monte_carlo\.draw\.controller\.alpha\.uniform: expected \[a, b\]",

@@ -55,7 +55,7 @@ def test_run_writes_csv_and_metadata(tmp_path, capsys):
 @pytest.mark.parametrize(
     "change, message",
     [
-        (lambda d: d["controller"].update(alpah=0.5), r"controller\.alpah: unknown key \(did you mean 'alpha'\?\)"),
+        (lambda d: d["controller"].update(alpah=0.5), r"controller\.alpah: unknown key \(closest: alpha\)"),
         (lambda d: d["controller"].update(type="odrcc"), r"controller\.type: expected one of odrc, lqr"),
         (lambda d: d["controller"].update(Q=[[1, 0, 0], [0, 1, 0], [0, 0, 1]]), r"controller\.Q: expected a 4 x 4 matrix but found 3 x 3"),
         (lambda d: d["disturbance"].update(H=[[1.1, 0], [0.8, 0]]), r"disturbance\.H: expected a 4 x 2 matrix but found 2 x 2"),

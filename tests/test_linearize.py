@@ -357,7 +357,7 @@ def test_cli_linearize_full_precision(capsys: pytest.CaptureFixture[str]) -> Non
         (["linearize", "AuvLinear", "--at", "theta=abc"], r"--at: expected a number in 'theta=abc'"),
         (["linearize", "AuvLinear", "--at", "thta=1"], r"'thta' is not a contract state or input \(closest: theta"),
         (["linearize", "AuvLinear", "--param", "A[1,1]="], r"--param: expected NAME=VALUE"),
-        (["linearize", "AuvLinear", "--param", "teta0=1"], r"has no variable 'teta0'; closest: theta0"),
+        (["linearize", "AuvLinear", "--param", "teta0=1"], r"has no variable 'teta0' \(closest: theta0"),
         (["linearize", "AuvLinear", "--map", "w=heave"], r"--map w: the FMU AuvLinear\.fmu has no variable 'heave'"),
         (["linearize", "AuvLinear", "--map", "x=w"], r"--map x: not a contract name"),
         (["linearize", "AuvLinear", "--unit", "theta=deg", "--scale", "theta=57"], r"give one of them for theta"),

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from cosim.files import partial_path
 from cosim.sim.output_paths import name_problem, output_problems, overwrite_problems, written_files, written_name_problem
-from cosim.sim.result_files import partial_path
 
 
 def test_an_output_that_is_an_input_by_any_name_is_refused(tmp_path):

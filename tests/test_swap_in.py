@@ -84,7 +84,7 @@ def test_an_unconnected_channel_is_explicit_and_reported(tmp_path):
     [
         (
             lambda m: m.update(z="depht"),
-            r"plant\.map\.z: the FMU \S+ has no variable 'depht'; closest: depth.*its outputs are depth, heave_velocity, pitch_deg, pitch_rate",
+            r"plant\.map\.z: the FMU \S+ has no variable 'depht' \(closest: depth.*its outputs are depth, heave_velocity, pitch_deg, pitch_rate",
         ),
         (
             lambda m: m.update(theta="pitch_deg"),
@@ -117,7 +117,7 @@ def test_mapping_errors_are_clear_and_come_before_any_instantiation(foreign_vehi
 def test_unknown_plant_parameter_is_named_with_the_closest(foreign_vehicle_fmu, tmp_path):
     data = foreign(PAPER, foreign_vehicle_fmu)
     data["plant"]["parameters"]["pitch_deg0"] = 1.0
-    with pytest.raises(InputError, match=r"plant\.parameters\.pitch_deg0: .* no variable 'pitch_deg0'; closest: pitch_deg_0"):
+    with pytest.raises(InputError, match=r"plant\.parameters\.pitch_deg0: .* no variable 'pitch_deg0' \(closest: pitch_deg_0"):
         prepare(validate(data, source="swap.yaml", base_dir=tmp_path))
 
 

@@ -10,11 +10,11 @@ filled from the default first, so its entries can be swept.
 
 from __future__ import annotations
 
-import difflib
 import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from cosim.spelling import closest_hint
 from cosim.yaml_files import copy_tree
 
 __all__ = ["KeyPath", "KeyPathError", "format_key", "get_path", "kind_of", "parse_key", "scenario_key_problem", "set_path"]
@@ -100,9 +100,9 @@ def scenario_key_problem(path: KeyPath) -> str | None:
             schema = properties[part]
         elif schema.get("additionalProperties") is False:
             known = list(properties)
-            hint = difflib.get_close_matches(part, known, n=1)
             prefix = format_key(path[:depth])
-            suggestion = f" (did you mean {format_key([*path[:depth], hint[0]])!r}?)" if hint else ""
+            # The whole dotted key of each suggestion, as the batch file would write it.
+            suggestion = closest_hint(format_key([*path[:depth], part]), [format_key([*path[:depth], k]) for k in known])
             return f"unknown scenario key {part!r}{' under ' + prefix if prefix else ''}{suggestion}; expected one of {', '.join(known)}"
         else:
             return None  # a free-form mapping (FMU parameters, a spectrum)

@@ -14,7 +14,8 @@ from cosim.batch.executors import RunRecord, RunTask
 from cosim.batch.lock import hold_output_dir
 from cosim.batch.runs import Batch, Run
 from cosim.batch.summary import write_summary
-from cosim.sim.result_files import atomic_write, metadata_text, result_paths
+from cosim.files import atomic_write
+from cosim.sim.result_files import metadata_text, result_paths
 
 __all__ = ["BatchOutcome", "Progress", "batch_info", "existing_record", "run_batch", "write_record"]
 

@@ -8,9 +8,10 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
+from cosim.files import atomic_write
 from cosim.post.batch_summary import SUMMARY_FIXED
 from cosim.post.metrics import HEADLINE_METRICS
-from cosim.sim.result_files import atomic_write, result_paths
+from cosim.sim.result_files import result_paths
 
 if TYPE_CHECKING:
     from pathlib import Path

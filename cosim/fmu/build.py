@@ -19,7 +19,6 @@ with it, survive a rebuilt cache.
 from __future__ import annotations
 
 import hashlib
-import os
 import shutil
 import stat
 import sys
@@ -31,6 +30,7 @@ from pathlib import Path
 
 from cosim.cache import cache_dir
 from cosim.errors import BuildError
+from cosim.files import atomic_write
 from cosim.fmu.model_table import ModelSpec, load_model
 from cosim.toolchain import COMMON_DIR, cmake_executable, compiler_options, run_cmake, sources_root
 
@@ -154,11 +154,9 @@ def build_fmu(name: str, out_dir: Path, *, root: Path | None = None, fmi_version
         unzipdir = Path(temp) / name
         stage_model(spec, root, unzipdir, version)
         compile_binary(unzipdir)
-        partial = out_dir / f".{name}.fmu.{os.getpid()}.partial"
         files = sorted(path.relative_to(unzipdir).as_posix() for path in unzipdir.rglob("*") if path.is_file())
-        write_archive(partial, [(file, unzipdir / file) for file in files])
         target = out_dir / f"{name}.fmu"
-        os.replace(partial, target)
+        atomic_write(target, lambda partial: write_archive(partial, [(file, unzipdir / file) for file in files]))
     return target
 
 

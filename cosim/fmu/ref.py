@@ -8,13 +8,13 @@ a batch locates each distinct FMU once for all its runs (:class:`FmuLocator`).
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cosim.errors import InputError
+from cosim.spelling import closest_hint
 
 if TYPE_CHECKING:
     from fmpy.model_description import ModelDescription
@@ -179,8 +179,7 @@ def find_fmu_file(reference: str | Path, *, what: str = "FMU") -> Path:
     text = str(reference)
     if text in names:
         return ensure_fmu(text)
-    close = difflib.get_close_matches(text, names, n=2, cutoff=0.5)
-    hint = f" (closest: {', '.join(close)})" if close else ""
+    hint = closest_hint(text, names)
     looks_like_path = text.endswith(".fmu") or "/" in text or "\\" in text
     problem = "FMU file not found" if looks_like_path else "no such file and no built-in FMU of that name"
     raise InputError(f"{what}: {problem}: {text!r}{hint}; built-in FMUs: {', '.join(names)}")

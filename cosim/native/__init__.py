@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
-import os
 import platform
 import shutil
 import sys
@@ -20,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import BuildError
+from cosim.files import atomic_write
 
 __all__ = ["LOG_SINK", "fmi2_logger", "library", "linear_output", "set_log_sink"]
 
@@ -63,10 +63,11 @@ def _build(target: Path) -> None:
         built = next(build.rglob("libcosim_native.*"), None)
         if built is None:
             raise BuildError(f"building the native library gave no libcosim_native in {build}")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        partial = target.with_name(f".{target.name}.{os.getpid()}.partial")
-        shutil.copy2(built, partial)
-        os.replace(partial, target)  # atomic: concurrent builders (batch workers) agree on the file
+
+        def copy(partial: Path) -> None:
+            shutil.copy2(built, partial)
+
+        atomic_write(target, copy, durable=False)  # concurrent builders (batch workers) agree on the file
 
 
 def library() -> ctypes.CDLL:

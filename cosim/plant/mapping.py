@@ -16,7 +16,6 @@ variability and declared units, every problem reported at once with the closest 
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 from collections.abc import Mapping
@@ -28,6 +27,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 from cosim.contract import CONTRACT, DISTURBANCES, FIN, INITIAL_STATES, STATES
 from cosim.errors import InputError
 from cosim.numbers import is_number
+from cosim.spelling import closest_hint
 
 # FMU unit per contract unit: the factor from the contract value to the FMU value.
 CONVERSIONS = {
@@ -153,11 +153,6 @@ def _listing(names: list[str]) -> str:
     return ", ".join(shown) or "none"
 
 
-def _closest(name: str, candidates: list[str]) -> str:
-    close = difflib.get_close_matches(name, candidates, n=3, cutoff=0.5)
-    return f"; closest: {', '.join(close)}" if close else ""
-
-
 def _entry(key: str, value: Any, where: str, problems: list[str]) -> tuple[str | None, float | None, str | None]:
     """(FMU name, explicit scale, declared unit) of one map entry."""
     if value is None:
@@ -253,7 +248,7 @@ class _Mapper:
             if required or present:
                 available = sorted(self.by_causality.get(causality, []))
                 problems.append(
-                    f"{_at(where, contract)}: the FMU {self.fmu_name} has no variable {name!r}{_closest(name, list(self.variables))}; "
+                    f"{_at(where, contract)}: the FMU {self.fmu_name} has no variable {name!r}{closest_hint(name, list(self.variables))}; "
                     f"its {causality}s are {_listing(available)}"
                 )
             return None
@@ -294,7 +289,7 @@ def _start_value_problems(
     for name in start_values:
         variable = variables.get(name)
         if variable is None:
-            problems.append(f"{key}.{name}: the FMU {fmu_name} has no variable {name!r}{_closest(name, list(variables))}")
+            problems.append(f"{key}.{name}: the FMU {fmu_name} has no variable {name!r}{closest_hint(name, list(variables))}")
         elif variable.causality not in ("parameter", "input") or variable.variability == "constant":
             kind = f"{variable.variability} {variable.causality}"
             problems.append(f"{key}.{name}: {name!r} is {_article(kind)} {kind} and cannot be set")
@@ -348,7 +343,7 @@ def resolve_plant_map(
     for key in raw_map:
         if key not in contract_names:
             problems.append(
-                f"{_at(where, key)}: not a contract name{_closest(key, list(contract_names))}; expected one of {', '.join(contract_names)}"
+                f"{_at(where, key)}: not a contract name{closest_hint(key, list(contract_names))}; expected one of {', '.join(contract_names)}"
             )
 
     mapper = _Mapper(description, fmu_name=fmu_name, raw_map=raw_map, where=where, problems=problems)
@@ -376,7 +371,9 @@ def resolve_plant_map(
         variable = variables.get(name)
         if variable is None or variable.causality != "input" or variable.type not in REAL_TYPES:
             available = sorted(by_causality.get("input", []))
-            problems.append(f"{key}: expected a Real input of {fmu_name}{_closest(name, available)}; its inputs are {_listing(available)}")
+            problems.append(
+                f"{key}: expected a Real input of {fmu_name}{closest_hint(name, available)}; its inputs are {_listing(available)}"
+            )
         if not (isinstance(row, (list, tuple)) and len(row) == 4 and all(is_number(c) for c in row)):
             problems.append(f"{key}: expected 4 coefficients on [F_w, F_q, F_theta, F_z], found {row!r}")
     if matrix and not with_disturbance:
@@ -439,7 +436,7 @@ def resolve_controller_map(
     known = [FIN, *candidates]
     for key in raw_map:
         if key not in known:
-            problems.append(f"{_at(where, key)}: not a signal of this loop{_closest(key, known)}; expected one of {', '.join(known)}")
+            problems.append(f"{_at(where, key)}: not a signal of this loop{closest_hint(key, known)}; expected one of {', '.join(known)}")
     fin = mapper.signal(FIN, "output", required=True, unit=CONTRACT[FIN][1], needed=True)
     inputs: list[MappedSignal] = []
     for contract, unit in candidates.items():

@@ -9,7 +9,6 @@ you mean" hint for a mistyped key.
 
 from __future__ import annotations
 
-import difflib
 import functools
 import pickle
 from collections.abc import Callable, Mapping, Sequence
@@ -18,6 +17,7 @@ from typing import Any
 import jsonschema
 
 from cosim.scenario.model import CONTROLLER_TYPES
+from cosim.spelling import closest_hint
 
 __all__ = ["SCHEMA", "describe_errors", "dotted", "nul_problems", "schema_problems", "shown_text"]
 
@@ -242,9 +242,7 @@ def _describe(error: jsonschema.ValidationError, special: Special | None, at: Se
         known = list(schema.get("properties", {}))
         lines = []
         for key in sorted(set(instance) - set(known), key=str):
-            hint = difflib.get_close_matches(key, known, n=1)
-            suggestion = f" (did you mean {hint[0]!r}?)" if hint else ""
-            lines.append(f"{dotted(path + [key])}: unknown key{suggestion}; expected one of {', '.join(known)}")
+            lines.append(f"{dotted(path + [key])}: unknown key{closest_hint(key, known)}; expected one of {', '.join(known)}")
         return lines
     if error.validator == "required":
         missing = error.message.split("'")[1] if "'" in error.message else error.message

@@ -55,10 +55,11 @@ from typing import Any, Protocol
 import numpy as np
 
 from cosim.errors import CosimError, OutputError, Stopped
+from cosim.files import atomic_write
 from cosim.native.codes import Phase
 from cosim.sim.master import PROGRESS_FIELDS, RunResult
 from cosim.sim.prepare import Prepared
-from cosim.sim.result_files import Result, atomic_write, header_line, metadata_text, partial_files, result_paths
+from cosim.sim.result_files import Result, header_line, metadata_text, partial_files, result_paths
 from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name
 
 __all__ = ["INTERRUPT_GRACE", "IsolatedJob", "IsolatedOutcome", "ScenarioJob", "run_isolated", "where_in"]

@@ -24,7 +24,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cosim.sim.result_files import partial_path, result_paths
+from cosim.files import partial_path
+from cosim.sim.result_files import result_paths
 
 if TYPE_CHECKING:
     from cosim.sim.prepare import Prepared

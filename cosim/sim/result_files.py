@@ -25,7 +25,7 @@ import io
 import json
 import os
 import sys
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, BinaryIO
@@ -34,6 +34,7 @@ import numpy as np
 
 from cosim.contract import UNITS
 from cosim.errors import OutputError, ResultError
+from cosim.files import atomic_write, partial_path
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -41,7 +42,6 @@ if TYPE_CHECKING:
 __all__ = [
     "Result",
     "ResultWriter",
-    "atomic_write",
     "csv_text",
     "format_rows",
     "header_line",
@@ -50,7 +50,6 @@ __all__ = [
     "metadata_path",
     "metadata_text",
     "partial_files",
-    "partial_path",
     "read_csv",
     "result_paths",
     "write_result",
@@ -173,28 +172,6 @@ def reserved_name_problem(csv_path: Path) -> str | None:
     return None
 
 
-def atomic_write(path: Path, content: str | bytes | Callable[[Path], None]) -> None:
-    """Write a file so that it is either absent, the old one, or complete: never half-written.
-
-    The content goes to a hidden ``.<name>.<pid>.partial`` beside it, is flushed to disk, and
-    replaces ``path`` in one rename. ``content`` is text, bytes, or a function that writes the
-    partial file itself.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = partial_path(path, os.getpid())
-    try:
-        if callable(content):
-            content(partial)
-        else:
-            with open(partial, "wb") as handle:
-                handle.write(content.encode("utf-8") if isinstance(content, str) else content)
-        with open(partial, "rb") as handle:
-            os.fsync(handle.fileno())
-        os.replace(partial, path)
-    finally:
-        partial.unlink(missing_ok=True)
-
-
 def _csv_names(columns: list[str]) -> list[str]:
     if len(set(columns)) != len(columns) or not columns or columns[0] != "time":
         raise ValueError(f"result columns: expected 'time' first and no name twice, found {columns}")
@@ -283,12 +260,6 @@ def csv_text(columns: list[str], data: np.ndarray) -> str:
     handle = io.BytesIO()
     _write_rows(handle, _csv_names(list(columns)), np.asarray(data, dtype=np.float64).reshape(-1, len(columns)), header=True)
     return handle.getvalue().decode("utf-8")
-
-
-def partial_path(path: Path, pid: int) -> Path:
-    """The hidden file process ``pid`` writes ``path`` to before renaming it (a
-    :class:`ResultWriter`'s rows, :func:`atomic_write`'s content)."""
-    return path.with_name(f".{path.name}.{pid}.partial")
 
 
 def partial_files(csv_path: Path, pid: int) -> list[Path]:

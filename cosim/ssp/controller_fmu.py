@@ -349,7 +349,8 @@ def _built_fmu(model: Mapping[str, Any]) -> Path:
 
 def build_controller_fmu(law: SampledLaw, out: Path, *, description: str, record: Mapping[str, Any], stop_time: float) -> Path:
     """Build ``law`` as an FMU at ``out`` (written atomically) with ``record`` as its design resource."""
-    from cosim.sim.result_files import atomic_write, metadata_text
+    from cosim.files import atomic_write
+    from cosim.sim.result_files import metadata_text
 
     built = _built_fmu(controller_model(law, description=description, stop_time=stop_time))
     with zipfile.ZipFile(built) as archive:

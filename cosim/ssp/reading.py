@@ -20,7 +20,6 @@ other than Real, Integer and Boolean, FMI 3.0 arrays, and unit conversions betwe
 
 from __future__ import annotations
 
-import difflib
 import math
 import tempfile
 import urllib.parse
@@ -35,6 +34,7 @@ from cosim.errors import InputError
 from cosim.fmu.archive import archive_problem
 from cosim.fmu.ref import FmuRef, load_model_description, sha256_file
 from cosim.plant.mapping import normalized_unit
+from cosim.spelling import closest_hint
 from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
 from cosim.ssp.schema import NAMESPACES, OSP, parse_xml, qualified, schema_problems
 from cosim.ssp.writing import SSD_NAME
@@ -77,11 +77,6 @@ def _array(variable: Any) -> str | None:
     if not dimensions:
         return None
     return "x".join(str(d.start) if d.start is not None else f"(set by value reference {d.valueReference})" for d in dimensions)
-
-
-def _closest(name: str, names: list[str]) -> str:
-    close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
-    return f" (closest: {', '.join(close)})" if close else ""
 
 
 @dataclass
@@ -228,7 +223,7 @@ def _check_parameters(reader: _Reader, where: str, fmu: FmuRef, bound: list[tupl
         label = f"{where}: parameter {parameter.name!r}"
         if variable is None:
             settable = [v.name for v in fmu.description.modelVariables if v.causality in ("parameter", "input")]
-            reader.problem(element, f"{label}: {fmu.name} has no variable of that name{_closest(parameter.name, settable)}")
+            reader.problem(element, f"{label}: {fmu.name} has no variable of that name{closest_hint(parameter.name, settable)}")
         elif variable.causality not in ("parameter", "structuralParameter", "input") or variable.variability == "constant":
             reader.problem(
                 element, f"{label}: expected a parameter or input of {fmu.name}, found a {variable.variability} {variable.causality}"
@@ -280,7 +275,7 @@ def _connector(reader: _Reader, element: Any, where: str, fmu: FmuRef | None) ->
         variable = next((v for v in fmu.description.modelVariables if v.name == name), None)
         if variable is None:
             candidates = [v.name for v in fmu.description.modelVariables if v.causality in _CONNECTOR_CAUSALITY[kind]]
-            reader.problem(element, f"{label}: {fmu.name} has no variable of that name{_closest(name, candidates)}")
+            reader.problem(element, f"{label}: {fmu.name} has no variable of that name{closest_hint(name, candidates)}")
             return None
         if variable.causality not in _CONNECTOR_CAUSALITY[kind]:
             reader.problem(element, f"{label}: kind {kind!r} but {name!r} of {fmu.name} has causality {variable.causality}")
@@ -362,14 +357,14 @@ def _connections(reader: _Reader, system: Any, components: dict[str, list[Connec
         found = []
         for component, connector in ends:
             if component not in components:
-                reader.problem(element, f"{label}: no component {component!r}{_closest(component, list(components))}")
+                reader.problem(element, f"{label}: no component {component!r}{closest_hint(component, list(components))}")
                 break
             declared = next((c for c in components[component] if c.name == connector), None)
             if declared is None and connector in refused[component]:
                 break
             if declared is None:
                 names = [c.name for c in components[component]]
-                reader.problem(element, f"{label}: {component!r} has no connector {connector!r}{_closest(connector, names)}")
+                reader.problem(element, f"{label}: {component!r} has no connector {connector!r}{closest_hint(connector, names)}")
                 break
             found.append((f"{component}.{connector}", declared))
         if len(found) != 2:

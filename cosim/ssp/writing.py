@@ -114,8 +114,8 @@ def write_ssp(path: Path, system: SystemStructure, files: Mapping[str, Path]) ->
 
     The same system and files give the same bytes (:func:`cosim.fmu.build.write_archive`).
     """
+    from cosim.files import atomic_write
     from cosim.fmu.build import write_archive
-    from cosim.sim.result_files import atomic_write
 
     members: list[tuple[str, bytes | Path]] = [(SSD_NAME, ssd_bytes(system)), *((name, Path(file)) for name, file in files.items())]
     atomic_write(Path(path), lambda partial: write_archive(partial, members))

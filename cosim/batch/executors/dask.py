@@ -40,6 +40,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from cosim.batch.executors import RunRecord, RunTask
 from cosim.errors import CosimError, InputError
+from cosim.files import atomic_write
 
 __all__ = [
     "CONNECT_TIMEOUT",
@@ -83,11 +84,7 @@ def cached_fmu(sha256: str, filename: str, content: bytes | None = None) -> Path
     found = hashlib.sha256(content).hexdigest()
     if found != sha256:
         raise CosimError(f"{filename}: received FMU bytes with sha256 {found}, expected {sha256}")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    # Not result_files.atomic_write: its partial name has the pid only, and a worker's threads share one.
-    partial = target.with_name(f".{filename}.{os.getpid()}.{uuid.uuid4().hex[:8]}.partial")
-    partial.write_bytes(content)
-    os.replace(partial, target)
+    atomic_write(target, content, unique=True)  # unique: a worker's threads share one pid
     return target
 
 
