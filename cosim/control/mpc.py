@@ -21,8 +21,8 @@ from the estimate of the disturbance observer (the ODRC's discrete Kalman predic
 
 The first move is applied until the next sample: held, or, with a rate limit, ramped there in
 steps of h (so the recorded fin never moves faster than r). When the solver fails, or the whole
-computation takes longer than ``deadline`` (default Ts: a move that late would be useless on the
-vehicle), the controller falls back (``fallback: shift``: the previous solution's next move, and
+computation takes longer than ``deadline`` (none by default, so that a run is reproducible), the
+controller falls back (``fallback: shift``: the previous solution's next move, and
 the sampled LQR law ``-K z`` clipped to the limits when none is left; ``fallback: lqr``: always the
 clipped LQR law) and counts it. ``docs/results.md`` has the study the defaults come from.
 """
@@ -85,8 +85,9 @@ class MpcSettings:
     substeps
         RK4 steps per sample of the nonlinear prediction.
     deadline
-        [s] a computation longer than this is late: its move is discarded for the fallback.
-        None: Ts.
+        [s] a computation longer than this is late: its move is discarded for the fallback, as
+        on a vehicle. None (the default): no deadline, so that a run does not depend on the
+        machine's load and gives the same result every time.
     fallback
         ``shift`` or ``lqr``.
     iteration_limit
@@ -262,7 +263,7 @@ class MpcController:
         z0 = np.append(x, self._previous_move)
         solution, iterations, prediction = self._solve(z0, self._xi, ref)
         elapsed = time.perf_counter() - began
-        deadline = self.settings.deadline if self.settings.deadline is not None else self.model.Ts
+        deadline = self.settings.deadline if self.settings.deadline is not None else math.inf
         self.samples += 1
         self.compute_times.append(elapsed)
         if solution.solved:
