@@ -81,7 +81,8 @@ def test_sample_time_not_a_multiple_of_h_is_refused() -> None:
 def test_unconstrained_mpc_is_the_discrete_lqr() -> None:
     # Without constraints and waves the MPC's first move is the infinite-horizon discrete LQR law
     # of the rho-weighted cost, here from python-control's dlqr on the scaled system.
-    control = pytest.importorskip("control")
+    import control  # python-control, a test dependency
+
     controller = _controller(fin_limit=None)
     model, Ts = controller.model, controller.model.Ts
     s = np.sqrt(np.exp(2 * 0.1 * Ts))
