@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from cosim.errors import CosimError
 if TYPE_CHECKING:
     from cosim.native.engine import NativePart
 
-__all__ = ["CompiledComponent", "Component", "HasStartValues", "SteppedComponent", "Stepping"]
+__all__ = ["CompiledComponent", "Component", "HasStartValues", "HasStatistics", "SteppedComponent", "Stepping"]
 
 
 @dataclass(frozen=True)
@@ -89,3 +89,11 @@ class HasStartValues(Protocol):
     """A component whose unconnected inputs keep a value of its own (an FMU's start values)."""
 
     def default_input(self, port: str) -> float: ...
+
+
+@runtime_checkable
+class HasStatistics(Protocol):
+    """A component that has something to say about its run once it is over (a controller's solver
+    record: solves, failures, fallbacks, times), recorded in the result's metadata."""
+
+    def statistics(self) -> dict[str, Any]: ...

@@ -340,3 +340,54 @@ def test_the_exported_controller_imported_as_an_fmu_is_the_exported_study(tmp_pa
     assert len(ssp.time) == len(imported.time)
     for ours, theirs in [("z", "plant.z"), ("theta", "plant.theta"), ("delta_s", "controller.delta_s"), ("F_w", "waves.F_w")]:
         assert np.max(np.abs(imported.column(ours) - ssp.column(theirs))) <= 1e-9, ours
+
+
+# ------------------------------------------------------------------ type: mpc
+
+
+def _remus(controller: dict, *, stop: float = 6.0) -> dict:
+    """The REMUS depth-keeping scenario (nonlinear plant, JONSWAP Hs 2 m), shortened."""
+    document = yaml.safe_load((ROOT / "scenarios" / "sea-states" / "remus-jonswap-odrc.yaml").read_text())
+    document["time"]["stop"] = stop
+    document["controller"] = controller
+    document["output"] = {"csv": "out/remus.csv"}
+    return document
+
+
+def test_the_mpc_runs_through_the_loop_and_records_its_solver(tmp_path):
+    # The unconstrained part of the MPC's law is checked in tests/test_mpc.py; here it is the
+    # wiring: type mpc through the master with the FMUs, its limits held, its record kept.
+    controller = {
+        "type": "mpc",
+        "design_model": {"model": "remus", "u": 1.54},
+        "alpha": 0.1,
+        "mpc": {"horizon": 10, "sample_time": 0.2, "prediction": "linear"},
+        "fin_limit": 0.2374,
+        "fin_rate_limit": 0.5,
+    }
+    path = _write(tmp_path, "mpc.yaml", yaml.safe_dump(_remus(controller)))
+    assert main(["run", str(path)]) == 0
+    result = load_result(tmp_path / "out" / "remus.csv")
+    delta = result.column("delta_s")
+    assert np.max(np.abs(delta)) <= 0.2374 and np.max(np.abs(np.diff(delta))) <= 0.5 * 0.01 * (1 + 1e-9)
+    record = result.metadata["controller"]
+    assert record["type"] == "mpc" and record["parameters"]["horizon"] == 10 and record["parameters"]["fin_rate_limit"] == 0.5
+    statistics = record["statistics"]
+    assert statistics["samples"] == 31 and statistics["failures"] == 0 and statistics["fallbacks"] == 0  # t = 0, 0.2, .., 6
+    assert {"controller.solve_time", "controller.fallback"} <= set(result.signals)
+
+
+def test_an_mpc_scenario_is_not_exported(tmp_path, capsys):
+    path = _write(tmp_path, "mpc.yaml", yaml.safe_dump(_remus({"type": "mpc", "design_model": {"model": "remus", "u": 1.54}})))
+    assert main(["export", str(path), "-o", str(tmp_path / "s.ssp")]) == EXIT_BAD_INPUT
+    assert "controller.type: mpc solves a QP at every sample, which the DepthController FMU does not" in capsys.readouterr().err
+    assert not (tmp_path / "s.ssp").exists()
+
+
+def test_the_mpc_keys_are_checked(tmp_path):
+    with pytest.raises(InputError, match=r"controller\.mpc\.prediction: expected one of linear, nonlinear but found 'quadratic'"):
+        load_scenario(_write(tmp_path, "m.yaml", yaml.safe_dump(_remus({"type": "mpc", "mpc": {"prediction": "quadratic"}}))))
+    with pytest.raises(InputError, match=r"controller\.mpc: only used with controller type mpc, not lqr"):
+        load_scenario(_write(tmp_path, "m.yaml", yaml.safe_dump(_remus({"type": "lqr", "mpc": {"horizon": 5}}))))
+    with pytest.raises(InputError, match=r"controller\.observer: the MPC has its own Kalman observer"):
+        load_scenario(_write(tmp_path, "m.yaml", yaml.safe_dump(_remus({"type": "mpc", "observer": "ideal"}))))

@@ -8,7 +8,8 @@ communication point t_k the loop calls ``step`` with the measured state ``x = [w
 at t_k, the four wave channels ``F`` at t_k and the reference depth ``ref`` at t_k, and applies
 the returned fin angle over [t_k, t_k + h]: row k's ``delta_s``, the timing of the built-in
 controllers. Optional: ``reset()``, called before each run; ``signals`` (names) and
-``report()`` (their values after each step), recorded as ``controller.<name>`` columns.
+``report()`` (their values after each step), recorded as ``controller.<name>`` columns; ``statistics()``, a mapping recorded in the result's metadata
+once the run is over (an MPC's solves, failures and fallbacks).
 
 Every problem of the file (it does not import, the name is missing, the factory raises or returns
 something without ``step``) is bad input that names the file and the line; a ``step`` that raises
@@ -292,6 +293,11 @@ class PythonControllerBlock:
                     ) from None
 
         return Stepping(read, _no_step)
+
+    def statistics(self) -> dict[str, Any]:
+        """The controller's own record of the run (its optional ``statistics()``), else nothing."""
+        own = getattr(self.controller, "statistics", None)
+        return dict(own()) if callable(own) else {}
 
     def terminate(self) -> None:
         pass

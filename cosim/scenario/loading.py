@@ -12,10 +12,11 @@ import re
 from pathlib import Path
 from typing import Any
 
-from cosim.control.plugins import factory_ref
+from cosim.control.plugins import FactoryRef, factory_ref
 from cosim.errors import InputError
 from cosim.scenario.model import (
     DESIGNED_TYPES,
+    OBJECT_TYPES,
     ControllerSpec,
     DesignModelSpec,
     DisturbanceSpec,
@@ -62,14 +63,14 @@ def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
             disturbance["fmu"] = str((base_dir / disturbance["fmu"]).resolve())
     controller = resolved.setdefault("controller", {"type": "none"})
     kind = controller["type"]
-    if kind in DESIGNED_TYPES or kind == "python":  # a plug-in's context has the design model too
+    if kind in DESIGNED_TYPES or kind in OBJECT_TYPES:  # an object's context has the design model too
         controller.setdefault("design_model", {"model": "paper"})
         model = controller["design_model"]
         if not model:
             model["model"] = "paper"
         if "coefficients" in model:
             model["coefficients"] = str((base_dir / model["coefficients"]).resolve())
-    if kind in DESIGNED_TYPES:
+    if kind in DESIGNED_TYPES or kind == "mpc":
         controller.setdefault("Q", copy_tree(_IDENTITY_4))
         controller.setdefault("R", [[1.0]])
         controller.setdefault("alpha", field_defaults(ControllerSpec)["alpha"])
@@ -83,7 +84,10 @@ def resolve(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
             controller["fmu"] = str((base_dir / controller["fmu"]).resolve())
         controller.setdefault("map", {})
         controller.setdefault("parameters", {})
+    if kind == "mpc":
+        controller.setdefault("mpc", {})
     controller.setdefault("fin_limit", field_defaults(ControllerSpec)["fin_limit"])
+    controller.setdefault("fin_rate_limit", field_defaults(ControllerSpec)["fin_rate_limit"])
     master = resolved.setdefault("master", {})
     for key, value in field_defaults(MasterSpec).items():
         master.setdefault(key, value)
@@ -168,13 +172,27 @@ def _design_model(model: dict[str, Any], plant: dict[str, Any]) -> DesignModelSp
     return DesignModelSpec(model="remus", u=speed, coefficients=coefficients)
 
 
+def _mpc_factory(block: dict[str, Any]) -> FactoryRef:
+    """The workbench's MPC as the factory of a controller object: ``controller.mpc`` and the
+    fin rate limit as its settings, the Kalman observer's noises if the scenario gives them."""
+    settings = dict(block["mpc"])
+    if block.get("fin_rate_limit") is not None:
+        settings["fin_rate_limit"] = float(block["fin_rate_limit"])
+    kalman = (block.get("observer") or {}).get("kalman", {})
+    for noise in ("process_noise", "measurement_noise"):
+        if noise in kalman:
+            settings[noise] = kalman[noise]
+    return factory_ref("cosim.control.mpc:make", parameters=settings, base_dir=Path.cwd())
+
+
 def _controller(block: dict[str, Any], plant: dict[str, Any]) -> ControllerSpec:
     kind = block["type"]
     designed_for_other_sea = "design_disturbance" in block
     designed = block.get("design_disturbance")
     common: dict[str, Any] = {
-        "observer": _observer(block.get("observer")),
+        "observer": _observer(block.get("observer")) if kind != "mpc" else None,
         "fin_limit": block.get("fin_limit"),
+        "fin_rate_limit": block.get("fin_rate_limit"),
         "designed_for_other_sea": designed_for_other_sea,
         "design_disturbance": _disturbance(designed, "controller.design_disturbance") if designed is not None else None,
     }
@@ -186,6 +204,8 @@ def _controller(block: dict[str, Any], plant: dict[str, Any]) -> ControllerSpec:
         return ControllerSpec(type="python", factory=factory, Q=block.get("Q"), R=block.get("R"), alpha=alpha, **common)
     if kind == "fmu":
         return ControllerSpec(type="fmu", fmu=block["fmu"], name_map=block["map"], parameters=block["parameters"], **common)
+    if kind == "mpc":
+        return ControllerSpec(type="mpc", factory=_mpc_factory(block), Q=block["Q"], R=block["R"], alpha=float(block["alpha"]), **common)
     if kind == "none":
         return ControllerSpec(type="none", **common)
     return ControllerSpec(type=kind, Q=block["Q"], R=block["R"], alpha=float(block["alpha"]), **common)

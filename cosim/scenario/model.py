@@ -24,6 +24,7 @@ __all__ = [
     "CONTROLLER_TYPES",
     "DESIGNED_TYPES",
     "FEEDFORWARD_TYPES",
+    "OBJECT_TYPES",
     "PLUGIN_TYPES",
     "ControllerSpec",
     "DesignModelSpec",
@@ -37,11 +38,14 @@ __all__ = [
     "field_defaults",
 ]
 
-ControllerType = Literal["odrc", "lqr", "regulator", "none", "python", "fmu"]
+ControllerType = Literal["odrc", "lqr", "regulator", "none", "python", "fmu", "mpc"]
 #: Every controller type, in the order messages list them.
 CONTROLLER_TYPES: tuple[str, ...] = get_args(ControllerType)
 #: The types whose gains the workbench designs (Riccati with a prescribed stability degree).
 DESIGNED_TYPES = ("odrc", "lqr", "regulator")
+#: The types whose law is a Python object made from the scenario's design context: a factory
+#: of one's own (python) or the workbench's constrained MPC (mpc, :mod:`cosim.control.mpc`).
+OBJECT_TYPES = ("python", "mpc")
 #: The designed types whose feedforward acts on the exosystem state xi (they need an observer).
 FEEDFORWARD_TYPES = ("odrc", "regulator")
 #: Controllers of one's own: a Python object (``factory``) or a controller FMU (``fmu``).
@@ -199,9 +203,11 @@ class ControllerSpec:
     alpha: float | None = 0.0  # None: a plug-in's scenario gives none
     observer: ObserverSpec | None = None
     fin_limit: float | None = None
+    fin_rate_limit: float | None = None  # [rad/s]
     designed_for_other_sea: bool = False
     design_disturbance: DisturbanceSpec | None = None
-    #: ``type: python``: the factory (``FILE.py:NAME`` or ``module:NAME``) and its keyword arguments.
+    #: ``type: python``: the factory (``FILE.py:NAME`` or ``module:NAME``) and its keyword arguments;
+    #: ``type: mpc``: :func:`cosim.control.mpc.make` with the settings of ``controller.mpc``.
     factory: FactoryRef | None = None
     #: ``type: fmu``: the controller FMU, its map (contract name -> the FMU's variable) and start values.
     fmu: str | None = None

@@ -151,6 +151,21 @@ SCHEMA: dict[str, Any] = {
                 "map": SIGNAL_MAP,
                 # The factory's keyword arguments (python) or the FMU's start values (fmu).
                 "parameters": {"type": "object"},
+                # type: mpc: the constrained MPC's horizon, sample time and prediction model.
+                "mpc": {
+                    "type": "object",
+                    "additionalProperties": False,
+                    "properties": {
+                        "horizon": {"type": "integer", "minimum": 1},
+                        "sample_time": {"type": "number", "exclusiveMinimum": 0},
+                        "prediction": {"enum": ["linear", "nonlinear"]},
+                        "fallback": {"enum": ["shift", "lqr"]},
+                        "deadline": {"type": ["number", "null"], "exclusiveMinimum": 0},
+                        "iteration_limit": {"type": "integer", "minimum": 1},
+                    },
+                },
+                # The fastest the fin may move [rad/s] (null: no limit).
+                "fin_rate_limit": {"type": ["number", "null"], "exclusiveMinimum": 0},
             },
         },
         "master": {

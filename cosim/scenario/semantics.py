@@ -110,8 +110,12 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
                 problems.append(f"controller.type: {kind} needs a disturbance section (its feedforward acts on xi)")
             if observer is None:
                 problems.append(f"controller.observer: required for {kind}: 'ideal' or {{poles: [...]}} or {{kalman: ...}}")
-        elif observer is not None and kind in CONTROLLER_TYPES:
+        elif kind == "mpc" and observer is not None and not (isinstance(observer, dict) and set(observer) == {"kalman"}):
+            problems.append("controller.observer: the MPC has its own Kalman observer: give {kalman: {process_noise, measurement_noise}} or nothing")
+        elif observer is not None and kind in CONTROLLER_TYPES and kind != "mpc":
             problems.append(f"controller.observer: not used by controller type {kind}")
+        if "mpc" in controller and kind != "mpc":
+            problems.append(f"controller.mpc: only used with controller type mpc, not {kind}")
         problems += _plugin_problems(controller, kind)
         if isinstance(observer, dict):
             if ("poles" in observer) == ("kalman" in observer):

@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from cosim.components import CompiledComponent, Component, HasStartValues, SteppedComponent, Stepping
+from cosim.components import CompiledComponent, Component, HasStartValues, HasStatistics, SteppedComponent, Stepping
 from cosim.errors import CosimError, Stopped
 from cosim.native.codes import Phase
 from cosim.sim.recording import BLOCK_ROWS, MemoryRows, RowSink, divergence
@@ -95,6 +95,8 @@ class RunResult:
     engine: str = "python"
     engine_reason: str = ""
     rows: int = 0  # rows recorded (all of them in data, unless they went to a sink)
+    #: What components said about their run once it was over, by component name (HasStatistics).
+    statistics: dict[str, dict[str, Any]] = field(default_factory=dict)
     interrupted: bool = False  # stopped by Ctrl-C or a stop signal (KeyboardInterrupt): the caller should stop too
 
     @property
@@ -115,6 +117,18 @@ class RunResult:
         import pandas as pd
 
         return pd.DataFrame(self.data, columns=self.columns)
+
+
+def _statistics(components: Sequence[Component]) -> dict[str, dict[str, Any]]:
+    """What the components that keep a record of their run say (a failing record says nothing)."""
+    found = {}
+    for component in components:
+        if isinstance(component, HasStatistics):
+            try:
+                found[component.name] = dict(component.statistics())
+            except Exception as error:
+                found[component.name] = {"error": f"{type(error).__name__}: {error}"}
+    return found
 
 
 def _defined_in(kind: type, name: str) -> type:
@@ -370,6 +384,7 @@ class Master:
             reason = f"{how} after {self._progress[1]} steps"
         finally:
             limit.disarm()
+            statistics = _statistics(started)
             for component in reversed(started):
                 progress[1:3] = (self.components.index(component), Phase.TERMINATE)
                 try:
@@ -380,7 +395,17 @@ class Master:
         columns = ["time", *self.columns]
         data = memory.array(len(columns)) if memory is not None else np.empty((0, len(columns)))
         return RunResult(
-            columns, data, status, reason, steps, list(self.warnings), engine=engine, engine_reason=why, rows=rows, interrupted=interrupted
+            columns,
+            data,
+            status,
+            reason,
+            steps,
+            list(self.warnings),
+            engine=engine,
+            engine_reason=why,
+            rows=rows,
+            interrupted=interrupted,
+            statistics=statistics,
         )
 
     def block_shape(self) -> tuple[int, int]:

@@ -48,13 +48,13 @@ def _package_versions() -> dict[str, str]:
 
 def design_metadata(prepared: Prepared) -> dict[str, Any] | None:
     """The design of a prepared scenario as plain data (gains, eigenvalues, residuals, Q, R, alpha,
-    design model, observer); for a ``type: python`` controller what its context had (the design
-    model, and Q, R, alpha where the scenario gives them, which the cost metrics then use); None
-    otherwise."""
+    design model, observer); for a controller object (``python``, ``mpc``) what its context had
+    (the design model, and Q, R, alpha where the scenario gives them, which the cost metrics then
+    use); None otherwise."""
     controller = prepared.scenario.controller
     design = prepared.design
     if design is None:
-        if controller.type != "python":
+        if controller.factory is None:
             return None
         given = {"Q": controller.Q, "R": controller.R, "alpha": controller.alpha}
         context = {key: value.tolist() if hasattr(value, "tolist") else value for key, value in given.items() if value is not None}
@@ -133,7 +133,7 @@ def run_metadata(prepared: Prepared, result: RunResult, elapsed: float, *, colum
         "scenario": scenario.document,
         "source": scenario.source,
         "design": design_info,
-        "controller": plugin,
+        "controller": {**plugin, **({"statistics": result.statistics["controller"]} if "controller" in result.statistics else {})},
         "fin_limit": controller.fin_limit,
         "rows": result.rows,
         "units": {c: UNITS.get(c, "1") for c in (columns or result.columns)},

@@ -384,7 +384,7 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         if error.problems and error.problems[0].startswith(source):
             raise
         raise InputError(f"{source}: controller: {error}") from None
-    if controller.type == "python":
+    if controller.factory is not None:  # python, mpc: an object made from the design context
         assert design_plant is not None
         plugin = _remembered_python_controller(scenario, design_plant, designed_for, cache)
     elif controller.type == "fmu":

@@ -173,7 +173,13 @@ def sampled_law(prepared: Prepared, *, predict: bool = True) -> tuple[SampledLaw
     controller = scenario.controller
     design, plant = prepared.design, prepared.design_plant
     if design is None or plant is None:
-        raise InputError(f"{scenario.source}: controller.type: 'none' has no controller to export; expected lqr, odrc or regulator")
+        what = {
+            "none": "'none' has no controller to export",
+            "python": "python is a Python object, which the DepthController FMU cannot compute",
+            "mpc": "mpc solves a QP at every sample, which the DepthController FMU does not (docs/ssp.md)",
+            "fmu": "fmu is an FMU already: use it as it is",
+        }[controller.type]
+        raise InputError(f"{scenario.source}: controller.type: {what}; expected lqr, odrc or regulator")
     warnings: list[str] = []
     h = scenario.time.step
     A_d, B_d, E_d = one_step_prediction(plant[0], plant[1], h=h)
