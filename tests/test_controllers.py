@@ -391,3 +391,49 @@ def test_the_mpc_keys_are_checked(tmp_path):
         load_scenario(_write(tmp_path, "m.yaml", yaml.safe_dump(_remus({"type": "lqr", "mpc": {"horizon": 5}}))))
     with pytest.raises(InputError, match=r"controller\.observer: the MPC has its own Kalman observer"):
         load_scenario(_write(tmp_path, "m.yaml", yaml.safe_dump(_remus({"type": "mpc", "observer": "ideal"}))))
+
+
+# ------------------------------------------------------------------ the newcomer's way
+
+
+def _docs_controller() -> str:
+    """The twenty-line controller of docs/controllers.md, as a newcomer copies it."""
+    page = (ROOT / "docs" / "controllers.md").read_text()
+    block = page.split("    # controllers/pi.py\n", 1)[1].split("\n### ", 1)[0]
+    lines = [line[4:] if line.startswith("    ") else line for line in block.splitlines()]
+    code = "\n".join(lines).strip() + "\n"
+    assert len([line for line in code.splitlines() if line.strip()]) <= 20, code
+    return code
+
+
+def test_the_controller_of_the_docs_runs_with_cosim_run_and_cosim_batch(tmp_path, capsys):
+    _write(tmp_path, "controllers/pi.py", _docs_controller())
+    path = _scenario(tmp_path, {"type": "python", "factory": "controllers/pi.py:make", "parameters": {"ki": 0.5}, "alpha": 0.5})
+    assert main(["run", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "mine: complete, 1000 steps" in out and "rms_z" in out
+    assert load_result(tmp_path / "out" / "mine.csv").metadata["controller"]["parameters"] == {"ki": 0.5}
+    # A batch varies the controller's type across a built-in and the plug-in, and its parameters.
+    batch = {
+        "base": "mine.yaml",
+        "cases": {"builtin": {"controller": {"type": "lqr", "alpha": 0.5}}, "pi": {}},
+        "sweep": {"plant.parameters.theta0": [0.05, 0.1]},
+        "output": {"dir": "batch"},
+    }
+    _write(tmp_path, "b.yaml", yaml.safe_dump(batch))
+    assert main(["batch", str(tmp_path / "b.yaml"), "--workers", "2", "-q"]) == 0
+    summary = read_csv(tmp_path / "batch" / "summary.csv", keep_default_na=False)
+    assert list(summary["status"]) == ["complete"] * 4 and set(summary["case"]) == {"builtin", "pi"}
+    assert (summary["rms_z"] > 0).all()
+    # A sweep of the plug-in's own parameter; a change of its file redoes its runs, not the others.
+    batch = {"base": "mine.yaml", "sweep": {"controller.parameters.ki": [0.1, 0.5]}, "output": {"dir": "kp"}}
+    _write(tmp_path, "kp.yaml", yaml.safe_dump(batch))
+    assert main(["batch", str(tmp_path / "kp.yaml"), "--workers", "1", "-q"]) == 0
+    first = read_csv(tmp_path / "kp" / "summary.csv", keep_default_na=False)
+    assert main(["batch", str(tmp_path / "kp.yaml"), "--workers", "1", "-q"]) == 0
+    assert "all 2 runs complete from an earlier invocation: nothing to run" in capsys.readouterr().err
+    controller = tmp_path / "controllers" / "pi.py"
+    controller.write_text(controller.read_text() + "\n# changed\n")
+    assert main(["batch", str(tmp_path / "kp.yaml"), "--workers", "1", "-q"]) == 0
+    again = read_csv(tmp_path / "kp" / "summary.csv", keep_default_na=False)
+    assert not set(first["run_id"]) & set(again["run_id"]) and (again["status"] == "complete").all()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pandas as pd
 import pytest
 import yaml
 
@@ -68,3 +69,29 @@ def test_waves_needs_a_spectrum(results, tmp_path, capsys):
     )
     assert main(["waves", str(file), "-o", str(tmp_path / "w.png")]) == EXIT_BAD_INPUT
     assert "disturbance.spectrum" in capsys.readouterr().err
+
+
+def test_cell_statistics_are_the_mean_min_and_max_over_the_seeds_of_each_cell():
+    from cosim.post.batch_summary import cell_statistics
+
+    summary = pd.DataFrame(
+        {
+            "run_id": list("abcdefg"),
+            "name": list("abcdefg"),
+            "status": ["complete"] * 6 + ["failed"],
+            "error": [""] * 7,
+            "wall_time_s": [0.1] * 7,
+            "csv": [""] * 7,
+            "case": ["lqr", "lqr", "lqr", "odrc", "odrc", "odrc", "odrc"],
+            "disturbance.spectrum.Hs": [2.0] * 7,
+            "disturbance.spectrum.seed": [1, 2, 3, 1, 2, 3, 4],
+            "rms_z": [0.1, 0.4, 0.7, 1.0, 2.0, 6.0, 99.0],
+        }
+    )
+    cells = cell_statistics(summary, metrics=["rms_z"])
+    assert cells is not None and list(cells.columns) == ["case", "runs", "rms_z_mean", "rms_z_min", "rms_z_max"]
+    assert cells.to_dict("records") == [
+        {"case": "lqr", "runs": 3, "rms_z_mean": pytest.approx(0.4), "rms_z_min": 0.1, "rms_z_max": 0.7},
+        {"case": "odrc", "runs": 3, "rms_z_mean": 3.0, "rms_z_min": 1.0, "rms_z_max": 6.0},  # the failed run is left out
+    ]
+    assert cell_statistics(summary.drop(columns="disturbance.spectrum.seed")) is None  # no replicates, no cells

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import pandas as pd
 
 from cosim.files import atomic_write
-from cosim.post.batch_summary import SUMMARY_FIXED
+from cosim.post.batch_summary import SUMMARY_FIXED, cell_statistics
 from cosim.post.metrics import HEADLINE_METRICS
 from cosim.sim.result_files import result_paths
 
@@ -18,7 +18,7 @@ if TYPE_CHECKING:
 
     from cosim.batch.runs import Batch
 
-__all__ = ["SUMMARY_FIXED", "summary_frame", "write_summary"]
+__all__ = ["CELLS_FILE", "SUMMARY_FIXED", "summary_frame", "write_summary"]
 
 
 def summary_frame(batch: Batch, records: Mapping[str, Any]) -> pd.DataFrame:
@@ -53,8 +53,17 @@ def summary_frame(batch: Batch, records: Mapping[str, Any]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns)
 
 
+#: Beside ``summary.csv``: each metric's mean, min and max over the seeds of each cell.
+CELLS_FILE = "cells.csv"
+
+
 def write_summary(batch: Batch, records: Mapping[str, Any]) -> Path:
-    """Rewrite ``summary.csv`` atomically and return its path."""
-    text = summary_frame(batch, records).to_csv(index=False, lineterminator="\n")
-    atomic_write(batch.summary_path, text)
+    """Rewrite ``summary.csv`` atomically, and ``cells.csv`` when the batch repeats cells over
+    seeds or Monte Carlo draws (:func:`cosim.post.batch_summary.cell_statistics`); return the
+    summary's path."""
+    frame = summary_frame(batch, records)
+    atomic_write(batch.summary_path, frame.to_csv(index=False, lineterminator="\n"))
+    cells = cell_statistics(frame)
+    if cells is not None:
+        atomic_write(batch.summary_path.with_name(CELLS_FILE), cells.to_csv(index=False, lineterminator="\n"))
     return batch.summary_path

@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 from cosim.errors import ResultError
-from cosim.post.batch_summary import metric_columns, read_summary, swept_parameters
+from cosim.post.batch_summary import cell_statistics, metric_columns, read_summary, swept_parameters
 from cosim.post.metrics import HEADLINE_METRICS
 from cosim.post.plots import plot_metric_sweeps, plot_results
 from cosim.post.tables import markdown_table
@@ -130,6 +130,7 @@ def write_report(
         overlay_note=overlay_note,
         summary=summary,
         definitions=[(m, HEADLINE_METRICS[m]) for m in summary.columns if m in HEADLINE_METRICS],
+        cells=cell_statistics(summary),
     )
     md_path = out_dir / "report.md"
     md_path.write_text(_markdown(content, _linked(summary, batch_dir, out_dir)), encoding="utf-8")
@@ -151,10 +152,12 @@ class _Content:
     overlay_note: str
     summary: pd.DataFrame
     definitions: list[tuple[str, str]]
+    cells: pd.DataFrame | None = None  # mean, min and max over the seeds of each cell
 
 
 _RULE = "Swept parameters are the summary columns whose name is a dotted scenario key."
 _ONLY_COMPLETE = "Only complete runs are drawn in the figures."
+_CELLS = "Each cell's metrics over its seeds (or Monte Carlo draws): mean, min and max of the complete runs (also in cells.csv)."
 
 
 def _markdown(c: _Content, table: pd.DataFrame) -> str:
@@ -172,6 +175,8 @@ def _markdown(c: _Content, table: pd.DataFrame) -> str:
         md += ["## Metrics against parameters", ""]
         for caption, image in c.sweeps:
             md += [f"![{caption}]({image})", ""]
+    if c.cells is not None:
+        md += ["## Over the seeds", "", _CELLS, "", markdown_table(c.cells)]
     md += ["## Time histories", ""]
     md += [f"![time histories]({c.overlay})" if c.overlay else c.overlay_note, ""]
     md += ["## Summary", "", markdown_table(table)]
@@ -196,6 +201,9 @@ def _html(c: _Content) -> str:
     if c.sweeps:
         body.append("<h2>Metrics against parameters</h2>")
         body += [f'<p><img src="{e(image)}" alt="{e(caption)}"></p>' for caption, image in c.sweeps]
+    if c.cells is not None:
+        body.append(f"<h2>Over the seeds</h2><p>{e(_CELLS)}</p>")
+        body.append(c.cells.to_html(index=False, na_rep="", float_format=lambda v: f"{v:.6g}", border=0))
     body.append("<h2>Time histories</h2>")
     body.append(f'<p><img src="{e(c.overlay)}" alt="time histories"></p>' if c.overlay else f"<p>{e(c.overlay_note)}</p>")
     body.append("<h2>Summary</h2>")

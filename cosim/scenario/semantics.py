@@ -111,7 +111,9 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
             if observer is None:
                 problems.append(f"controller.observer: required for {kind}: 'ideal' or {{poles: [...]}} or {{kalman: ...}}")
         elif kind == "mpc" and observer is not None and not (isinstance(observer, dict) and set(observer) == {"kalman"}):
-            problems.append("controller.observer: the MPC has its own Kalman observer: give {kalman: {process_noise, measurement_noise}} or nothing")
+            problems.append(
+                "controller.observer: the MPC has its own Kalman observer: give {kalman: {process_noise, measurement_noise}} or nothing"
+            )
         elif observer is not None and kind in CONTROLLER_TYPES and kind != "mpc":
             problems.append(f"controller.observer: not used by controller type {kind}")
         if "mpc" in controller and kind != "mpc":
