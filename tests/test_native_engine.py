@@ -19,6 +19,7 @@ from cosim.errors import CosimError, InputError
 from cosim.fmu.slave import FmuSlave
 from cosim.scenario import load_scenario, validate
 from cosim.sim.closed_loop import run_prepared
+from cosim.sim.loop import PythonControllerSpec
 from cosim.sim.master import Connection, Master, RunResult
 from cosim.sim.prepare import Prepared, prepare
 
@@ -46,8 +47,13 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
 
 
-def _assert_engines_agree(prepared: Prepared, **master: object) -> tuple[RunResult, RunResult]:
+def _assert_engines_agree(prepared: Prepared, **master: object) -> tuple[RunResult, RunResult | None]:
     python = _run(prepared, "python", **master)
+    if any(isinstance(b, PythonControllerSpec) for b in prepared.loop.blocks):
+        # A controller in Python runs in the Python loop only: the compiled loop says so, and why.
+        with pytest.raises(CosimError, match=r"engine: native is not possible: controller is a Python component \(PythonControllerBlock\)"):
+            _run(prepared, "native", **master)
+        return python, None
     native = _run(prepared, "native", **master)
     assert (python.engine, native.engine) == ("python", "native")
     assert python.columns == native.columns
