@@ -18,6 +18,8 @@ Causality = Literal["input", "output", "parameter"]
 STATES: tuple[str, ...] = ("w", "q", "theta", "z")
 #: Plant control input: the stern-plane (fin) angle.
 FIN = "delta_s"
+#: The depth command [m] (``reference``), a column of the result and an input of the controllers.
+REFERENCE = "z_ref"
 #: Plant disturbance inputs, one per state derivative, in state order.
 DISTURBANCES: tuple[str, ...] = ("F_w", "F_q", "F_theta", "F_z")
 #: Plant parameters that set the initial state, in state order.
@@ -38,7 +40,7 @@ CONTRACT: dict[str, tuple[Causality, str]] = {
 }
 
 #: Unit of every contract signal and of the result file's ``time`` column.
-UNITS: dict[str, str] = {"time": "s", **{name: unit for name, (_, unit) in CONTRACT.items()}}
+UNITS: dict[str, str] = {"time": "s", REFERENCE: "m", **{name: unit for name, (_, unit) in CONTRACT.items()}}
 
 #: States the WaveExosystem FMU can hold: two per wave component, so at most 16 components.
 MAX_EXOSYSTEM_STATES = 32

@@ -805,7 +805,7 @@ CASES: list[Case] = [
         "several scenarios, one of them bad",
         "cosim run good.yaml bad.yaml",
         2,
-        "bad.yaml: controller.type: expected one of odrc, lqr, regulator, none, python, fmu but found 'lqrr'",
+        "bad.yaml: controller.type: expected one of odrc, lqr, regulator, none, python, fmu, mpc but found 'lqrr'",
         NOTHING,
         lambda w: (w.scenario("good.yaml"), w.scenario("bad.yaml", controller={"type": "lqrr"})),
     ),

@@ -53,7 +53,7 @@ def test_foreign_vehicle_gives_the_same_trajectories_as_auv_linear(foreign_vehic
     assert deviation.max() < 1e-6, dict(zip(ours.columns, deviation))
     theta = ours.columns.index("theta")
     assert theirs.result.data[0, theta] == pytest.approx(5.0, rel=1e-15)  # converted back to rad
-    assert theirs.metadata["plant_map"]["states"][2] == {"contract": "theta", "name": "pitch_deg", "scale": DEG}
+    assert theirs.metadata["plant_map"]["states"][2] == {"contract": "theta", "name": "pitch_deg", "scale": DEG, "offset": 0.0}
 
 
 def test_wave_channels_through_a_matrix_equal_the_direct_map(foreign_vehicle_fmu, tmp_path):

@@ -139,46 +139,33 @@ class StateFeedbackController(StaticBlock):
         return output_block(self.matrix, self.limit)
 
 
-class DiscreteObserverBlock:
-    """Discrete disturbance observer ``xi_hat[k+1] = Phi xi_hat[k] + L (F[k] - H xi_hat[k])``.
-
-    The estimate at t_k depends only on the observer state (no feedthrough); the step uses the
-    measured disturbance F[k]. Written as one product ``xi_hat[k+1] = [Phi - L H, L] [xi_hat; F]``.
+class LinearStateBlock:
+    """A discrete linear state block ``x[k+1] = M [x[k]; u[k]]`` whose outputs are its state:
+    ``x[k]`` at t_k (no feedthrough), stepped with the inputs at t_k.
 
     Parameters
     ----------
-    Phi, L, H
-        Discrete exosystem matrix (nxi x nxi), observer gain (nxi x p) and output matrix (p x nxi).
+    matrix
+        M, (n, n + len(inputs)).
     inputs, outputs
-        Port names of F (p) and of the estimate (nxi).
+        Port names of u and of the state (n).
     initial
-        xi_hat[0] (default zeros).
+        x[0] (default zeros).
     """
 
     feedthrough = False
 
     def __init__(
-        self,
-        Phi: np.ndarray,
-        L: np.ndarray,
-        H: np.ndarray,
-        *,
-        inputs: Sequence[str],
-        outputs: Sequence[str],
-        initial: np.ndarray | None = None,
-        name: str = "observer",
+        self, matrix: np.ndarray, *, inputs: Sequence[str], outputs: Sequence[str], initial: np.ndarray | None = None, name: str
     ) -> None:
-        Phi, L, H = (np.asarray(a, dtype=float) for a in (Phi, L, H))
-        n = Phi.shape[0]
-        if Phi.shape != (n, n) or L.shape != (n, len(inputs)) or H.shape != (len(inputs), n) or len(outputs) != n:
-            raise ValueError(
-                f"DiscreteObserverBlock: Phi {Phi.shape}, L {L.shape}, H {H.shape} do not match "
-                f"{len(inputs)} inputs and {len(outputs)} outputs"
-            )
+        matrix = np.asarray(matrix, dtype=float)
+        n = len(outputs)
+        if matrix.shape != (n, n + len(inputs)):
+            raise ValueError(f"{type(self).__name__} {name}: M of shape {matrix.shape} for {n} states and {len(inputs)} inputs")
         self.name = name
         self.input_names = tuple(inputs)
         self.output_names = tuple(outputs)
-        self.matrix = np.ascontiguousarray(np.hstack([Phi - L @ H, L]))
+        self.matrix = np.ascontiguousarray(matrix)
         self._n = n
         self.initial = np.zeros(n) if initial is None else np.asarray(initial, dtype=float).copy()
         self._stacked = np.zeros(n + len(inputs))
@@ -187,13 +174,13 @@ class DiscreteObserverBlock:
         pass
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> Stepping:
-        # The estimate lives in the output buffer itself: the master gathers every input before
-        # any component steps, so updating it in step() is safe and saves a copy per step.
+        # The state lives in the output buffer itself: the master gathers every input before any
+        # component steps, so updating it in step() is safe and saves a copy per step.
         outputs[:] = self.initial
         product, stacked, n = bound_product(self.matrix, self._stacked, outputs), self._stacked, self._n
 
         def read(time: float) -> None:
-            pass  # the outputs already hold xi_hat[k]
+            pass  # the outputs already hold x[k]
 
         def step(time: float, step_size: float) -> None:
             stacked[:n] = outputs
@@ -215,3 +202,40 @@ class DiscreteObserverBlock:
         from cosim.native.engine import state_block
 
         return state_block(self.matrix, len(self.input_names))
+
+
+class DiscreteObserverBlock(LinearStateBlock):
+    """Discrete disturbance observer ``xi_hat[k+1] = Phi xi_hat[k] + L (F[k] - H xi_hat[k])``.
+
+    The estimate at t_k depends only on the observer state (no feedthrough); the step uses the
+    measured disturbance F[k]. Written as one product ``xi_hat[k+1] = [Phi - L H, L] [xi_hat; F]``.
+
+    Parameters
+    ----------
+    Phi, L, H
+        Discrete exosystem matrix (nxi x nxi), observer gain (nxi x p) and output matrix (p x nxi).
+    inputs, outputs
+        Port names of F (p) and of the estimate (nxi).
+    initial
+        xi_hat[0] (default zeros).
+    """
+
+    def __init__(
+        self,
+        Phi: np.ndarray,
+        L: np.ndarray,
+        H: np.ndarray,
+        *,
+        inputs: Sequence[str],
+        outputs: Sequence[str],
+        initial: np.ndarray | None = None,
+        name: str = "observer",
+    ) -> None:
+        Phi, L, H = (np.asarray(a, dtype=float) for a in (Phi, L, H))
+        n = Phi.shape[0]
+        if Phi.shape != (n, n) or L.shape != (n, len(inputs)) or H.shape != (len(inputs), n) or len(outputs) != n:
+            raise ValueError(
+                f"DiscreteObserverBlock: Phi {Phi.shape}, L {L.shape}, H {H.shape} do not match "
+                f"{len(inputs)} inputs and {len(outputs)} outputs"
+            )
+        super().__init__(np.hstack([Phi - L @ H, L]), inputs=inputs, outputs=outputs, initial=initial, name=name)

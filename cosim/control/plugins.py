@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from cosim.components import Stepping
-from cosim.contract import DISTURBANCES, FIN, STATES
+from cosim.contract import DISTURBANCES, FIN, REFERENCE, STATES
 from cosim.errors import InputError, SimulationError
 
 __all__ = ["ControllerContext", "FactoryRef", "PythonControllerBlock", "factory_ref", "load_controller"]
@@ -226,6 +226,8 @@ class PythonControllerBlock:
         as the block's outputs after ``delta_s``.
     with_waves
         Whether ``F`` comes from the inputs (else it is zero).
+    with_reference
+        Whether ``ref`` comes from the last input, ``z_ref`` (else it is 0.0).
     limit
         ``|delta_s| <= limit`` (None: no limit).
     where
@@ -240,13 +242,15 @@ class PythonControllerBlock:
         *,
         signals: Sequence[str] = (),
         with_waves: bool,
+        with_reference: bool = False,
         limit: float | None = None,
         where: str = "controller",
         name: str = "controller",
     ) -> None:
         self.name = name
         self.controller = make()
-        self.input_names = (*STATES, *(DISTURBANCES if with_waves else ()))
+        self.input_names = (*STATES, *(DISTURBANCES if with_waves else ()), *((REFERENCE,) if with_reference else ()))
+        self._with_waves, self._with_reference = with_waves, with_reference
         self.output_names = (FIN, *signals)
         self.limit = math.inf if limit is None else float(limit)
         self._where = where
@@ -266,16 +270,18 @@ class PythonControllerBlock:
 
     def bind(self, *, inputs: np.ndarray, outputs: np.ndarray) -> Stepping:
         # x and F are views of the master's buffer, read-only for the controller (copy what you keep).
-        x = inputs[: len(STATES)]
-        F = inputs[len(STATES) :] if len(inputs) > len(STATES) else np.zeros(len(DISTURBANCES))
+        n = len(STATES)
+        x = inputs[:n]
+        F = inputs[n : n + len(DISTURBANCES)] if self._with_waves else np.zeros(len(DISTURBANCES))
         for view in (x, F):
             view.flags.writeable = False
         step, limit, call = self.controller.step, self.limit, self._call
         report = getattr(self.controller, "report", None) if len(outputs) > 1 else None
         n_signals = len(outputs) - 1
+        with_reference, last = self._with_reference, len(inputs) - 1
 
         def read(t: float) -> None:
-            u = call(step, t, "step", t, x, F, 0.0)
+            u = call(step, t, "step", t, x, F, float(inputs[last]) if with_reference else 0.0)
             try:
                 u = float(u)
             except (TypeError, ValueError):

@@ -94,6 +94,9 @@ class FmuSlave:
         Unit conversions by FMU variable name: FMU value = scale * master value (e.g. 180/pi
         for a pitch the FMU gives in degrees). Inputs are scaled before they are set, outputs
         divided after they are read.
+    offsets
+        Operating points by FMU variable name: FMU value = scale * master value + offset (a
+        plant that reports absolute depth, held at 10 m).
     tolerance
         The tolerance passed to the FMU's solver, if it has one; default the FMU's own
         DefaultExperiment tolerance (none if it declares none).
@@ -112,6 +115,7 @@ class FmuSlave:
         outputs: Sequence[str] = (),
         start_values: Mapping[str, Any] | None = None,
         scales: Mapping[str, float] | None = None,
+        offsets: Mapping[str, float] | None = None,
         tolerance: float | None = None,
         description: ModelDescription | None = None,
     ) -> None:
@@ -132,6 +136,14 @@ class FmuSlave:
             raise FMUError(f"{self.path.name}: scales given for {sorted(unknown)}, which are not inputs or outputs here")
         self._input_scale = np.array([scales.get(n, 1.0) for n in self.input_names])
         self._output_scale = np.array([1.0 / scales.get(n, 1.0) for n in self.output_names])
+        offsets = dict(offsets or {})
+        unknown = set(offsets) - set(self.input_names) - set(self.output_names)
+        if unknown:
+            raise FMUError(f"{self.path.name}: offsets given for {sorted(unknown)}, which are not inputs or outputs here")
+        # FMU value = scale * master value + offset: an input is scaled, then offset; an output is
+        # taken back by its offset, then scaled.
+        self._input_offset = np.array([offsets.get(n, 0.0) for n in self.input_names])
+        self._output_offset = np.array([offsets.get(n, 0.0) for n in self.output_names])
         found = [self._port_problem(n, "input") for n in self.input_names] + [self._port_problem(n, "output") for n in self.output_names]
         problems = [p for p in found if p]
         if problems:
@@ -186,7 +198,7 @@ class FmuSlave:
             return 0.0
         if isinstance(start, str):
             start = start.strip().lower() in ("true", "1") if variable.type == "Boolean" else float(start)
-        return float(start) / float(self._input_scale[index])
+        return (float(start) - float(self._input_offset[index])) / float(self._input_scale[index])
 
     # ------------------------------------------------------------------ statuses
 
@@ -334,12 +346,15 @@ class FmuSlave:
             out_vrs = (vr * max(1, n_out))(*[self.value_reference(n) for n in self.output_names])
             in_vrs = (vr * max(1, n_in))(*[self.value_reference(n) for n in self.input_names])
             output_scale, input_scale = self._output_scale, self._input_scale
-            scale_outputs, scale_inputs = bool((output_scale != 1.0).any()), bool((input_scale != 1.0).any())
+            output_offset, input_offset = self._output_offset, self._input_offset
+            offset_outputs, offset_inputs = bool(output_offset.any()), bool(input_offset.any())
+            scale_outputs = bool((output_scale != 1.0).any()) or offset_outputs
+            scale_inputs = bool((input_scale != 1.0).any()) or offset_inputs
             source = np.zeros_like(inputs) if scale_inputs else inputs  # the FMU reads a scaled copy
             self._scaled_inputs = source  # keep the memory alive
             get_outputs = self._value_call(get_real, out_vrs, n_out, outputs.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
             set_inputs = self._value_call(set_real, in_vrs, n_in, source.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
-            multiply = np.multiply
+            multiply, add, subtract = np.multiply, np.add, np.subtract
 
             def read_outputs(time: float) -> None:
                 status = get_outputs()
@@ -348,6 +363,8 @@ class FmuSlave:
 
             def read_scaled(time: float) -> None:
                 read_outputs(time)
+                if offset_outputs:
+                    subtract(outputs, output_offset, out=outputs)
                 multiply(outputs, output_scale, out=outputs)
 
             def read_nothing(time: float) -> None:
@@ -363,6 +380,8 @@ class FmuSlave:
 
             def step_scaled(time: float, step_size: float) -> None:
                 multiply(inputs, input_scale, out=source)
+                if offset_inputs:
+                    add(source, input_offset, out=source)
                 step_with_inputs(time, step_size)
 
             def step_without_inputs(time: float, step_size: float) -> None:
@@ -411,14 +430,14 @@ class FmuSlave:
         call = self._value_call(get, vrs, len(index), values)
         view = np.ctypeslib.as_array(values)[: len(index)]
         positions = np.array(index, dtype=np.intp)
-        scale = self._output_scale[positions]
+        scale, offset = self._output_scale[positions], self._output_offset[positions]
         function = self._api.value_function_names(kind)[0]
 
         def reader() -> None:
             status = call()
             if status > 1:
                 check(function, status)
-            outputs[positions] = view * scale
+            outputs[positions] = (view - offset) * scale
 
         return reader
 
@@ -429,11 +448,11 @@ class FmuSlave:
         view = np.ctypeslib.as_array(values)
         call = self._value_call(put, vrs, len(index), values)
         positions = np.array(index, dtype=np.intp)
-        scale = self._input_scale[positions]
+        scale, offset = self._input_scale[positions], self._input_offset[positions]
         function = self._api.value_function_names(kind)[1]
 
         def writer() -> None:
-            signal = inputs[positions] * scale
+            signal = inputs[positions] * scale + offset
             if kind in ("integer", "int64"):
                 view[: len(positions)] = np.rint(signal)
             elif kind == "boolean":
@@ -453,6 +472,8 @@ class FmuSlave:
         kinds = sorted({str(k) for k in self._input_kinds + self._output_kinds if k != "real"})
         if kinds:
             return f"{self.name} ({self.path.name}) has {' and '.join(kinds)} ports, which only the Python loop converts"
+        if self._input_offset.any() or self._output_offset.any():
+            return f"{self.name} ({self.path.name}) has operating-point offsets (plant.map offset), which only the Python loop applies"
         return None
 
     def native_part(self) -> Any:

@@ -21,7 +21,7 @@ from typing import Any
 from cosim.errors import BuildError
 from cosim.files import atomic_write
 
-__all__ = ["LOG_SINK", "fmi2_logger", "library", "linear_output", "set_log_sink"]
+__all__ = ["LOG_SINK", "depth_law_step", "fmi2_logger", "library", "linear_output", "set_log_sink"]
 
 _SOURCES = Path(__file__).resolve().parent
 _library: ctypes.CDLL | None = None
@@ -38,7 +38,7 @@ def _common_dir() -> Path:
 
 
 def _source_files() -> list[Path]:
-    shared = [_common_dir() / "linear_block.h"]
+    shared = [_common_dir() / "linear_block.h", _common_dir() / "depth_law.h"]
     toolchain = _SOURCES.parent / "toolchain.py"  # the compiler flags
     return sorted(_SOURCES.glob("*.c")) + sorted(_SOURCES.glob("*.h")) + [_SOURCES / "CMakeLists.txt", *shared, toolchain]
 
@@ -92,6 +92,9 @@ def library() -> ctypes.CDLL:
             ctypes.c_double,
         ]
         lib.cosim_linear_output.restype = None
+        # The law and its state are passed as pointers to cosim/control/law.py's structures.
+        lib.cosim_depth_law_step.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        lib.cosim_depth_law_step.restype = ctypes.c_double
         # The plan is passed as a pointer to engine.py's structure: void * here, byref there.
         lib.cosim_engine_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.POINTER(ctypes.c_int64)]
         lib.cosim_engine_run.restype = ctypes.c_int
@@ -117,6 +120,12 @@ def set_log_sink(sink: object) -> None:
     The caller keeps ``sink`` alive for the life of the process; it is registered once.
     """
     library().cosim_set_log_sink(sink)
+
+
+def depth_law_step() -> Any:
+    """``f(law, state, v) -> u``: one step of the depth law (``fmus/common/depth_law.h``); ``law``
+    and ``state`` are addresses of its structures, ``v`` of the float64 input vector."""
+    return library().cosim_depth_law_step
 
 
 def linear_output() -> Any:

@@ -114,7 +114,8 @@ def variable_unit(variable: ScalarVariable) -> str | None:
 class MappedSignal:
     contract: str
     name: str  # the FMU's variable name
-    scale: float  # FMU value = scale * contract value
+    scale: float  # FMU value = scale * contract value + offset
+    offset: float = 0.0  # the FMU's value where the contract's is zero (the operating point)
 
 
 @dataclass
@@ -132,6 +133,10 @@ class PlantMapping:
         """FMU variable name -> scale, for the signals that are not 1:1."""
         signals = [self.fin, *self.states, *self.disturbances]
         return {s.name: s.scale for s in signals if s.scale != 1.0}
+
+    def offsets(self) -> dict[str, float]:
+        """FMU variable name -> offset, for the signals whose operating point is not the FMU's zero."""
+        return {s.name: s.offset for s in [self.fin, *self.states] if s.offset != 0.0}
 
 
 def _listing(names: list[str]) -> str:
@@ -153,24 +158,30 @@ def _listing(names: list[str]) -> str:
     return ", ".join(shown) or "none"
 
 
-def _entry(key: str, value: Any, where: str, problems: list[str]) -> tuple[str | None, float | None, str | None]:
-    """(FMU name, explicit scale, declared unit) of one map entry."""
+def _entry(key: str, value: Any, where: str, problems: list[str]) -> tuple[str | None, float | None, str | None, float]:
+    """(FMU name, explicit scale, declared unit, offset) of one map entry."""
     if value is None:
-        return None, None, None
+        return None, None, None, 0.0
     if isinstance(value, str):
-        return value, None, None
+        return value, None, None, 0.0
     if isinstance(value, Mapping):
-        unknown = set(value) - {"name", "scale", "unit"}
+        unknown = set(value) - {"name", "scale", "unit", "offset"}
         if unknown or not isinstance(value.get("name"), str):
-            problems.append(f"{_at(where, key)}: expected a variable name or {{name: ..., unit: ... | scale: ...}}, found {dict(value)!r}")
-            return None, None, None
+            problems.append(
+                f"{_at(where, key)}: expected a variable name or {{name: ..., unit: ... | scale: ..., offset: ...}}, found {dict(value)!r}"
+            )
+            return None, None, None, 0.0
         scale = value.get("scale")
         if scale is not None and not (is_number(scale) and scale != 0):
             problems.append(f"{_at(where, key)}.scale: expected a finite non-zero number, found {scale!r}")
             scale = None
-        return value["name"], scale, normalized_unit(value.get("unit"))
+        offset = value.get("offset", 0.0)
+        if not is_number(offset):
+            problems.append(f"{_at(where, key)}.offset: expected a finite number, found {offset!r}")
+            offset = 0.0
+        return value["name"], scale, normalized_unit(value.get("unit")), float(offset)
     problems.append(f"{_at(where, key)}: expected a variable name, a mapping or null, found {value!r}")
-    return None, None, None
+    return None, None, None, 0.0
 
 
 def _value_problems(key: str, variable: ScalarVariable, value: Any) -> list[str]:
@@ -238,7 +249,7 @@ class _Mapper:
         converts to ``unit`` (None: not checked). ``needed``: a null entry is a problem."""
         raw_map, where, problems = self.raw_map, self.where, self.problems
         present = contract in raw_map
-        name, scale, given_unit = _entry(contract, raw_map.get(contract, contract), where, problems)
+        name, scale, given_unit, offset = _entry(contract, raw_map.get(contract, contract), where, problems)
         if name is None:
             if present and raw_map[contract] is None and needed:
                 problems.append(f"{_at(where, contract)}: null, but the controller needs it: map it to the FMU's {causality}")
@@ -278,7 +289,7 @@ class _Mapper:
                     f"and there is no known conversion; give an explicit scale (FMU value = scale * contract value)"
                 )
                 scale = 1.0
-        return MappedSignal(contract, name, float(scale))
+        return MappedSignal(contract, name, float(scale), offset)
 
 
 def _start_value_problems(

@@ -13,13 +13,16 @@ from pathlib import Path
 from typing import Any
 
 from cosim.control.plugins import FactoryRef, factory_ref
+from cosim.control.reference import Prefilter, ReferenceSchedule
 from cosim.errors import InputError
 from cosim.scenario.model import (
     DESIGNED_TYPES,
     OBJECT_TYPES,
+    BiasSpec,
     ControllerSpec,
     DesignModelSpec,
     DisturbanceSpec,
+    IntegralSpec,
     MasterSpec,
     ObserverSpec,
     OutputSpec,
@@ -208,7 +211,39 @@ def _controller(block: dict[str, Any], plant: dict[str, Any]) -> ControllerSpec:
         return ControllerSpec(type="mpc", factory=_mpc_factory(block), Q=block["Q"], R=block["R"], alpha=float(block["alpha"]), **common)
     if kind == "none":
         return ControllerSpec(type="none", **common)
-    return ControllerSpec(type=kind, Q=block["Q"], R=block["R"], alpha=float(block["alpha"]), **common)
+    return ControllerSpec(type=kind, Q=block["Q"], R=block["R"], alpha=float(block["alpha"]), **common, **_law(block))
+
+
+#: ``controller.anti_windup: true`` means this variant (the study in docs/results.md).
+DEFAULT_ANTI_WINDUP = "priority"
+
+
+def _law(block: dict[str, Any]) -> dict[str, Any]:
+    """A designed controller's integral, anti-windup and bias estimate, typed."""
+    law: dict[str, Any] = {}
+    integral = block.get("integral")
+    if integral is not None:
+        law["integral"] = IntegralSpec(**integral)
+    anti_windup = block.get("anti_windup", False)
+    if anti_windup is not False:
+        law["anti_windup"] = DEFAULT_ANTI_WINDUP if anti_windup is True else anti_windup
+    if "tracking_time" in block:
+        law["tracking_time"] = float(block["tracking_time"])
+    if block.get("bias_estimate") is not None:
+        law["bias_estimate"] = BiasSpec(**block["bias_estimate"])
+    return law
+
+
+def _reference(block: dict[str, Any] | None) -> ReferenceSchedule | None:
+    if block is None:
+        return None
+    prefilter = block.get("prefilter")
+    return ReferenceSchedule(
+        times=tuple(float(t) for t, _ in block["z"]),
+        depths=tuple(float(z) for _, z in block["z"]),
+        interpolation=block.get("interpolation", "step"),
+        prefilter=None if prefilter is None else Prefilter(**prefilter),
+    )
 
 
 def typed(resolved: dict[str, Any], *, source: str) -> Scenario:
@@ -236,6 +271,7 @@ def typed(resolved: dict[str, Any], *, source: str) -> Scenario:
         ),
         source=source,
         document=resolved,
+        reference=_reference(resolved.get("reference")),
     )
 
 

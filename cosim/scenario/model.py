@@ -17,6 +17,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from cosim.control.plugins import FactoryRef
+from cosim.control.reference import ReferenceSchedule
 from cosim.time_grid import step_count
 from cosim.waves.sea_state import SeaState
 
@@ -26,9 +27,11 @@ __all__ = [
     "FEEDFORWARD_TYPES",
     "OBJECT_TYPES",
     "PLUGIN_TYPES",
+    "BiasSpec",
     "ControllerSpec",
     "DesignModelSpec",
     "DisturbanceSpec",
+    "IntegralSpec",
     "MasterSpec",
     "ObserverSpec",
     "OutputSpec",
@@ -187,6 +190,25 @@ class DesignModelSpec:
 
 
 @dataclass(frozen=True)
+class IntegralSpec:
+    """``controller.integral``: the weight of the depth error's integral in the design, and how
+    the integral stops winding up while the fin saturates."""
+
+    weight: float
+    anti_windup: Literal["conditional", "back_calculation", "none"] = "conditional"
+    tracking_time: float = 1.0
+
+
+@dataclass(frozen=True)
+class BiasSpec:
+    """``controller.bias_estimate``: the per-step variances of the Kalman filter on [x; d]."""
+
+    process_noise: float = 1e-10
+    bias_noise: float = 1e-11
+    measurement_noise: float = 1e-10
+
+
+@dataclass(frozen=True)
 class ControllerSpec:
     """The controller to design and run (``docs/scenarios.md``, controller types).
 
@@ -213,6 +235,12 @@ class ControllerSpec:
     fmu: str | None = None
     name_map: Mapping[str, Any] = field(default_factory=dict)
     parameters: Mapping[str, Any] = field(default_factory=dict)
+    #: The designed types' law: integral action, how the wave feedforward yields to a saturated
+    #: fin (``none``, ``drop``, ``priority``, ``back_calculation``), the constant-force estimate.
+    integral: IntegralSpec | None = None
+    anti_windup: Literal["none", "drop", "priority", "back_calculation"] = "none"
+    tracking_time: float = 1.0
+    bias_estimate: BiasSpec | None = None
 
     def __post_init__(self) -> None:
         _freeze_arrays(self, "Q", "R")
@@ -272,6 +300,8 @@ class Scenario:
     source: str
     document: dict[str, Any]
     description: str = ""
+    #: The depth command (``reference``); None: regulation to the operating point.
+    reference: ReferenceSchedule | None = None
 
     def with_output(self, csv: Path) -> Scenario:
         """The same scenario writing its CSV to ``csv`` (absolute), in the document too."""

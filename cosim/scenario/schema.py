@@ -40,7 +40,7 @@ SIGNAL_MAP = {
                 "type": "object",
                 "additionalProperties": False,
                 "required": ["name"],
-                "properties": {"name": {"type": "string"}, "unit": {"type": "string"}, "scale": NUMBER},
+                "properties": {"name": {"type": "string"}, "unit": {"type": "string"}, "scale": NUMBER, "offset": NUMBER},
             },
         ]
     },
@@ -166,6 +166,29 @@ SCHEMA: dict[str, Any] = {
                 },
                 # The fastest the fin may move [rad/s] (null: no limit).
                 "fin_rate_limit": {"type": ["number", "null"], "exclusiveMinimum": 0},
+                # The designed types: integral action on the depth error, how the wave
+                # feedforward yields when the fin saturates, and the constant-force estimate.
+                "integral": {
+                    "type": "object",
+                    "additionalProperties": False,
+                    "required": ["weight"],
+                    "properties": {
+                        "weight": {"type": "number", "exclusiveMinimum": 0},
+                        "anti_windup": {"enum": ["conditional", "back_calculation", "none"]},
+                        "tracking_time": {"type": "number", "exclusiveMinimum": 0},
+                    },
+                },
+                "anti_windup": {"anyOf": [{"type": "boolean"}, {"enum": ["none", "drop", "priority", "back_calculation"]}]},
+                "tracking_time": {"type": "number", "exclusiveMinimum": 0},
+                "bias_estimate": {
+                    "type": ["object", "null"],
+                    "additionalProperties": False,
+                    "properties": {
+                        "process_noise": {"type": "number", "exclusiveMinimum": 0},
+                        "bias_noise": {"type": "number", "exclusiveMinimum": 0},
+                        "measurement_noise": {"type": "number", "exclusiveMinimum": 0},
+                    },
+                },
             },
         },
         "master": {
@@ -175,6 +198,22 @@ SCHEMA: dict[str, Any] = {
                 "algorithm": {"enum": ["jacobi", "gauss-seidel"]},
                 "divergence_limit": {"type": "number", "exclusiveMinimum": 0},
                 "engine": {"enum": ["auto", "native", "python"]},
+            },
+        },
+        "reference": {
+            "type": ["object", "null"],
+            "additionalProperties": False,
+            "required": ["z"],
+            "properties": {
+                # Depths held (step) or interpolated (linear) from each time on: [[t0, z0], ...].
+                "z": {"type": "array", "minItems": 1, "items": {"type": "array", "items": NUMBER, "minItems": 2, "maxItems": 2}},
+                "interpolation": {"enum": ["step", "linear"]},
+                "prefilter": {
+                    "type": "object",
+                    "additionalProperties": False,
+                    "required": ["omega"],
+                    "properties": {"omega": {"type": "number", "exclusiveMinimum": 0}, "zeta": {"type": "number", "exclusiveMinimum": 0}},
+                },
             },
         },
         "output": {

@@ -8,6 +8,7 @@ state is refused when the file is read, not when the run is prepared.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from cosim.contract import MAX_EXOSYSTEM_STATES
 from cosim.errors import InputError
-from cosim.scenario.model import CONTROLLER_TYPES, FEEDFORWARD_TYPES, PLUGIN_TYPES
+from cosim.scenario.model import CONTROLLER_TYPES, DESIGNED_TYPES, FEEDFORWARD_TYPES, PLUGIN_TYPES
 from cosim.scenario.schema import dotted
 from cosim.time_grid import step_count
 
@@ -119,6 +120,7 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
         if "mpc" in controller and kind != "mpc":
             problems.append(f"controller.mpc: only used with controller type mpc, not {kind}")
         problems += _plugin_problems(controller, kind)
+        problems += _law_problems(controller, kind)
         if isinstance(observer, dict):
             if ("poles" in observer) == ("kalman" in observer):
                 problems.append("controller.observer: expected exactly one of poles or kalman")
@@ -130,6 +132,8 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
                 problems.append("controller.observer.method: only used with poles (the Kalman gain is designed on the sampled exosystem)")
             if nxi is not None and "xi0" in observer and len(observer["xi0"]) != nxi:
                 problems.append(f"controller.observer.xi0: expected {nxi} values but found {len(observer['xi0'])}")
+    problems += _reference_problems(data.get("reference"), time)
+    problems += _offset_problems((data.get("plant") or {}).get("map"))
     return problems
 
 
@@ -162,6 +166,53 @@ def _plugin_problems(controller: dict[str, Any], kind: Any) -> list[str]:
                     f"controller.parameters.{name}: expected a number, true or false or text (an FMU start value), found {value!r}"
                 )
     return problems
+
+
+#: The designed controllers' options of their law (docs/scenarios.md).
+_LAW_KEYS = ("integral", "anti_windup", "bias_estimate")
+
+
+def _law_problems(controller: dict[str, Any], kind: Any) -> list[str]:
+    """Integral action, anti-windup and the bias estimate belong to the designed controllers;
+    anti-windup yields to a limit, so it needs one."""
+    problems = []
+    for key in _LAW_KEYS:
+        if controller.get(key) not in (None, False) and kind not in DESIGNED_TYPES:
+            problems.append(f"controller.{key}: only used with controller types {', '.join(DESIGNED_TYPES)}, not {kind}")
+    if controller.get("anti_windup") not in (None, False, "none") and controller.get("fin_limit") is None:
+        problems.append("controller.anti_windup: the feedforward yields when the fin saturates, so it needs controller.fin_limit")
+    if "tracking_time" in controller and controller.get("anti_windup") != "back_calculation":
+        problems.append("controller.tracking_time: only used with anti_windup: back_calculation")
+    return problems
+
+
+def _reference_problems(reference: Any, time: Any) -> list[str]:
+    """A depth schedule: times increasing and within the run's [start, stop]."""
+    if not isinstance(reference, dict) or not isinstance(reference.get("z"), list) or not isinstance(time, dict):
+        return []
+    problems = []
+    start, stop = time.get("start", 0.0), time.get("stop")
+    times = [point[0] for point in reference["z"] if isinstance(point, list) and point and isinstance(point[0], (int, float))]
+    for i, (earlier, later) in enumerate(itertools.pairwise(times)):
+        if not later > earlier:
+            problems.append(f"reference.z[{i + 1}]: times must increase, but t = {later!r} follows t = {earlier!r}")
+    if isinstance(stop, (int, float)) and isinstance(start, (int, float)):
+        for i, t in enumerate(times):
+            if not start <= t <= stop:
+                problems.append(f"reference.z[{i}]: t = {t!r} is outside the run's time [{start!r}, {stop!r}]")
+    return problems
+
+
+def _offset_problems(name_map: Any) -> list[str]:
+    """An offset (the FMU's value where the contract's is zero) belongs to the fin and the states,
+    whose operating point it is; a wave channel or an initial state has none."""
+    if not isinstance(name_map, dict):
+        return []
+    return [
+        f"plant.map.{key}.offset: an offset is the operating point of the fin or a state (delta_s, w, q, theta, z), not of {key}"
+        for key, entry in name_map.items()
+        if isinstance(entry, dict) and "offset" in entry and key not in ("delta_s", "w", "q", "theta", "z")
+    ]
 
 
 def _disturbance_problems(problems: list[str], disturbance: Any, key: str, *, needs_initial_state: bool = True) -> int | None:

@@ -26,8 +26,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.contract import DISTURBANCES, FIN, STATES, estimates, exosystem_states
+from cosim.contract import DISTURBANCES, FIN, REFERENCE, STATES, estimates, exosystem_states
+from cosim.control.bias_observer import BIAS_OUTPUTS
+from cosim.control.law import LawSpec
 from cosim.control.plugins import ControllerContext, FactoryRef
+from cosim.control.reference import REFERENCE_OUTPUTS, ReferenceSchedule, prefilter_matrix
 from cosim.fmu.ref import FmuRef
 from cosim.sim.master import Component, Connection
 from cosim.sim.recording import BLOCK_ROWS
@@ -39,11 +42,14 @@ __all__ = [
     "Block",
     "ClosedLoop",
     "Column",
+    "DepthLawSpec",
     "FmuBlock",
     "GainBlock",
     "LimiterBlock",
+    "LinearStateSpec",
     "ObserverBlock",
     "PythonControllerSpec",
+    "ScheduleSpec",
     "StateFeedbackBlock",
     "describe_loop",
     "wave_start_values",
@@ -78,6 +84,7 @@ class FmuBlock(Block):
     fmu: FmuRef = field(kw_only=True)
     start_values: Mapping[str, Any] = field(kw_only=True, default_factory=dict)
     scales: Mapping[str, float] = field(kw_only=True, default_factory=dict)
+    offsets: Mapping[str, float] = field(kw_only=True, default_factory=dict)  # FMU value = scale * loop value + offset
     tolerance: float | None = field(kw_only=True, default=None)
 
     def build(self) -> Component:
@@ -90,6 +97,7 @@ class FmuBlock(Block):
             outputs=self.outputs,
             start_values=self.start_values,
             scales=self.scales,
+            offsets=self.offsets,
             tolerance=self.tolerance,
             description=self.fmu.description,
         )
@@ -184,11 +192,52 @@ class PythonControllerSpec(Block):
         return PythonControllerBlock(
             lambda: load_controller(self.factory, self.context),
             signals=self.outputs[1:],
-            with_waves=len(self.inputs) > len(STATES),
+            with_waves=DISTURBANCES[0] in self.inputs,
+            with_reference=REFERENCE in self.inputs,
             limit=self.limit,
             where=self.factory.shown,
             name=self.name,
         )
+
+
+@dataclass(frozen=True, eq=False)
+class ScheduleSpec(Block):
+    """The depth command as a source (:class:`~cosim.control.reference.ScheduleBlock`)."""
+
+    schedule: ReferenceSchedule = field(kw_only=True)
+
+    def build(self) -> Component:
+        from cosim.control.reference import ScheduleBlock
+
+        return ScheduleBlock(self.schedule, name=self.name)
+
+
+@dataclass(frozen=True, eq=False)
+class LinearStateSpec(Block):
+    """A discrete linear state block ``x[k+1] = M [x; u]`` (the prefilter, the bias observer)."""
+
+    matrix: np.ndarray = field(kw_only=True)
+
+    def build(self) -> Component:
+        from cosim.control.blocks import LinearStateBlock
+
+        return LinearStateBlock(self.matrix, inputs=self.inputs, outputs=self.outputs, name=self.name)
+
+
+@dataclass(frozen=True, eq=False)
+class DepthLawSpec(Block):
+    """A designed controller whose law tracks, integrates or yields (:class:`~cosim.control.law.DepthLawController`)."""
+
+    law: LawSpec = field(kw_only=True)
+
+    @property
+    def feedthrough(self) -> bool:
+        return True
+
+    def build(self) -> Component:
+        from cosim.control.law import DepthLawController
+
+        return DepthLawController(self.law, inputs=self.inputs, name=self.name)
 
 
 @dataclass(frozen=True)
@@ -289,6 +338,7 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
         fmu=prepared.plant,
         start_values=scenario.plant.parameters,
         scales=mapping.scales(),
+        offsets=mapping.offsets(),
         tolerance=scenario.plant.tolerance,
     )
     exo = prepared.exosystem
@@ -309,6 +359,17 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
         connections += [Connection(f"waves.{m.contract}", f"plant.{m.name}") for m in mapping.disturbances]
         waves_recorded = [Column(f"waves.{name}", name) for name in (*DISTURBANCES, *xi)]
     blocks.append(plant)
+    reference_recorded: list[Column] = []
+    reference = scenario.reference
+    if reference is not None:
+        blocks.append(ScheduleSpec("reference", (), REFERENCE_OUTPUTS, schedule=reference))
+        z_ref = "reference"
+        if reference.prefilter is not None:
+            matrix = prefilter_matrix(reference.prefilter, h=scenario.time.step)
+            blocks.append(LinearStateSpec("prefilter", ("z_command",), REFERENCE_OUTPUTS, matrix=matrix))
+            connections.append(Connection(f"reference.{REFERENCE}", "prefilter.z_command"))
+            z_ref = "prefilter"
+        reference_recorded = [Column(f"{z_ref}.{REFERENCE}", REFERENCE)]
     if exo is not None and mapping.disturbance_matrix:
         targets = tuple(mapping.disturbance_matrix)
         blocks.append(GainBlock("wave_map", DISTURBANCES, targets, matrix=np.array(list(mapping.disturbance_matrix.values()))))
@@ -318,15 +379,23 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
     controller_recorded: list[Column] = []
     design = prepared.design
     plugin = prepared.plugin
+
+    def reference_to(block: str) -> None:
+        # The command as the controllers see it: [z_ref, z_ref'] of the schedule or the prefilter.
+        source = reference_recorded[0].source.split(".")[0]
+        connections.extend(Connection(f"{source}.{name}", f"{block}.{name}") for name in REFERENCE_OUTPUTS)
+
     if isinstance(plugin, PythonController):
-        inputs = (*STATES, *(DISTURBANCES if exo is not None else ()))
+        inputs = (*STATES, *(DISTURBANCES if exo is not None else ()), *((REFERENCE,) if reference is not None else ()))
         signals = tuple(f"controller.{name}" for name in plugin.signals)
         limit = scenario.controller.fin_limit
         blocks.append(
             PythonControllerSpec("controller", inputs, (FIN, *plugin.signals), factory=plugin.factory, context=plugin.context, limit=limit)
         )
         connections += [Connection(f"plant.{m.name}", f"controller.{m.contract}") for m in mapping.states]
-        connections += [Connection(f"waves.{d}", f"controller.{d}") for d in inputs[len(STATES) :]]
+        connections += [Connection(f"waves.{d}", f"controller.{d}") for d in inputs if d in DISTURBANCES]
+        if reference is not None:
+            connections.append(Connection(reference_recorded[0].source, f"controller.{REFERENCE}"))
         connections.append(Connection(f"controller.{FIN}", f"plant.{mapping.fin.name}"))
         controller_recorded = [Column(f"controller.{FIN}", FIN)]
         controller_recorded += [Column(f"controller.{name}", column) for name, column in zip(plugin.signals, signals)]
@@ -342,7 +411,7 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
                 scales=own.scales(),
             )
         )
-        sources = {column.name: column.source for column in recorded + waves_recorded}
+        sources = {column.name: column.source for column in recorded + waves_recorded + reference_recorded}
         connections += [Connection(sources[m.contract], f"controller.{m.name}") for m in own.inputs]
         command = f"controller.{own.fin.name}"
         if scenario.controller.fin_limit is not None:
@@ -355,9 +424,23 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
         controller = scenario.controller
         feedforward = exosystem_states(design.K_xi.shape[1] if controller.type != "lqr" else 0)
         gain_ff = design.K_xi if feedforward else np.zeros((1, 0))
-        blocks.append(
-            StateFeedbackBlock("controller", (*STATES, *feedforward), (FIN,), K=design.K, K_xi=gain_ff, limit=controller.fin_limit)
-        )
+        law = prepared.law
+        if law is None:
+            blocks.append(
+                StateFeedbackBlock("controller", (*STATES, *feedforward), (FIN,), K=design.K, K_xi=gain_ff, limit=controller.fin_limit)
+            )
+        else:
+            tracking = (*(REFERENCE_OUTPUTS if law.reference is not None else ()), *(BIAS_OUTPUTS[4:] if law.bias is not None else ()))
+            blocks.append(DepthLawSpec("controller", (*STATES, *feedforward, *tracking), (FIN, f"{FIN}_wanted"), law=law.spec))
+            if law.reference is not None:
+                reference_to("controller")
+            if law.bias_observer is not None:
+                observed = (*STATES, FIN, *(DISTURBANCES if law.bias_observer.with_waves else ()))
+                blocks.insert(0, LinearStateSpec("bias", observed, BIAS_OUTPUTS, matrix=law.bias_observer.M))
+                connections += [Connection(f"plant.{m.name}", f"bias.{m.contract}") for m in mapping.states]
+                connections.append(Connection(f"controller.{FIN}", f"bias.{FIN}"))
+                connections += [Connection(f"waves.{d}", f"bias.{d}") for d in observed if d in DISTURBANCES]
+                connections += [Connection(f"bias.{d}", f"controller.{d}") for d in BIAS_OUTPUTS[4:]]
         controller_recorded = [Column(f"controller.{FIN}", FIN)]
         connections += [Connection(f"plant.{m.name}", f"controller.{m.contract}") for m in mapping.states]
         connections.append(Connection(f"controller.{FIN}", f"plant.{mapping.fin.name}"))
@@ -383,4 +466,5 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
             estimates_recorded = [Column(f"observer.{h}", h) for h in hats]
         elif feedforward:  # ideal feedforward: the true exosystem state
             connections += [Connection(f"waves.{x}", f"controller.{x}") for x in xi]
-    return ClosedLoop(tuple(blocks), tuple(connections), tuple(recorded + controller_recorded + waves_recorded + estimates_recorded))
+    columns = recorded + controller_recorded + reference_recorded + waves_recorded + estimates_recorded
+    return ClosedLoop(tuple(blocks), tuple(connections), tuple(columns))

@@ -19,7 +19,9 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from cosim.contract import DEPTH_ROW, DISTURBANCES, STATES, UNITS, exosystem_states
+from cosim.contract import DEPTH_ROW, DISTURBANCES, REFERENCE, STATES, UNITS, exosystem_states
+from cosim.control.bias_observer import BiasObserver, design_bias_observer
+from cosim.control.law import LawSpec
 from cosim.control.observer import (
     DiscreteObserver,
     discrete_kalman_observer,
@@ -29,6 +31,7 @@ from cosim.control.observer import (
 )
 from cosim.control.plugins import ControllerContext, FactoryRef, load_controller, signal_names
 from cosim.control.synthesis import Design, design_lqr, design_odrc, design_regulator
+from cosim.control.tracking import Feedforward, bias_feedforward, integral_model, reference_feedforward
 from cosim.errors import InputError
 from cosim.fmu.ref import FmuRef, locate_fmu
 from cosim.plant.mapping import ControllerMapping, PlantMapping, resolve_controller_map, resolve_plant_map
@@ -38,7 +41,7 @@ from cosim.sim.result_size import size_problem
 if TYPE_CHECKING:
     from cosim.sim.loop import ClosedLoop
 
-__all__ = ["DesignCache", "Exosystem", "FmuController", "Locator", "Prepared", "PythonController", "prepare"]
+__all__ = ["DesignCache", "Exosystem", "FmuController", "Law", "Locator", "Prepared", "PythonController", "prepare"]
 
 #: Finds an FMU by what a scenario names: :func:`cosim.fmu.ref.locate_fmu`, or a batch's cache.
 Locator = Callable[..., FmuRef]
@@ -137,6 +140,7 @@ class Prepared:
     wave_info: dict[str, Any] = field(default_factory=dict)
     design_plant: tuple[np.ndarray, np.ndarray] | None = None  # the design model's A, B
     plugin: PythonController | FmuController | None = None  # a controller of one's own
+    law: Law | None = None  # a designed controller's law, when more than the plain state feedback
 
     @property
     def source(self) -> str:
@@ -222,13 +226,101 @@ def _design_model(
 
 
 def _synthesise(controller: ControllerSpec, A: np.ndarray, B: np.ndarray, G: np.ndarray | None, H: np.ndarray | None) -> Design:
-    assert controller.alpha is not None  # a designed type always has one (a default)
+    """The design of a designed type; with ``controller.integral``, on the model augmented with the
+    depth error's integral (:func:`cosim.control.tracking.integral_model`): its K is then ``[K, k_i]``."""
+    assert controller.alpha is not None and controller.Q is not None  # a designed type always has them (defaults)
+    Q, C = controller.Q, np.array([DEPTH_ROW])
+    if controller.integral is not None:
+        A, B, Q = integral_model(A, B, Q, weight=controller.integral.weight)
+        H = None if H is None else np.vstack([H, np.zeros((1, H.shape[1]))])
+        C = np.hstack([C, np.zeros((1, 1))])
     common: dict[str, Any] = {"alpha": controller.alpha, "G": G, "H": H}
     if controller.type == "lqr":
-        return design_lqr(A, B, controller.Q, controller.R, **common)
+        return design_lqr(A, B, Q, controller.R, **common)
     if controller.type == "odrc":
-        return design_odrc(A, B, controller.Q, controller.R, **common)
-    return design_regulator(A, B, controller.Q, controller.R, C=np.array([DEPTH_ROW]), **common)
+        return design_odrc(A, B, Q, controller.R, **common)
+    return design_regulator(A, B, Q, controller.R, C=C, **common)
+
+
+@dataclass(frozen=True, eq=False)
+class Law:
+    """A designed controller's law with its tracking parts (:class:`cosim.control.law.LawSpec`):
+    the reference and bias feedforwards it uses and the bias observer that feeds the latter."""
+
+    spec: LawSpec
+    reference: Feedforward | None
+    bias: Feedforward | None
+    bias_observer: BiasObserver | None
+
+    def to_dict(self) -> dict[str, Any]:
+        spec = self.spec
+        record: dict[str, Any] = {
+            "K": np.ravel(spec.K).tolist(),
+            "k_i": spec.k_i,
+            "anti_windup": spec.feedforward_mode,
+            "integral_anti_windup": spec.integral_mode if spec.k_i else None,
+            "fin_rate_limit": spec.rate,
+        }
+        if self.reference is not None:
+            record["reference_feedforward"] = self.reference.to_dict()
+        if self.bias is not None:
+            record["bias_feedforward"] = self.bias.to_dict()
+        if self.bias_observer is not None:
+            record["bias_observer"] = self.bias_observer.to_dict()
+        return record
+
+
+def _law(scenario: Scenario, design: Design, design_plant: tuple[np.ndarray, np.ndarray], taken: tuple[bool, ...] | None) -> Law | None:
+    """The law of a designed controller, when it is more than the plain saturated state feedback:
+    a reference to track, integral action, anti-windup, a fin rate limit or a bias estimate."""
+    controller = scenario.controller
+    if not (
+        scenario.reference is not None
+        or controller.integral is not None
+        or controller.anti_windup != "none"
+        or controller.fin_rate_limit is not None
+        or controller.bias_estimate is not None
+    ):
+        return None
+    A, B = design_plant
+    K = design.K[:, :4]
+    k_i = float(design.K[0, 4]) if controller.integral is not None else 0.0
+    n_ff = design.K_xi.shape[1] if controller.feedforward != "none" else 0
+    tracking: list[np.ndarray] = []
+    reference = bias = observer = None
+    if scenario.reference is not None:
+        reference = reference_feedforward(A, B, K)
+        tracking.append(reference.K_w.ravel())
+    if controller.bias_estimate is not None:
+        bias = bias_feedforward(A, B, K)
+        tracking.append(bias.K_w.ravel())
+        noise = controller.bias_estimate
+        observer = design_bias_observer(
+            A,
+            B,
+            h=scenario.time.step,
+            process_noise=noise.process_noise,
+            bias_noise=noise.bias_noise,
+            measurement_noise=noise.measurement_noise,
+            taken=taken,
+        )
+    integral = controller.integral
+    spec = LawSpec(
+        K=K.ravel().copy(),
+        K_ff=np.ravel(design.K_xi)[:n_ff].copy(),
+        K_track=np.concatenate(tracking) if tracking else np.zeros(0),
+        k_i=k_i,
+        limit=controller.fin_limit,
+        rate=controller.fin_rate_limit,
+        h=scenario.time.step,
+        feedforward_mode=controller.anti_windup,
+        integral_mode="none" if integral is None else integral.anti_windup,
+        tracking_time=controller.tracking_time
+        if integral is None or controller.anti_windup == "back_calculation"
+        else integral.tracking_time,
+        reference_index=0 if reference is not None else None,
+    )
+    return Law(spec, reference, bias, observer)
 
 
 def _observer(controller: ControllerSpec, G: np.ndarray, H: np.ndarray, h: float) -> DiscreteObserver | None:
@@ -296,6 +388,8 @@ def _fmu_controller(scenario: Scenario, locate: Locator, exosystem: Exosystem | 
     if exosystem is not None:
         candidates.update({name: UNITS[name] for name in DISTURBANCES})
         candidates.update(dict.fromkeys(exosystem_states(exosystem.G.shape[0])))
+    if scenario.reference is not None:
+        candidates[REFERENCE] = UNITS[REFERENCE]
     mapping = resolve_controller_map(
         fmu.description,
         fmu_name=fmu.name,
@@ -352,7 +446,7 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
     )
     G = designed_for.G if designed_for is not None else None
     H = designed_for.H if designed_for is not None else None
-    design = observer = None
+    design = observer = law = None
     plugin: PythonController | FmuController | None = None
     model_info: dict[str, Any] = {}
     design_plant = None
@@ -380,6 +474,9 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
                     ("observer", controller.type, controller.observer, G, H, scenario.time.step),
                     partial(_observer, controller, G, H, scenario.time.step),
                 )
+            taken = None if exosystem is None else tuple(c in {m.contract for m in plant_map.disturbances} for c in DISTURBANCES)
+            law_inputs = (scenario.reference is not None, controller, scenario.time.step, taken)
+            law = cache.get(("law", law_inputs, design, A, B), partial(_law, scenario, design, (A, B), taken))
     except InputError as error:
         if error.problems and error.problems[0].startswith(source):
             raise
@@ -392,7 +489,9 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
     waves = None
     if scenario.disturbance is not None:
         waves = locate(scenario.disturbance.fmu, what=f"{source}: disturbance.fmu")
-    prepared = Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info, design_plant, plugin)
+    prepared = Prepared(
+        scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info, design_plant, plugin, law
+    )
     _check_signals(prepared)
     too_big = size_problem(steps=scenario.time.steps, every=scenario.output.every, columns=len(prepared.written_columns))
     if too_big:

@@ -180,6 +180,11 @@ def sampled_law(prepared: Prepared, *, predict: bool = True) -> tuple[SampledLaw
             "fmu": "fmu is an FMU already: use it as it is",
         }[controller.type]
         raise InputError(f"{scenario.source}: controller.type: {what}; expected lqr, odrc or regulator")
+    if prepared.law is not None:
+        raise InputError(
+            f"{scenario.source}: controller: a law with a reference, integral action, anti-windup, a fin rate limit or a bias "
+            "estimate is not in the DepthController FMU (docs/ssp.md); export the plain design"
+        )
     warnings: list[str] = []
     h = scenario.time.step
     A_d, B_d, E_d = one_step_prediction(plant[0], plant[1], h=h)
