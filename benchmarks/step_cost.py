@@ -3,9 +3,14 @@
 The same FMUs (AuvLinear, WaveExosystem) and the same scenario (scenarios/paper/
 paper-case1-odrc.yaml, h = 0.01 s), stepped by:
 
-  floor         a bare Python loop of the master's FMI calls through ctypes, control inline
+  C floor       a bare C program making the master's FMI calls through the functions it looked up
+                in the same FMU libraries (dlopen), the same law, the same recorded columns
+                (c_floor.c, built here by c_floor.py);
+  Python floor  a bare Python loop of the master's FMI calls through ctypes, control inline
                 (floor_loop.py);
-  cosim master  cosim.sim.master.Master, engine python and engine native (cosim/native/engine.c);
+  cosim master  cosim.sim.master.Master, engine python and engine native (cosim/native/engine.c),
+                its rows kept in memory; and engine native with its rows handed to a sink that
+                keeps none (as a run streamed to a file, without the file), the C floor's match;
   libcosim      the exported SSP archive run inside libcosim, with and without a last-value
                 observer, and the two FMUs in libcosim with the controller in Python through the
                 override manipulator (libcosim_loops.py);
@@ -35,6 +40,7 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+from c_floor import CFloor, build_c_floor
 from child_process import load_average
 from container_loops import bare_loop, build_container, simulate_loop
 from floor_loop import floor_loop
@@ -52,9 +58,11 @@ CALIBRATION_LONG = 30_000
 #: allocation and copying of a large in-memory recording more than the step (the native engine's
 #: slope grows by about 0.1 us/step between 200 000 and 1 000 000 steps).
 MAX_STEPS = 200_000
-FLOOR = "floor (bare ctypes FMI calls, inline control)"
+C_FLOOR = "C floor (dlopen, same calls, law and rows)"
+FLOOR = "Python floor (bare ctypes FMI calls)"
 PYTHON = "cosim master, engine python"
 NATIVE = "cosim master, engine native"
+NATIVE_STREAMED = "cosim master, engine native, to a sink"
 SSP = "libcosim: exported SSP, simulate_until"
 SSP_OBSERVED = "libcosim: exported SSP + last-value observer"
 MANIPULATOR = "libcosim: 2 FMUs, Python control via override"
@@ -64,8 +72,16 @@ CONTAINER_BARE = "FMPy container FMU, bare doStep+getReal loop"
 ELSEWHERE = (SSP, SSP_OBSERVED, MANIPULATOR, CONTAINER, CONTAINER_BARE)
 
 
-def master_run(prepared: Prepared, steps: int, engine: str) -> RunResult:
-    """A run of the master over ``steps`` steps, recording every step in memory."""
+class DroppedRows:
+    """A sink that keeps no rows: the loop's own cost, as a run streamed to a file has it."""
+
+    def write(self, rows: np.ndarray) -> None:
+        pass
+
+
+def master_run(prepared: Prepared, steps: int, engine: str, *, streamed: bool = False) -> RunResult:
+    """A run of the master over ``steps`` steps, recording every step in memory (or, ``streamed``,
+    handing the rows to a sink that keeps none)."""
     components, connections = prepared.loop.components(), prepared.loop.connections
     spec = prepared.scenario.master
     master = Master(
@@ -78,24 +94,31 @@ def master_run(prepared: Prepared, steps: int, engine: str) -> RunResult:
         divergence_limit=spec.divergence_limit,
         engine=engine,  # type: ignore[arg-type]
     )
-    result = master.run()
+    result = master.run(DroppedRows() if streamed else None)
     if result.status != "complete" or result.engine != engine:
         raise RuntimeError(f"engine {engine}: {result.status} on engine {result.engine} ({result.reason or result.engine_reason})")
     return result
 
 
-def master_loop(prepared: Prepared, steps: int, *, engine: str) -> tuple[float, float]:
+def master_loop(prepared: Prepared, steps: int, *, engine: str, streamed: bool = False) -> tuple[float, float]:
     """Seconds for a master run of ``steps`` steps (set-up included; it cancels in the slope)."""
     began = time.perf_counter()
-    result = master_run(prepared, steps, engine)
+    result = master_run(prepared, steps, engine, streamed=streamed)
     elapsed = time.perf_counter() - began
-    return elapsed, float(result.column("plant.theta")[-1])
+    # A streamed run keeps no rows: its pitch at t_N is the plant's output in the master's vector.
+    return elapsed, math.nan if streamed else float(result.column("plant.theta")[-1])
 
 
-def same_bits(prepared: Prepared) -> bool:
-    """Whether the python and native engines record the same bits over the paper's 30 s run."""
+def same_bits(prepared: Prepared, c_floor: CFloor) -> tuple[bool, bool]:
+    """Whether the python engine and the C floor record the same bits as the native engine over
+    the paper's 30 s run (the C floor's rows are the master's columns in its order)."""
     python, native = master_run(prepared, PAPER_STEPS, "python"), master_run(prepared, PAPER_STEPS, "native")
-    return python.columns == native.columns and np.array_equal(python.data.view(np.uint64), native.data.view(np.uint64))
+    bits = native.data.view(np.uint64)
+    floor = c_floor.rows(PAPER_STEPS)
+    return (
+        python.columns == native.columns and np.array_equal(python.data.view(np.uint64), bits),
+        floor.shape == native.data.shape and np.array_equal(floor.view(np.uint64), bits),
+    )
 
 
 @dataclass
@@ -167,28 +190,33 @@ def measure(loops: dict[str, Loop | str], *, seconds: float, repeat: int) -> dic
     return measured
 
 
-def print_table(measured: dict[str, Measured | str], *, repeat: int, bits: bool) -> None:
-    floor, native, python = measured[FLOOR], measured[NATIVE], measured[PYTHON]
-    assert isinstance(floor, Measured) and isinstance(native, Measured) and isinstance(python, Measured)
+def print_table(measured: dict[str, Measured | str], *, repeat: int, bits: tuple[bool, bool]) -> None:
+    floor, c_floor, native, python = measured[FLOOR], measured[C_FLOOR], measured[NATIVE], measured[PYTHON]
+    streamed = measured[NATIVE_STREAMED]
+    assert isinstance(floor, Measured) and isinstance(c_floor, Measured) and isinstance(native, Measured)
+    assert isinstance(python, Measured) and isinstance(streamed, Measured)
     print(
         f"closed-loop paper case 1 (ODRC + observer), h = {H} s; slope between the best of {repeat} short and of {repeat} long runs, interleaved"
     )
-    print(f"{'loop':<46} {'steps':>15} {'us/step':>9} {'x floor':>8} {'x native':>9} {'|theta(30 s) - native|':>23}")
+    print(f"{'loop':<46} {'steps':>15} {'us/step':>9} {'x C floor':>9} {'x Py floor':>10} {'x native':>9} {'|theta(30 s) - native|':>23}")
     for name, m in measured.items():
         if isinstance(m, str):
             print(f"{name:<46} {'not measured: ' + m}")
             continue
         difference = "" if math.isnan(m.theta_30) else f"{abs(m.theta_30 - native.theta_30):.1e}"
         print(
-            f"{name:<46} {f'{m.short}/{m.long}':>15} {m.cost * 1e6:>9.3f} {m.cost / floor.cost:>8.3f} "
-            f"{m.cost / native.cost:>9.2f} {difference:>23}"
+            f"{name:<46} {f'{m.short}/{m.long}':>15} {m.cost * 1e6:>9.3f} {m.cost / c_floor.cost:>9.3f} "
+            f"{m.cost / floor.cost:>10.3f} {m.cost / native.cost:>9.2f} {difference:>23}"
         )
-    print(f"native / floor: {native.cost / floor.cost:.3f} (target <= 0.15)")
+    ratio = streamed.cost / c_floor.cost
+    print(f"native, to a sink / C floor: {ratio:.2f}x (target <= 1.3x: {'met' if ratio <= 1.3 else 'MISSED'})")
+    print(f"native / Python floor: {native.cost / floor.cost:.3f} (target <= 0.15)")
     print(f"python master / native: {python.cost / native.cost:.1f}x (target >= 10x)")
     for name in ELSEWHERE:
         m = measured[name]
         print(f"{name} / native: {m.cost / native.cost:.1f}x" if isinstance(m, Measured) else f"{name}: not measured")
-    print(f"engines python and native, paper case 30 s: same bits: {'yes' if bits else 'NO'}")
+    print(f"engines python and native, paper case 30 s: same bits: {'yes' if bits[0] else 'NO'}")
+    print(f"C floor and engine native, paper case 30 s: same bits: {'yes' if bits[1] else 'NO'}")
 
 
 def main() -> None:
@@ -199,10 +227,13 @@ def main() -> None:
     prepared = prepared_case()
     with tempfile.TemporaryDirectory(prefix="step-cost-") as folder:
         exports = export_case(Path(folder))
+        c_floor = CFloor(prepared, build_c_floor(Path(folder)))
         loops: dict[str, Loop | str] = {
+            C_FLOOR: c_floor,
             FLOOR: partial(floor_loop, prepared),
             PYTHON: partial(master_loop, prepared, engine="python"),
             NATIVE: partial(master_loop, prepared, engine="native"),
+            NATIVE_STREAMED: partial(master_loop, prepared, engine="native", streamed=True),
             SSP: partial(ssp_loop, exports.ssp, observed=False),
             SSP_OBSERVED: partial(ssp_loop, exports.ssp, observed=True),
             MANIPULATOR: partial(manipulator_loop, prepared),
@@ -213,8 +244,11 @@ def main() -> None:
         except Exception as error:  # FMPy's container is experimental: report why, measure the rest
             loops[CONTAINER] = loops[CONTAINER_BARE] = f"the container could not be built: {type(error).__name__}: {error}"
         load_before = load_average()
-        bits = same_bits(prepared)
-        measured = measure(loops, seconds=args.seconds, repeat=args.repeat)
+        bits = same_bits(prepared, c_floor)
+        try:
+            measured = measure(loops, seconds=args.seconds, repeat=args.repeat)
+        finally:
+            c_floor.close()
         load_after = load_average()
     print_table(measured, repeat=args.repeat, bits=bits)
     print(f"load average (1, 5, 15 min) before: {load_before}; after: {load_after}")

@@ -194,6 +194,45 @@ class SetOnce(Fmi2Slave):
         return True
 '''
 
+CALL_LOG = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+
+class CallLog(Fmi2Slave):
+    """y' = u, and the FMI calls the master made, as outputs read with the others: how many
+    fmi2GetReal (this one included), fmi2SetReal and fmi2DoStep calls there were, and which call
+    came just before this read (1 get, 2 set, 3 step; 0 none)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u = 0.0
+        self.y = 0.0
+        self.gets = 0.0
+        self.sets = 0.0
+        self.steps = 0.0
+        self.before = 0.0
+        self._last = 0.0
+        self.register_variable(Real("u", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous))
+        for name in ("y", "gets", "sets", "steps", "before"):
+            self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous))
+
+    def get_real(self, vrs):
+        self.gets += 1
+        self.before, self._last = self._last, 1.0
+        return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self.sets += 1
+        self._last = 2.0
+
+    def do_step(self, current_time, step_size):
+        self.y += self.u * step_size
+        self.steps += 1
+        self._last = 3.0
+        return True
+'''
+
 # ------------------------------------------------------------------ FMI 3.0 (pythonfmu3)
 
 DISCRETE_PORTS_3 = '''
@@ -292,6 +331,7 @@ MODELS_2 = {
     "NeedsPint": BROKEN_IMPORT,
     "FailsAt": FAILING_STEP,
     "SetOnce": SET_ONCE,
+    "CallLog": CALL_LOG,
 }
 MODELS_3 = {"Counter3": DISCRETE_PORTS_3, "Gearbox3": GEARBOX_3}
 #: Modules that exist only while a model is built: the builder instantiates the class once, and

@@ -65,10 +65,11 @@ def test_fmpy_keeps_the_same_rows(ending_fmus, version):
     assert np.max(np.abs(theirs["theta"])) > 0.1  # the plant moved
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
 @pytest.mark.parametrize("version", [2, 3])
-def test_an_fmu_that_ends_within_a_step_keeps_the_rows_before_it(ending_fmus, wave_fmu, version):
+def test_an_fmu_that_ends_within_a_step_keeps_the_rows_before_it(ending_fmus, wave_fmu, version, algorithm):
     for engine in ("python", "native"):
-        result = _run(ending_fmus[version], wave_fmu, end_at=0.505, engine=engine)
+        result = _run(ending_fmus[version], wave_fmu, end_at=0.505, engine=engine, algorithm=algorithm)
         assert result.status == "complete" and len(result.data) == 51 and result.data[-1, 0] == 0.5, engine
         assert result.reason.startswith("plant (AuvEnds.fmu) ended the simulation at t = 0.505 (")
         assert result.reason.endswith("; the last row is t = 0.5")
@@ -87,11 +88,12 @@ def test_cosim_run_of_a_system_the_fmu_ends_is_complete(ending_fmus, tmp_path, c
     assert metadata["reason"].startswith("stair (AuvEnds.fmu) ended the simulation at t = 0.5")
 
 
-def test_an_fmu_that_ends_the_run_for_an_error_it_logged_is_a_failure(zoo):
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_an_fmu_that_ends_the_run_for_an_error_it_logged_is_a_failure(zoo, algorithm):
     """PythonFMU answers a do_step that returns False with fmi2Discard and fmi2Terminated true;
     FailsAt logs an error first: that end is a failure, in both engines."""
     for engine in ("python", "native"):
         fails = FmuSlave(zoo["FailsAt"], name="plant", outputs=["y"])
-        result = Master([fails], [], start=0.0, stop=0.2, step=0.01, engine=engine).run()
+        result = Master([fails], [], start=0.0, stop=0.2, step=0.01, engine=engine, algorithm=algorithm).run()
         assert result.engine == engine and result.status == "incomplete" and result.steps == 5
         assert result.reason == "plant (FailsAt.fmu): fmi2DoStep returned fmi2Discard: FailsAt: the valve jammed at t = 0.05"

@@ -111,6 +111,60 @@ def test_a_divergence_ends_both_at_the_same_row(zoo, every):
     assert python.data[-1, 1] > 0.5 >= python.data[:-1, 1].max()
 
 
+@pytest.mark.parametrize("algorithm", ["jacobi", "gauss-seidel"])
+def test_the_compiled_loop_reads_each_fmu_once_per_point(zoo, algorithm):
+    """The FMI calls of the compiled loop, as two CallLog FMUs (tests/fmu_zoo.py) count them in
+    the rows: at every point one fmi2GetReal of each FMU, after the fmi2SetReal and fmi2DoStep of
+    the step before. Gauss-Seidel reads an FMU right after its step, and that read serves the
+    point too (it used to read every FMU again there: two reads of the same values)."""
+    ports = ["y", "gets", "sets", "steps", "before"]
+
+    def run(engine: str) -> RunResult:
+        first = FmuSlave(zoo["CallLog"], name="a", inputs=["u"], outputs=ports)
+        second = FmuSlave(zoo["CallLog"], name="b", inputs=["u"], outputs=ports)
+        master = Master(
+            [first, second],
+            [Connection("a.y", "b.u")],
+            start=0.0,
+            stop=0.5,
+            step=0.01,
+            algorithm=algorithm,  # type: ignore[arg-type]
+            input_values={"a.u": 1.0},
+            engine=engine,  # type: ignore[arg-type]
+        )
+        return master.run()
+
+    python, native = run("python"), run("native")
+    assert native.status == python.status == "complete" and native.rows == python.rows == 51
+    k = np.arange(51.0)
+    for name in ("a", "b"):
+        assert _same_bits(native.column(f"{name}.y"), python.column(f"{name}.y")), name
+        assert np.array_equal(native.column(f"{name}.gets"), k + 1), name
+        assert np.array_equal(native.column(f"{name}.sets"), k) and np.array_equal(native.column(f"{name}.steps"), k), name
+        assert np.all(native.column(f"{name}.before")[1:] == 3.0), name
+    # Gauss-Seidel hands b the a.y of t_k+1, Jacobi that of t_k: the coupling is what it says.
+    b_y = native.column("b.y")
+    assert b_y[-1] == pytest.approx(0.5 * 0.5 * (0.5 + (0.01 if algorithm == "gauss-seidel" else -0.01)), rel=1e-9)
+
+
+@pytest.mark.parametrize("limit", [None, 1e6, 0.0])
+def test_a_value_that_is_not_finite_ends_both_at_the_same_row(crash_fmu, limit):
+    # The depth of the crash FMU turns NaN at t = 0.5 (crash mode 6): with no limit, with a limit
+    # it stays below until then, and with a limit of 0 that the first row already exceeds.
+    def run(engine: str) -> RunResult:
+        start = {"theta0": 0.5, "crash_at": 0.5, "crash_mode": 6.0}
+        plant = FmuSlave(crash_fmu, name="plant", inputs=["delta_s"], outputs=["w", "q", "theta", "z"], start_values=start)
+        inputs = {"plant.delta_s": 0.0}
+        return Master([plant], [], start=0.0, stop=1.0, step=0.01, divergence_limit=limit, input_values=inputs, engine=engine).run()  # type: ignore[arg-type]
+
+    python, native = run("python"), run("native")
+    assert native.reason == python.reason and native.rows == python.rows and _same_bits(native.data, python.data)
+    if limit == 0.0:
+        assert python.rows == 1 and python.reason.startswith("diverged: |plant.theta| = 0.5 exceeds the divergence limit 0 at t = 0.0")
+    else:
+        assert python.rows == 51 and python.reason == "diverged: plant.z is not finite at t = 0.5"
+
+
 def test_a_failing_fmu_stops_both_with_its_own_message(zoo, wave_fmu):
     def run(engine: str) -> RunResult:
         waves = FmuSlave(wave_fmu, name="waves", outputs=["F_w"])

@@ -19,6 +19,7 @@
  * point it led to is the last one if the FMU got there (else the point before), and the loop
  * ends as done with the FMU and its last successful time reported.
  */
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -62,7 +63,7 @@ typedef struct {
     int32_t n_out;
     int32_t out_offset;     /* its outputs are vector[out_offset .. out_offset + n_out) */
     const int64_t *in_index; /* its inputs are gathered from vector[in_index[i]] */
-    double *in_buffer;      /* n_in: the gathered inputs (scaled in place for an FMU) */
+    double *in_buffer;      /* n_in: the gathered inputs (an FMU's scaled); a state block's are in stacked */
     const double *in_scale; /* FMU: FMU value = scale * master value; NULL: all 1 */
     const double *out_scale; /* FMU: master value = FMU value * out_scale; NULL: all 1 */
     void *instance;         /* FMU: the fmi2Component / fmi3Instance */
@@ -74,7 +75,7 @@ typedef struct {
     const double *matrix;   /* block: rows = n_out, cols = n_in (output) or n_out + n_in (state) */
     double limit;           /* output block: |y| <= limit when limit > 0 */
     const double *offset;   /* output block: y = M u + offset; NULL: none */
-    double *stacked;        /* state block: n_out + n_in scratch for [x; u] */
+    double *stacked;        /* state block: n_out + n_in scratch for [x; u], u gathered into it */
     void *get_boolean_status; /* FMI 2.0: fmi2GetBooleanStatus, asked after fmi2Discard */
     void *get_real_status;    /* FMI 2.0: fmi2GetRealStatus */
 } EngineComponent;
@@ -109,7 +110,7 @@ typedef struct {
     double *progress;
 } EnginePlan;
 
-static void mark(double *progress, int64_t k, int component, int call) {
+static inline void mark(double *progress, int64_t k, int component, int call) {
     if (progress) {
         progress[0] = (double)k;
         progress[1] = (double)component;
@@ -117,65 +118,106 @@ static void mark(double *progress, int64_t k, int component, int call) {
     }
 }
 
-static int read_outputs(EngineComponent *c, double *vector) {
+static inline int is_fmu(const EngineComponent *c) { return c->kind == KIND_FMI2 || c->kind == KIND_FMI3; }
+
+/* Get an FMU's outputs into its slice of the vector, in master units: 0 or the failing status. */
+static inline int read_outputs(const EngineComponent *c, double *vector) {
     double *out = vector + c->out_offset;
-    int status = 0;
-    if (c->n_out > 0) {
-        if (c->kind == KIND_FMI2)
-            status = ((fmi2_values)c->get_values)(c->instance, c->out_vrs, (size_t)c->n_out, out);
-        else
-            status = ((fmi3_values)c->get_values)(c->instance, c->out_vrs, (size_t)c->n_out, out, (size_t)c->n_out);
-        if (status > 1) return status;
-        if (c->out_scale)
-            for (int i = 0; i < c->n_out; i++) out[i] = out[i] * c->out_scale[i];
+    size_t n = (size_t)c->n_out;
+    int status;
+    if (n == 0) return 0;
+    switch (c->kind) {
+    case KIND_FMI2:
+        status = ((fmi2_values)c->get_values)(c->instance, c->out_vrs, n, out);
+        break;
+    case KIND_FMI3:
+        status = ((fmi3_values)c->get_values)(c->instance, c->out_vrs, n, out, n);
+        break;
+    default:
+        return 0; /* a block's outputs are in the vector already */
     }
+    if (status > 1) return status;
+    if (c->out_scale)
+        for (size_t i = 0; i < n; i++) out[i] = out[i] * c->out_scale[i];
     return 0;
 }
 
-static void gather(EngineComponent *c, const double *vector) {
-    for (int i = 0; i < c->n_in; i++) c->in_buffer[i] = vector[c->in_index[i]];
+/* Where a component's inputs are gathered: a state block's right after its state in the
+ * scratch [x; u] it multiplies, so that they are copied once; any other's in its buffer. */
+static inline double *inputs_of(const EngineComponent *c) {
+    return c->kind == KIND_STATE_BLOCK ? c->stacked + c->n_out : c->in_buffer;
+}
+
+/* Gather a component's inputs from the vector, an FMU's scaled to its units (FMU value = scale *
+ * master value: the product the Python loop makes, so the same bits). */
+static inline void gather(const EngineComponent *c, const double *vector) {
+    double *in = inputs_of(c);
+    const int64_t *index = c->in_index;
+    int n = c->n_in;
+    if (c->in_scale && is_fmu(c))
+        for (int i = 0; i < n; i++) in[i] = vector[index[i]] * c->in_scale[i];
+    else
+        for (int i = 0; i < n; i++) in[i] = vector[index[i]];
+}
+
+/* Evaluate a feedthrough block from its gathered inputs into its outputs. */
+static inline void evaluate(const EngineComponent *c, double *vector) {
+    double *y = vector + c->out_offset;
+    switch (c->kind) {
+    case KIND_OUTPUT_BLOCK:
+        cosim_matvec(c->matrix, (size_t)c->n_out, (size_t)c->n_in, c->in_buffer, y);
+        if (c->offset)
+            for (int i = 0; i < c->n_out; i++) y[i] += c->offset[i];
+        cosim_saturate(y, (size_t)c->n_out, c->limit);
+        break;
+    default:
+        break;
+    }
 }
 
 /* Step a gathered component over [t, t + h]: 0, TERMINATE_REQUESTED with *last the FMU's last
- * successful time, or the failing call and status. */
-static int step_component(EngineComponent *c, double *vector, double t, double h, int *call, double *progress, double *last) {
+ * successful time, or the failing status with *call the call that failed. */
+static inline int step_component(const EngineComponent *c, double *vector, double t, double h, int *call, double *progress,
+                                 double *last) {
     int status = 0;
     switch (c->kind) {
     case KIND_FMI2:
-    case KIND_FMI3:
         if (c->n_in > 0) {
-            if (c->in_scale)
-                for (int i = 0; i < c->n_in; i++) c->in_buffer[i] = c->in_buffer[i] * c->in_scale[i];
             *call = CALL_SET;
             if (progress) progress[2] = CALL_SET;
-            if (c->kind == KIND_FMI2)
-                status = ((fmi2_set_values)c->set_values)(c->instance, c->in_vrs, (size_t)c->n_in, c->in_buffer);
-            else
-                status = ((fmi3_set_values)c->set_values)(c->instance, c->in_vrs, (size_t)c->n_in, c->in_buffer, (size_t)c->n_in);
+            status = ((fmi2_set_values)c->set_values)(c->instance, c->in_vrs, (size_t)c->n_in, c->in_buffer);
             if (status > 1) return status;
         }
         *call = CALL_STEP;
         if (progress) progress[2] = CALL_STEP;
-        if (c->kind == KIND_FMI2) {
-            status = ((fmi2_step)c->do_step)(c->instance, t, h, 1);
+        status = ((fmi2_step)c->do_step)(c->instance, t, h, 1);
+        if (status == 2 && c->get_boolean_status) {
             int terminated = 0;
-            if (status == 2 && c->get_boolean_status &&
-                ((fmi2_boolean_status)c->get_boolean_status)(c->instance, FMI2_TERMINATED, &terminated) <= 1 && terminated) {
+            if (((fmi2_boolean_status)c->get_boolean_status)(c->instance, FMI2_TERMINATED, &terminated) <= 1 && terminated) {
                 /* An FMU that does not say how far it got: only the step's start is certain. */
                 if (((fmi2_real_status)c->get_real_status)(c->instance, FMI2_LAST_SUCCESSFUL_TIME, last) > 1) *last = t;
-                status = TERMINATE_REQUESTED;
+                return TERMINATE_REQUESTED;
             }
-        } else {
-            _Bool event = 0, terminate = 0, early = 0;
-            status = ((fmi3_step)c->do_step)(c->instance, t, h, 1, &event, &terminate, &early, last);
-            if (status <= 1 && terminate) status = TERMINATE_REQUESTED;
         }
         return status > 1 ? status : 0;
+    case KIND_FMI3: {
+        if (c->n_in > 0) {
+            *call = CALL_SET;
+            if (progress) progress[2] = CALL_SET;
+            status = ((fmi3_set_values)c->set_values)(c->instance, c->in_vrs, (size_t)c->n_in, c->in_buffer, (size_t)c->n_in);
+            if (status > 1) return status;
+        }
+        *call = CALL_STEP;
+        if (progress) progress[2] = CALL_STEP;
+        _Bool event = 0, terminate = 0, early = 0;
+        status = ((fmi3_step)c->do_step)(c->instance, t, h, 1, &event, &terminate, &early, last);
+        if (status <= 1 && terminate) return TERMINATE_REQUESTED;
+        return status > 1 ? status : 0;
+    }
     case KIND_STATE_BLOCK: {
-        /* x[k+1] = M [x[k]; u[k]]: the state is the block's outputs. */
+        /* x[k+1] = M [x[k]; u[k]]: the state is the block's outputs, u is gathered behind x. */
         double *x = vector + c->out_offset;
-        memcpy(c->stacked, x, sizeof(double) * (size_t)c->n_out);
-        memcpy(c->stacked + c->n_out, c->in_buffer, sizeof(double) * (size_t)c->n_in);
+        for (int i = 0; i < c->n_out; i++) c->stacked[i] = x[i];
         cosim_matvec(c->matrix, (size_t)c->n_out, (size_t)(c->n_out + c->n_in), c->stacked, x);
         return 0;
     }
@@ -191,7 +233,7 @@ static int reached(double time, double t_next, double h) {
 
 /* A step's outcome for the loop: 0 to go on, else the failing status. An FMU that ends the
  * simulation is noted (the first one) and the others go on with their steps. */
-static int stepped(EnginePlan *plan, int index, int status, double last) {
+static inline int stepped(EnginePlan *plan, int index, int status, double last) {
     if (status != TERMINATE_REQUESTED) return status;
     if (plan->ended_component < 0) {
         plan->ended_component = index;
@@ -207,7 +249,7 @@ static int fail(EnginePlan *plan, int component, int call, int status) {
     return RUN_FAILED;
 }
 
-/* The recorded row, checked: 0, or the first column (1-based) that is not finite or too large. */
+/* The recorded row's first column (1-based) that is not finite, else the first too large; 0: none. */
 static int diverged(const EnginePlan *plan, const double *row) {
     for (int j = 1; j < plan->n_recorded; j++)
         if (!isfinite(row[j])) return j;
@@ -216,52 +258,80 @@ static int diverged(const EnginePlan *plan, const double *row) {
     return 0;
 }
 
+/* The magnitude bits of a double: for every double, NaN and infinities included, they order
+ * as |v| does, with NaN above infinity. */
+static inline uint64_t magnitude_bits(double v) {
+    uint64_t bits;
+    memcpy(&bits, &v, sizeof bits);
+    return bits & 0x7fffffffffffffffULL;
+}
+
+/* Record the vector as the row of time t and check it in the same pass, without a branch or a
+ * floating-point comparison per value: bound - magnitude_bits(v) (both below 2^63) is negative
+ * exactly when |v| exceeds the bound or v is NaN, so only a row where one is found is searched
+ * for its column, by the rule of diverged(). */
+static inline int record(const EnginePlan *plan, const double *vector, double *row, double t, uint64_t bound) {
+    uint64_t bad = 0;
+    row[0] = t;
+    for (int j = 1; j < plan->n_recorded; j++) {
+        double v = vector[j];
+        row[j] = v;
+        bad |= bound - magnitude_bits(v);
+    }
+    return bad >> 63 ? diverged(plan, row) : 0;
+}
+
 /*
  * Run from plan->k until the end, a failure, a divergence or a full buffer. Rows go to
  * rows[0 .. capacity) (n_recorded doubles each); *written tells how many this call wrote.
+ *
+ * Gauss-Seidel reads each FMU's outputs right after its step, for the components after it and
+ * for the next point: those are the outputs at t_k+1, so the point reads no FMU again (only the
+ * first point reads them all). Jacobi reads them all at each point.
  */
 int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *written) {
     double *vector = plan->vector;
     EngineComponent *components = plan->components;
+    double *progress = plan->progress;
+    const int32_t *stateful = plan->stateful, *feedthrough = plan->feedthrough;
+    const int n_stateful = plan->n_stateful, n_feedthrough = plan->n_feedthrough, gauss_seidel = plan->gauss_seidel;
+    const int64_t every = plan->every;
+    /* The largest magnitude a recorded value may have: the limit, or the largest finite double
+     * (inf or NaN: only non-finite values diverge); a negative limit makes every value diverge. */
+    const uint64_t bound = plan->divergence_limit < 0.0 ? UINT64_MAX : magnitude_bits(fmin(plan->divergence_limit, DBL_MAX));
     int64_t count = 0;
     int64_t first = plan->k;
     *written = 0;
     for (int64_t k = plan->k; k <= plan->n; k++) {
-        int recorded = plan->every == 1 || k % plan->every == 0 || k == plan->n;
+        int recorded = every == 1 || k % every == 0 || k == plan->n;
         if ((recorded && count == capacity) || k - first == plan->pause_every) {
             plan->k = k; /* resume here: nothing of point k is done yet */
             *written = count;
             return recorded && count == capacity ? RUN_BUFFER_FULL : RUN_PAUSED;
         }
         double t = plan->start + (double)k * plan->h;
-        for (int s = 0; s < plan->n_stateful; s++) {
-            EngineComponent *c = &components[plan->stateful[s]];
-            if (c->kind == KIND_FMI2 || c->kind == KIND_FMI3) {
-                mark(plan->progress, k, plan->stateful[s], CALL_GET);
+        if (!gauss_seidel || k == 0) {
+            for (int s = 0; s < n_stateful; s++) {
+                const EngineComponent *c = &components[stateful[s]];
+                if (!is_fmu(c)) continue;
+                mark(progress, k, stateful[s], CALL_GET);
                 int status = read_outputs(c, vector);
                 if (status) {
                     plan->k = k;
                     *written = count;
-                    return fail(plan, plan->stateful[s], CALL_GET, status);
+                    return fail(plan, stateful[s], CALL_GET, status);
                 }
             }
         }
-        for (int f = 0; f < plan->n_feedthrough; f++) {
-            EngineComponent *c = &components[plan->feedthrough[f]];
+        for (int f = 0; f < n_feedthrough; f++) {
+            const EngineComponent *c = &components[feedthrough[f]];
             gather(c, vector);
-            double *y = vector + c->out_offset;
-            cosim_matvec(c->matrix, (size_t)c->n_out, (size_t)c->n_in, c->in_buffer, y);
-            if (c->offset)
-                for (int i = 0; i < c->n_out; i++) y[i] += c->offset[i];
-            cosim_saturate(y, (size_t)c->n_out, c->limit);
+            evaluate(c, vector);
         }
         if (recorded) {
-            double *row = rows + count * plan->n_recorded;
-            memcpy(row, vector, sizeof(double) * (size_t)plan->n_recorded);
-            row[0] = t;
+            int column = record(plan, vector, rows + count * plan->n_recorded, t, bound);
             count++;
-            if (plan->progress) plan->progress[3] = (double)count;
-            int column = diverged(plan, row);
+            if (progress) progress[3] = (double)count;
             if (column) {
                 plan->k = k;
                 plan->diverged_column = column;
@@ -274,18 +344,20 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
         double t_next = plan->start + (double)(k + 1) * plan->h;
         double h_k = t_next - t;
         int ended_before = plan->ended_component >= 0;
-        if (plan->gauss_seidel) {
-            for (int s = 0; s < plan->n_stateful; s++) {
-                int index = plan->stateful[s];
-                EngineComponent *c = &components[index];
+        if (gauss_seidel) {
+            for (int s = 0; s < n_stateful; s++) {
+                int index = stateful[s];
+                const EngineComponent *c = &components[index];
                 int call = CALL_STEP;
                 double last = t_next;
                 gather(c, vector);
-                mark(plan->progress, k, index, CALL_STEP);
-                int status = stepped(plan, index, step_component(c, vector, t, h_k, &call, plan->progress, &last), last);
-                if (status == 0 && (c->kind == KIND_FMI2 || c->kind == KIND_FMI3)) {
+                if (is_fmu(c)) mark(progress, k, index, CALL_STEP);
+                /* Two statements: the step writes `last`, which stepped() reads after it. */
+                int status = step_component(c, vector, t, h_k, &call, progress, &last);
+                status = stepped(plan, index, status, last);
+                if (status == 0 && is_fmu(c)) {
                     call = CALL_GET;
-                    mark(plan->progress, k + 1, index, CALL_GET);
+                    mark(progress, k + 1, index, CALL_GET);
                     status = read_outputs(c, vector);
                 }
                 if (status) {
@@ -295,17 +367,18 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
                 }
             }
         } else {
-            for (int s = 0; s < plan->n_stateful; s++) gather(&components[plan->stateful[s]], vector);
-            for (int s = 0; s < plan->n_stateful; s++) {
+            for (int s = 0; s < n_stateful; s++) gather(&components[stateful[s]], vector);
+            for (int s = 0; s < n_stateful; s++) {
+                const EngineComponent *c = &components[stateful[s]];
                 int call = CALL_STEP;
                 double last = t_next;
-                mark(plan->progress, k, plan->stateful[s], CALL_STEP);
-                int status = step_component(&components[plan->stateful[s]], vector, t, h_k, &call, plan->progress, &last);
-                status = stepped(plan, plan->stateful[s], status, last);
+                if (is_fmu(c)) mark(progress, k, stateful[s], CALL_STEP);
+                int status = step_component(c, vector, t, h_k, &call, progress, &last);
+                status = stepped(plan, stateful[s], status, last);
                 if (status) {
                     plan->k = k;
                     *written = count;
-                    return fail(plan, plan->stateful[s], call, status);
+                    return fail(plan, stateful[s], call, status);
                 }
             }
         }
