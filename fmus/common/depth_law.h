@@ -1,0 +1,119 @@
+/*
+ * The depth control law of the workbench's designed controllers with tracking, integral action,
+ * anti-windup and a rate limit: one step of it, in one fixed order of arithmetic.
+ *
+ * With v = [x; ff; track] (the measured state, the feedforward signals that yield to saturation,
+ * such as the wave estimate, and those that do not, such as the reference state and the estimate of
+ * a constant force) and the gain row g = [-K, -K_ff, -K_track] (sign folded in):
+ *
+ *     u_fb  = g_x . x + g_track . track - k_i eta        (feedback, tracking, integral)
+ *     u_ff  = g_ff . ff                                  (the feedforward that may yield)
+ *     u     = sat(u_fb + u_ff)                           (ff_mode SUM)
+ *           = sat(u_fb) if |u_fb + u_ff| > limit          (DROP: the feedforward drops out
+ *             else u_fb + u_ff                             whenever the sum saturates)
+ *           = sat(u_fb) if |u_fb| >= limit                (PRIORITY: the feedback first; the
+ *             else sat(u_fb + u_ff)                        feedforward gets the room it leaves,
+ *                                                          which for one fin is also SCALE)
+ *           = sat(u_fb + u_ff - c),                       (BACK_CALCULATION: c follows the part
+ *             c += h/T (u_fb + u_ff - u - c)               of the sum the fin did not get)
+ *     u     = clamp(u, u_prev - rate_step, u_prev + rate_step)    (rate limit; the fin starts at 0)
+ *     eta  += h e,  e = z - z_ref                        (PLAIN), skipped while saturated in the
+ *             direction e pushes (CONDITIONAL), or eta += h (e + (u_want - u) / (k_i T))
+ *             (BACK_CALCULATION)
+ *
+ * Without integral, tracking or anti-windup, u is exactly cosim_matvec of linear_block.h over
+ * [x; ff] then saturated: the bits of the plain state-feedback block. The Python master (through
+ * the native library), the compiled loop and an exported controller FMU all call this function.
+ */
+#ifndef COSIM_DEPTH_LAW_H
+#define COSIM_DEPTH_LAW_H
+
+#include <math.h>
+#include <stdint.h>
+
+enum { DEPTH_LAW_FF_SUM = 0, DEPTH_LAW_FF_DROP = 1, DEPTH_LAW_FF_PRIORITY = 2, DEPTH_LAW_FF_BACK_CALCULATION = 3 };
+enum { DEPTH_LAW_INTEGRAL_PLAIN = 0, DEPTH_LAW_INTEGRAL_CONDITIONAL = 1, DEPTH_LAW_INTEGRAL_BACK_CALCULATION = 2 };
+
+/* The law's constants. The layout is mirrored by ctypes in cosim/control/law.py. */
+typedef struct {
+    int32_t n_x;             /* the state measured: v[0 .. n_x) */
+    int32_t n_ff;            /* then the feedforward that may yield: v[n_x .. n_x + n_ff) */
+    int32_t n_track;         /* then the tracking signals: v[n_x + n_ff .. n_x + n_ff + n_track) */
+    int32_t depth_index;     /* the depth's place in v (the integral's error is v[depth] - v[ref]) */
+    int32_t reference_index; /* z_ref's place in v; -1: no reference (z_ref = 0) */
+    int32_t ff_mode;
+    int32_t integral_mode;
+    int32_t pad;
+    const double *gains;     /* n_x + n_ff + n_track, the row g */
+    double k_i;              /* the integral gain: u includes -k_i eta; 0: no integral */
+    double limit;            /* |u| <= limit when limit > 0 */
+    double rate_step;        /* |u_k - u_k-1| <= rate_step when rate_step > 0 */
+    double h;                /* the step [s] */
+    double tracking_time;    /* T of the back-calculations [s] */
+} CosimDepthLaw;
+
+/* What the law remembers between steps. */
+typedef struct {
+    double eta;       /* the integral of the depth error */
+    double c;         /* the back-calculated part of the feedforward */
+    double previous;  /* the last command (the rate limit's start) */
+    double wanted;    /* the last command before saturation and rate limit (for the record) */
+} CosimDepthLawState;
+
+static inline double cosim_depth_law_saturate(double u, double limit) {
+    if (!(limit > 0.0)) return u;
+    return u > limit ? limit : (u < -limit ? -limit : u);
+}
+
+/* One step: u_k from v_k, the state advanced to k + 1. */
+static inline double cosim_depth_law(const CosimDepthLaw *law, CosimDepthLawState *s, const double *v) {
+    const double *g = law->gains;
+    int32_t n_x = law->n_x, n_ff = law->n_ff, n_track = law->n_track;
+    double u, want;
+    if (law->ff_mode == DEPTH_LAW_FF_SUM) {
+        /* One sum over [x; ff; track] in ascending order: cosim_matvec's arithmetic. */
+        double sum = 0.0;
+        for (int32_t j = 0; j < n_x + n_ff + n_track; j++) sum += g[j] * v[j];
+        if (law->k_i != 0.0) sum -= law->k_i * s->eta;
+        want = sum;
+        u = cosim_depth_law_saturate(sum, law->limit);
+    } else {
+        double fb = 0.0, ff = 0.0;
+        for (int32_t j = 0; j < n_x; j++) fb += g[j] * v[j];
+        for (int32_t j = n_x + n_ff; j < n_x + n_ff + n_track; j++) fb += g[j] * v[j];
+        if (law->k_i != 0.0) fb -= law->k_i * s->eta;
+        for (int32_t j = n_x; j < n_x + n_ff; j++) ff += g[j] * v[j];
+        want = fb + ff;
+        double limit = law->limit;
+        if (law->ff_mode == DEPTH_LAW_FF_DROP) {
+            u = (limit > 0.0 && fabs(want) > limit) ? cosim_depth_law_saturate(fb, limit) : want;
+        } else if (law->ff_mode == DEPTH_LAW_FF_PRIORITY) {
+            u = (limit > 0.0 && fabs(fb) >= limit) ? cosim_depth_law_saturate(fb, limit) : cosim_depth_law_saturate(want, limit);
+        } else {
+            u = cosim_depth_law_saturate(want - s->c, limit);
+            s->c += law->h / law->tracking_time * ((want - u) - s->c);
+        }
+    }
+    if (law->rate_step > 0.0) {
+        double low = s->previous - law->rate_step, high = s->previous + law->rate_step;
+        u = u < low ? low : (u > high ? high : u);
+    }
+    if (law->k_i != 0.0) {
+        double error = v[law->depth_index] - (law->reference_index >= 0 ? v[law->reference_index] : 0.0);
+        if (law->integral_mode == DEPTH_LAW_INTEGRAL_BACK_CALCULATION) {
+            s->eta += law->h * (error + (want - u) / (law->k_i * law->tracking_time));
+        } else if (law->integral_mode == DEPTH_LAW_INTEGRAL_CONDITIONAL) {
+            /* -k_i e is the way the integral moves u: not further into a limit it is held at. */
+            int held = u != want;
+            int further = (want > u && -law->k_i * error > 0.0) || (want < u && -law->k_i * error < 0.0);
+            if (!(held && further)) s->eta += law->h * error;
+        } else {
+            s->eta += law->h * error;
+        }
+    }
+    s->previous = u;
+    s->wanted = want;
+    return u;
+}
+
+#endif
