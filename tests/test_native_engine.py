@@ -361,3 +361,61 @@ def test_an_offset_gain_gives_the_same_bits_in_both_engines():
 
     python, native = run("python"), run("native")
     assert _same_bits(python.data, native.data) and python.column("g.y")[0] == 0.1 * 0.7 + 0.3 * -2.9 + 1 / 3
+
+
+def _law_document(controller: dict, **top: object) -> dict:
+    """A tracking loop on the nonlinear REMUS with scenarios/remus's regular wave: the fin saturates at times."""
+    document = {
+        "name": "law",
+        "time": {"start": 0.0, "stop": 30.0, "step": 0.01},
+        "plant": {"fmu": "AuvNonlinear", "parameters": {"u": 2.0}},
+        "disturbance": {"G": [[0, 1], [-1, 0]], "H": [[0.11, 0], [0.08, 0], [0.13, 0], [0.15, 0]], "xi0": [1, 0]},
+        "controller": {
+            "type": "odrc",
+            "design_model": {"model": "remus", "u": 2.0},
+            "observer": {"poles": [-2, -3]},
+            "fin_limit": 0.2374,
+            **controller,
+        },
+        "reference": {"z": [[5.0, 3.0], [15.0, 3.0], [20.0, 1.0]], "interpolation": "linear"},
+        "output": {"csv": "unused.csv"},
+        **top,
+    }
+    if document["controller"]["type"] == "lqr":
+        del document["controller"]["observer"]
+    return document
+
+
+@pytest.mark.parametrize(
+    "controller, top",
+    [
+        ({"type": "lqr"}, {}),
+        ({"anti_windup": "drop", "fin_rate_limit": 0.5}, {}),
+        ({"anti_windup": "priority", "integral": {"weight": 1.0}}, {}),
+        ({"anti_windup": "back_calculation", "integral": {"weight": 1.0, "anti_windup": "back_calculation"}}, {}),
+        ({"bias_estimate": True}, {"reference": {"z": [[2.0, 2.0]], "prefilter": {"omega": 0.5}}}),
+        ({"type": "regulator", "integral": {"weight": 0.5, "anti_windup": "conditional"}}, {}),
+    ],
+    ids=["lqr-ramp", "drop-rate", "priority-integral", "back-calculation", "bias-prefilter", "regulator-integral"],
+)
+def test_the_depth_law_and_the_schedule_give_the_same_bits_in_both_engines(tmp_path, controller, top):
+    prepared = prepare(validate(_law_document(controller, **top), source="law.yaml", base_dir=tmp_path))
+    assert prepared.law is not None
+    python, native = _assert_engines_agree(prepared)
+    assert python.status == "complete" and native is not None
+    assert np.ptp(python.column("reference.z_ref")) > 0.9  # the command moved
+
+
+def test_operating_point_offsets_give_the_same_bits_in_both_engines(tmp_path):
+    # The plant works in absolute depth: held at 10 m (offset), told to go 2 m deeper; the loop
+    # (and its record) works relative to the operating point.
+    document = _law_document({"type": "lqr"}, reference={"z": [[1.0, 2.0]]})
+    document["plant"] = {
+        "fmu": "AuvNonlinear",
+        "parameters": {"u": 2.0, "z0": 10.0},
+        "map": {"z": {"name": "z", "offset": 10.0}},
+    }
+    document["time"]["stop"] = 20.0
+    prepared = prepare(validate(document, source="offset.yaml", base_dir=tmp_path))
+    python, _ = _assert_engines_agree(prepared)
+    assert abs(python.column("plant.z")[-1] - 2.0) < 0.1 and abs(python.column("plant.z")[0]) < 1e-12

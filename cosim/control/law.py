@@ -22,6 +22,8 @@ import numpy as np
 
 from cosim.components import Stepping
 from cosim.contract import FIN
+from cosim.control.blocks import block_failure
+from cosim.errors import CosimError
 
 __all__ = ["FEEDFORWARD_MODES", "INTEGRAL_MODES", "DepthLawController", "LawSpec", "law_structures"]
 
@@ -164,6 +166,20 @@ class DepthLawController:
 
     def terminate(self) -> None:
         pass
+
+    # The compiled loop runs the same C function on the same structures.
+
+    def native_unsupported(self) -> str | None:
+        return None
+
+    def native_part(self) -> Any:
+        from cosim.native.engine import depth_law_block
+
+        keep = (self._law, self._state, self._gains)
+        return depth_law_block(ctypes.addressof(self._law), ctypes.addressof(self._state), len(self.input_names), keep)
+
+    def native_failure(self, call: str, status: int) -> CosimError:
+        return block_failure(self.name, call, status)
 
 
 def _no_step(time: float, step_size: float) -> None:

@@ -18,12 +18,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
 from cosim.components import Stepping
 from cosim.contract import REFERENCE
+from cosim.control.blocks import block_failure
+from cosim.errors import CosimError
 
 __all__ = ["REFERENCE_OUTPUTS", "Prefilter", "ReferenceSchedule", "ScheduleBlock", "prefilter_matrix"]
 
@@ -84,10 +86,11 @@ class ScheduleBlock:
     """The schedule as a source block: outputs ``z_ref``, ``z_ref_rate`` at each point, no inputs.
 
     The value at t is ``z_i + s_i (t - t_i)`` for the breakpoint i at or before t, computed from t as
-    the compiled loop computes it, so that both give the same bits.
+    the compiled loop computes it, so that both give the same bits. Its outputs at t_k are a
+    function of t_k: a feedthrough block without inputs, evaluated at every point.
     """
 
-    feedthrough = False
+    feedthrough = True
 
     def __init__(self, schedule: ReferenceSchedule, *, name: str = "reference") -> None:
         self.name = name
@@ -120,6 +123,17 @@ class ScheduleBlock:
 
     def terminate(self) -> None:
         pass
+
+    def native_unsupported(self) -> str | None:
+        return None
+
+    def native_part(self) -> Any:
+        from cosim.native.engine import schedule_block
+
+        return schedule_block(self.times, self.depths, self.slopes)
+
+    def native_failure(self, call: str, status: int) -> CosimError:
+        return block_failure(self.name, call, status)
 
 
 def _no_step(time: float, step_size: float) -> None:

@@ -472,8 +472,6 @@ class FmuSlave:
         kinds = sorted({str(k) for k in self._input_kinds + self._output_kinds if k != "real"})
         if kinds:
             return f"{self.name} ({self.path.name}) has {' and '.join(kinds)} ports, which only the Python loop converts"
-        if self._input_offset.any() or self._output_offset.any():
-            return f"{self.name} ({self.path.name}) has operating-point offsets (plant.map offset), which only the Python loop applies"
         return None
 
     def native_part(self) -> Any:
@@ -485,6 +483,9 @@ class FmuSlave:
         assert api is not None and self.native_unsupported() is None
         get_name, set_name = api.value_function_names("real")
         inputs, outputs = self._input_scale, self._output_scale
+        in_offset, out_offset = self._input_offset, self._output_offset
+        # An operating point comes with its scales (ones where none is given), as in the Python loop.
+        scale_inputs, scale_outputs = bool((inputs != 1.0).any() or in_offset.any()), bool((outputs != 1.0).any() or out_offset.any())
         fmi3 = self.fmi_version.startswith("3")
         return NativePart(
             kind=Kind.FMI3 if fmi3 else Kind.FMI2,
@@ -498,8 +499,10 @@ class FmuSlave:
             get_real_status=0 if fmi3 else api.address("fmi2GetRealStatus"),
             in_vrs=np.array([self.value_reference(n) for n in self.input_names] or [0], dtype=np.uint32),
             out_vrs=np.array([self.value_reference(n) for n in self.output_names] or [0], dtype=np.uint32),
-            in_scale=np.ascontiguousarray(inputs) if (inputs != 1.0).any() else None,
-            out_scale=np.ascontiguousarray(outputs) if (outputs != 1.0).any() else None,
+            in_scale=np.ascontiguousarray(inputs) if scale_inputs else None,
+            out_scale=np.ascontiguousarray(outputs) if scale_outputs else None,
+            in_operating_point=np.ascontiguousarray(in_offset) if in_offset.any() else None,
+            out_operating_point=np.ascontiguousarray(out_offset) if out_offset.any() else None,
             keep=[api],
         )
 

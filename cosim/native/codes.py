@@ -22,6 +22,8 @@ class Kind(IntEnum):
     FMI3 = 1
     OUTPUT_BLOCK = 2  # y = M u + offset, saturated: evaluated when read
     STATE_BLOCK = 3  # x[k+1] = M [x[k]; u[k]]: its outputs are its state
+    DEPTH_LAW = 4  # the designed controllers' law (depth_law.h): evaluated when read
+    SCHEDULE = 5  # a depth schedule: its outputs are a function of time
 
 
 class Phase(IntEnum):

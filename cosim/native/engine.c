@@ -25,11 +25,12 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "depth_law.h"
 #include "linear_block.h"
 
 /* The codes shared with Python, whose one table is cosim/native/codes.py: the loader compares
  * it with cosim_engine_codes() below, so that a change here alone is a build error. */
-enum { KIND_FMI2 = 0, KIND_FMI3 = 1, KIND_OUTPUT_BLOCK = 2, KIND_STATE_BLOCK = 3 };
+enum { KIND_FMI2 = 0, KIND_FMI3 = 1, KIND_OUTPUT_BLOCK = 2, KIND_STATE_BLOCK = 3, KIND_DEPTH_LAW = 4, KIND_SCHEDULE = 5 };
 enum { CALL_GET = 0, CALL_SET = 1, CALL_STEP = 2 };
 enum { RUN_DONE = 0, RUN_BUFFER_FULL = 1, RUN_FAILED = 2, RUN_DIVERGED = 3, RUN_PAUSED = 4 };
 #define TERMINATE_REQUESTED 9
@@ -37,11 +38,11 @@ enum { RUN_DONE = 0, RUN_BUFFER_FULL = 1, RUN_FAILED = 2, RUN_DIVERGED = 3, RUN_
 const char *cosim_engine_codes(void) {
     static char codes[512];
     snprintf(codes, sizeof codes,
-             "kind.FMI2=%d kind.FMI3=%d kind.OUTPUT_BLOCK=%d kind.STATE_BLOCK=%d "
+             "kind.FMI2=%d kind.FMI3=%d kind.OUTPUT_BLOCK=%d kind.STATE_BLOCK=%d kind.DEPTH_LAW=%d kind.SCHEDULE=%d "
              "phase.GET=%d phase.SET=%d phase.STEP=%d "
              "run.DONE=%d run.BUFFER_FULL=%d run.FAILED=%d run.DIVERGED=%d run.PAUSED=%d "
              "status.TERMINATE_REQUESTED=%d",
-             KIND_FMI2, KIND_FMI3, KIND_OUTPUT_BLOCK, KIND_STATE_BLOCK, CALL_GET, CALL_SET, CALL_STEP, RUN_DONE,
+             KIND_FMI2, KIND_FMI3, KIND_OUTPUT_BLOCK, KIND_STATE_BLOCK, KIND_DEPTH_LAW, KIND_SCHEDULE, CALL_GET, CALL_SET, CALL_STEP, RUN_DONE,
              RUN_BUFFER_FULL, RUN_FAILED, RUN_DIVERGED, RUN_PAUSED, TERMINATE_REQUESTED);
     return codes;
 }
@@ -78,6 +79,15 @@ typedef struct {
     double *stacked;        /* state block: n_out + n_in scratch for [x; u], u gathered into it */
     void *get_boolean_status; /* FMI 2.0: fmi2GetBooleanStatus, asked after fmi2Discard */
     void *get_real_status;    /* FMI 2.0: fmi2GetRealStatus */
+    /* FMU: its value where the master's is zero (plant.map offset): FMU value = scale * master
+     * value + in_operating_point, master value = (FMU value - out_operating_point) * out_scale;
+     * NULL: none (then in_scale is given whenever in_operating_point is). */
+    const double *in_operating_point;
+    const double *out_operating_point;
+    const CosimDepthLaw *law;     /* depth law: its constants (depth_law.h) */
+    CosimDepthLawState *law_state; /* depth law: what it remembers, advanced once per point */
+    int32_t n_breaks;             /* schedule: matrix = [times; depths; slopes], 3 x n_breaks */
+    int32_t cursor;               /* schedule: the breakpoint at or before the last point (-1: before all) */
 } EngineComponent;
 
 typedef struct {
@@ -137,7 +147,9 @@ static inline int read_outputs(const EngineComponent *c, double *vector) {
         return 0; /* a block's outputs are in the vector already */
     }
     if (status > 1) return status;
-    if (c->out_scale)
+    if (c->out_operating_point)
+        for (size_t i = 0; i < n; i++) out[i] = (out[i] - c->out_operating_point[i]) * c->out_scale[i];
+    else if (c->out_scale)
         for (size_t i = 0; i < n; i++) out[i] = out[i] * c->out_scale[i];
     return 0;
 }
@@ -149,19 +161,37 @@ static inline double *inputs_of(const EngineComponent *c) {
 }
 
 /* Gather a component's inputs from the vector, an FMU's scaled to its units (FMU value = scale *
- * master value: the product the Python loop makes, so the same bits). */
+ * master value + operating point: the arithmetic the Python loop does, so the same bits). */
 static inline void gather(const EngineComponent *c, const double *vector) {
     double *in = inputs_of(c);
     const int64_t *index = c->in_index;
     int n = c->n_in;
-    if (c->in_scale && is_fmu(c))
+    if (c->in_operating_point && is_fmu(c))
+        for (int i = 0; i < n; i++) in[i] = vector[index[i]] * c->in_scale[i] + c->in_operating_point[i];
+    else if (c->in_scale && is_fmu(c))
         for (int i = 0; i < n; i++) in[i] = vector[index[i]] * c->in_scale[i];
     else
         for (int i = 0; i < n; i++) in[i] = vector[index[i]];
 }
 
-/* Evaluate a feedthrough block from its gathered inputs into its outputs. */
-static inline void evaluate(const EngineComponent *c, double *vector) {
+/* The depth command at t: [z_ref, z_ref'] = [z_i + s_i (t - t_i), s_i] for the breakpoint i at
+ * or before t, [0, 0] before the first (cosim/control/reference.py ScheduleBlock, the same
+ * arithmetic). Points come in order, so the breakpoint is searched from the last one. */
+static inline void schedule(EngineComponent *c, double *y, double t) {
+    const double *times = c->matrix, *depths = c->matrix + c->n_breaks, *slopes = c->matrix + 2 * c->n_breaks;
+    int i = c->cursor;
+    while (i < c->n_breaks - 1 && t >= times[i + 1]) i++;
+    c->cursor = i;
+    if (i < 0) {
+        y[0] = y[1] = 0.0;
+    } else {
+        y[0] = depths[i] + slopes[i] * (t - times[i]);
+        y[1] = slopes[i];
+    }
+}
+
+/* Evaluate a feedthrough block at t from its gathered inputs into its outputs. */
+static inline void evaluate(EngineComponent *c, double *vector, double t) {
     double *y = vector + c->out_offset;
     switch (c->kind) {
     case KIND_OUTPUT_BLOCK:
@@ -169,6 +199,14 @@ static inline void evaluate(const EngineComponent *c, double *vector) {
         if (c->offset)
             for (int i = 0; i < c->n_out; i++) y[i] += c->offset[i];
         cosim_saturate(y, (size_t)c->n_out, c->limit);
+        break;
+    case KIND_DEPTH_LAW:
+        /* [delta_s, delta_s_wanted]: the command and what the law wanted before the limits. */
+        y[0] = cosim_depth_law(c->law, c->law_state, c->in_buffer);
+        y[1] = c->law_state->wanted;
+        break;
+    case KIND_SCHEDULE:
+        schedule(c, y, t);
         break;
     default:
         break;
@@ -324,9 +362,9 @@ int cosim_engine_run(EnginePlan *plan, double *rows, int64_t capacity, int64_t *
             }
         }
         for (int f = 0; f < n_feedthrough; f++) {
-            const EngineComponent *c = &components[feedthrough[f]];
+            EngineComponent *c = &components[feedthrough[f]];
             gather(c, vector);
-            evaluate(c, vector);
+            evaluate(c, vector, t);
         }
         if (recorded) {
             int column = record(plan, vector, rows + count * plan->n_recorded, t, bound);

@@ -28,7 +28,7 @@ _STATE_WORDS = {
     RunState.PAUSED: "paused",
 }
 
-__all__ = ["NativeLoop", "NativePart", "Outcome", "output_block", "state_block"]
+__all__ = ["NativeLoop", "NativePart", "Outcome", "depth_law_block", "output_block", "schedule_block", "state_block"]
 
 #: Points the compiled loop runs before it hands control back (a few ms), so that Python sees a
 #: signal (Ctrl-C, a time limit) soon even when few rows are recorded.
@@ -41,9 +41,11 @@ class NativePart:
 
     FMUs (:attr:`Kind.FMI2`, :attr:`Kind.FMI3`) give their instance, the addresses of their get/set
     of reals and doStep (and for FMI 2.0 fmi2GetBooleanStatus and fmi2GetRealStatus, asked whether
-    an fmi2Discard ends the simulation), value references and scales (None: all 1). Blocks give
-    their matrix: :attr:`Kind.OUTPUT_BLOCK` computes y = M u + offset (saturated at ``limit``)
-    when read, :attr:`Kind.STATE_BLOCK` steps x = M [x; u].
+    an fmi2Discard ends the simulation), value references, scales (None: all 1) and operating
+    points (None: 0). Blocks give their matrix: :attr:`Kind.OUTPUT_BLOCK` computes y = M u + offset
+    (saturated at ``limit``) when read, :attr:`Kind.STATE_BLOCK` steps x = M [x; u],
+    :attr:`Kind.SCHEDULE` reads its breakpoints ``[times; depths; slopes]`` at t. A
+    :attr:`Kind.DEPTH_LAW` gives the addresses of its law and state (``depth_law.h``).
     """
 
     kind: Kind
@@ -62,6 +64,10 @@ class NativePart:
     matrix: np.ndarray | None = None
     limit: float = math.nan
     offset: np.ndarray | None = None
+    in_operating_point: np.ndarray | None = None  # FMU value = scale * value + this (then in_scale is set)
+    out_operating_point: np.ndarray | None = None  # value = (FMU value - this) * out_scale (then out_scale is set)
+    law: int = 0  # depth law: the address of its CosimDepthLaw
+    law_state: int = 0  # depth law: the address of its CosimDepthLawState
     keep: list[Any] = field(default_factory=list)  # objects the addresses belong to
 
 
@@ -87,6 +93,12 @@ class _Component(ctypes.Structure):
         ("stacked", ctypes.c_void_p),
         ("get_boolean_status", ctypes.c_void_p),
         ("get_real_status", ctypes.c_void_p),
+        ("in_operating_point", ctypes.c_void_p),
+        ("out_operating_point", ctypes.c_void_p),
+        ("law", ctypes.c_void_p),
+        ("law_state", ctypes.c_void_p),
+        ("n_breaks", ctypes.c_int32),
+        ("cursor", ctypes.c_int32),
     ]
 
 
@@ -149,6 +161,18 @@ def state_block(matrix: np.ndarray, n_in: int) -> NativePart:
     return NativePart(Kind.STATE_BLOCK, n_in=n_in, n_out=matrix.shape[0], matrix=matrix)
 
 
+def depth_law_block(law: int, state: int, n_in: int, keep: Sequence[Any]) -> NativePart:
+    """The depth law (``depth_law.h``) at the addresses of its constants and state, over ``n_in``
+    inputs; its outputs are ``[delta_s, delta_s_wanted]``; ``keep`` owns the addresses."""
+    return NativePart(Kind.DEPTH_LAW, n_in=n_in, n_out=2, law=law, law_state=state, keep=list(keep))
+
+
+def schedule_block(times: np.ndarray, depths: np.ndarray, slopes: np.ndarray) -> NativePart:
+    """A depth schedule read at each point: outputs ``[z_ref, z_ref']``, no inputs."""
+    breakpoints = np.ascontiguousarray(np.vstack([times, depths, slopes]), dtype=np.float64)
+    return NativePart(Kind.SCHEDULE, n_in=0, n_out=2, matrix=breakpoints)
+
+
 def _address(array: np.ndarray | None) -> int | None:
     return None if array is None else int(array.ctypes.data)
 
@@ -202,6 +226,7 @@ class NativeLoop:
             buffer = np.zeros(max(1, part.n_in))
             stacked = np.zeros(max(1, part.n_in + part.n_out)) if part.kind == Kind.STATE_BLOCK else None
             arrays = [index, buffer, stacked, part.in_vrs, part.out_vrs, part.in_scale, part.out_scale, part.matrix, part.offset]
+            arrays += [part.in_operating_point, part.out_operating_point]
             self._keep += [a for a in arrays if a is not None] + part.keep
             c = components[i]
             c.kind, c.n_in, c.n_out, c.out_offset = part.kind, part.n_in, part.n_out, int(out_offsets[i])
@@ -216,6 +241,10 @@ class NativeLoop:
             c.in_vrs, c.out_vrs, c.matrix = _address(part.in_vrs), _address(part.out_vrs), _address(part.matrix)
             c.limit, c.offset, c.stacked = part.limit, _address(part.offset), _address(stacked)
             c.get_boolean_status, c.get_real_status = part.get_boolean_status or None, part.get_real_status or None
+            c.in_operating_point, c.out_operating_point = _address(part.in_operating_point), _address(part.out_operating_point)
+            c.law, c.law_state = part.law or None, part.law_state or None
+            c.n_breaks = part.matrix.shape[1] if part.kind == Kind.SCHEDULE and part.matrix is not None else 0
+            c.cursor = -1
         order = np.array(list(stateful) or [0], dtype=np.int32), np.array(list(feedthrough) or [0], dtype=np.int32)
         self._keep += [components, *order]
         plan = _Plan()

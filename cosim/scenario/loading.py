@@ -229,8 +229,9 @@ def _law(block: dict[str, Any]) -> dict[str, Any]:
         law["anti_windup"] = DEFAULT_ANTI_WINDUP if anti_windup is True else anti_windup
     if "tracking_time" in block:
         law["tracking_time"] = float(block["tracking_time"])
-    if block.get("bias_estimate") is not None:
-        law["bias_estimate"] = BiasSpec(**block["bias_estimate"])
+    bias = block.get("bias_estimate")
+    if bias not in (None, False):
+        law["bias_estimate"] = BiasSpec() if bias is True else BiasSpec(**bias)
     return law
 
 

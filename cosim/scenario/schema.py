@@ -180,8 +180,9 @@ SCHEMA: dict[str, Any] = {
                 },
                 "anti_windup": {"anyOf": [{"type": "boolean"}, {"enum": ["none", "drop", "priority", "back_calculation"]}]},
                 "tracking_time": {"type": "number", "exclusiveMinimum": 0},
+                # true: the default variances; a mapping: some of them given.
                 "bias_estimate": {
-                    "type": ["object", "null"],
+                    "type": ["object", "boolean", "null"],
                     "additionalProperties": False,
                     "properties": {
                         "process_noise": {"type": "number", "exclusiveMinimum": 0},

@@ -206,6 +206,10 @@ class ScheduleSpec(Block):
 
     schedule: ReferenceSchedule = field(kw_only=True)
 
+    @property
+    def feedthrough(self) -> bool:
+        return True  # a function of t_k, read at every point
+
     def build(self) -> Component:
         from cosim.control.reference import ScheduleBlock
 
