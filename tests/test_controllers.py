@@ -296,7 +296,12 @@ def test_a_controller_fmu_of_another_exporter_runs_with_the_standard_timing(tmp_
     assert np.max(np.abs(fmu.result.data - python.result.data)) <= 1e-12
     assert np.max(np.abs(fmu.result.column("delta_s"))) == 1.0  # the limiter holds the FMU's command
     assert fmu.metadata["master"]["engine"] == "native"  # the compiled loop runs the controller FMU too
-    assert fmu.metadata["controller"]["map"]["inputs"][1] == {"contract": "theta", "name": "pitch_deg", "scale": pytest.approx(180 / np.pi), "offset": 0.0}
+    assert fmu.metadata["controller"]["map"]["inputs"][1] == {
+        "contract": "theta",
+        "name": "pitch_deg",
+        "scale": pytest.approx(180 / np.pi),
+        "offset": 0.0,
+    }
     assert fmu.metadata["fmus"]["controller"]["sha256"] == fmu.metadata["controller"]["sha256"]
 
 
