@@ -21,9 +21,9 @@ from fmpy.validation import validate_fmu
 from ssp_support import ssd_component, ssd_document
 
 from cosim.cli import EXIT_BAD_INPUT, main
-from cosim.fmu.inspect import describe_fmu, format_description
-from cosim.fmu.linearize import linearize_fmu
 from cosim.plant.design_models import paper_model
+from cosim.plant.inspect import describe_fmu, format_description
+from cosim.plant.linearize import linearize_fmu
 from cosim.scenario import validate
 from cosim.sim.closed_loop import run_prepared
 from cosim.sim.prepare import prepare

@@ -15,8 +15,8 @@ from foreign_vehicle import UNITS, build_foreign_vehicle
 from cosim.cli import main
 from cosim.errors import InputError
 from cosim.fmu.build import model_names, sources_root
-from cosim.fmu.inspect import describe_fmu, format_description
 from cosim.fmu.ref import find_fmu_file as resolve_fmu
+from cosim.plant.inspect import describe_fmu, format_description
 
 
 @pytest.fixture(scope="session")

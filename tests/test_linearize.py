@@ -19,9 +19,9 @@ from scipy.linalg import expm
 
 from cosim.cli import main
 from cosim.errors import InputError
-from cosim.fmu.linearize import Linearization, controllability, linearize_fmu
 from cosim.fmu.slave import FmuSlave
 from cosim.plant.design_models import load_coefficients, mass_matrix, paper_model, remus_model
+from cosim.plant.linearize import Linearization, controllability, linearize_fmu
 
 DEG = 180.0 / math.pi
 
@@ -378,3 +378,47 @@ def test_cli_linearize_bad_number_option(capsys: pytest.CaptureFixture[str]) -> 
         main(["linearize", "AuvLinear", "--tau", "-1"])
     assert caught.value.code == 2
     assert "expected a finite number > 0 but found '-1'" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- in a prepared scenario
+
+
+def test_a_prepared_scenario_resolves_its_plant_map_once(monkeypatch: pytest.MonkeyPatch, auv_nonlinear_fmu: Path) -> None:
+    """``design_model: {model: linearize}`` linearises through the map the run uses, resolved once."""
+    import cosim.plant.linearize as linearize_module
+    import cosim.sim.prepare as prepare_module
+    from cosim.plant.mapping import resolve_plant_map
+    from cosim.scenario import validate
+
+    calls: list[str] = []
+
+    def counted(*args: object, **kwargs: object) -> object:
+        calls.append(str(kwargs.get("source")))
+        return resolve_plant_map(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(prepare_module, "resolve_plant_map", counted)
+    monkeypatch.setattr(linearize_module, "resolve_plant_map", counted)
+    document = {
+        "name": "s",
+        "time": {"stop": 1.0, "step": 0.01},
+        "plant": {"fmu": str(auv_nonlinear_fmu), "parameters": {"u": 1.54}},
+        "controller": {"type": "lqr", "design_model": {"model": "linearize"}},
+    }
+    prepared = prepare_module.prepare(validate(document, source="s.yaml", base_dir=auv_nonlinear_fmu.parent))
+    assert calls == ["s.yaml"]
+    A, B = remus_model(u=1.54)
+    assert prepared.design_plant is not None
+    assert np.abs(prepared.design_plant[0] - A).max() < 1e-4 and np.abs(prepared.design_plant[1] - B).max() < 1e-4
+
+
+def test_a_resolved_map_and_a_name_map_are_not_both_taken(foreign_vehicle_fmu: Path) -> None:
+    from cosim.fmu.ref import locate_fmu
+    from cosim.plant.mapping import resolve_plant_map
+
+    fmu = locate_fmu(foreign_vehicle_fmu, what="plant")
+    mapping = resolve_plant_map(fmu.description, fmu_name=fmu.name, name_map=foreign_map(), source="s", with_disturbance=False)
+    lin = linearize_fmu(fmu, mapping=mapping)
+    A, B = paper_model()
+    assert max_error(lin, A, B) < 1e-6
+    with pytest.raises(TypeError, match="not both"):
+        linearize_fmu(fmu, mapping=mapping, name_map=foreign_map())

@@ -18,7 +18,7 @@ import threading
 from collections.abc import Iterator, Sequence
 
 from cosim import __version__
-from cosim.cli import batch, export, fmus, post, scenarios
+from cosim.cli import batch, export, fmus, plants, post, scenarios
 from cosim.cli.arguments import VERBOSE_HELP
 from cosim.cli.console import ForgivingOutput
 from cosim.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, CosimError, Stopped
@@ -29,7 +29,7 @@ __all__ = ["EXIT_BAD_INPUT", "EXIT_OK", "EXIT_RUN_FAILED", "build_parser", "main
 EXIT_INTERRUPTED = 130
 
 # The command groups, in the order their commands appear in ``cosim --help``.
-COMMAND_GROUPS = (scenarios, batch, fmus, export, post)
+COMMAND_GROUPS = (scenarios, batch, fmus, plants, export, post)
 
 
 def build_parser() -> argparse.ArgumentParser:

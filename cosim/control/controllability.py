@@ -1,6 +1,6 @@
 """Controllability of a pair (A, B) in numbers: the rank, the uncontrollable modes, the PBH margin.
 
-For a pair estimated from an FMU by finite differences (:mod:`cosim.fmu.linearize`) a yes/no
+For a pair estimated from an FMU by finite differences (:mod:`cosim.plant.linearize`) a yes/no
 rank is not enough; the Popov-Belevitch-Hautus margin says how far from uncontrollable it is.
 """
 

@@ -170,9 +170,10 @@ def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbanc
 
 
 def _design_model(
-    model: DesignModelSpec, plant: PlantSpec, plant_fmu: FmuRef, source: str
+    model: DesignModelSpec, plant: PlantSpec, plant_fmu: FmuRef, plant_map: PlantMapping, source: str
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """A, B for the synthesis and a record of where they came from."""
+    """A, B for the synthesis and a record of where they came from (``plant_map``: the plant's
+    map, resolved once for the run and the linearisation)."""
     if model.model == "matrices":
         assert model.A is not None and model.B is not None
         return np.array(model.A), np.array(model.B), {"source": "scenario A, B"}
@@ -182,12 +183,12 @@ def _design_model(
         A, B = paper_model()
         return A, B, {"source": "paper eq. 31"}
     if model.model == "linearize":
-        from cosim.fmu.linearize import DEFAULT_EPSILON, DEFAULT_TAU, linearize_fmu
+        from cosim.plant.linearize import DEFAULT_EPSILON, DEFAULT_TAU, linearize_fmu
 
         found = linearize_fmu(
             plant_fmu,
             parameters=plant.parameters,
-            name_map=plant.name_map,
+            mapping=plant_map,
             at=model.at,
             tau=model.tau if model.tau is not None else DEFAULT_TAU,
             epsilon=model.epsilon if model.epsilon is not None else DEFAULT_EPSILON,
@@ -284,7 +285,7 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
             plant_inputs = (plant_fmu.sha256, scenario.plant.parameters, scenario.plant.name_map) if spec.model == "linearize" else ()
             A, B, model_info = cache.get(
                 ("design model", spec, plant_inputs),
-                partial(_design_model, spec, scenario.plant, plant_fmu, source),
+                partial(_design_model, spec, scenario.plant, plant_fmu, plant_map, source),
                 remember_errors=False,
             )
             synthesis = (controller.type, controller.alpha, controller.Q, controller.R)

@@ -1,4 +1,4 @@
-"""The finite-difference sizes of :mod:`cosim.fmu.linearize`, apart so the command line can show
+"""The finite-difference sizes of :mod:`cosim.plant.linearize`, apart so the command line can show
 them without importing FMPy and numpy."""
 
 __all__ = ["DEFAULT_EPSILON", "DEFAULT_TAU"]

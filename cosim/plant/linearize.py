@@ -40,10 +40,10 @@ import numpy as np
 from cosim.contract import DISTURBANCES, FIN, STATES
 from cosim.control.controllability import Controllability, controllability
 from cosim.errors import FMUError, InputError
-from cosim.fmu.differences import DEFAULT_EPSILON, DEFAULT_TAU
 from cosim.fmu.ref import FmuRef, locate_fmu
 from cosim.fmu.slave import FmuSlave
 from cosim.numbers import positive_number
+from cosim.plant.differences import DEFAULT_EPSILON, DEFAULT_TAU
 from cosim.plant.mapping import REAL_TYPES, MappedSignal, PlantMapping, resolve_plant_map, variable_unit
 
 __all__ = ["DEFAULT_EPSILON", "DEFAULT_TAU", "Controllability", "Linearization", "controllability", "linearize_fmu"]
@@ -226,6 +226,7 @@ def linearize_fmu(
     parameters: Mapping[str, Any] | None = None,
     at: Mapping[str, float] | None = None,
     name_map: Mapping[str, Any] | None = None,
+    mapping: PlantMapping | None = None,
     tau: float = DEFAULT_TAU,
     epsilon: float = DEFAULT_EPSILON,
     use_fmu_state: bool | None = None,
@@ -267,6 +268,10 @@ def linearize_fmu(
         (pitch in degrees: ``{"theta": {"name": "pitch_deg", "unit": "deg"}}``). A and B come
         out in contract units; an initial-state parameter takes the scale of its output unless
         mapped with its own.
+    mapping
+        The map already resolved against this FMU (:func:`~cosim.plant.mapping.resolve_plant_map`
+        with these ``parameters``), as a prepared scenario has it; instead of ``name_map`` and
+        ``initial_state_parameters``.
     tau, epsilon
         Probe step [s] and perturbation (contract units); the defaults and their error budget
         are explained beside :data:`DEFAULT_TAU`.
@@ -331,19 +336,22 @@ def linearize_fmu(
         if key[:-1] not in STATES:
             raise InputError(f"{source}: initial_state_parameters: {state!r} is not a contract state; expected one of {', '.join(STATES)}")
         raw_map[key] = name
+    if mapping is not None and raw_map:
+        raise TypeError("linearize_fmu: give mapping, or name_map and initial_state_parameters, not both")
     parameters = dict(parameters or {})
     description = fmu.description
     used_inputs = tuple(dict.fromkeys(inputs + tuple(k for k in _CONTRACT_INPUTS if k in at)))
-    mapping = resolve_plant_map(
-        description,
-        fmu_name=path.name,
-        name_map=raw_map,
-        parameters=parameters,
-        source=source,
-        with_disturbance=any(i in DISTURBANCES for i in used_inputs),
-        map_key=map_key,
-        parameters_key=parameters_key,
-    )
+    if mapping is None:
+        mapping = resolve_plant_map(
+            description,
+            fmu_name=path.name,
+            name_map=raw_map,
+            parameters=parameters,
+            source=source,
+            with_disturbance=any(i in DISTURBANCES for i in used_inputs),
+            map_key=map_key,
+            parameters_key=parameters_key,
+        )
     input_signals = {mapping.fin.contract: mapping.fin} | {s.contract: s for s in mapping.disturbances}
     missing = [i for i in used_inputs if i not in input_signals]
     if missing:

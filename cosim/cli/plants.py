@@ -1,0 +1,202 @@
+"""The plant commands: ``cosim inspect``, ``cosim linearize``.
+
+``cosim inspect FMU`` prints what a user needs to write a ``plant.map``; ``cosim linearize
+PLANT`` prints the plant's A and B about a trim point, and their controllability. FMU is a path
+or a built-in name (AuvLinear, AuvNonlinear, WaveExosystem). Bad input raises
+:class:`~cosim.errors.InputError`, which the CLI turns into one message and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from cosim.cli.arguments import add_command, parse_assignments, positive_float_type
+from cosim.errors import EXIT_OK, InputError
+
+__all__ = ["register"]
+
+if TYPE_CHECKING:
+    import numpy as np
+
+
+# ---------------------------------------------------------------------------- inspect
+
+
+def _cmd_inspect(args: argparse.Namespace) -> int:
+    """Show what an FMU offers, to write a scenario's plant.map."""
+    from cosim.fmu.ref import find_fmu_file
+    from cosim.plant.inspect import describe_fmu, format_description
+
+    description = describe_fmu(find_fmu_file(args.fmu, what="FMU"))
+    if args.json:
+        print(json.dumps(description, indent=2))
+    else:
+        print(format_description(description, all_variables=args.all), end="")
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------- linearize
+
+
+def _name_map(args: argparse.Namespace) -> dict[str, Any]:
+    names = parse_assignments(args.map, "--map", kind="name")
+    units = parse_assignments(args.unit, "--unit", kind="name")
+    scales = parse_assignments(args.scale, "--scale")
+    both = sorted(set(units) & set(scales))
+    if both:
+        raise InputError(f"--unit and --scale: give one of them for {', '.join(both)}, not both")
+    result: dict[str, Any] = dict(names)
+    for contract, unit in units.items():
+        result[contract] = {"name": names.get(contract, contract), "unit": unit}
+    for contract, scale in scales.items():
+        result[contract] = {"name": names.get(contract, contract), "scale": scale}
+    return result
+
+
+def _cell(value: float, full: bool) -> str:
+    if full:
+        return repr(float(value))
+    text = f"{value:.6f}"
+    return "0.000000" if text == "-0.000000" else text
+
+
+def format_matrix(M: np.ndarray, rows: Sequence[str], columns: Sequence[str], *, full: bool = False) -> list[str]:
+    """Right-aligned columns with row and column labels."""
+    import numpy as np
+
+    cells = [[_cell(v, full) for v in row] for row in np.atleast_2d(M)]
+    width = max([len(c) for c in columns] + [len(c) for row in cells for c in row])
+    label = max(len(r) for r in rows)
+    lines = ["  " + " " * label + "  " + "  ".join(c.rjust(width) for c in columns)]
+    for name, row in zip(rows, cells):
+        lines.append("  " + name.ljust(label) + "  " + "  ".join(c.rjust(width) for c in row))
+    return lines
+
+
+def _vector(names: Sequence[str], values: Sequence[float], full: bool) -> str:
+    return "[" + ", ".join(f"{n} {repr(float(v)) if full else f'{v:.6g}'}" for n, v in zip(names, values)) + "]"
+
+
+def format_linearization(lin: Any, control: Any, *, full: bool = False) -> str:
+    """The text ``cosim linearize`` prints."""
+    import numpy as np
+
+    from cosim.control.checks import format_complex
+
+    lines = [f"{Path(lin.fmu).name} linearised about the trim point"]
+    lines.append(f"  x* = {_vector(lin.states, lin.x_trim, full)}, u* = {_vector(lin.inputs, lin.u_trim, full)}")
+    # The derivative estimate is good to ~1e-10 (truncation tau^2, round-off eps/tau): 1e-6 is zero.
+    equilibrium = float(np.abs(lin.f_trim).max(initial=0.0)) <= 1e-6
+    lines.append(
+        f"  x'(x*, u*) = {_vector(lin.states, lin.f_trim, full)}"
+        + ("  (an equilibrium)" if equilibrium else "  (not an equilibrium; the central differences remove this constant term)")
+    )
+    perturbation = (
+        "inputs perturbed from a saved FMU state (fmi2GetFMUstate/fmi2SetFMUstate)"
+        if lin.perturbation == "fmu-state"
+        else "inputs perturbed by re-initialising"
+    )
+    lines.append(
+        f"  method: {lin.method}; tau {lin.tau:g} s, epsilon {lin.epsilon:g}; {perturbation}; states perturbed "
+        f"by re-initialising ({lin.reinitialisation}); {lin.evaluations} evaluations"
+    )
+    mapped = [
+        f"{k} -> {v['name']}" + (f" (x {v['scale']:.10g})" if v["scale"] != 1.0 else "")
+        for k, v in lin.variables.items()
+        if k != v["name"] or v["scale"] != 1.0
+    ]
+    if mapped:
+        lines.append("  map: " + ", ".join(mapped))
+    for warning in lin.warnings:
+        lines.append(f"  warning: {warning}")
+    lines += ["", f"A  (x' = A x + B u, x = [{', '.join(lin.states)}], u = [{', '.join(lin.inputs)}])"]
+    lines += format_matrix(lin.A, lin.states, lin.states, full=full)
+    lines += ["", "B"]
+    lines += format_matrix(lin.B, lin.states, lin.inputs, full=full)
+    lines += ["", f"Controllability: {control.summary()}"]
+    lines.append("  open-loop eigenvalues: " + ", ".join(format_complex(e) for e in control.eigenvalues))
+    return "\n".join(lines) + "\n"
+
+
+def _cmd_linearize(args: argparse.Namespace) -> int:
+    """Linearise a plant FMU (outputs w, q, theta, z; inputs delta_s, F_w..F_z; initial-state
+    parameters w0..z0, or mapped names) by finite differences about a trim point."""
+    from cosim.fmu.ref import locate_fmu
+    from cosim.plant.linearize import linearize_fmu
+
+    plant = locate_fmu(args.plant, what="PLANT")
+    name_map = _name_map(args)
+    at = parse_assignments(args.at, "--at")
+    parameters = parse_assignments(args.param, "--param", kind="value")
+    inputs = tuple(args.input) if args.input else ("delta_s",)
+    lin = linearize_fmu(
+        plant,
+        inputs=inputs,
+        parameters=parameters,
+        at=at,
+        name_map=name_map,
+        tau=args.tau,
+        epsilon=args.epsilon,
+        use_fmu_state=False if args.reinitialise else None,
+        source=plant.name,
+        map_key="--map",
+        parameters_key="--param",
+    )
+    control = lin.controllability(tol=args.rank_tol)
+    if args.json:
+        print(json.dumps(lin.to_dict() | {"controllability": control.to_dict()}, indent=2))
+    else:
+        print(format_linearization(lin, control, full=args.full), end="")
+    return EXIT_OK
+
+
+def register(subparsers: Any) -> None:
+    """Add ``inspect`` and ``linearize`` to the ``cosim`` command."""
+    from cosim.plant.differences import DEFAULT_EPSILON, DEFAULT_TAU
+
+    inspect = add_command(
+        subparsers, "inspect", _cmd_inspect, summary="show an FMU's interface: kinds, capabilities, variables with units and start values"
+    )
+    inspect.add_argument("fmu", metavar="FMU", help="an .fmu file or a built-in FMU name")
+    inspect.add_argument("--all", action="store_true", help="list every indexed variable instead of one line per array")
+    inspect.add_argument("--json", action="store_true", help="print the description as JSON")
+
+    linearize = add_command(
+        subparsers, "linearize", _cmd_linearize, summary="linearise a plant FMU about a trim point: A, B and their controllability"
+    )
+    linearize.add_argument("plant", metavar="PLANT", help="an .fmu file or a built-in FMU name")
+    linearize.add_argument(
+        "--map",
+        action="append",
+        metavar="CONTRACT=NAME",
+        help="the FMU's name of a contract variable (repeatable; default: the contract name)",
+    )
+    linearize.add_argument(
+        "--unit",
+        action="append",
+        metavar="CONTRACT=UNIT",
+        help="the FMU's unit of a contract variable, e.g. theta=deg (default: the contract unit)",
+    )
+    linearize.add_argument("--scale", action="append", metavar="CONTRACT=FACTOR", help="FMU value = FACTOR * contract value (default 1)")
+    linearize.add_argument("--at", action="append", metavar="NAME=VALUE", help="trim point, contract states and inputs (default 0)")
+    linearize.add_argument(
+        "--param", action="append", metavar="NAME=VALUE", help="FMU start value, by the FMU's name (default: the FMU's own)"
+    )
+    linearize.add_argument("--input", action="append", metavar="CONTRACT", help="a column of B (repeatable; default delta_s)")
+    linearize.add_argument("--tau", type=positive_float_type, default=DEFAULT_TAU, help=f"probe step in s (default {DEFAULT_TAU:g})")
+    linearize.add_argument(
+        "--epsilon", type=positive_float_type, default=DEFAULT_EPSILON, help=f"perturbation (default {DEFAULT_EPSILON:g})"
+    )
+    linearize.add_argument("--reinitialise", action="store_true", help="perturb inputs by re-initialising, not from a saved FMU state")
+    linearize.add_argument(
+        "--rank-tol",
+        type=positive_float_type,
+        default=None,
+        help="singular values at or below this count as zero in the rank (default: n^2 eps max(|A|_1, |B|_1, 1))",
+    )
+    linearize.add_argument("--full", action="store_true", help="print every number to full precision")
+    linearize.add_argument("--json", action="store_true", help="print the result as JSON")
