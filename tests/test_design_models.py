@@ -254,3 +254,75 @@ def test_speed_must_be_positive(u):
         remus_model(u=u)
     with pytest.raises(SynthesisError, match=r"u must be a (finite )?forward speed"):
         paper_slips_model(u=u)
+
+
+# --- design models in a prepared scenario ----------------------------------------------------
+
+
+def _prepared(plant: dict, design_model: dict, *, u_given: bool = True):
+    """A scenario prepared with this plant and design model; ``u_given=False`` leaves the speed
+    of ``model: remus`` unset (None), as a scenario that gives no ``u`` is read."""
+    import dataclasses
+
+    from cosim.scenario import validate
+    from cosim.sim.prepare import prepare
+
+    document = {
+        "name": "s",
+        "time": {"stop": 1.0, "step": 0.01},
+        "plant": plant,
+        "controller": {"type": "lqr", "design_model": design_model},
+    }
+    scenario = validate(document, source="s.yaml", base_dir=Path.cwd())
+    if not u_given:
+        controller = scenario.controller
+        assert controller.design_model is not None and controller.design_model.model == "remus"
+        model = dataclasses.replace(controller.design_model, u=None)
+        scenario = dataclasses.replace(scenario, controller=dataclasses.replace(controller, design_model=model))
+    return prepare(scenario)
+
+
+def test_remus_model_without_a_speed_on_a_plant_without_u_is_refused():
+    with pytest.raises(InputError) as caught:
+        _prepared({"fmu": "AuvLinear"}, {"model": "remus"}, u_given=False)
+    message = str(caught.value)
+    assert message.startswith("s.yaml: controller.design_model.u: model: remus linearises the coefficients at a forward speed")
+    assert "the plant FMU AuvLinear.fmu has no variable u" in message and "expected controller.design_model.u" in message
+
+
+def test_remus_model_without_a_speed_takes_the_plants_u():
+    default = _prepared({"fmu": "AuvNonlinear"}, {"model": "remus"}, u_given=False)
+    assert default.design_model["u"] == 2.0 and default.design_model["u_from"] == "the start value of AuvNonlinear.fmu's u"
+    slower = _prepared({"fmu": "AuvNonlinear", "parameters": {"u": 1.54}}, {"model": "remus"}, u_given=False)
+    assert slower.design_model["u"] == 1.54 and slower.design_model["u_from"] == "plant.parameters.u"
+    assert slower.design_plant is not None
+    A, B = remus_model(u=1.54)
+    np.testing.assert_array_equal(slower.design_plant[0], A)
+    np.testing.assert_array_equal(slower.design_plant[1], B)
+    given = _prepared({"fmu": "AuvLinear"}, {"model": "remus", "u": 1.0})
+    assert given.design_model["u"] == 1.0 and given.design_model["u_from"] == "controller.design_model.u"
+
+
+@pytest.mark.parametrize(
+    ("design_model", "expected"),
+    [
+        ({"model": "paper"}, paper_model),
+        ({"model": "remus", "u": 1.54}, lambda: remus_model(u=1.54)),
+        (
+            {"A": np.diag([-1.0, -2.0, -3.0, -4.0]).tolist(), "B": [[1.0], [1.0], [1.0], [1.0]]},
+            lambda: (np.diag([-1.0, -2.0, -3.0, -4.0]), np.ones((4, 1))),
+        ),
+        ({"model": "linearize"}, paper_model),
+    ],
+)
+def test_the_metadata_records_a_and_b_of_every_design_model(design_model, expected):
+    import json
+
+    from cosim.sim.metadata import design_metadata
+
+    prepared = _prepared({"fmu": "AuvLinear"}, design_model)
+    record = json.loads(json.dumps(design_metadata(prepared)))["design_model"]
+    A, B = expected()
+    np.testing.assert_allclose(record["A"], A, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(record["B"], B, rtol=0, atol=1e-6)
+    assert record["source"]

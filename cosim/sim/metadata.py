@@ -60,13 +60,22 @@ def design_metadata(prepared: Prepared) -> dict[str, Any] | None:
             "Q": controller.Q.tolist(),
             "R": controller.R.tolist(),
             "alpha": controller.alpha,
-            "design_model": prepared.design_model,
+            # A and B beside where they came from, whatever the design model (docs/results.md).
+            "design_model": _with_matrices(prepared),
             "feedforward": controller.feedforward,
         }
     )
     if prepared.observer is not None:
         design_info["observer"] = observer_to_dict(prepared.observer)
     return design_info
+
+
+def _with_matrices(prepared: Prepared) -> dict[str, Any]:
+    record = dict(prepared.design_model)
+    if prepared.design_plant is not None:
+        A, B = prepared.design_plant
+        record.update({"A": A.tolist(), "B": B.tolist()})
+    return record
 
 
 def run_metadata(prepared: Prepared, result: RunResult, elapsed: float, *, columns: list[str] | None = None) -> dict[str, Any]:

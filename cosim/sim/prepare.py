@@ -196,10 +196,23 @@ def _design_model(
         )
         record = {**found.to_dict(), "source": f"linearised from the plant FMU {plant_fmu.name}"}
         return np.array(found.A), np.array(found.B), record
-    assert model.u is not None
-    A, B = remus_model(u=model.u, coefficients=model.coefficients)
+    speed, speed_from = model.u, "controller.design_model.u"
+    if speed is None:
+        # No speed given: the plant's own forward speed, if it has one by the contract's name.
+        variable = next((v for v in plant_fmu.description.modelVariables if v.name == "u"), None)
+        if "u" in plant.parameters:
+            speed, speed_from = float(plant.parameters["u"]), "plant.parameters.u"
+        elif variable is not None and variable.start is not None:
+            speed, speed_from = float(variable.start), f"the start value of {plant_fmu.name}'s u"
+        else:
+            raise InputError(
+                f"{source}: controller.design_model.u: model: remus linearises the coefficients at a forward speed, and "
+                f"the plant FMU {plant_fmu.name} has no variable u to take it from; expected controller.design_model.u "
+                f"(the plant's forward speed in m/s, e.g. u: 1.54)"
+            )
+    A, B = remus_model(u=speed, coefficients=model.coefficients)
     origin = str(model.coefficients) if model.coefficients is not None else "REMUS coefficients (Prestero 2001)"
-    return A, B, {"source": f"linearised from {origin} at u = {model.u} m/s"}
+    return A, B, {"source": f"linearised from {origin} at u = {speed} m/s", "u": speed, "u_from": speed_from}
 
 
 def _synthesise(controller: ControllerSpec, A: np.ndarray, B: np.ndarray, G: np.ndarray | None, H: np.ndarray | None) -> Design:
