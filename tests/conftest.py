@@ -73,6 +73,15 @@ def foreign_vehicle_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def actuated_vehicle_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A linear vehicle whose fin acts through a servo (lag, rate limit or delay, by parameters;
+    tests/actuated_vehicle.py), built once."""
+    from actuated_vehicle import build_actuated_vehicle
+
+    return build_actuated_vehicle(tmp_path_factory.mktemp("actuated"))
+
+
+@pytest.fixture(scope="session")
 def fmi3_paths() -> dict[str, Path]:
     """The project's FMUs built as FMI 3.0 Co-Simulation FMUs, by model name."""
     return {name: ensure_fmu(name, fmi_version="3.0") for name in model_names()}

@@ -357,6 +357,7 @@ def _rows_that_fit(w: Workspace, before: dict[str, int], output: str) -> None:
     clean = _clean_rows(w, stop=30.0)
     assert _bits(rows) == _bits(clean)[: len(rows)]
 
+
 # ---------------------------------------------------------------------------------- SSP systems
 
 
@@ -406,6 +407,16 @@ def _source_outside(w: Workspace) -> None:
     plant.parent.mkdir()
     plant.write_bytes(w.fixture("fmu_paths")["AuvLinear"].read_bytes())
     _system(w, ('source="resources/plant.fmu"', 'source="../elsewhere/AuvLinear.fmu"'))
+
+
+# ------------------------------------------------------------------------------------- vehicles
+
+
+def _servo_plant(w: Workspace, parameters: dict[str, float] | None = None, **scenario: object) -> None:
+    """The linear vehicle with a fin servo (tests/actuated_vehicle.py) as ``servo.fmu``, and a
+    scenario on it with these plant parameters and top-level keys."""
+    (w.root / "servo.fmu").write_bytes(w.fixture("actuated_vehicle_fmu").read_bytes())
+    w.scenario(plant={"fmu": "servo.fmu", "parameters": parameters or {}}, **scenario)
 
 
 # ---------------------------------------------------------------------------------------- the cases
@@ -1207,6 +1218,40 @@ CASES: list[Case] = [
         "ssd:Connection controller.delta_s -> plnat.delta_s: no component 'plnat' (closest: plant)",
         NOTHING,
         lambda w: _system(w, ('endElement="plant"', 'endElement="plnat"')),
+    ),
+    # --- Vehicles: plants from other exporters, as they are (cosim/plant/)
+    Case(
+        "Vehicles",
+        "`cosim linearize` of a plant whose fin follows the command through a 0.1 s lag",
+        "cosim linearize servo.fmu --param fin_lag=0.1",
+        2,
+        "does not predict the plant's responses: delta_s acts through a first-order lag of 0.1 s",
+        NOTHING,
+        _servo_plant,
+    ),
+    Case(
+        "Vehicles",
+        "the same with a pure delay of 0.1 s",
+        "cosim linearize servo.fmu --param fin_delay=0.1",
+        2,
+        "delta_s acts through a delay of 0.1 s",
+        NOTHING,
+        _servo_plant,
+    ),
+    Case(
+        "Vehicles",
+        "`design_model: {model: linearize}` on a plant with a fin lag",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: controller.design_model: model: linearize: x' = A x + B u on x = [w, q, theta, z] does not predict the plant's "
+        "responses: delta_s acts through a first-order lag of 0.3 s",
+        NOTHING,
+        lambda w: _servo_plant(
+            w,
+            {"fin_lag": 0.3},
+            controller={"type": "lqr", "alpha": 0.5, "design_model": {"model": "linearize"}},
+            disturbance=None,
+        ),
     ),
     # --- Batches
     Case(

@@ -63,7 +63,8 @@ def test_auv_linear_gives_back_its_matrices(auv_linear_fmu: Path) -> None:
     assert lin.states == ("w", "q", "theta", "z") and lin.inputs == ("delta_s",)
     assert np.abs(lin.f_trim).max() < 1e-9  # x* = 0, u* = 0 is an equilibrium
     assert lin.perturbation == "fmu-state" and lin.reinitialisation == "fmi2Reset"
-    assert lin.evaluations == 1 + 2 * 4 + 2 * 1
+    assert lin.evaluations == 1 + 2 * 4 + 2 * 2  # the trim point, the states, the input at tau and 2 tau
+    assert lin.predicts and lin.horizon == 1.0 and lin.input_models[0].kind == "none"
 
 
 def test_auv_linear_with_other_parameters(auv_linear_fmu: Path) -> None:
@@ -422,3 +423,131 @@ def test_a_resolved_map_and_a_name_map_are_not_both_taken(foreign_vehicle_fmu: P
     assert max_error(lin, A, B) < 1e-6
     with pytest.raises(TypeError, match="not both"):
         linearize_fmu(fmu, mapping=mapping, name_map=foreign_map())
+
+
+# ---------------------------------------------------------------------------- a fin servo between command and plant
+
+
+KNOWN_A, KNOWN_B = remus_model(u=1.54)
+
+
+def actuated(**servo: float) -> dict[str, float]:
+    """Start values of the actuated vehicle: the REMUS model at 1.54 m/s and this fin servo."""
+    from actuated_vehicle import matrix_parameters
+
+    return matrix_parameters(KNOWN_A, KNOWN_B) | servo
+
+
+def test_a_plant_without_input_dynamics_is_checked_and_passes(actuated_vehicle_fmu: Path) -> None:
+    lin = linearize_fmu(actuated_vehicle_fmu, parameters=actuated())
+    assert lin.predicts and lin.input_models[0].kind == "none" and lin.input_models[0].probe_consistent
+    assert max_error(lin, KNOWN_A, KNOWN_B) < 1e-6
+    assert lin.horizon == 1.0 and np.nanmax(lin.state_errors) < 1e-6 and lin.input_models[0].probe_error < 1e-6
+    assert lin.problems() == []
+
+
+@pytest.mark.parametrize("T", [0.05, 0.1, 0.3])
+def test_a_fin_lag_is_measured_not_mistaken_for_a_small_b(actuated_vehicle_fmu: Path, T: float) -> None:
+    lin = linearize_fmu(actuated_vehicle_fmu, parameters=actuated(fin_lag=T))
+    model = lin.input_models[0]
+    # The probe steps of 1e-5 s see almost nothing of the fin (the issue's B of 1e-5) ...
+    assert np.abs(model.probe_B).max() < 1e-3 * np.abs(KNOWN_B).max() and not model.probe_consistent
+    # ... the responses over a second show the lag and the B it multiplies.
+    assert model.kind == "lag" and model.parameter == pytest.approx(T, rel=1e-5)
+    np.testing.assert_allclose(lin.B[:, 0], KNOWN_B[:, 0], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(lin.A, KNOWN_A, rtol=0, atol=1e-6)
+    assert not lin.predicts
+    assert lin.problems()[0].startswith(f"delta_s acts through a first-order lag of {T:.4g} s")
+    augmented = lin.augmented()
+    assert augmented is not None
+    A5, B5, names = augmented
+    assert names[-1] == "delta_s_applied" and A5[4, 4] == pytest.approx(-1.0 / T, rel=1e-5) and B5[4, 0] == pytest.approx(1.0 / T, rel=1e-5)
+    # The augmented model predicts the FMU's own applied fin and states (an independent run).
+    slave = FmuSlave(actuated_vehicle_fmu, name="check", inputs=["delta_s"], outputs=["w", "q", "theta", "z", "delta_s_applied"])
+    slave.start_values = actuated(fin_lag=T)
+    slave.setup(0.0)
+    try:
+        slave.set_reals(["delta_s"], [0.02])
+        for k in range(50):
+            slave.do_step(k * 0.01, 0.01)
+        measured = np.array(slave.get_real(["w", "q", "theta", "z", "delta_s_applied"]))
+    finally:
+        slave.terminate()
+    M = np.zeros((6, 6))
+    M[:5, :5], M[:5, 5] = A5, B5[:, 0]
+    predicted = (expm(M * 0.5) @ np.r_[np.zeros(5), 0.02])[:5]
+    np.testing.assert_allclose(measured, predicted, rtol=0, atol=1e-7 * np.abs(predicted).max())
+
+
+def test_a_rate_limit_and_a_delay_are_measured(actuated_vehicle_fmu: Path) -> None:
+    rate = linearize_fmu(actuated_vehicle_fmu, parameters=actuated(fin_rate_limit=0.1))
+    assert rate.input_models[0].kind == "rate limit" and rate.input_models[0].parameter == pytest.approx(0.1, rel=1e-4)
+    delay = linearize_fmu(actuated_vehicle_fmu, parameters=actuated(fin_delay=0.1))
+    assert delay.input_models[0].kind == "delay" and delay.input_models[0].parameter == pytest.approx(0.1, rel=1e-5)
+    for lin in (rate, delay):
+        assert not lin.predicts and lin.augmented() is None
+        np.testing.assert_allclose(lin.B[:, 0], KNOWN_B[:, 0], rtol=0, atol=1e-5)
+
+
+def test_a_fin_lag_seen_when_the_fmu_cannot_save_its_state(actuated_vehicle_fmu: Path) -> None:
+    """Re-initialising for each input step must not start the servo settled at the stepped command."""
+    lin = linearize_fmu(actuated_vehicle_fmu, parameters=actuated(fin_lag=0.1), use_fmu_state=False)
+    assert lin.perturbation == "reinitialise"
+    assert lin.input_models[0].kind == "lag" and lin.input_models[0].parameter == pytest.approx(0.1, rel=1e-5)
+
+
+def test_a_larger_tolerance_accepts_a_lag_as_negligible(actuated_vehicle_fmu: Path) -> None:
+    lin = linearize_fmu(actuated_vehicle_fmu, parameters=actuated(fin_lag=0.05), tolerance=0.05)
+    assert lin.predicts and lin.input_models[0].kind == "lag"
+    assert lin.input_models[0].parameter == pytest.approx(0.05, rel=1e-5)
+
+
+def test_away_from_an_equilibrium_the_responses_are_checked_where_the_model_holds(auv_nonlinear_fmu: Path) -> None:
+    lin = linearize_fmu(auv_nonlinear_fmu, parameters={"u": 1.54})
+    assert lin.predicts and 0.0 < lin.horizon < 1.0
+    assert any("not an equilibrium" in w for w in lin.warnings)
+    assert np.nanmax(lin.state_errors) <= lin.tolerance / 2
+
+
+def test_cli_linearize_refuses_a_lagged_fin_with_what_it_measured(actuated_vehicle_fmu: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["linearize", str(actuated_vehicle_fmu)] + [f"--param={k}={v!r}" for k, v in actuated(fin_lag=0.1).items()]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert "controllable (rank 4" not in captured.out
+    assert "Controllability: not assessed: x' = A x + B u does not predict this plant" in captured.out
+    assert "delta_s acts through a first-order lag of 0.1 s" in captured.out
+    assert "controllability: controllable (rank 5 of 5)" in captured.out  # with the lag as a state
+    assert captured.err.startswith("error: ActuatedVehicle.fmu: x' = A x + B u on x = [w, q, theta, z] does not predict")
+    assert main([*argv, "--json"]) == 2
+    data = json.loads(capsys.readouterr().out)
+    assert data["predicts"] is False and data["controllability"] is None
+    assert data["input_dynamics"]["delta_s"]["time_constant"] == pytest.approx(0.1, rel=1e-5)
+    np.testing.assert_allclose(data["B"], KNOWN_B, rtol=0, atol=1e-6)
+    assert data["augmented"]["controllability"]["rank"] == 5
+    assert main([*argv, "--tolerance", "0.1"]) == 0
+    assert "Controllability: controllable (rank 4 of 4)" in capsys.readouterr().out
+
+
+def test_a_design_on_a_lagged_plant_is_refused_with_matrices_that_design(actuated_vehicle_fmu: Path, tmp_path: Path) -> None:
+    import yaml
+
+    from cosim.scenario import validate
+    from cosim.sim.prepare import prepare
+
+    document = {
+        "name": "lagged",
+        "time": {"stop": 1.0, "step": 0.01},
+        "plant": {"fmu": str(actuated_vehicle_fmu), "parameters": actuated(fin_lag=0.1)},
+        "controller": {"type": "lqr", "design_model": {"model": "linearize"}},
+    }
+    with pytest.raises(InputError) as caught:
+        prepare(validate(document, source="lagged.yaml", base_dir=tmp_path))
+    message = str(caught.value)
+    assert message.startswith("lagged.yaml: controller.design_model: model: linearize: x' = A x + B u on x = [w, q, theta, z] does not")
+    assert "first-order lag of 0.1 s" in message and "has no state for the input's dynamics" in message
+    suggested = "{A:" + message.split("controller.design_model: {A:", 1)[1].split(" (cosim linearize")[0]
+    matrices = yaml.safe_load(suggested)
+    np.testing.assert_allclose(matrices["B"], KNOWN_B, rtol=1e-5, atol=1e-9)
+    document["controller"]["design_model"] = matrices
+    prepared = prepare(validate(document, source="lagged.yaml", base_dir=tmp_path))
+    assert prepared.design is not None

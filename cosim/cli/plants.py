@@ -81,11 +81,42 @@ def _vector(names: Sequence[str], values: Sequence[float], full: bool) -> str:
     return "[" + ", ".join(f"{n} {repr(float(v)) if full else f'{v:.6g}'}" for n, v in zip(names, values)) + "]"
 
 
+def _checks(lin: Any) -> list[str]:
+    """What was checked over the horizon, and how each input acts."""
+    import math
+
+    if not lin.horizon_requested:
+        return ["  responses over a horizon: not checked (only all four states can predict them)"]
+    amplitudes = " and ".join(f"{a:g}" for a in lin.amplitudes)
+    worst = max((e for e in lin.state_errors if not math.isnan(e)), default=0.0)
+    lines = [
+        f"  checked over {lin.horizon:.3g} s ({round(lin.horizon / lin.sample_step)} samples of {lin.sample_step:g} s; input steps of "
+        f"{amplitudes}; tolerance {lin.tolerance:.1%} of each state's peak response): the responses to the initial states "
+        f"follow e^(A t) within {worst:.1e}"
+    ]
+    for model in lin.input_models:
+        if model.kind == "none":
+            lines.append(f"  {model.input} acts directly: x' = A x + B u predicts its response within {model.probe_error:.1e}")
+        elif model.predicts:
+            lines.append(
+                f"  {model.describe()}: faster than the horizon resolves, x' = A x + B u with the B below predicts its response "
+                f"within the tolerance (the probe steps' B, {_plain(model.probe_B)}, does not)"
+            )
+        else:
+            lines.append(f"  {model.describe()}")
+    return lines
+
+
+def _plain(values: Any) -> str:
+    return "[" + ", ".join(f"{float(v):.4g}" for v in values) + "]"
+
+
 def format_linearization(lin: Any, control: Any, *, full: bool = False) -> str:
     """The text ``cosim linearize`` prints."""
     import numpy as np
 
     from cosim.control.checks import format_complex
+    from cosim.control.controllability import controllability
 
     lines = [f"{Path(lin.fmu).name} linearised about the trim point"]
     lines.append(f"  x* = {_vector(lin.states, lin.x_trim, full)}, u* = {_vector(lin.inputs, lin.u_trim, full)}")
@@ -111,14 +142,29 @@ def format_linearization(lin: Any, control: Any, *, full: bool = False) -> str:
     ]
     if mapped:
         lines.append("  map: " + ", ".join(mapped))
+    lines += _checks(lin)
     for warning in lin.warnings:
         lines.append(f"  warning: {warning}")
     lines += ["", f"A  (x' = A x + B u, x = [{', '.join(lin.states)}], u = [{', '.join(lin.inputs)}])"]
     lines += format_matrix(lin.A, lin.states, lin.states, full=full)
-    lines += ["", "B"]
+    identified = [m.input for m in lin.input_models if not m.predicts and m.kind != "unexplained"]
+    lines += ["", "B" + (f"  (the columns of {', '.join(identified)}: what their input dynamics multiply)" if identified else "")]
     lines += format_matrix(lin.B, lin.states, lin.inputs, full=full)
-    lines += ["", f"Controllability: {control.summary()}"]
-    lines.append("  open-loop eigenvalues: " + ", ".join(format_complex(e) for e in control.eigenvalues))
+    if lin.predicts:
+        lines += ["", f"Controllability: {control.summary()}"]
+        lines.append("  open-loop eigenvalues: " + ", ".join(format_complex(e) for e in control.eigenvalues))
+        return "\n".join(lines) + "\n"
+    lines += ["", "Controllability: not assessed: x' = A x + B u does not predict this plant"]
+    for problem in lin.problems():
+        lines.append(f"  {problem}")
+    augmented = lin.augmented()
+    if augmented is not None:
+        A, B, names = augmented
+        lines += ["", f"With a state for the lag: x = [{', '.join(names)}]"]
+        lines += format_matrix(A, names, names, full=full)
+        lines += [""]
+        lines += format_matrix(B, names, lin.inputs, full=full)
+        lines.append(f"  controllability: {controllability(A, B).summary()}")
     return "\n".join(lines) + "\n"
 
 
@@ -126,6 +172,7 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     """Linearise a plant FMU (outputs w, q, theta, z; inputs delta_s, F_w..F_z; initial-state
     parameters w0..z0, or mapped names) by finite differences about a trim point."""
     from cosim.fmu.ref import locate_fmu
+    from cosim.plant.differences import DEFAULT_AMPLITUDES
     from cosim.plant.linearize import linearize_fmu
 
     plant = locate_fmu(args.plant, what="PLANT")
@@ -141,6 +188,9 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
         name_map=name_map,
         tau=args.tau,
         epsilon=args.epsilon,
+        horizon=args.horizon,
+        amplitudes=tuple(args.amplitude) if args.amplitude else DEFAULT_AMPLITUDES,
+        tolerance=args.tolerance,
         use_fmu_state=False if args.reinitialise else None,
         source=plant.name,
         map_key="--map",
@@ -148,15 +198,32 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     )
     control = lin.controllability(tol=args.rank_tol)
     if args.json:
-        print(json.dumps(lin.to_dict() | {"controllability": control.to_dict()}, indent=2))
+        extra: dict[str, Any] = {"controllability": control.to_dict() if lin.predicts else None}
+        augmented = lin.augmented()
+        if augmented is not None:
+            from cosim.control.controllability import controllability
+
+            A, B, names = augmented
+            extra["augmented"] = {
+                "A": A.tolist(),
+                "B": B.tolist(),
+                "states": list(names),
+                "controllability": controllability(A, B).to_dict(),
+            }
+        print(json.dumps(lin.to_dict() | extra, indent=2))
     else:
         print(format_linearization(lin, control, full=args.full), end="")
+    if not lin.predicts:
+        raise InputError(
+            f"{plant.name}: {lin.refusal()}; the A and B printed are what the plant's responses give, but a design on "
+            f"x = [{', '.join(lin.states)}] needs a model that predicts them (--tolerance accepts a larger deviation)"
+        )
     return EXIT_OK
 
 
 def register(subparsers: Any) -> None:
     """Add ``inspect`` and ``linearize`` to the ``cosim`` command."""
-    from cosim.plant.differences import DEFAULT_EPSILON, DEFAULT_TAU
+    from cosim.plant.differences import DEFAULT_AMPLITUDES, DEFAULT_EPSILON, DEFAULT_HORIZON, DEFAULT_TAU, DEFAULT_TOLERANCE
 
     inspect = add_command(
         subparsers, "inspect", _cmd_inspect, summary="show an FMU's interface: kinds, capabilities, variables with units and start values"
@@ -190,6 +257,27 @@ def register(subparsers: Any) -> None:
     linearize.add_argument("--tau", type=positive_float_type, default=DEFAULT_TAU, help=f"probe step in s (default {DEFAULT_TAU:g})")
     linearize.add_argument(
         "--epsilon", type=positive_float_type, default=DEFAULT_EPSILON, help=f"perturbation (default {DEFAULT_EPSILON:g})"
+    )
+    linearize.add_argument(
+        "--horizon",
+        type=positive_float_type,
+        default=DEFAULT_HORIZON,
+        help=f"check the responses over this many seconds (default {DEFAULT_HORIZON:g})",
+    )
+    linearize.add_argument(
+        "--amplitude",
+        action="append",
+        type=positive_float_type,
+        metavar="A",
+        help="a step amplitude of the inputs for the responses, in contract units (repeatable; default "
+        + " and ".join(f"{a:g}" for a in DEFAULT_AMPLITUDES)
+        + ")",
+    )
+    linearize.add_argument(
+        "--tolerance",
+        type=positive_float_type,
+        default=DEFAULT_TOLERANCE,
+        help=f"largest deviation from the responses, a fraction of each state's peak (default {DEFAULT_TOLERANCE:g})",
     )
     linearize.add_argument("--reinitialise", action="store_true", help="perturb inputs by re-initialising, not from a saved FMU state")
     linearize.add_argument(

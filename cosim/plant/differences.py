@@ -18,3 +18,14 @@ __all__ = ["DEFAULT_EPSILON", "DEFAULT_TAU"]
 # from zero on a smooth model, tau = 1e-4 and epsilon = 1e-5 do better (AuvLinear about z = 10: 4e-7).
 DEFAULT_TAU = 1e-5
 DEFAULT_EPSILON = 1e-6
+
+# The horizon over which the linear model must predict the plant's responses (cosim.plant.responses):
+# long against the time constants of a fin servo (0.05 .. 0.3 s) and of the depth loop's fastest
+# closed-loop poles (~0.3 s), sampled every 10 ms. Steps of two amplitudes: 1e-4 (in the input's
+# contract unit) is small enough for a nonlinear plant's responses to be linear, 1e-2 large
+# enough that a fin rate limit of 0.1 rad/s shows (a ramp of 0.1 s). A model predicts a response
+# when no state deviates by more than 1 % of its peak response.
+DEFAULT_HORIZON = 1.0
+DEFAULT_SAMPLES = 100
+DEFAULT_AMPLITUDES = (1e-4, 1e-2)
+DEFAULT_TOLERANCE = 1e-2

@@ -41,12 +41,31 @@ from cosim.contract import DISTURBANCES, FIN, STATES
 from cosim.control.controllability import Controllability, controllability
 from cosim.errors import FMUError, InputError
 from cosim.fmu.ref import FmuRef, locate_fmu
-from cosim.fmu.slave import FmuSlave
-from cosim.numbers import positive_number
-from cosim.plant.differences import DEFAULT_EPSILON, DEFAULT_TAU
+from cosim.numbers import positive_integer, positive_number
+from cosim.plant.differences import (
+    DEFAULT_AMPLITUDES,
+    DEFAULT_EPSILON,
+    DEFAULT_HORIZON,
+    DEFAULT_SAMPLES,
+    DEFAULT_TAU,
+    DEFAULT_TOLERANCE,
+)
 from cosim.plant.mapping import REAL_TYPES, MappedSignal, PlantMapping, resolve_plant_map, variable_unit
+from cosim.plant.probe import PlantProbe
+from cosim.plant.responses import InputModel, classify_input, grid_integrals, linear_range, predicted_range, state_errors, unchecked_input
 
-__all__ = ["DEFAULT_EPSILON", "DEFAULT_TAU", "Controllability", "Linearization", "controllability", "linearize_fmu"]
+__all__ = [
+    "DEFAULT_AMPLITUDES",
+    "DEFAULT_EPSILON",
+    "DEFAULT_HORIZON",
+    "DEFAULT_SAMPLES",
+    "DEFAULT_TAU",
+    "DEFAULT_TOLERANCE",
+    "Controllability",
+    "Linearization",
+    "controllability",
+    "linearize_fmu",
+]
 
 
 #: Initial-state parameter names tried for a state whose FMU name is n, when the map names none.
@@ -67,7 +86,9 @@ class Linearization:
     Attributes
     ----------
     A, B
-        (n, n) and (n, m), read-only.
+        (n, n) and (n, m), read-only. A column of B is the probe steps' where
+        ``x' = A x + B u`` predicts the input's response over the horizon; otherwise the one
+        the identified input dynamics multiply (see ``input_models``).
     states, inputs
         Contract names of the rows/columns of A and the columns of B.
     x_trim, u_trim
@@ -94,6 +115,19 @@ class Linearization:
         Number of derivative evaluations (two doSteps each).
     warnings
         Things the caller should know (initial-state parameters in ``parameters`` overridden...).
+    input_models
+        How each input acts on the states, from its step responses over the horizon
+        (:class:`~cosim.plant.responses.InputModel`): directly, or through a lag, a delay, a
+        rate limit, or nothing the models explain.
+    state_errors
+        For each contract state, how far the response to a perturbation of its initial value
+        strays from ``e^{A t}`` (a fraction of the peak response; NaN when not checked).
+    horizon, horizon_requested
+        How long the responses were checked [s], and how long they were measured (shorter
+        where the free response leaves the linear model; 0 when not checked).
+    sample_step, amplitudes, tolerance
+        The responses' sampling step [s] and step amplitudes, and the largest deviation (a
+        fraction of each state's peak response) that counts as predicted.
     """
 
     A: np.ndarray
@@ -114,14 +148,81 @@ class Linearization:
     epsilon: float
     evaluations: int
     warnings: tuple[str, ...] = field(default=())
+    input_models: tuple[InputModel, ...] = field(default=())
+    state_errors: np.ndarray = field(default_factory=lambda: np.full(len(STATES), np.nan))
+    horizon: float = 0.0
+    horizon_requested: float = 0.0
+    sample_step: float = 0.0
+    amplitudes: tuple[float, ...] = field(default=())
+    tolerance: float = DEFAULT_TOLERANCE
 
     def __post_init__(self) -> None:
-        for name in ("A", "B", "x_trim", "u_trim", "f_trim"):
+        for name in ("A", "B", "x_trim", "u_trim", "f_trim", "state_errors"):
             object.__setattr__(self, name, _read_only(getattr(self, name)))
 
+    @property
+    def predicts(self) -> bool:
+        """Whether ``x' = A x + B u`` on these states predicts the plant's responses (within the
+        tolerance, over the horizon checked): the condition for designing on it."""
+        states_ok = bool(np.all(np.isnan(self.state_errors) | (self.state_errors <= self.tolerance)))
+        return states_ok and all(m.predicts for m in self.input_models)
+
+    def problems(self) -> list[str]:
+        """Why ``x' = A x + B u`` does not predict the plant, one line each (empty when it does)."""
+        lines = []
+        for state, error in zip(STATES, self.state_errors):
+            if error > self.tolerance:
+                lines.append(
+                    f"the response to a perturbation of the initial {state} strays from e^(A t) by {error:.1%} of its peak "
+                    f"within {self.horizon:.3g} s (more than the tolerance {self.tolerance:.1%}): the plant has dynamics its "
+                    f"outputs {', '.join(self.states)} do not show"
+                )
+        for model in self.input_models:
+            if model.predicts:
+                continue
+            direct = model.fit("direct")
+            deviation = direct.error if direct is not None else model.probe_error
+            if model.kind == "unexplained":
+                lines.append(f"{model.describe()}; x' = A x + B {model.input} deviates from the response by {deviation:.1%}")
+            else:
+                lines.append(
+                    f"{model.describe()}, with B[:, {model.input}] = {_vector_text(model.B)}; without it x' = A x + B "
+                    f"{model.input} deviates from the response by {deviation:.1%} of its peak within {self.horizon:.3g} s "
+                    f"(more than the tolerance {self.tolerance:.1%}) even with the best-fitting B (the probe steps of tau = {self.tau:g} s "
+                    f"give {_vector_text(model.probe_B)})"
+                )
+        return lines
+
+    def refusal(self) -> str:
+        """Why these A, B cannot be a design model, in one sentence (for :attr:`predicts` False)."""
+        return f"x' = A x + B u on x = [{', '.join(self.states)}] does not predict the plant's responses: " + "; ".join(self.problems())
+
     def controllability(self, *, tol: float | None = None) -> Controllability:
-        """:func:`controllability` of (A, B)."""
+        """:func:`controllability` of (A, B) (meaningful only where :attr:`predicts`)."""
         return controllability(self.A, self.B, tol=tol)
+
+    def augmented(self) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]] | None:
+        """The model with a state for each input's first-order lag, when every input acts
+        directly or through a lag (and at least one through a lag): ``d_j' = (u_j - d_j) / T_j``,
+        ``x' = A x + B d``; its (A, B) and state names. None otherwise."""
+        lagged = [k for k, m in enumerate(self.input_models) if m.kind == "lag" and not m.predicts]
+        if not lagged or any(not m.predicts and m.kind != "lag" for m in self.input_models):
+            return None
+        n, m = self.A.shape[0], self.B.shape[1]
+        A = np.zeros((n + len(lagged), n + len(lagged)))
+        B = np.zeros((n + len(lagged), m))
+        A[:n, :n] = self.A
+        for column in range(m):
+            if column not in lagged:
+                B[:n, column] = self.B[:, column]
+        for extra, column in enumerate(lagged):
+            T = self.input_models[column].parameter
+            assert T is not None
+            A[:n, n + extra] = self.B[:, column]
+            A[n + extra, n + extra] = -1.0 / T
+            B[n + extra, column] = 1.0 / T
+        names = tuple(self.states) + tuple(f"{self.inputs[k]}_applied" for k in lagged)
+        return A, B, names
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (lists, floats, strings) for JSON and result metadata."""
@@ -147,7 +248,21 @@ class Linearization:
             "epsilon": self.epsilon,
             "evaluations": self.evaluations,
             "warnings": list(self.warnings),
+            "predicts": self.predicts,
+            "input_dynamics": {m.input: m.to_dict() for m in self.input_models},
+            "validation": {
+                "horizon": self.horizon,
+                "horizon_requested": self.horizon_requested,
+                "sample_step": self.sample_step,
+                "amplitudes": list(self.amplitudes),
+                "tolerance": self.tolerance,
+                "state_errors": {s: (None if math.isnan(e) else float(e)) for s, e in zip(STATES, self.state_errors)},
+            },
         }
+
+
+def _vector_text(values: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
 
 
 # ---------------------------------------------------------------------------- argument checks
@@ -229,6 +344,10 @@ def linearize_fmu(
     mapping: PlantMapping | None = None,
     tau: float = DEFAULT_TAU,
     epsilon: float = DEFAULT_EPSILON,
+    horizon: float = DEFAULT_HORIZON,
+    samples: int = DEFAULT_SAMPLES,
+    amplitudes: Sequence[float] = DEFAULT_AMPLITUDES,
+    tolerance: float = DEFAULT_TOLERANCE,
     use_fmu_state: bool | None = None,
     start_time: float = 0.0,
     source: str | None = None,
@@ -309,6 +428,12 @@ def linearize_fmu(
     source = source or path.name
     tau = positive_number(tau, f"{source}: tau")
     epsilon = positive_number(epsilon, f"{source}: epsilon")
+    horizon = positive_number(horizon, f"{source}: horizon")
+    samples = positive_integer(samples, f"{source}: samples")
+    tolerance = positive_number(tolerance, f"{source}: tolerance")
+    amplitudes = tuple(positive_number(a, f"{source}: amplitudes[{k}]") for k, a in enumerate(amplitudes))
+    if not amplitudes:
+        raise InputError(f"{source}: amplitudes: expected at least one step amplitude > 0")
     states = _names(states, STATES, f"{source}: states")
     inputs = _names(inputs, _CONTRACT_INPUTS, f"{source}: inputs")
     at = dict(at or {})
@@ -388,101 +513,135 @@ def linearize_fmu(
     u_names = tuple(used_inputs)
     u_trim_all = np.array([trim.get(i, 0.0) for i in u_names])
     outputs = [state_signals[s] for s in STATES]
-    output_scale = np.array([s.scale for s in outputs])
     index = {s: k for k, s in enumerate(STATES)}
     input_index = {i: k for k, i in enumerate(u_names)}
-
-    def start_values(x: np.ndarray, u: np.ndarray) -> dict[str, Any]:
-        values = dict(base)
-        for state, signal in initial.items():
-            values[signal.name] = signal.scale * x[index[state]]
-        for name, value in zip(u_names, u):
-            values[input_signals[name].name] = input_signals[name].scale * value
-        return values
-
-    slave = FmuSlave(
-        path,
-        name="linearize",
-        inputs=[input_signals[i].name for i in u_names],
-        outputs=[s.name for s in outputs],
-        description=description,
+    probe = PlantProbe(
+        fmu,
+        states=outputs,
+        initial=initial,
+        inputs=[input_signals[i] for i in u_names],
+        parameters=base,
+        start_time=start_time,
+        source=source,
     )
-    evaluations = 0
-
-    def read() -> np.ndarray:
-        return np.array(slave.get_real([s.name for s in outputs])) / output_scale
-
-    def derivative(y0: np.ndarray) -> np.ndarray:
-        nonlocal evaluations
-        evaluations += 1
-        slave.do_step(start_time, tau, state_restored_later=True)
-        y1 = read()
-        slave.do_step(start_time + tau, tau, state_restored_later=True)
-        y2 = read()
-        return (4.0 * (y1 - y0) - (y2 - y0)) / (2.0 * tau)
-
-    def from_initial_state(x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        slave.restart(start_values(x, u), start_time)
-        y0 = read()
-        _check_initial_state(y0, x, outputs, initial, source, epsilon)
-        return derivative(y0)
-
-    def from_trim_state(state: Any, u: np.ndarray) -> np.ndarray:
-        slave.restore_state(state)
-        slave.set_reals([input_signals[i].name for i in u_names], [input_signals[i].scale * v for i, v in zip(u_names, u)])
-        return derivative(read())
-
+    validate = tuple(states) == STATES  # a subset of the states cannot predict responses the others take part in
+    h = horizon / samples
     rows = [index[s] for s in states]
     A = np.zeros((len(states), len(states)))
     B = np.zeros((len(states), len(inputs)))
+    B_2tau = np.zeros_like(B)
+    input_responses = np.zeros((len(inputs), len(amplitudes), samples + 1, len(STATES)))
+    state_responses = np.zeros((len(STATES), samples + 1, len(STATES)))
+    free = np.zeros((samples + 1, len(STATES)))
+
+    def stepped(u: np.ndarray) -> np.ndarray:
+        """From the trim state with the inputs stepped to u at the start: the states read."""
+        if saved is not None:
+            return probe.restore(saved, u)
+        return probe.start_then_set(x_trim, u_trim_all, u)
+
     saved = None
     try:
-        slave.restart(start_values(x_trim, u_trim_all), start_time)
-        y0 = read()
-        _check_initial_state(y0, x_trim, outputs, initial, source, epsilon)
+        y0 = probe.start(x_trim, u_trim_all, check=epsilon)
         if save:
             try:
-                saved = slave.save_state()
+                saved = probe.save()
             except FMUError as error:
                 if use_fmu_state:
                     raise
                 # Declared but refused: re-initialising gives the same numbers, only slower.
                 save = False
                 warnings.append(f"fmi2GetFMUstate failed ({error}); input perturbations re-initialise instead")
-        f_trim = derivative(y0)
-        # Inputs first, while the saved trim state belongs to the current instance.
+        f_trim = probe.derivative(y0, tau)
+        # Inputs first, while the saved trim state belongs to the current instance. Each is a
+        # step from the trim state (never a start value, which a plant's actuator would start
+        # settled at, hiding its dynamics).
         for column, name in enumerate(inputs):
-            plus, minus = u_trim_all.copy(), u_trim_all.copy()
-            plus[input_index[name]] += epsilon
-            minus[input_index[name]] -= epsilon
-            if save:
-                difference = from_trim_state(saved, plus) - from_trim_state(saved, minus)
-            else:
-                difference = from_initial_state(x_trim, plus) - from_initial_state(x_trim, minus)
-            B[:, column] = difference[rows] / (2.0 * epsilon)
+            for target, probe_tau in ((B, tau), (B_2tau, 2.0 * tau)):
+                plus, minus = u_trim_all.copy(), u_trim_all.copy()
+                plus[input_index[name]] += epsilon
+                minus[input_index[name]] -= epsilon
+                difference = probe.derivative(stepped(plus), probe_tau) - probe.derivative(stepped(minus), probe_tau)
+                target[:, column] = difference[rows] / (2.0 * epsilon)
+            if validate:
+                for a, amplitude in enumerate(amplitudes):
+                    plus, minus = u_trim_all.copy(), u_trim_all.copy()
+                    plus[input_index[name]] += amplitude
+                    minus[input_index[name]] -= amplitude
+                    up = probe.run(stepped(plus), h=h, steps=samples)
+                    down = probe.run(stepped(minus), h=h, steps=samples)
+                    input_responses[column, a] = (up - down) / (2.0 * amplitude)
+        if validate:
+            free = probe.run(stepped(u_trim_all), h=h, steps=samples)
         if saved is not None:
-            slave.free_state(saved)
+            probe.free(saved)
             saved = None
         for column, state in enumerate(states):
             plus, minus = x_trim.copy(), x_trim.copy()
             plus[index[state]] += epsilon
             minus[index[state]] -= epsilon
-            difference = from_initial_state(plus, u_trim_all) - from_initial_state(minus, u_trim_all)
+            difference = probe.derivative(probe.start(plus, u_trim_all, check=epsilon), tau) - probe.derivative(
+                probe.start(minus, u_trim_all, check=epsilon), tau
+            )
             A[:, column] = difference[rows] / (2.0 * epsilon)
+        if validate:
+            amplitude = min(amplitudes)
+            for j in range(len(STATES)):
+                plus, minus = x_trim.copy(), x_trim.copy()
+                plus[j] += amplitude
+                minus[j] -= amplitude
+                up = probe.run(probe.start(plus, u_trim_all), h=h, steps=samples)
+                down = probe.run(probe.start(minus, u_trim_all), h=h, steps=samples)
+                state_responses[j] = (up - down) / (2.0 * amplitude)
     finally:
         if saved is not None:
             try:
-                slave.free_state(saved)
+                probe.free(saved)
             except FMUError:
                 pass  # the instance is freed next, and its states with it
-        slave.terminate()
+        probe.close()
+
+    if validate:
+        integrals = grid_integrals(A, h=h, steps=samples)
+        valid = linear_range(free, x=x_trim, f=f_trim, integrals=integrals, tolerance=tolerance)
+        if valid < samples:
+            # Away from an equilibrium a nonlinear plant drifts out of the range of its
+            # linearisation: the responses count as long as the free and the state responses
+            # follow the linear model (the latter within half the tolerance, leaving the other
+            # half to the inputs).
+            valid = min(valid, predicted_range(state_responses[:, : valid + 1], integrals, limit=tolerance / 2.0))
+            warnings.append(
+                f"the responses are checked over {valid * h:.3g} s, not {horizon:g} s: after that the plant drifts out of "
+                f"its linear model (the trim point is not an equilibrium: x'(x*, u*) != 0; cosim trim finds one)"
+            )
+        errors = state_errors(state_responses[:, : valid + 1], integrals)
+        models = tuple(
+            classify_input(
+                name,
+                A=A,
+                h=h,
+                responses=input_responses[column, :, : valid + 1],
+                amplitudes=amplitudes,
+                probe_B=B[:, column],
+                probe_B_2tau=B_2tau[:, column],
+                tolerance=tolerance,
+                integrals=integrals,
+            )
+            for column, name in enumerate(inputs)
+        )
+        checked = valid * h
+    else:
+        warnings.append("the responses over a horizon are checked only when all four states are linearised")
+        errors = np.full(len(STATES), np.nan)
+        models = tuple(unchecked_input(name, probe_B=B[:, column], probe_B_2tau=B_2tau[:, column]) for column, name in enumerate(inputs))
+        checked = 0.0
 
     variables = {s.contract: {"name": s.name, "scale": s.scale} for s in outputs if s.contract in states}
     variables |= {i: {"name": input_signals[i].name, "scale": input_signals[i].scale} for i in u_names}
     variables |= {f"{s}0": {"name": sig.name, "scale": sig.scale} for s, sig in initial.items()}
     return Linearization(
         A=A,
-        B=B,
+        B=np.column_stack([m.B for m in models]),
         states=states,
         inputs=inputs,
         x_trim=x_trim[rows],
@@ -494,25 +653,16 @@ def linearize_fmu(
         parameters=dict(base),
         method="central differences of a Richardson-extrapolated derivative 2 D(tau) - D(2 tau)",
         perturbation="fmu-state" if save else "reinitialise",
-        reinitialisation=slave.reinitialisation,
+        reinitialisation=probe.reinitialisation,
         tau=tau,
         epsilon=epsilon,
-        evaluations=evaluations,
+        evaluations=probe.evaluations,
         warnings=tuple(warnings),
+        input_models=models,
+        state_errors=errors,
+        horizon=checked,
+        horizon_requested=horizon if validate else 0.0,
+        sample_step=h,
+        amplitudes=tuple(amplitudes),
+        tolerance=tolerance,
     )
-
-
-def _check_initial_state(
-    y0: np.ndarray, x: np.ndarray, outputs: Sequence[MappedSignal], initial: Mapping[str, MappedSignal], source: str, epsilon: float
-) -> None:
-    """The outputs at the start must be the initial state just set, or the map is wrong."""
-    for k, signal in enumerate(outputs):
-        parameter = initial.get(signal.contract)
-        if parameter is None:
-            continue
-        if abs(y0[k] - x[k]) > 1e-3 * epsilon + 1e-9 * abs(x[k]):
-            raise InputError(
-                f"{source}: after setting {parameter.name} = {float(parameter.scale * x[k])!r} the output {signal.name} "
-                f"reads {float(signal.scale * y0[k])!r} at the start: {parameter.name} does not set the initial value of "
-                f"{signal.name} (or their scales differ); map the right parameter as {signal.contract}0"
-            )

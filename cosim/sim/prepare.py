@@ -194,6 +194,17 @@ def _design_model(
             epsilon=model.epsilon if model.epsilon is not None else DEFAULT_EPSILON,
             source=f"{source}: controller.design_model",
         )
+        if not found.predicts:
+            # A design on B that does not predict the plant fails later, far from the cause.
+            def rows(M: np.ndarray) -> str:
+                return "[" + ", ".join("[" + ", ".join(f"{v:.6g}" for v in row) + "]" for row in M) + "]"
+
+            raise InputError(
+                f"{source}: controller.design_model: model: linearize: {found.refusal()}. The design model x = [w, q, theta, z] "
+                f"has no state for the input's dynamics; to design with them neglected, give the matrices instead: "
+                f"controller.design_model: {{A: {rows(found.A)}, B: {rows(found.B)}}} (cosim linearize {plant_fmu.name} "
+                f"prints them with the fits)"
+            )
         record = {**found.to_dict(), "source": f"linearised from the plant FMU {plant_fmu.name}"}
         return np.array(found.A), np.array(found.B), record
     speed, speed_from = model.u, "controller.design_model.u"
