@@ -28,8 +28,6 @@ source, which PythonFMU bundles.
 from __future__ import annotations
 
 import math
-import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -187,19 +185,6 @@ class ActuatedVehicle(Fmi2Slave):
 
 def build_actuated_vehicle(out_dir: Path, *, name: str = "ActuatedVehicle") -> Path:
     """Build the ActuatedVehicle FMU with PythonFMU (with FMU state handling) into ``out_dir``."""
-    from pythonfmu.builder import FmuBuilder
+    from fmu_support import build_python_fmu
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="actuated-vehicle-") as temp:
-        script = Path(temp) / "actuated_vehicle_model.py"
-        script.write_text(Path(__file__).read_text(encoding="utf-8"), encoding="utf-8")
-        try:
-            built = FmuBuilder.build_FMU(script, dest=temp, canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        finally:
-            sys.modules.pop(script.stem, None)
-            while temp in sys.path:
-                sys.path.remove(temp)
-        target = out_dir / f"{name}.fmu"
-        Path(built).replace(target)
-    return target
+    return build_python_fmu(Path(__file__), out_dir, name=name, stem="actuated_vehicle_model")

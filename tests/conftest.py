@@ -82,6 +82,15 @@ def actuated_vehicle_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def remus100_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 6-DOF vehicle with the names and descriptions of Fossen's Python Vehicle Simulator
+    (tests/remus100_vehicle.py), built once."""
+    from remus100_vehicle import build_remus100
+
+    return build_remus100(tmp_path_factory.mktemp("remus100"))
+
+
+@pytest.fixture(scope="session")
 def fmi3_paths() -> dict[str, Path]:
     """The project's FMUs built as FMI 3.0 Co-Simulation FMUs, by model name."""
     return {name: ensure_fmu(name, fmi_version="3.0") for name in model_names()}

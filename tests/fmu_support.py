@@ -116,3 +116,32 @@ def fmu_copy(source: Path, target: Path, *, description: Callable[[str], str] | 
         for entry, data in (extra or {}).items():
             copy.writestr(zipfile.ZipInfo(entry), data)
     return target
+
+
+def build_python_fmu(source: Path, out_dir: Path, *, name: str, stem: str, state_handling: bool = True) -> Path:
+    """Build the PythonFMU model in the file ``source`` into ``out_dir/<name>.fmu``.
+
+    The script is copied under the module name ``stem`` first, so that the copy inside the FMU
+    never clashes with the module as the test suite imported it; the builder's leftovers in
+    ``sys.modules`` and ``sys.path`` are removed. ``state_handling`` declares
+    canGetAndSetFMUstate and canSerializeFMUstate.
+    """
+    import sys
+    import tempfile
+
+    from pythonfmu.builder import FmuBuilder
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"{stem}-") as temp:
+        script = Path(temp) / f"{stem}.py"
+        script.write_text(Path(source).read_text(encoding="utf-8"), encoding="utf-8")
+        try:
+            built = Path(FmuBuilder.build_FMU(script, dest=temp, canGetAndSetFMUstate=state_handling, canSerializeFMUstate=state_handling))
+        finally:
+            sys.modules.pop(script.stem, None)
+            while temp in sys.path:
+                sys.path.remove(temp)
+        target = out_dir / f"{name}.fmu"
+        built.replace(target)
+    return target

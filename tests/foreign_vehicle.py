@@ -194,20 +194,23 @@ class ForeignVehicle(Fmi2Slave):
 # ------------------------------------------------------------------ building
 
 
-def _add_units(fmu: Path) -> None:
-    """Write the units of :data:`UNITS` into the FMU's modelDescription.xml (PythonFMU cannot)."""
+def write_units(fmu: Path, units: dict[str, str]) -> None:
+    """Write ``units`` (variable name -> unit) into the FMU's modelDescription.xml (PythonFMU
+    cannot), each unit declared in UnitDefinitions (with its base units where
+    :data:`_BASE_UNITS` knows them)."""
     with zipfile.ZipFile(fmu) as archive:
         members = {info.filename: archive.read(info.filename) for info in archive.infolist()}
     root = ET.fromstring(members["modelDescription.xml"])
     definitions = ET.Element("UnitDefinitions")
-    for unit in sorted(set(UNITS.values())):
+    for unit in sorted(set(units.values())):
         element = ET.SubElement(definitions, "Unit", {"name": unit})
-        ET.SubElement(element, "BaseUnit", _BASE_UNITS[unit])
+        if unit in _BASE_UNITS:
+            ET.SubElement(element, "BaseUnit", _BASE_UNITS[unit])
     # FMI 2.0 element order: CoSimulation, then UnitDefinitions.
     position = list(root).index(root.find("CoSimulation")) + 1
     root.insert(position, definitions)
     for variable in root.iter("ScalarVariable"):
-        unit = UNITS.get(variable.get("name"))
+        unit = units.get(variable.get("name"))
         if unit is not None:
             variable.find("Real").set("unit", unit)
     ET.indent(root)
@@ -268,7 +271,7 @@ def build_foreign_vehicle(
             while temp in sys.path:
                 sys.path.remove(temp)
         if units:
-            _add_units(Path(built))
+            write_units(Path(built), UNITS)
         target = out_dir / f"{name}.fmu"
         shutil.move(str(built), target)
     return target

@@ -262,3 +262,75 @@ def test_a_scheduled_execution_fmu_is_called_by_its_name(fmi3_paths, tmp_path, c
     assert main(["validate", str(scenario)]) == 2
     error = capsys.readouterr().err
     assert "expected a Co-Simulation FMU but it supports only Scheduled Execution" in error and "Model Exchange" not in error
+
+
+# ---------------------------------------------------------------------------- candidates by name, description and unit
+
+#: The map of the vehicle with Fossen's names (tests/remus100_vehicle.py): what each variable is.
+FOSSEN_MAP = {
+    "delta_s": "u_control[1]",
+    "w": "nu[2]",
+    "q": "nu[4]",
+    "theta": "eta[4]",
+    "z": "eta[2]",
+    "w0": "nu0[2]",
+    "q0": "nu0[4]",
+    "theta0": "eta0[4]",
+    "z0": "eta0[2]",
+}
+
+
+def suggested_map(text: str) -> dict:
+    return yaml.safe_load("\n".join(text.split("Suggested plant.map")[1].splitlines()[1:]))["map"]
+
+
+def test_a_vehicle_with_fossens_names_is_mapped_by_its_descriptions(remus100_fmu: Path, tmp_path: Path, capsys) -> None:
+    """Rudder and stern plane are both inputs in rad, surge, sway and heave outputs in m/s, roll,
+    pitch and yaw in rad: only the descriptions tell them apart."""
+    text = format_description(describe_fmu(remus100_fmu))
+    assert suggested_map(text) == FOSSEN_MAP
+    assert re.search(r"^    delta_s: u_control\[1\] +# stern plane command$", text, re.M)
+    # The wave loads are in N and N m: candidates, never suggested as the contract's accelerations.
+    assert re.search(r"^  F_w +input +m/s2 +- +map it; candidates: tau_wave\[2\] \[N\]$", text, re.M)
+    # The suggestion validates and runs.
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(
+        yaml.safe_dump(
+            {
+                "name": "fossen",
+                "time": {"stop": 0.5, "step": 0.01},
+                "plant": {"fmu": str(remus100_fmu), "map": suggested_map(text), "parameters": {"eta0[4]": 0.05}},
+                "controller": {"type": "lqr"},
+                "output": {"csv": str(tmp_path / "out.csv")},
+            }
+        )
+    )
+    assert main(["run", str(scenario)]) == 0, capsys.readouterr().err
+    from cosim.sim.result_files import read_csv
+
+    rows = read_csv(tmp_path / "out.csv")
+    assert rows["theta"].iloc[0] == 0.05 and rows["delta_s"].abs().max() > 0.0
+
+
+def test_candidates_are_ranked_with_the_other_axes_last(remus100_fmu: Path) -> None:
+    from cosim.plant.candidates import rank_candidates
+
+    variables = describe_fmu(remus100_fmu)["variables"]
+    ranked = rank_candidates(variables, "delta_s")
+    assert [c.name for c in ranked] == ["u_control[1]"]  # the rudder says "rudder", the propeller is in rpm
+    assert '"stern plane"' in ranked[0].reasons
+    theta = rank_candidates(variables, "theta")
+    assert theta[0].name == "eta[4]" and all(c.name not in ("eta[3]", "eta[5]", "u_actual[1]") for c in theta)
+
+
+def test_a_map_entry_is_written_as_yaml_reads_it() -> None:
+    from cosim.plant.candidates import Candidate
+
+    plain = Candidate("w", "nu[2]", "m/s", None, 5.0, True)
+    assert plain.entry == "w: nu[2]"
+    converted = Candidate("theta", "att[1]", "deg", None, 5.0, True)
+    assert converted.entry == 'theta: {name: "att[1]", unit: deg}'
+    assert yaml.safe_load(converted.entry) == {"theta": {"name": "att[1]", "unit": "deg"}}
+    odd = Candidate("z", "depth: m", "m", None, 5.0, True)
+    assert yaml.safe_load(odd.entry) == {"z": "depth: m"}
+    assert Candidate("w", "wB", "rad/s", None, 5.0, False).entry is None

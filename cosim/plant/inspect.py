@@ -8,7 +8,6 @@ experiment); :func:`format_description` renders it as aligned text, with indexed
 
 from __future__ import annotations
 
-import difflib
 import re
 import zipfile
 from collections.abc import Sequence
@@ -313,49 +312,41 @@ def _variable_row(v: dict[str, Any], columns: Sequence[str]) -> list[str]:
 
 
 def _contract_lines(d: dict[str, Any]) -> list[str]:
-    """How this FMU meets the plant contract, and a suggested plant.map (for FMUs with inputs)."""
+    """How this FMU meets the plant contract, and a suggested plant.map (for FMUs with inputs):
+    candidates ranked by name, description and unit (:mod:`cosim.plant.candidates`)."""
+    from cosim.plant.candidates import rank_candidates, suggest_map
     from cosim.plant.mapping import CONVERSIONS, REAL_TYPES, normalized_unit
 
-    def unit_of(v: dict[str, Any]) -> str | None:
-        return normalized_unit(v["unit"])
-
-    def entry(contract: str, name: str, unit: str) -> str | None:
-        """The map entry for ``name``, if the map can take it: same unit, none, or a known conversion
-        (validate refuses any other unit without an explicit scale)."""
-        declared = unit_of(by_name[name])
-        if declared in (None, unit):
-            return f"{contract}: {name}"
-        return f"{contract}: {{name: {name}, unit: {declared}}}" if (unit, declared) in CONVERSIONS else None
-
     by_name = {v["name"]: v for v in d["variables"]}
+    suggested = suggest_map(d["variables"])
+    chosen_outputs = {c: s.name for c, s in suggested.items()}
     rows, suggestions = [], []
     for contract, (causality, unit) in CONTRACT.items():
         v = by_name.get(contract)
         if v is not None and v["causality"] == causality and v["type"] in REAL_TYPES:
-            declared = unit_of(v)
+            declared = normalized_unit(v["unit"])
             if declared in (None, unit):
                 rows.append([contract, causality, unit, contract, "same name"])
             elif (unit, declared) in CONVERSIONS:
                 rows.append([contract, causality, unit, contract, f"same name, unit {declared}: declare it in the map"])
-                suggestions.append(f"{contract}: {{name: {contract}, unit: {declared}}}")
+                suggestions.append((f"{contract}: {{name: {contract}, unit: {declared}}}", v["description"]))
             else:
                 note = f"same name, unit {declared}: no known conversion to {unit}; give a scale (FMU value = scale * contract value)"
                 rows.append([contract, causality, unit, contract, note])
             continue
-        kin = [x for x in d["variables"] if x["causality"] == causality and x["type"] in REAL_TYPES]
-        close = difflib.get_close_matches(contract, [x["name"] for x in kin], n=3, cutoff=0.6)
-        same_kind = [x["name"] for x in kin if unit_of(x) == unit or (unit, unit_of(x)) in CONVERSIONS]
-        candidates = list(dict.fromkeys(close + same_kind))[:6]
-        labels = [c if unit_of(by_name[c]) in (None, unit) else f"{c} [{unit_of(by_name[c])}]" for c in candidates]
+        ranked = rank_candidates(d["variables"], contract, outputs=chosen_outputs)[:6]
+        labels = [c.name if c.unit in (None, unit) else f"{c.name} [{c.unit}]" for c in ranked]
         rows.append([contract, causality, unit, "-", "map it" + (f"; candidates: {', '.join(labels)}" if labels else "")])
-        usable = next((e for e in (entry(contract, c, unit) for c in candidates) if e is not None), None)
-        if usable is not None:
-            suggestions.append(usable)
+        if contract in suggested:
+            entry = suggested[contract].entry
+            assert entry is not None  # only convertible candidates are suggested
+            suggestions.append((entry, suggested[contract].description))
     lines = ["", "Plant contract (docs/contract.md; plant.map: contract name -> this FMU's name)"]
     lines += _table(["contract", "causality", "unit", "this FMU", "note"], rows)
     if suggestions:
-        lines += ["", "Suggested plant.map (first candidates by name and unit: check each)", "  map:"]
-        lines += [f"    {s}" for s in suggestions]
+        lines += ["", "Suggested plant.map (the best candidates by name, description and unit: check each)", "  map:"]
+        width = max(len(str(entry)) for entry, _ in suggestions)
+        lines += [f"    {entry}".ljust(width + 4) + (f"  # {description}" if description else "") for entry, description in suggestions]
     elif all(r[4] == "same name" for r in rows):
         lines.append("  every contract name is present: plant.map can stay empty")
     return lines

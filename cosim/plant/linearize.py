@@ -42,6 +42,7 @@ from cosim.control.controllability import Controllability, controllability
 from cosim.errors import FMUError, InputError
 from cosim.fmu.ref import FmuRef, locate_fmu
 from cosim.numbers import positive_integer, positive_number
+from cosim.plant.candidates import initial_names
 from cosim.plant.differences import (
     DEFAULT_AMPLITUDES,
     DEFAULT_EPSILON,
@@ -68,8 +69,6 @@ __all__ = [
 ]
 
 
-#: Initial-state parameter names tried for a state whose FMU name is n, when the map names none.
-_INITIAL_PATTERNS = ("{n}0", "{n}_0", "{n}_start", "{n}_init", "{n}Start", "{n}_initial", "start_{n}")
 _CONTRACT_INPUTS = (FIN,) + DISTURBANCES
 
 
@@ -309,7 +308,7 @@ def _initial_state_signals(
             found[state] = mapping.initial_states[key]
             continue
         output = by_state[state]
-        tried = list(dict.fromkeys([key] + [p.format(n=output.name) for p in _INITIAL_PATTERNS]))
+        tried = list(dict.fromkeys([key, *initial_names(output.name)]))
         for candidate in tried:
             if candidate in settable and variable_unit(variables[candidate]) == variable_unit(variables[output.name]):
                 # Same declared unit as the output, so the output's scale applies.
