@@ -183,3 +183,30 @@ def test_the_grid_integrals_are_those_of_the_block_exponential() -> None:
         np.testing.assert_allclose(g.E[k], E[:n, :n], rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(g.Gamma[k], E[:n, n : 2 * n], rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(g.Gamma2[k], E[:n, 2 * n :], rtol=1e-12, atol=1e-14)
+
+
+def test_a_plant_nonlinear_at_the_larger_steps_is_linear_at_the_smaller() -> None:
+    """Quadratic pitch damping (AuvNonlinear's kink at q = 0): the 0.01 steps stray from the
+    linear model, and no rate limit explains it; at 1e-4 the model predicts the response."""
+    A, B = MODELS["remus"]
+    b = B[:, 0]
+
+    def response(a: float) -> np.ndarray:
+        # Per unit input; the drag acts on the state a * r, so relatively it grows with a.
+        return integrate(lambda t, r: A @ r + b - np.r_[0.0, 40.0 * a * r[1] * abs(r[1]), 0.0, 0.0])
+
+    responses = np.stack([response(a) for a in AMPLITUDES])
+    found = classify_input("delta_s", A=A, h=H, responses=responses, amplitudes=AMPLITUDES, probe_B=b, probe_B_2tau=b)
+    assert found.kind == "none" and found.predicts and found.probe_error < 0.01
+    assert found.amplitude == 1e-2 and found.amplitude_error > 0.01
+    rate = found.fit("rate limit")
+    assert rate is not None and rate.error > 0.01
+
+
+def test_a_rate_limit_hides_from_small_steps_but_not_from_large_ones() -> None:
+    A, B = MODELS["paper"]
+    responses = rate_response(A, B[:, 0], 0.1)
+    Gamma = grid_integrals(A, h=H, steps=STEPS).Gamma
+    assert prediction_error(responses[:1], Gamma @ B[:, 0]) < 0.01  # the 1e-4 steps ramp in 1 ms
+    found = classify(A, B[:, 0], responses, probe=B[:, 0] / 4)  # the probe steps of 1e-5 s catch a quarter
+    assert found.kind == "rate limit" and not found.predicts

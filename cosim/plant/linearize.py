@@ -629,6 +629,13 @@ def linearize_fmu(
             for column, name in enumerate(inputs)
         )
         checked = valid * h
+        warnings += [
+            f"the response to steps of {m.input} of {m.amplitude:g} strays from the linear model by {m.amplitude_error:.1%} of its "
+            f"peak within {checked:.3g} s, and no rate limit explains it: the plant is nonlinear at that amplitude (the "
+            f"model holds for smaller steps)"
+            for m in models
+            if m.amplitude is not None
+        ]
     else:
         warnings.append("the responses over a horizon are checked only when all four states are linearised")
         errors = np.full(len(STATES), np.nan)

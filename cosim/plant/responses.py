@@ -47,6 +47,7 @@ state's peak response anywhere on the horizon.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -139,6 +140,10 @@ class InputModel:
         The largest deviation of the response from that of ``(A, probe_B)``.
     fits
         Every model fitted (empty when the probe steps' B predicted the response at once).
+    amplitude_error, amplitude
+        Where the response to the largest steps (``amplitude``) strays from the model found at
+        the smallest and no rate limit explains it, by how much: the plant is nonlinear at that
+        amplitude (0 and None otherwise).
     """
 
     input: str
@@ -150,6 +155,8 @@ class InputModel:
     probe_B_2tau: np.ndarray
     probe_error: float
     fits: tuple[Fit, ...] = field(default=())
+    amplitude_error: float = 0.0
+    amplitude: float | None = None
 
     @property
     def probe_consistent(self) -> bool:
@@ -183,6 +190,8 @@ class InputModel:
                 "error": self.probe_error,
             },
             "fits": [f.to_dict() for f in self.fits],
+            "amplitude_error": self.amplitude_error,
+            "amplitude": self.amplitude,
         }
         if self.kind in PARAMETERS:
             data[PARAMETERS[self.kind][0]] = self.parameter
@@ -494,33 +503,74 @@ def classify_input(
     Returns
     -------
     InputModel
-        ``kind`` ``none`` with the probe steps' B when ``(A, probe_B)`` predicts the response and
-        B from tau and 2 tau agree; otherwise the fits of every model, and the best one that
-        predicts the response (``unexplained`` if none does). ``predicts`` is whether the
-        direct model (the probe steps' B, or the least-squares B when the probe steps' B
-        disagree) predicts it.
+        First at the smallest amplitude, where the plant is most nearly linear: ``kind``
+        ``none`` with the probe steps' B when ``(A, probe_B)`` predicts the response and B from
+        tau and 2 tau agree; otherwise the fits of the direct, lag and delay models, and the
+        best one that predicts the response (``unexplained`` if none does). ``predicts`` is
+        whether the direct model (the probe steps' B, or the least-squares B when the probe
+        steps' B disagree) predicts it. Then at every amplitude: where that model misses the
+        larger steps, a rate limit fitted to all of them that predicts them is the input's path
+        (``rate limit``, not predicted); otherwise the plant itself is nonlinear at that
+        amplitude, which ``amplitude_error`` records.
     """
     responses = np.asarray(responses, dtype=float)
     steps = responses.shape[1] - 1
     g = integrals.head(steps + 1) if integrals is not None else grid_integrals(A, h=h, steps=steps)
     probe_B, probe_B_2tau = np.asarray(probe_B, dtype=float), np.asarray(probe_B_2tau, dtype=float)
-    Gamma = np.broadcast_to(g.Gamma, responses.shape + (responses.shape[-1],))
-    probe_error = prediction_error(responses, Gamma @ probe_B)
+    smallest = int(np.argmin(amplitudes))
+    small = responses[smallest : smallest + 1]
+    n = responses.shape[-1]
+    Gamma = np.broadcast_to(g.Gamma, small.shape + (n,))
+    probe_error = prediction_error(small, Gamma @ probe_B)
     common: dict[str, Any] = {"input": name, "probe_B": probe_B, "probe_B_2tau": probe_B_2tau, "probe_error": probe_error}
     silent = float(np.abs(responses).max(initial=0.0)) <= _NO_RESPONSE
     if silent:
         # No response over the horizon: fine if the probe steps saw none either.
         quiet = float(np.abs(probe_B).max(initial=0.0)) <= _NO_RESPONSE and float(np.abs(probe_B_2tau).max(initial=0.0)) <= _NO_RESPONSE
         return InputModel(kind="none" if quiet else "unexplained", B=probe_B, parameter=None, predicts=quiet, **common)
-    consistent = _consistent(probe_B, probe_B_2tau)
-    if consistent and probe_error <= tolerance:
-        return InputModel(kind="none", B=probe_B, parameter=None, predicts=True, **common)
-
-    weights = _weights(responses)
     horizon = h * steps
-    direct_b, direct_error, direct_residual = _solve(responses, Gamma, weights)
-    fits = [Fit("direct", None, direct_b, direct_error, direct_residual)]
+    fits: list[Fit] = []
+    if _consistent(probe_B, probe_B_2tau) and probe_error <= tolerance:
+        base = InputModel(kind="none", B=probe_B, parameter=None, predicts=True, **common)
+    else:
+        base = _path(small, g, tolerance, horizon, fits, common)
+    if len(set(amplitudes)) == 1 or base.kind == "unexplained":
+        return base
+    # Every amplitude: the same response per unit input (linear), or one that depends on the
+    # amplitude (a rate limit, or a nonlinear plant).
+    amplitude_error = prediction_error(responses, np.broadcast_to(small, responses.shape))
+    if amplitude_error <= tolerance:
+        return base
     amplitude = float(max(amplitudes))
+
+    def ramp(time_of_largest: float) -> np.ndarray:
+        # The ramp of each amplitude takes a / R: the same rate R = amplitude / time_of_largest.
+        return np.stack([_ramp(g, time_of_largest * a / amplitude) for a in amplitudes])
+
+    rate = _profile(
+        "rate limit",
+        responses,
+        _weights(responses),
+        ramp,
+        np.geomspace(h / 20.0, 2.0 * horizon, 49),
+        log=True,
+        to_parameter=lambda time_of_largest: amplitude / time_of_largest,
+    )
+    fits.append(rate)
+    if rate.error <= tolerance:
+        return InputModel(kind="rate limit", B=rate.B, parameter=rate.parameter, predicts=False, fits=tuple(fits), **common)
+    return dataclasses.replace(base, fits=tuple(fits), amplitude_error=amplitude_error, amplitude=amplitude)
+
+
+def _path(small: np.ndarray, g: GridIntegrals, tolerance: float, horizon: float, fits: list[Fit], common: dict[str, Any]) -> InputModel:
+    """The direct, lag and delay models fitted to the smallest steps' response (appended to
+    ``fits``): the input's path, and whether x' = A x + B u predicts the response."""
+    n = small.shape[-1]
+    h = g.h
+    Gamma = np.broadcast_to(g.Gamma, small.shape + (n,))
+    weights = _weights(small)
+    direct_b, direct_error, direct_residual = _solve(small, Gamma, weights)
+    fits.append(Fit("direct", None, direct_b, direct_error, direct_residual))
 
     def lag(T: float) -> np.ndarray:
         return np.broadcast_to(_lag(g, T), Gamma.shape)
@@ -528,24 +578,8 @@ def classify_input(
     def delay(L: float) -> np.ndarray:
         return np.broadcast_to(_delay(g, L), Gamma.shape)
 
-    def ramp(time_of_largest: float) -> np.ndarray:
-        # The ramp of each amplitude takes a / R: the same rate R = amplitude / time_of_largest.
-        return np.stack([np.broadcast_to(_ramp(g, time_of_largest * a / amplitude), Gamma.shape[1:]) for a in amplitudes])
-
-    fits.append(_profile("lag", responses, weights, lag, np.geomspace(h / 20.0, 20.0 * horizon, 31), log=True, to_parameter=float))
-    fits.append(_profile("delay", responses, weights, delay, np.linspace(0.0, 0.8 * horizon, 81), log=False, to_parameter=float))
-    if len(set(amplitudes)) > 1:
-        fits.append(
-            _profile(
-                "rate limit",
-                responses,
-                weights,
-                ramp,
-                np.geomspace(h / 20.0, 2.0 * horizon, 49),
-                log=True,
-                to_parameter=lambda t: amplitude / t,
-            )
-        )
+    fits.append(_profile("lag", small, weights, lag, np.geomspace(h / 20.0, 20.0 * horizon, 31), log=True, to_parameter=float))
+    fits.append(_profile("delay", small, weights, delay, np.linspace(0.0, 0.8 * horizon, 81), log=False, to_parameter=float))
     dynamic = [f for f in fits if f.kind != "direct" and f.error <= tolerance]
     best = min(dynamic, key=lambda f: f.residual) if dynamic else None
     if direct_error <= tolerance:
@@ -555,12 +589,12 @@ def classify_input(
         kind: Kind = "none" if best is None or best.residual >= direct_residual else best.kind  # type: ignore[assignment]
         parameter = best.parameter if kind != "none" and best is not None else None
         chosen = direct_b
-        if best is not None and kind != "none" and prediction_error(responses, Gamma @ best.B) <= tolerance:
+        if best is not None and kind != "none" and prediction_error(small, Gamma @ best.B) <= tolerance:
             chosen = best.B
         return InputModel(kind=kind, B=chosen, parameter=parameter, predicts=True, fits=tuple(fits), **common)
     if best is not None:
         return InputModel(kind=best.kind, B=best.B, parameter=best.parameter, predicts=False, fits=tuple(fits), **common)  # type: ignore[arg-type]
-    return InputModel(kind="unexplained", B=probe_B, parameter=None, predicts=False, fits=tuple(fits), **common)
+    return InputModel(kind="unexplained", B=common["probe_B"], parameter=None, predicts=False, fits=tuple(fits), **common)
 
 
 def unchecked_input(name: str, *, probe_B: np.ndarray, probe_B_2tau: np.ndarray) -> InputModel:
