@@ -1253,6 +1253,25 @@ CASES: list[Case] = [
             disturbance=None,
         ),
     ),
+    Case(
+        "Vehicles",
+        "`cosim trim` where no equilibrium exists (pitch and depth fixed, the fin alone cannot hold both)",
+        "cosim trim remus.fmu --map delta_s=u_control[1] --map w=nu[2] --map q=nu[4] --map theta=eta[4] --map z=eta[2] "
+        "--at theta=0.3 --at z=10",
+        2,
+        "remus.fmu: no equilibrium found with theta = 0.3, z = 10: 12 conditions in 11 unknowns",
+        NOTHING,
+        lambda w: (w.root / "remus.fmu").write_bytes(w.fixture("remus100_fmu").read_bytes()),
+    ),
+    Case(
+        "Vehicles",
+        "`cosim trim` holding a state the contract does not have",
+        "cosim trim AuvLinear --at thta=1",
+        2,
+        "AuvLinear.fmu: at: 'thta' is not a contract state or input (closest: theta, F_theta)",
+        NOTHING,
+        lambda w: None,
+    ),
     # --- Batches
     Case(
         "Batches",

@@ -180,6 +180,16 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     at = parse_assignments(args.at, "--at")
     parameters = parse_assignments(args.param, "--param", kind="value")
     inputs = tuple(args.input) if args.input else ("delta_s",)
+    trimmed = None
+    if args.trim:
+        from cosim.plant.trim import trim_fmu
+
+        # At the equilibrium with --at fixed: every state there, the ones outside the contract too.
+        trimmed = trim_fmu(
+            plant, at=at, name_map=name_map, parameters=parameters, source=plant.name, map_key="--map", parameters_key="--param"
+        )
+        at = trimmed.at
+        parameters = parameters | trimmed.other_start_values()
     lin = linearize_fmu(
         plant,
         inputs=inputs,
@@ -210,8 +220,12 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
                 "states": list(names),
                 "controllability": controllability(A, B).to_dict(),
             }
+        if trimmed is not None:
+            extra["trimmed"] = trimmed.to_dict()
         print(json.dumps(lin.to_dict() | extra, indent=2))
     else:
+        if trimmed is not None:
+            print(format_trim(trimmed, full=args.full, start_values=False), end="\n")
         print(format_linearization(lin, control, full=args.full), end="")
     if not lin.predicts:
         raise InputError(
@@ -221,8 +235,107 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _number(value: float, full: bool) -> str:
+    return repr(float(value)) if full else f"{value:.6g}"
+
+
+def format_trim(trim: Any, *, full: bool = False, start_values: bool = True) -> str:
+    """The text ``cosim trim`` prints (``start_values``: with the block of start values to paste)."""
+    fixed = ", ".join(f"{k} = {_number(v, full)}" for k, v in trim.fixed.items()) or "nothing fixed"
+    lines = [f"{Path(trim.fmu).name}: an equilibrium with {fixed}"]
+    lines.append("  contract states: " + ", ".join(f"{k} {_number(v, full)}" for k, v in trim.x.items()))
+    lines.append("  inputs: " + ", ".join(f"{k} {_number(v, full)}" for k, v in trim.u.items()))
+
+    def described(values: Any) -> str:
+        return ", ".join(
+            f"{k} {_number(v, full)}" + (f" ({trim.descriptions[k]})" if trim.descriptions.get(k) else "") for k, v in values.items()
+        )
+
+    if trim.other:
+        lines.append(f"  other states: {described(trim.other)}")
+    if trim.held:
+        lines.append(f"  held at their start values (no derivative depends on them): {described(trim.held)}")
+    residual = max((abs(v) for v in trim.residual.values()), default=0.0)
+    lines.append(
+        f"  solved: {len(trim.residual)} conditions x' = 0 in {trim.unknowns} unknowns by {trim.method}; the largest derivative "
+        f"left is {residual:.2g} per s ({trim.evaluations} evaluations)"
+    )
+    drift = max(trim.drift.values(), default=0.0)
+    lines.append(f"  checked by simulation: over {trim.check:g} s from it, the inputs held, no state moved more than {drift:.2g}")
+    for warning in trim.warnings:
+        lines.append(f"  warning: {warning}")
+    if start_values:
+        lines += [
+            "",
+            "Start values at this equilibrium (plant.parameters: initial-state parameters and inputs by the FMU's names)",
+            "  parameters:",
+        ]
+        lines += [f"    {_yaml_key(k)}: {float(v)!r}" for k, v in trim.start_values.items()]
+        at = ", ".join(f"{k}: {float(v)!r}" for k, v in trim.at.items())
+        lines += ["", f"A design model there: controller.design_model: {{model: linearize, at: {{{at}}}}} with these parameters"]
+        lines.append("  (or cosim linearize PLANT --trim with the same --map, --param and --at)")
+    return "\n".join(lines) + "\n"
+
+
+def _yaml_key(name: str) -> str:
+    import yaml
+
+    try:
+        if yaml.safe_load(f"{name}: 1") == {name: 1}:
+            return name
+    except yaml.YAMLError:
+        pass
+    return json.dumps(name)
+
+
+def _cmd_trim(args: argparse.Namespace) -> int:
+    """Find an equilibrium of a plant FMU: the inputs and every state with an initial-state parameter."""
+    from cosim.fmu.ref import locate_fmu
+    from cosim.plant.trim import trim_fmu
+
+    plant = locate_fmu(args.plant, what="PLANT")
+    trim = trim_fmu(
+        plant,
+        at=parse_assignments(args.at, "--at"),
+        inputs=tuple(args.input) if args.input else ("delta_s",),
+        states=tuple(args.state) if args.state else None,
+        name_map=_name_map(args),
+        parameters=parse_assignments(args.param, "--param", kind="value"),
+        tau=args.tau,
+        check=args.check,
+        source=plant.name,
+        map_key="--map",
+        parameters_key="--param",
+    )
+    if args.json:
+        print(json.dumps(trim.to_dict(), indent=2))
+    else:
+        print(format_trim(trim, full=args.full), end="")
+    return EXIT_OK
+
+
+def _map_options(command: Any) -> None:
+    """--map, --unit, --scale, --at and --param, as ``linearize`` and ``trim`` take them."""
+    command.add_argument(
+        "--map",
+        action="append",
+        metavar="CONTRACT=NAME",
+        help="the FMU's name of a contract variable (repeatable; default: the contract name)",
+    )
+    command.add_argument(
+        "--unit",
+        action="append",
+        metavar="CONTRACT=UNIT",
+        help="the FMU's unit of a contract variable, e.g. theta=deg (default: the contract unit)",
+    )
+    command.add_argument("--scale", action="append", metavar="CONTRACT=FACTOR", help="FMU value = FACTOR * contract value (default 1)")
+    command.add_argument(
+        "--param", action="append", metavar="NAME=VALUE", help="FMU start value, by the FMU's name (default: the FMU's own)"
+    )
+
+
 def register(subparsers: Any) -> None:
-    """Add ``inspect`` and ``linearize`` to the ``cosim`` command."""
+    """Add ``inspect``, ``linearize`` and ``trim`` to the ``cosim`` command."""
     from cosim.plant.differences import DEFAULT_AMPLITUDES, DEFAULT_EPSILON, DEFAULT_HORIZON, DEFAULT_TAU, DEFAULT_TOLERANCE
 
     inspect = add_command(
@@ -236,23 +349,14 @@ def register(subparsers: Any) -> None:
         subparsers, "linearize", _cmd_linearize, summary="linearise a plant FMU about a trim point: A, B and their controllability"
     )
     linearize.add_argument("plant", metavar="PLANT", help="an .fmu file or a built-in FMU name")
+    _map_options(linearize)
     linearize.add_argument(
-        "--map",
+        "--at",
         action="append",
-        metavar="CONTRACT=NAME",
-        help="the FMU's name of a contract variable (repeatable; default: the contract name)",
+        metavar="NAME=VALUE",
+        help="trim point, contract states and inputs (default 0); with --trim, what the equilibrium holds fixed",
     )
-    linearize.add_argument(
-        "--unit",
-        action="append",
-        metavar="CONTRACT=UNIT",
-        help="the FMU's unit of a contract variable, e.g. theta=deg (default: the contract unit)",
-    )
-    linearize.add_argument("--scale", action="append", metavar="CONTRACT=FACTOR", help="FMU value = FACTOR * contract value (default 1)")
-    linearize.add_argument("--at", action="append", metavar="NAME=VALUE", help="trim point, contract states and inputs (default 0)")
-    linearize.add_argument(
-        "--param", action="append", metavar="NAME=VALUE", help="FMU start value, by the FMU's name (default: the FMU's own)"
-    )
+    linearize.add_argument("--trim", action="store_true", help="linearise at the equilibrium cosim trim finds (with --at fixed)")
     linearize.add_argument("--input", action="append", metavar="CONTRACT", help="a column of B (repeatable; default delta_s)")
     linearize.add_argument("--tau", type=positive_float_type, default=DEFAULT_TAU, help=f"probe step in s (default {DEFAULT_TAU:g})")
     linearize.add_argument(
@@ -288,3 +392,26 @@ def register(subparsers: Any) -> None:
     )
     linearize.add_argument("--full", action="store_true", help="print every number to full precision")
     linearize.add_argument("--json", action="store_true", help="print the result as JSON")
+
+    trim = add_command(
+        subparsers,
+        "trim",
+        _cmd_trim,
+        summary="find an equilibrium of a plant FMU: its inputs and every state, the ones outside the contract too",
+    )
+    trim.add_argument("plant", metavar="PLANT", help="an .fmu file or a built-in FMU name")
+    _map_options(trim)
+    trim.add_argument("--at", action="append", metavar="NAME=VALUE", help="contract states and inputs held fixed, e.g. z=10 (repeatable)")
+    trim.add_argument("--input", action="append", metavar="CONTRACT", help="a contract input solved for (repeatable; default delta_s)")
+    trim.add_argument(
+        "--state",
+        action="append",
+        metavar="OUTPUT",
+        help="an output outside the contract to bring to equilibrium (repeatable; default every output with an initial-state parameter)",
+    )
+    trim.add_argument(
+        "--check", type=positive_float_type, default=2.0, help="simulate this many seconds from the equilibrium to check it (default 2)"
+    )
+    trim.add_argument("--tau", type=positive_float_type, default=DEFAULT_TAU, help=f"probe step in s (default {DEFAULT_TAU:g})")
+    trim.add_argument("--full", action="store_true", help="print every number to full precision")
+    trim.add_argument("--json", action="store_true", help="print the result as JSON")

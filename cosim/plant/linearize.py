@@ -69,7 +69,7 @@ __all__ = [
 ]
 
 
-_CONTRACT_INPUTS = (FIN,) + DISTURBANCES
+CONTRACT_INPUTS = (FIN,) + DISTURBANCES
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
@@ -272,7 +272,8 @@ def _closest(name: str, candidates: Sequence[str]) -> str:
     return f" (closest: {', '.join(close)})" if close else ""
 
 
-def _names(values: Sequence[str], allowed: Sequence[str], what: str) -> tuple[str, ...]:
+def contract_names(values: Sequence[str], allowed: Sequence[str], what: str) -> tuple[str, ...]:
+    """``values`` checked to be distinct names among ``allowed``, at least one."""
     names = (values,) if isinstance(values, str) else tuple(values)
     problems = [
         f"{what}: {n!r} is not a contract name{_closest(n, allowed)}; expected one of {', '.join(allowed)}"
@@ -288,10 +289,19 @@ def _names(values: Sequence[str], allowed: Sequence[str], what: str) -> tuple[st
     return names
 
 
-def _initial_state_signals(
-    mapping: PlantMapping, description: Any, path: Path, states: Sequence[str], source: str
+def initial_state_signals(
+    mapping: PlantMapping,
+    description: Any,
+    path: Path,
+    states: Sequence[str],
+    source: str,
+    *,
+    purpose: str = "Linearising perturbs each state by re-initialising the FMU at another initial state",
 ) -> dict[str, MappedSignal]:
-    """The initial-state parameter of every state: mapped, contract-named or guessed from the output name."""
+    """The initial-state parameter of every contract state in ``states``: mapped, contract-named
+    or found from the output's name (:func:`~cosim.plant.candidates.initial_names`) with the
+    output's unit; an InputError naming the parameters to map, and why (``purpose``), if one
+    is missing."""
     variables = {v.name: v for v in description.modelVariables}
     parameters = sorted(
         v.name
@@ -320,12 +330,65 @@ def _initial_state_signals(
         shown = ", ".join(parameters[:20]) + (f", ... ({len(parameters)} in all)" if len(parameters) > 20 else "")
         keys = ", ".join(f"{m.split()[0]}0" for m in missing)
         raise InputError(
-            f"{source}: {path.name} has no initial-state parameter for {'; '.join(missing)}. Linearising perturbs each "
-            f"state by re-initialising the FMU at another initial state, so every state needs the parameter that sets "
-            f"it: map them as {keys} (plant.map.{keys.split(',')[0]}: NAME, or --map {keys.split(',')[0]}=NAME). "
+            f"{source}: {path.name} has no initial-state parameter for {'; '.join(missing)}. {purpose}, "
+            f"so every state needs the parameter that sets it: map them as {keys} (plant.map.{keys.split(',')[0]}: NAME, or --map {keys.split(',')[0]}=NAME). "
             f"Its Real parameters: {shown or 'none'}"
         )
     return found
+
+
+def mapped_inputs(
+    fmu: FmuRef,
+    mapping: PlantMapping | None,
+    *,
+    name_map: Mapping[str, Any],
+    parameters: Mapping[str, Any],
+    inputs: Sequence[str],
+    source: str,
+    map_key: str,
+    parameters_key: str,
+) -> tuple[PlantMapping, dict[str, MappedSignal]]:
+    """The plant map (``mapping``, or ``name_map`` resolved against the FMU) and the signal of each
+    contract input in ``inputs``; an InputError for an input the map leaves unconnected."""
+    if mapping is None:
+        mapping = resolve_plant_map(
+            fmu.description,
+            fmu_name=fmu.name,
+            name_map=name_map,
+            parameters=parameters,
+            source=source,
+            with_disturbance=any(i in DISTURBANCES for i in inputs),
+            map_key=map_key,
+            parameters_key=parameters_key,
+        )
+    signals = {mapping.fin.contract: mapping.fin} | {s.contract: s for s in mapping.disturbances}
+    missing = [i for i in inputs if i not in signals]
+    if missing:
+        raise InputError(f"{source}: inputs {', '.join(missing)} are unmapped (null in the map) and cannot be perturbed or set")
+    return mapping, signals
+
+
+def operating_point(at: Mapping[str, Any] | None, source: str) -> dict[str, float]:
+    """``at`` (contract states and inputs -> values) checked: known names, finite numbers."""
+    at = dict(at or {})
+    unknown = [k for k in at if k not in STATES + CONTRACT_INPUTS]
+    if unknown:
+        raise InputError(
+            [
+                f"{source}: at: {k!r} is not a contract state or input{_closest(k, STATES + CONTRACT_INPUTS)}; expected one of "
+                f"{', '.join(STATES + CONTRACT_INPUTS)}"
+                for k in unknown
+            ]
+        )
+    point: dict[str, float] = {}
+    for key, value in at.items():
+        try:
+            point[key] = float(value)
+        except (TypeError, ValueError):
+            raise InputError(f"{source}: at.{key}: expected a number but found {value!r}") from None
+        if not math.isfinite(point[key]):
+            raise InputError(f"{source}: at.{key}: expected a finite number but found {value!r}")
+    return point
 
 
 # ---------------------------------------------------------------------------- linearisation
@@ -433,26 +496,9 @@ def linearize_fmu(
     amplitudes = tuple(positive_number(a, f"{source}: amplitudes[{k}]") for k, a in enumerate(amplitudes))
     if not amplitudes:
         raise InputError(f"{source}: amplitudes: expected at least one step amplitude > 0")
-    states = _names(states, STATES, f"{source}: states")
-    inputs = _names(inputs, _CONTRACT_INPUTS, f"{source}: inputs")
-    at = dict(at or {})
-    unknown = [k for k in at if k not in STATES + _CONTRACT_INPUTS]
-    if unknown:
-        raise InputError(
-            [
-                f"{source}: at: {k!r} is not a contract state or input{_closest(k, STATES + _CONTRACT_INPUTS)}; expected one of "
-                f"{', '.join(STATES + _CONTRACT_INPUTS)}"
-                for k in unknown
-            ]
-        )
-    trim: dict[str, float] = {}
-    for key, value in at.items():
-        try:
-            trim[key] = float(value)
-        except (TypeError, ValueError):
-            raise InputError(f"{source}: at.{key}: expected a number but found {value!r}") from None
-        if not math.isfinite(trim[key]):
-            raise InputError(f"{source}: at.{key}: expected a finite number but found {value!r}")
+    states = contract_names(states, STATES, f"{source}: states")
+    inputs = contract_names(inputs, CONTRACT_INPUTS, f"{source}: inputs")
+    trim = operating_point(at, source)
 
     raw_map = dict(name_map or {})
     for state, name in (initial_state_parameters or {}).items():
@@ -464,24 +510,19 @@ def linearize_fmu(
         raise TypeError("linearize_fmu: give mapping, or name_map and initial_state_parameters, not both")
     parameters = dict(parameters or {})
     description = fmu.description
-    used_inputs = tuple(dict.fromkeys(inputs + tuple(k for k in _CONTRACT_INPUTS if k in at)))
-    if mapping is None:
-        mapping = resolve_plant_map(
-            description,
-            fmu_name=path.name,
-            name_map=raw_map,
-            parameters=parameters,
-            source=source,
-            with_disturbance=any(i in DISTURBANCES for i in used_inputs),
-            map_key=map_key,
-            parameters_key=parameters_key,
-        )
-    input_signals = {mapping.fin.contract: mapping.fin} | {s.contract: s for s in mapping.disturbances}
-    missing = [i for i in used_inputs if i not in input_signals]
-    if missing:
-        raise InputError(f"{source}: inputs {', '.join(missing)} are unmapped (null in the map) and cannot be perturbed or set")
+    used_inputs = tuple(dict.fromkeys(inputs + tuple(k for k in CONTRACT_INPUTS if k in trim)))
+    mapping, input_signals = mapped_inputs(
+        fmu,
+        mapping,
+        name_map=raw_map,
+        parameters=parameters,
+        inputs=used_inputs,
+        source=source,
+        map_key=map_key,
+        parameters_key=parameters_key,
+    )
     state_signals = {s.contract: s for s in mapping.states}
-    initial = _initial_state_signals(mapping, description, path, states, source)
+    initial = initial_state_signals(mapping, description, path, states, source)
     # States outside ``states`` still start at the trim point, when the FMU lets us say so.
     for state in STATES:
         if state not in initial and f"{state}0" in mapping.initial_states:
