@@ -431,6 +431,16 @@ def _system_rows_before_the_fault(w: Workspace, before: dict[str, int], output: 
     assert "plant.z" in rows.columns and not (w.root / "out" / "study.csv").exists() and not list((w.root / "out").glob(".*"))
 
 
+# ------------------------------------------------------------------------------------- vehicles
+
+
+def _servo_plant(w: Workspace, parameters: dict[str, float] | None = None, **scenario: object) -> None:
+    """The linear vehicle with a fin servo (tests/actuated_vehicle.py) as ``servo.fmu``, and a
+    scenario on it with these plant parameters and top-level keys."""
+    (w.root / "servo.fmu").write_bytes(w.fixture("actuated_vehicle_fmu").read_bytes())
+    w.scenario(plant={"fmu": "servo.fmu", "parameters": parameters or {}}, **scenario)
+
+
 # ---------------------------------------------------------------------------------------- the cases
 
 PHASES = {"runs": 10**7, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"omega": 1.0}}}}
@@ -1268,6 +1278,69 @@ CASES: list[Case] = [
         "every row before the hang in `out/study.incomplete.csv` + `.json`",
         _crashing_system(3.0),
         check=_system_rows_before_the_fault,
+    ),
+    # --- Vehicles: plants from other exporters, as they are (cosim/plant/)
+    Case(
+        "Vehicles",
+        "`cosim linearize` of a plant whose fin follows the command through a 0.1 s lag",
+        "cosim linearize servo.fmu --param fin_lag=0.1",
+        2,
+        "does not predict the plant's responses: delta_s acts through a first-order lag of 0.1 s",
+        NOTHING,
+        _servo_plant,
+    ),
+    Case(
+        "Vehicles",
+        "the same with a pure delay of 0.1 s",
+        "cosim linearize servo.fmu --param fin_delay=0.1",
+        2,
+        "delta_s acts through a delay of 0.1 s",
+        NOTHING,
+        _servo_plant,
+    ),
+    Case(
+        "Vehicles",
+        "`design_model: {model: linearize}` on a plant with a fin lag",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: controller.design_model: model: linearize: x' = A x + B u on x = [w, q, theta, z] does not predict the plant's "
+        "responses: delta_s acts through a first-order lag of 0.3 s",
+        NOTHING,
+        lambda w: _servo_plant(
+            w,
+            {"fin_lag": 0.3},
+            controller={"type": "lqr", "alpha": 0.5, "design_model": {"model": "linearize"}},
+            disturbance=None,
+        ),
+    ),
+    Case(
+        "Vehicles",
+        "`cosim trim` where no equilibrium exists (pitch and depth fixed, the fin alone cannot hold both)",
+        "cosim trim remus.fmu --map delta_s=u_control[1] --map w=nu[2] --map q=nu[4] --map theta=eta[4] --map z=eta[2] "
+        "--at theta=0.3 --at z=10",
+        2,
+        "remus.fmu: no equilibrium found with theta = 0.3, z = 10: 12 conditions in 11 unknowns",
+        NOTHING,
+        lambda w: (w.root / "remus.fmu").write_bytes(w.fixture("remus100_fmu").read_bytes()),
+    ),
+    Case(
+        "Vehicles",
+        "`cosim trim` holding a state the contract does not have",
+        "cosim trim AuvLinear --at thta=1",
+        2,
+        "AuvLinear.fmu: at: 'thta' is not a contract state or input (closest: theta, F_theta)",
+        NOTHING,
+        lambda w: None,
+    ),
+    Case(
+        "Vehicles",
+        "`design_model: {model: remus}` without a speed, on a plant that has none",
+        "cosim run s.yaml",
+        2,
+        "s.yaml: controller.design_model.u: model: remus linearises the coefficients at a forward speed, and the plant FMU "
+        "AuvLinear.fmu has no variable u to take it from",
+        NOTHING,
+        lambda w: w.scenario(controller={"type": "lqr", "alpha": 0.5, "design_model": {"model": "remus"}}),
     ),
     # --- Batches
     Case(

@@ -436,7 +436,7 @@ def build_zoo_fmu(name: str, out_dir: Path) -> Path:
     if built != target:
         built.replace(target)
     if name in UNITS:
-        from foreign_vehicle import add_units
+        from foreign_vehicle import write_units
 
-        add_units(target, UNITS[name])
+        write_units(target, UNITS[name])
     return target

@@ -34,7 +34,8 @@ def test_a_design_is_reused_only_for_the_same_inputs(tmp_path):
     same = copy.deepcopy(BASE)
     same["disturbance"]["xi0"] = [0.3, 0.7]  # not a design input
     second = prepare(validate(same, source="b.yaml", base_dir=tmp_path), designs=designs)
-    assert second.design is first.design and second.observer is first.observer and designs.computed == 3
+    # The design model, the design, the observer and the law: four, each once.
+    assert second.design is first.design and second.observer is first.observer and designs.computed == 4
     other = copy.deepcopy(BASE)
     other["controller"]["alpha"] = 0.6
     third = prepare(validate(other, source="c.yaml", base_dir=tmp_path), designs=designs)

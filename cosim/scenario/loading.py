@@ -170,7 +170,9 @@ def _design_model(model: dict[str, Any], plant: dict[str, Any]) -> DesignModelSp
         return DesignModelSpec(model="paper")
     if kind == "linearize":
         return DesignModelSpec(model="linearize", at=model.get("at", {}), tau=model.get("tau"), epsilon=model.get("epsilon"))
-    speed = float(model.get("u", plant.get("parameters", {}).get("u", 2.0)))
+    # Without a speed of its own: the plant's parameter, else (None) the plant FMU's start value.
+    speed = model.get("u", plant.get("parameters", {}).get("u"))
+    speed = None if speed is None else float(speed)
     coefficients = Path(model["coefficients"]) if "coefficients" in model else None
     return DesignModelSpec(model="remus", u=speed, coefficients=coefficients)
 

@@ -66,7 +66,8 @@ def design_metadata(prepared: Prepared) -> dict[str, Any] | None:
             "Q": controller.Q.tolist(),
             "R": controller.R.tolist(),
             "alpha": controller.alpha,
-            "design_model": prepared.design_model,
+            # A and B beside where they came from, whatever the design model (docs/results.md).
+            "design_model": _with_matrices(prepared),
             "feedforward": controller.feedforward,
         }
     )
@@ -101,6 +102,14 @@ def controller_metadata(prepared: Prepared) -> dict[str, Any]:
             parameters=dict(controller.parameters),
             map={"fin": vars(plugin.mapping.fin), "inputs": [vars(m) for m in plugin.mapping.inputs]},
         )
+    return record
+
+
+def _with_matrices(prepared: Prepared) -> dict[str, Any]:
+    record = dict(prepared.design_model)
+    if prepared.design_plant is not None:
+        A, B = prepared.design_plant
+        record.update({"A": A.tolist(), "B": B.tolist()})
     return record
 
 

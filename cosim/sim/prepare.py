@@ -194,9 +194,10 @@ def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbanc
 
 
 def _design_model(
-    model: DesignModelSpec, plant: PlantSpec, plant_fmu: FmuRef, source: str
+    model: DesignModelSpec, plant: PlantSpec, plant_fmu: FmuRef, plant_map: PlantMapping, source: str
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """A, B for the synthesis and a record of where they came from."""
+    """A, B for the synthesis and a record of where they came from (``plant_map``: the plant's
+    map, resolved once for the run and the linearisation)."""
     if model.model == "matrices":
         assert model.A is not None and model.B is not None
         return np.array(model.A), np.array(model.B), {"source": "scenario A, B"}
@@ -206,23 +207,47 @@ def _design_model(
         A, B = paper_model()
         return A, B, {"source": "paper eq. 31"}
     if model.model == "linearize":
-        from cosim.fmu.linearize import DEFAULT_EPSILON, DEFAULT_TAU, linearize_fmu
+        from cosim.plant.linearize import DEFAULT_EPSILON, DEFAULT_TAU, linearize_fmu
 
         found = linearize_fmu(
             plant_fmu,
             parameters=plant.parameters,
-            name_map=plant.name_map,
+            mapping=plant_map,
             at=model.at,
             tau=model.tau if model.tau is not None else DEFAULT_TAU,
             epsilon=model.epsilon if model.epsilon is not None else DEFAULT_EPSILON,
             source=f"{source}: controller.design_model",
         )
+        if not found.predicts:
+            # A design on B that does not predict the plant fails later, far from the cause.
+            def rows(M: np.ndarray) -> str:
+                return "[" + ", ".join("[" + ", ".join(f"{v:.6g}" for v in row) + "]" for row in M) + "]"
+
+            raise InputError(
+                f"{source}: controller.design_model: model: linearize: {found.refusal()}. The design model x = [w, q, theta, z] "
+                f"has no state for the input's dynamics; to design with them neglected, give the matrices instead: "
+                f"controller.design_model: {{A: {rows(found.A)}, B: {rows(found.B)}}} (cosim linearize {plant_fmu.name} "
+                f"prints them with the fits)"
+            )
         record = {**found.to_dict(), "source": f"linearised from the plant FMU {plant_fmu.name}"}
         return np.array(found.A), np.array(found.B), record
-    assert model.u is not None
-    A, B = remus_model(u=model.u, coefficients=model.coefficients)
+    speed, speed_from = model.u, "controller.design_model.u"
+    if speed is None:
+        # No speed given: the plant's own forward speed, if it has one by the contract's name.
+        variable = next((v for v in plant_fmu.description.modelVariables if v.name == "u"), None)
+        if "u" in plant.parameters:
+            speed, speed_from = float(plant.parameters["u"]), "plant.parameters.u"
+        elif variable is not None and variable.start is not None:
+            speed, speed_from = float(variable.start), f"the start value of {plant_fmu.name}'s u"
+        else:
+            raise InputError(
+                f"{source}: controller.design_model.u: model: remus linearises the coefficients at a forward speed, and "
+                f"the plant FMU {plant_fmu.name} has no variable u to take it from; expected controller.design_model.u "
+                f"(the plant's forward speed in m/s, e.g. u: 1.54)"
+            )
+    A, B = remus_model(u=speed, coefficients=model.coefficients)
     origin = str(model.coefficients) if model.coefficients is not None else "REMUS coefficients (Prestero 2001)"
-    return A, B, {"source": f"linearised from {origin} at u = {model.u} m/s"}
+    return A, B, {"source": f"linearised from {origin} at u = {speed} m/s", "u": speed, "u_from": speed_from}
 
 
 def _synthesise(controller: ControllerSpec, A: np.ndarray, B: np.ndarray, G: np.ndarray | None, H: np.ndarray | None) -> Design:
@@ -457,10 +482,14 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
             assert spec is not None
             # A linearisation depends on the plant FMU and its start values and map too; its
             # messages name the scenario, so a failure is not remembered for other runs.
-            plant_inputs = (plant_fmu.sha256, scenario.plant.parameters, scenario.plant.name_map) if spec.model == "linearize" else ()
+            plant_inputs: tuple[Any, ...] = ()
+            if spec.model == "linearize":
+                plant_inputs = (plant_fmu.sha256, scenario.plant.parameters, scenario.plant.name_map)
+            elif spec.model == "remus" and spec.u is None:  # the speed is the plant's
+                plant_inputs = (plant_fmu.sha256, scenario.plant.parameters.get("u"))
             A, B, model_info = cache.get(
                 ("design model", spec, plant_inputs),
-                partial(_design_model, spec, scenario.plant, plant_fmu, source),
+                partial(_design_model, spec, scenario.plant, plant_fmu, plant_map, source),
                 remember_errors=False,
             )
             design_plant = (A, B)
