@@ -36,10 +36,12 @@ def _run_metrics(result, args: argparse.Namespace) -> dict[str, object]:
     """Fin and cost metrics of one file; the cost needs Q, R, alpha from the metadata or the options."""
     import numpy as np
 
-    from cosim.post.metrics import cost_metrics, fin_metrics
+    from cosim.post.metrics import cost_metrics, depth_command_metrics, fin_metrics
 
     row: dict[str, object] = {"name": result.name, "path": str(result.path)}
     window = {"t_from": args.t_from, "t_to": args.t_to}
+    if result.has("z"):
+        row.update({k: v for k, v in depth_command_metrics(result, band=args.band, **window).items() if k != "settling_time_z"})
     if "delta_s" in result.signals:
         fin = fin_metrics(result, fin_limit=args.fin_limit, **window)
         row.update({k if k.startswith("fin_") else f"fin_{k}": v for k, v in fin.items()})
@@ -55,8 +57,9 @@ def _run_metrics(result, args: argparse.Namespace) -> dict[str, object]:
 
 def _cmd_metrics(args: argparse.Namespace) -> int:
     """Metrics of result CSVs, from the files alone: per signal IAE, ISE, ITAE, RMS, max, settling
-    time; fin effort and saturation; the paper's weighted cost J and the average cost (Q, R,
-    alpha from the metadata)."""
+    time (z's against the depth command when there is one); how z follows the command (rise,
+    overshoot, steady error); fin effort and saturation; the paper's weighted cost J and the
+    average cost (Q, R, alpha from the metadata)."""
     import pandas as pd
 
     from cosim.post.tables import format_table, metrics_table

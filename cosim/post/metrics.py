@@ -13,7 +13,9 @@ Two integration rules are used, because the contract records two kinds of signal
   across two steps. The list of such signals is :data:`HELD_SIGNALS`.
 
 The states are deviations from the operating point, so a signal is its own error e(t): the
-metrics measure distance from zero.
+metrics measure distance from zero. A run with a depth command also records ``z_ref``; its
+headline metrics then measure ``settling_time_z`` against the command, and the manoeuvre's
+rise, overshoot and steady error (:mod:`cosim.post.manoeuvre`) are measured for every run.
 
 Headline metrics (:func:`headline_metrics`, one flat row per run for a batch summary) are named
 ``<metric>_<signal>`` and listed with their meaning in :data:`HEADLINE_METRICS`.
@@ -27,9 +29,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.contract import FIN, STATES
+from cosim.contract import FIN, REFERENCE, STATES
 from cosim.errors import ResultError
 from cosim.numbers import real_scalar
+from cosim.post.manoeuvre import MANOEUVRE_METRICS, manoeuvre_metrics
 from cosim.sim.result_files import Result, metadata_path
 
 if TYPE_CHECKING:
@@ -46,6 +49,7 @@ __all__ = [
     "SIGNAL_METRICS",
     "STATE_SIGNALS",
     "cost_metrics",
+    "depth_command_metrics",
     "fin_metrics",
     "headline_metrics",
     "signal_metrics",
@@ -90,6 +94,9 @@ HEADLINE_METRICS: dict[str, str] = {
             ("settling_time", "time after t_from of the last exit from the 2 % band around final_{s}"),
         )
     },
+    "settling_time_z": "time after t_from of the last exit from the 2 % band around final_z; with a depth command, time "
+    "after the command's start of the last exit of |z - z_ref| from 2 % of the commanded change",
+    **MANOEUVRE_METRICS,
     **{f"{m}_{s}": d.format(s=s) for s in ("w", "q") for m, d in (("rms", "root mean square of {s}"), ("max_abs", "max |{s}|"))},
     "rms_delta_s": "root mean square fin angle (zero-order hold) [rad]",
     "max_abs_delta_s": "max |delta_s| [rad]",
@@ -254,9 +261,37 @@ def signal_metrics(
 
 
 def _signal_rows(result: Result, names: Sequence[str], win: slice, band: float | Mapping[str, float] | None) -> dict[str, dict[str, float]]:
-    """:data:`SIGNAL_METRICS` of each signal over the window, by name."""
+    """:data:`SIGNAL_METRICS` of each signal over the window, by name; z's settling time is
+    measured against the depth command when the run has one that changes."""
     t = result.time[win]
-    return {name: _one_signal(t, result.column(name)[win], held=name in HELD_SIGNALS, band=_band_for(name, band, result)) for name in names}
+    rows = {name: _one_signal(t, result.column(name)[win], held=name in HELD_SIGNALS, band=_band_for(name, band, result)) for name in names}
+    if "z" in rows and result.has(REFERENCE):
+        against_command = _manoeuvre(result, win, _band_for("z", band, result)).get("settling_time_z")
+        if against_command is not None:
+            rows["z"]["settling_time"] = against_command
+    return rows
+
+
+def depth_command_metrics(
+    result: Result, *, t_from: float | None = None, t_to: float | None = None, band: float | None = None
+) -> dict[str, float]:
+    """How z follows the depth command ``z_ref`` (0 without one) over a window: the keys of
+    :data:`~cosim.post.manoeuvre.MANOEUVRE_METRICS`, and ``settling_time_z`` against the command
+    when it changes (:mod:`cosim.post.manoeuvre`). ``band``: the settling band [m]."""
+    if not result.has("z"):
+        raise ResultError(f"{result.path}: no column 'z' (found: {', '.join(result.signals)})")
+    return _manoeuvre(result, _window(result, t_from, t_to), _band_for("z", band, result))
+
+
+def _manoeuvre(result: Result, win: slice, band: float | None = None) -> dict[str, float]:
+    """:func:`~cosim.post.manoeuvre.manoeuvre_metrics` of the window; ``settling_time_z`` only
+    where there is a command to settle to."""
+    command = result.column(REFERENCE)[win] if result.has(REFERENCE) else None
+    theta = result.column("theta")[win] if result.has("theta") else None
+    metrics = manoeuvre_metrics(result.time[win], result.column("z")[win], z_ref=command, theta=theta, band=band)
+    if command is None or math.isnan(metrics["settling_time_z"]):
+        del metrics["settling_time_z"]
+    return metrics
 
 
 def _fin_limit(result: Result, fin_limit: float | None) -> float | None:
@@ -505,6 +540,8 @@ def headline_metrics(
             key = f"{metric}_{signal}"
             if key in out:
                 out[key] = float(row[metric])
+    if result.has("z"):
+        out.update(_manoeuvre(result, _window(result, t_from, t_to)))
     if FIN_SIGNAL in result.signals:
         fin = fin_metrics(result, t_from=t_from, t_to=t_to, fin_limit=fin_limit)
         out.update(
