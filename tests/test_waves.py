@@ -11,6 +11,8 @@ import dataclasses
 import json
 import math
 import re
+import subprocess
+import sys
 from functools import partial
 from pathlib import Path
 
@@ -171,6 +173,37 @@ def test_equal_energy_bins_hold_equal_energy_at_their_centroid():
         assert comps.amplitude[j] == pytest.approx(math.sqrt(2 * m0), rel=1e-9)
         assert comps.omega[j] == pytest.approx(m1 / m0, rel=1e-10)
         assert a < comps.omega[j] < b
+
+
+@pytest.mark.parametrize("l", [64, 512])
+def test_equal_energy_bins_of_a_large_sea(l):
+    # The edges of every bin, found all at once, against quad: the same energy in each bin,
+    # amplitudes from it, frequencies at the centroids (a sample of the bins, both tails included).
+    density = partial(jonswap_spectrum, hs=2.0, tp=8.0, gamma=3.3)
+    lo, hi = 0.3, 2.5
+    comps = discretise_spectrum(density, omega_range=[lo, hi], components=l)
+    edges = lo + np.concatenate(([0.0], np.cumsum(comps.d_omega)))
+    assert np.all(np.diff(edges) > 0) and edges[-1] == pytest.approx(hi, abs=1e-12)
+    peak = 2 * np.pi / 8.0
+    total = integral(density, lo, hi, peak=peak)
+    for j in sorted({0, 1, l // 3, l // 2, l - 2, l - 1}):
+        a, b = edges[j], edges[j + 1]
+        m0 = integral(density, a, b, peak=peak)
+        m1 = integral(lambda w: w * density(w), a, b, peak=peak)
+        assert m0 == pytest.approx(total / l, rel=1e-9)
+        assert comps.amplitude[j] == pytest.approx(math.sqrt(2 * m0), rel=1e-9)
+        assert comps.omega[j] == pytest.approx(m1 / m0, rel=1e-10)
+
+
+def test_discretisation_needs_no_root_finder_from_scipy():
+    # scipy.optimize alone took a quarter of a second to import, a third of a short sea run.
+    code = (
+        "import sys; from cosim.waves.sea_state import exosystem_from_spectrum; "
+        "exosystem_from_spectrum({'type': 'jonswap', 'Hs': 2.0, 'Tp': 8.0, 'components': 16, 'omega': [0.3, 2.5], "
+        "'force_model': 'long_wave'}, depth=10.0); print(sorted(m for m in sys.modules if m.startswith('scipy')))"
+    )
+    found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert found.strip() == "[]"
 
 
 def test_equal_width_bins_use_centres_and_paper_amplitudes():

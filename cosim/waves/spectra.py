@@ -45,6 +45,10 @@ DEFAULT_SEED = 0
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(16)
 # Cells of the cumulative spectrum used to bracket the equal-energy bin edges.
 _CUMULATIVE_CELLS = 1024
+# The edges' tolerance (absolute and relative, as scipy.optimize.brentq's xtol and rtol would be
+# given) and a bound on Newton's passes: from the cell's linear interpolation it needs three or four.
+_EDGE_XTOL, _EDGE_RTOL = 1e-14, 4 * np.finfo(float).eps
+_MAX_NEWTON_STEPS = 60
 
 
 # --------------------------------------------------------------------------- validation
@@ -208,18 +212,68 @@ class WaveComponents:
         return int(self.omega.size)
 
 
-def _integrate(
-    spectrum: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, *, moment: int = 0, panels: int = 64
-) -> np.ndarray:
-    r"""Spectral moments :math:`\int_a^b \omega^n S(\omega)\, d\omega` for arrays of bins."""
+def _quadrature(a: np.ndarray, b: np.ndarray, panels: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of the composite Gauss-Legendre rule on each bin [a_i, b_i]: (bins, panels, 16)."""
     a = np.atleast_1d(np.asarray(a, dtype=float))
     b = np.atleast_1d(np.asarray(b, dtype=float))
     split = np.linspace(0.0, 1.0, panels + 1)
     left = a[:, None] + (b - a)[:, None] * split[None, :-1]
     half = ((b - a) / (2 * panels))[:, None, None]
     nodes = left[:, :, None] + half * (1.0 + _GL_NODES[None, None, :])
+    return nodes, _GL_WEIGHTS * half
+
+
+def _integrate(
+    spectrum: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, *, moment: int = 0, panels: int = 64
+) -> np.ndarray:
+    r"""Spectral moments :math:`\int_a^b \omega^n S(\omega)\, d\omega` for arrays of bins."""
+    nodes, weights = _quadrature(a, b, panels)
     values = spectrum(nodes) * nodes**moment
-    return np.sum(values * _GL_WEIGHTS * half, axis=(1, 2))
+    return np.sum(values * weights, axis=(1, 2))
+
+
+def _moments(
+    spectrum: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, *, panels: int = 64
+) -> tuple[np.ndarray, np.ndarray]:
+    """m0 and m1 of every bin from one evaluation of S (the same sums as two calls of :func:`_integrate`)."""
+    nodes, weights = _quadrature(a, b, panels)
+    values = spectrum(nodes)
+    return np.sum(values * weights, axis=(1, 2)), np.sum(values * nodes * weights, axis=(1, 2))
+
+
+def _equal_energy_edges(spectrum: Callable[[np.ndarray], np.ndarray], nodes: np.ndarray, cumulative: np.ndarray, l: int) -> np.ndarray:
+    r"""The inner edges x_i, i = 1 .. l - 1, where the cumulative integral of S reaches i / l of its total.
+
+    Each edge lies in the cell [c_i, c_i+1] of the cumulative table whose values bracket its target
+    T_i, and solves :math:`g_i(x) = C(c_i) + \int_{c_i}^{x} S\, d\omega - T_i = 0`, with the
+    integral on [c_i, x] by the 16-point Gauss-Legendre rule. All edges are found at once by
+    Newton's method, g_i' = S, kept inside each edge's bracket (a step that leaves it, or a zero
+    S, falls back to bisection): g_i increases, so the root in its cell is unique, and the same
+    tolerance as a bracketing solver's is reached in a handful of vectorised passes instead of
+    one scalar root search per edge.
+    """
+    total = cumulative[-1]
+    targets = total * np.arange(1, l) / l
+    cells = np.clip(np.searchsorted(cumulative, targets, side="right") - 1, 0, _CUMULATIVE_CELLS - 1)
+    start, rest = nodes[cells], targets - cumulative[cells]
+    below, above = start.copy(), nodes[cells + 1].copy()
+    # Start from the linear interpolation of the table inside the cell.
+    gained = cumulative[cells + 1] - cumulative[cells]
+    x = start + (above - below) * np.divide(rest, gained, out=np.full_like(rest, 0.5), where=gained > 0)
+    for _ in range(_MAX_NEWTON_STEPS):
+        excess = _integrate(spectrum, start, x, panels=1) - rest
+        below = np.where(excess <= 0.0, x, below)
+        above = np.where(excess >= 0.0, x, above)
+        slope = spectrum(x)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = x - excess / slope
+        inside = (slope > 0.0) & (newton >= below) & (newton <= above)
+        following = np.where(inside, newton, 0.5 * (below + above))
+        done = np.abs(following - x) <= _EDGE_XTOL + _EDGE_RTOL * np.abs(x)
+        x = np.where(excess == 0.0, x, following)
+        if np.all(done | (excess == 0.0)):
+            break
+    return x
 
 
 def discretise_spectrum(
@@ -246,7 +300,7 @@ def discretise_spectrum(
         omega_j is the bin's energy centroid :math:`m_{1,j} / m_{0,j}` (not its midpoint), and
         :math:`L_j = \sqrt{2 m_{0,j}}`, so each component carries its bin's energy exactly and
         :math:`\sum_j L_j^2 / 2 = \int_{\omega_{lo}}^{\omega_{hi}} S\, d\omega`. The default,
-        because with at most 16 components it is the one that gives back H_s.
+        because with few components it is the one that gives back H_s (equal-width bins need many).
 
     Phases :math:`\varepsilon_j` are uniform in [0, 2 pi) from
     ``numpy.random.default_rng(seed)``, drawn in order of increasing frequency, so the same
@@ -302,22 +356,9 @@ def discretise_spectrum(
         d_omega = np.diff(edges)
         amplitude = np.sqrt(2.0 * spectrum(omega) * d_omega)
     else:
-        from scipy.optimize import brentq  # here: scipy.optimize is a quarter of a second to import
-
-        edges = np.empty(l + 1)
-        edges[0], edges[-1] = lo, hi
-        for i in range(1, l):
-            target = total * i / l
-            cell = int(np.clip(np.searchsorted(cumulative, target, side="right") - 1, 0, _CUMULATIVE_CELLS - 1))
-            start, below = nodes[cell], cumulative[cell]
-
-            def excess(x: float, start: float = start, rest: float = target - below) -> float:
-                return float(_integrate(spectrum, np.array([start]), np.array([x]), panels=1)[0]) - rest
-
-            # The cumulative integral increases, so the root in its cell is unique.
-            edges[i] = brentq(excess, start, nodes[cell + 1], xtol=1e-14, rtol=4 * np.finfo(float).eps)
-        m0 = _integrate(spectrum, edges[:-1], edges[1:])
-        m1 = _integrate(spectrum, edges[:-1], edges[1:], moment=1)
+        edges = np.concatenate(([lo], _equal_energy_edges(spectrum, nodes, cumulative, l), [hi]))
+        # 64 panels per bin up to 16 bins, fewer for narrower bins: about 16 000 nodes in all.
+        m0, m1 = _moments(spectrum, edges[:-1], edges[1:], panels=max(4, 1024 // l))
         omega = m1 / m0
         d_omega = np.diff(edges)
         amplitude = np.sqrt(2.0 * m0)
