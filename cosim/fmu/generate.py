@@ -62,6 +62,8 @@ def generate_header(spec: ModelSpec, guid: str) -> str:
     ]
     if spec.integrator == "discrete":
         lines.append("#define MODEL_DISCRETE 1")
+    if spec.integrator == "exact_blocks":
+        lines.append("#define MODEL_BLOCKS 1")
     if spec.integrator == "exact_linear":
         lines.append("#define MODEL_LINEAR 1")
         factor = 2 if spec.can_interpolate_inputs else 1

@@ -82,6 +82,12 @@ typedef struct {
     double cached_h;
     double phi[LIN_DIM_MAX * LIN_DIM_MAX];
 #endif
+#ifdef MODEL_BLOCKS
+    /* Exact propagation of each 2x2 diagonal block, x_k(t+h) = Phi_k x_k (4 numbers per block,
+     * row-major), cached for one step size. */
+    double cached_h;
+    double phi[2 * NX_MAX];
+#endif
 } ModelState;
 
 struct Instance;
@@ -128,6 +134,11 @@ COSIM_INTERNAL int model_discrete_step(Instance *inst, double h);
 /* x' = A x + B u: A is nx x nx and B nx x N_INPUTS, both row-major with leading dimension
  * LIN_DIM_MAX. Called once per step size; parameters are fixed after initialisation. */
 COSIM_INTERNAL void model_linear_system(const Instance *inst, double *A, double *B);
+#elif defined(MODEL_BLOCKS)
+/* x' = blockdiag(G_1, ..., G_m) x with 2x2 blocks and no inputs: point *blocks at the m blocks
+ * (4 numbers each, row-major, consecutive) and return m, with 2 m = model_state_count() <= NX_MAX.
+ * Called once per step size; parameters are fixed after initialisation. */
+COSIM_INTERNAL int model_blocks(const Instance *inst, const double **blocks);
 #else
 /* dx = f(x, u) for the ODE right-hand side. */
 COSIM_INTERNAL void model_derivatives(const Instance *inst, const double *x, const double *u, double *dx);

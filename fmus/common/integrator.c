@@ -3,9 +3,11 @@
  *
  * Linear models (MODEL_LINEAR) are propagated exactly: with the inputs u(t) = u_k + du_k (t - t_k)
  * the augmented system z = [x; u; du], z' = [[A, B, 0], [0, 0, I], [0, 0, 0]] z is autonomous,
- * so x(t_k + h) is the first rows of expm(M h) z_k, which is cached per step size. Discrete-time
- * models (MODEL_DISCRETE) update their own state. Other models use classical RK4 with an internal
- * step bounded by max_internal_step.
+ * so x(t_k + h) is the first rows of expm(M h) z_k, which is cached per step size. Block-diagonal
+ * autonomous models (MODEL_BLOCKS, x' = blockdiag(G_k) x with 2x2 blocks) are propagated exactly
+ * block by block, x_k(t + h) = expm(G_k h) x_k(t) in closed form, so a step costs 4 multiply-adds
+ * per block however many blocks there are. Discrete-time models (MODEL_DISCRETE) update their own
+ * state. Other models use classical RK4 with an internal step bounded by max_internal_step.
  */
 #include <float.h>
 #include <math.h>
@@ -128,6 +130,60 @@ int cosim_advance(Instance *inst, double h) {
     }
     memcpy(inst->s.x, x, sizeof(double) * nx);
     return !all_finite(inst->s.x, nx);
+}
+
+#elif defined(MODEL_BLOCKS)
+
+/* sin(r) / r and sinh(r) / r, accurate at r -> 0 (the next term of the series is r^6 / 5040). */
+static double sinc(double r) { return fabs(r) < 1e-4 ? 1.0 - r * r / 6.0 * (1.0 - r * r / 20.0) : sin(r) / r; }
+static double sinhc(double r) { return fabs(r) < 1e-4 ? 1.0 + r * r / 6.0 * (1.0 + r * r / 20.0) : sinh(r) / r; }
+
+/* expm(M) of a 2x2 matrix M = s I + N with s = tr(M) / 2 and N traceless, for which N^2 = d I
+ * with d = -det(N) (Cayley-Hamilton), so that expm(M) = e^s (c I + q N) with
+ *   d < 0:  c = cos(r),  q = sin(r) / r,   r = sqrt(-d)   (an oscillator: complex eigenvalues),
+ *   d >= 0: c = cosh(r), q = sinh(r) / r,  r = sqrt(d)    (real eigenvalues s -+ r).
+ * For r > 1 the real case is written with the eigenvalues' exponentials,
+ *   expm(M) = (e^(s+r) (N + r I) + e^(s-r) (r I - N)) / (2 r),
+ * which overflows only when the larger of them does (e^s cosh(r) would overflow sooner). */
+static void exponential_2x2(const double *m, double *out) {
+    double s = 0.5 * (m[0] + m[3]);
+    double n0 = m[0] - s, n1 = m[1], n2 = m[2], n3 = m[3] - s;
+    double d = n0 * n0 + n1 * n2; /* -det(N) = n0^2 + n1 n2, as n3 = -n0 */
+    if (d >= 0.0 && sqrt(d) > 1.0) {
+        double r = sqrt(d), up = exp(s + r) / (2.0 * r), down = exp(s - r) / (2.0 * r);
+        out[0] = up * (n0 + r) + down * (r - n0);
+        out[1] = (up - down) * n1;
+        out[2] = (up - down) * n2;
+        out[3] = up * (n3 + r) + down * (r - n3);
+        return;
+    }
+    double r = sqrt(fabs(d));
+    double c = d < 0.0 ? cos(r) : cosh(r), q = d < 0.0 ? sinc(r) : sinhc(r), e = exp(s);
+    out[0] = e * (c + q * n0);
+    out[1] = e * q * n1;
+    out[2] = e * q * n2;
+    out[3] = e * (c + q * n3);
+}
+
+int cosim_advance(Instance *inst, double h) {
+    const double *g;
+    int blocks = model_blocks(inst, &g);
+    double *x = inst->s.x, *phi = inst->s.phi;
+    /* The same tolerance on the step size as the linear models' cache (see above). */
+    if (fabs(inst->s.cached_h - h) > 4.0 * DBL_EPSILON * (fabs(inst->s.time) + h)) {
+        for (int k = 0; k < blocks; k++) {
+            double m[4] = {g[4 * k] * h, g[4 * k + 1] * h, g[4 * k + 2] * h, g[4 * k + 3] * h};
+            exponential_2x2(m, phi + 4 * k);
+        }
+        inst->s.cached_h = h;
+    }
+    for (int k = 0; k < blocks; k++) {
+        const double *p = phi + 4 * k;
+        double a = x[2 * k], b = x[2 * k + 1];
+        x[2 * k] = p[0] * a + p[1] * b;
+        x[2 * k + 1] = p[2] * a + p[3] * b;
+    }
+    return !all_finite(x, 2 * blocks);
 }
 
 #else /* RK4 */
