@@ -40,8 +40,10 @@ CONTRACT: dict[str, tuple[Causality, str]] = {
 #: Unit of every contract signal and of the result file's ``time`` column.
 UNITS: dict[str, str] = {"time": "s", **{name: unit for name, (_, unit) in CONTRACT.items()}}
 
-#: States the WaveExosystem FMU can hold: two per wave component, so at most 16 components.
-MAX_EXOSYSTEM_STATES = 32
+#: States a wave exosystem can have: two per wave component, so at most 512 components. The
+#: dense WaveExosystem FMU holds 32 of them, the block-diagonal WaveBlocks FMU all
+#: (:mod:`cosim.waves.wave_fmu`).
+MAX_EXOSYSTEM_STATES = 1024
 
 #: The regulated output of the ``regulator`` controller: y = C x = z.
 DEPTH_ROW: tuple[float, ...] = (0.0, 0.0, 0.0, 1.0)

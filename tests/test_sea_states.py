@@ -69,12 +69,28 @@ def test_design_for_another_sea_is_one_key(tmp_path):
 
 def test_too_many_components_for_the_fmu_is_a_clear_error(tmp_path, capsys):
     data = copy.deepcopy(BASE)
-    data["disturbance"]["spectrum"] = {**SPECTRUM, "components": 17}
+    data["disturbance"]["spectrum"] = {**SPECTRUM, "components": 513}
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump(data))
     assert main(["validate", str(path)]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
-    assert "disturbance.spectrum.components" in err and str(path) in err
+    assert "disturbance.spectrum.components: expected an integer from 1 to 512" in err and str(path) in err
+
+
+def test_explicit_exosystem_beyond_the_dense_fmu_must_be_block_diagonal(tmp_path, capsys):
+    n = 40
+    G = np.kron(np.eye(n // 2), np.array([[0.0, 1.0], [-1.0, 0.0]]))
+    data = copy.deepcopy(BASE)
+    data["disturbance"] = {"G": G.tolist(), "H": np.ones((4, n)).tolist(), "xi0": np.ones(n).tolist()}
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["validate", str(path)]) == 0  # block diagonal: WaveBlocks holds it
+    G[0, 2] = 0.5
+    data["disturbance"]["G"] = G.tolist()
+    path.write_text(yaml.safe_dump(data))
+    assert main(["validate", str(path)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert f"{path}: disturbance.G: 40 states need the block-diagonal wave FMU WaveBlocks" in err
 
 
 def test_waves_command_plots_the_sea(tmp_path, capsys):

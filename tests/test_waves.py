@@ -415,8 +415,9 @@ def test_to_dict_is_plain_json():
 
 
 def test_max_states_limits_the_components():
-    with pytest.raises(InputError, match=r"spectrum\.components: expected an integer from 1 to 16"):
-        exosystem_from_spectrum(sea(components=17))
+    with pytest.raises(InputError, match=r"spectrum\.components: expected an integer from 1 to 512"):
+        exosystem_from_spectrum(sea(components=513))
+    assert exosystem_from_spectrum(sea(components=512)).n == 1024
     assert exosystem_from_spectrum(sea(components=20), max_states=40).n == 40
     with pytest.raises(InputError, match=r"spectrum\.components: .* to 4 "):
         exosystem_from_spectrum(sea(components=5), max_states=8)
@@ -435,7 +436,7 @@ def test_max_states_limits_the_components():
         ({"Tp": -9.0}, "spectrum.Tp:"),
         ({"gamma": 0.5}, "spectrum.gamma: expected a number in [1, 10], found 0.5"),
         ({"gamma": 10.5}, "spectrum.gamma: expected a number in [1, 10], found 10.5"),
-        ({"components": 17}, "spectrum.components: expected an integer from 1 to 16"),
+        ({"components": 513}, "spectrum.components: expected an integer from 1 to 512"),
         ({"components": 0}, "spectrum.components:"),
         ({"components": True}, "spectrum.components:"),
         ({"components": 4.5}, "spectrum.components:"),
@@ -470,7 +471,7 @@ def test_bad_keywords_name_the_argument():
 
 
 def test_all_problems_reported_at_once():
-    spec = sea(type="nope", Hs=-1, Tp=0, components=40, omega=[3, 1], seed=-1)
+    spec = sea(type="nope", Hs=-1, Tp=0, components=600, omega=[3, 1], seed=-1)
     with pytest.raises(InputError) as info:
         exosystem_from_spectrum(spec, where="disturbance.spectrum", depth=-2)
     fields = [line.split(":")[0] for line in info.value.problems]

@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 
-from cosim.contract import MAX_EXOSYSTEM_STATES
 from cosim.errors import InputError
 from cosim.scenario.schema import dotted
 from cosim.time_grid import step_count
@@ -146,8 +145,9 @@ def _disturbance_problems(problems: list[str], disturbance: Any, key: str, *, ne
                 _expect_shape(problems, f"{key}.H", disturbance["H"], (4, nxi))
             if "xi0" in disturbance:
                 _expect_shape(problems, f"{key}.xi0", disturbance["xi0"], (nxi,))
-            if nxi > MAX_EXOSYSTEM_STATES:
-                problems.append(f"{key}.G: the WaveExosystem FMU holds at most {MAX_EXOSYSTEM_STATES} states, found {nxi}")
+            from cosim.waves.wave_fmu import exosystem_size_problems  # the wave FMUs' capacities
+
+            problems += exosystem_size_problems(disturbance["G"], key=f"{key}.G")
     elif "spectrum" not in disturbance:
         problems.append(f"{key}: expected G, H, xi0 or spectrum")
     else:

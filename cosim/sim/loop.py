@@ -27,9 +27,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from cosim.contract import DISTURBANCES, FIN, STATES, estimates, exosystem_states
+from cosim.errors import InputError
 from cosim.fmu.ref import FmuRef
 from cosim.sim.master import Component, Connection
 from cosim.sim.recording import BLOCK_ROWS
+from cosim.waves.wave_fmu import takes_blocks
 
 if TYPE_CHECKING:
     from cosim.sim.prepare import Prepared
@@ -200,11 +202,21 @@ class ClosedLoop:
         return next((c.source for c in self.connections if c.target == target), None)
 
 
-def wave_start_values(G: np.ndarray, H: np.ndarray, xi0: np.ndarray) -> dict[str, Any]:
-    """Start values of the WaveExosystem FMU for the leading n x n block.
+def wave_start_values(G: np.ndarray, H: np.ndarray, xi0: np.ndarray, *, blocks: bool = False) -> dict[str, Any]:
+    """Start values of the wave FMU for an exosystem of n states (``docs/contract.md``).
 
-    The FMU's defaults (paper case 1) are non-zero only in the first two states, so setting
-    the leading max(n, 2) block overrides every default that matters and leaves the rest zero.
+    Dense form (WaveExosystem, ``blocks=False``): ``n`` and the leading max(n, 2) block of
+    ``G[i,j]``, ``H[c,j]`` and ``xi0[i]``. The FMU's defaults (paper case 1) are non-zero only in
+    the first two states, so this overrides every default that matters and leaves the rest zero.
+
+    Block form (WaveBlocks, ``blocks=True``): ``n``, the n / 2 diagonal blocks
+    ``G_block[k,i,j] = G[2k-2+i, 2k-2+j]`` and the first n columns of ``H`` and entries of
+    ``xi0`` (the first block and two states at least, for the same reason).
+
+    Raises
+    ------
+    InputError
+        For the block form, a G that is not block diagonal in 2x2 blocks.
     """
     n = G.shape[0]
     m = max(n, 2)
@@ -214,7 +226,19 @@ def wave_start_values(G: np.ndarray, H: np.ndarray, xi0: np.ndarray) -> dict[str
 
     G, H, xi0 = pad(G, (m, m)), pad(H, (4, m)), pad(xi0, (m,))
     values: dict[str, Any] = {"n": n}
-    values.update({f"G[{i + 1},{j + 1}]": float(G[i, j]) for i in range(m) for j in range(m)})
+    if blocks:
+        from cosim.control.block_diagonal import diagonal_blocks
+
+        diagonal = diagonal_blocks(G)
+        if diagonal is None:
+            raise InputError(
+                f"disturbance.G: the wave FMU takes G by its 2x2 diagonal blocks (G_block[k,i,j]); expected G zero outside them, found {n} x {n}"
+            )
+        values.update(
+            {f"G_block[{k + 1},{i + 1},{j + 1}]": float(diagonal[k, i, j]) for k in range(m // 2) for i in range(2) for j in range(2)}
+        )
+    else:
+        values.update({f"G[{i + 1},{j + 1}]": float(G[i, j]) for i in range(m) for j in range(m)})
     values.update({f"H[{c + 1},{j + 1}]": float(H[c, j]) for c in range(4) for j in range(m)})
     values.update({f"xi0[{i + 1}]": float(xi0[i]) for i in range(m)})
     return values
@@ -255,7 +279,7 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
                 (),
                 (*DISTURBANCES, *xi),
                 fmu=prepared.waves,
-                start_values=wave_start_values(exo.G, exo.H, exo.xi0),
+                start_values=wave_start_values(exo.G, exo.H, exo.xi0, blocks=takes_blocks(prepared.waves.description)),
                 tolerance=scenario.disturbance.tolerance,
             )
         )

@@ -33,6 +33,7 @@ from cosim.fmu.ref import FmuRef, locate_fmu
 from cosim.plant.mapping import PlantMapping, resolve_plant_map
 from cosim.scenario.model import ControllerSpec, DesignModelSpec, DisturbanceSpec, PlantSpec, Scenario
 from cosim.sim.result_size import size_problem
+from cosim.waves.wave_fmu import wave_fmu_for
 
 if TYPE_CHECKING:
     from cosim.sim.loop import ClosedLoop
@@ -301,7 +302,8 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         raise InputError(f"{source}: controller: {error}") from None
     waves = None
     if scenario.disturbance is not None:
-        waves = locate(scenario.disturbance.fmu, what=f"{source}: disturbance.fmu")
+        assert exosystem is not None
+        waves = locate(wave_fmu_for(scenario.disturbance.fmu, exosystem.G.shape[0]), what=f"{source}: disturbance.fmu")
     prepared = Prepared(scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info, design_plant)
     _check_signals(prepared)
     too_big = size_problem(steps=scenario.time.steps, every=scenario.output.every, columns=len(prepared.written_columns))
