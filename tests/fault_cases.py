@@ -412,6 +412,13 @@ def _source_outside(w: Workspace) -> None:
 
 PHASES = {"runs": 10**7, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"omega": 1.0}}}}
 
+def _coupled_exosystem(n: int) -> dict[str, list]:
+    """An explicit disturbance of n states: 2x2 oscillator blocks, and one entry coupling two of them."""
+    G = np.kron(np.eye(n // 2), np.array([[0.0, 1.0], [-1.0, 0.0]]))
+    G[0, 2] = 0.5
+    return {"G": G.tolist(), "H": np.ones((4, n)).tolist(), "xi0": np.ones(n).tolist()}
+
+
 # 5,014 characters, absolute so that the message's numbers do not depend on the workspace; never created.
 LONG_PATH = "/cosim-nowhere" + "/abcd" * 1000
 
@@ -1495,6 +1502,40 @@ CASES: list[Case] = [
         "out/summary.csv: a batch summary (one row per run of cosim batch), not a result file; 'cosim report out' reads it",
         NOTHING,
         _summary_file,
+    ),
+    # --- Seas and designs: how big a sea can be, and designs that cannot be made
+    Case(
+        "Seas and designs",
+        "a sea of more components than any wave FMU holds (`components: 513`)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: disturbance.spectrum.components: expected an integer from 1 to 512 (the exosystem holds at most max_states = 1024 states, 2 per component), found 513",
+        NOTHING,
+        lambda w: w.scenario(
+            disturbance={"spectrum": {"type": "jonswap", "Hs": 2.0, "Tp": 9.0, "components": 513, "omega": [0.3, 2.5], "gains": [1, 1, 1, 1]}},
+            controller={"type": "lqr"},
+        ),
+    ),
+    Case(
+        "Seas and designs",
+        "an explicit `G` of 40 states coupled outside its 2x2 diagonal blocks",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: disturbance.G: 40 states need the block-diagonal wave FMU WaveBlocks; expected G block diagonal in 2x2 blocks",
+        NOTHING,
+        lambda w: w.scenario(disturbance=_coupled_exosystem(40), controller={"type": "lqr"}),
+    ),
+    Case(
+        "Seas and designs",
+        "a growing exosystem sampled with a long step (`G = [[0.1, 1], [-1, 0.1]]`, `time.step: 10000`)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: controller: expm(G h) is not finite at the communication step h = 10000: the largest real part of eig(G) is 0.1",
+        NOTHING,
+        lambda w: w.scenario(
+            time={"start": 0.0, "stop": 20000.0, "step": 10000.0},
+            disturbance={**SCENARIO["disturbance"], "G": [[0.1, 1], [-1, 0.1]]},
+        ),
     ),
 ]
 

@@ -383,3 +383,19 @@ def test_a_solver_error_is_scipys_and_nothing_is_remembered(tmp_path, monkeypatc
     with pytest.raises(ValueError):
         linalg.solve_sylvester(np.eye(2), np.eye(3), np.eye(4))
     assert list((tmp_path / "remembered").glob("*.npy")) == []
+
+
+# --- a sampled exosystem that overflows ------------------------------------------------------
+
+
+@pytest.mark.parametrize("design", ["poles", "kalman"])
+def test_growing_exosystem_over_a_long_step_names_the_matrix(design):
+    # e^{0.1 h} with h = 1e4 is e^1000: expm(G h) overflows to inf, which used to reach an SVD
+    # as a LinAlgError traceback.
+    G = np.array([[0.1, 1.0], [-1.0, 0.1]])
+    with pytest.raises(SynthesisError, match=r"expm\(G h\) is not finite at the communication step h = 10000") as info:
+        if design == "poles":
+            discrete_observer_from_poles(G, H, [-1.0, -2.0], h=1e4)
+        else:
+            discrete_kalman_observer(G, H, h=1e4, process_noise=1e-6, measurement_noise=1e-8)
+    assert "largest real part of eig(G) is 0.1" in str(info.value)

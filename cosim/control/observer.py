@@ -386,7 +386,15 @@ def _check_stable(eigenvalues: np.ndarray, *, discrete: bool) -> None:
 
 
 def _sampled_exosystem(G: np.ndarray, H: np.ndarray, h: float) -> np.ndarray:
-    Phi = linalg.expm(G * h)
+    with np.errstate(all="ignore"):  # an overflow is reported below, by the matrix it spoiled
+        Phi = linalg.expm(G * h)
+    if not np.all(np.isfinite(Phi)):
+        growth = float(np.max(np.linalg.eigvals(G).real))
+        raise SynthesisError(
+            f"expm(G h) is not finite at the communication step h = {h:g}: the largest real part of eig(G) is "
+            f"{growth:.6g}, so the exosystem grows by about e^({growth * h:.3g}) over one step; expected a finite "
+            "one-step model: choose a smaller h (or a G whose modes do not grow)"
+        )
     # Sampling can destroy observability: a sinusoid of frequency omega sampled with
     # omega h = k pi looks like a constant sign flip and its phase is lost.
     check_observable(
