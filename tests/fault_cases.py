@@ -357,6 +357,7 @@ def _rows_that_fit(w: Workspace, before: dict[str, int], output: str) -> None:
     clean = _clean_rows(w, stop=30.0)
     assert _bits(rows) == _bits(clean)[: len(rows)]
 
+
 # ---------------------------------------------------------------------------------- SSP systems
 
 
@@ -411,6 +412,7 @@ def _source_outside(w: Workspace) -> None:
 # ---------------------------------------------------------------------------------------- the cases
 
 PHASES = {"runs": 10**7, "seed": 1, "draw": {"disturbance.xi0": {"phase": {"omega": 1.0}}}}
+
 
 def _coupled_exosystem(n: int) -> dict[str, list]:
     """An explicit disturbance of n states: 2x2 oscillator blocks, and one entry coupling two of them."""
@@ -1512,7 +1514,9 @@ CASES: list[Case] = [
         "s.yaml: disturbance.spectrum.components: expected an integer from 1 to 512 (the exosystem holds at most max_states = 1024 states, 2 per component), found 513",
         NOTHING,
         lambda w: w.scenario(
-            disturbance={"spectrum": {"type": "jonswap", "Hs": 2.0, "Tp": 9.0, "components": 513, "omega": [0.3, 2.5], "gains": [1, 1, 1, 1]}},
+            disturbance={
+                "spectrum": {"type": "jonswap", "Hs": 2.0, "Tp": 9.0, "components": 513, "omega": [0.3, 2.5], "gains": [1, 1, 1, 1]}
+            },
             controller={"type": "lqr"},
         ),
     ),
