@@ -399,3 +399,20 @@ def test_growing_exosystem_over_a_long_step_names_the_matrix(design):
         else:
             discrete_kalman_observer(G, H, h=1e4, process_noise=1e-6, measurement_noise=1e-8)
     assert "largest real part of eig(G) is 0.1" in str(info.value)
+
+
+# --- two components of one frequency ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", [1, 3, 8, 12])
+def test_two_components_of_one_frequency_are_unobservable(seed):
+    # Six oscillators, two of them the same, one output: the repeated frequency cannot be split
+    # between its two components. The staircase passed these as observable (its chain of
+    # rank-one stages accumulates rounding above its tolerance); the block-wise PBH test does not.
+    rng = np.random.default_rng(seed)
+    omegas = rng.uniform(0.3, 2.5, 6)
+    omegas[3] = omegas[1]
+    G = scipy.linalg.block_diag(*[np.array([[0.0, 1.0], [-w * w, 0.0]]) for w in omegas])
+    H_one = rng.standard_normal((1, 12))
+    with pytest.raises(SynthesisError, match=rf"rank 10, expected 12; unobservable eigenvalue\(s\) of G: .*{omegas[1]:.6g}j"):
+        discrete_kalman_observer(G, H_one, h=0.01, process_noise=1e-6, measurement_noise=1e-8)

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim.control.block_diagonal import diagonal_blocks, unobservable_modes
 from cosim.errors import SynthesisError
 
 __all__ = [
@@ -191,10 +192,19 @@ def check_symmetric(M: np.ndarray, name: str, *, rtol: float = 1e-10) -> np.ndar
     return 0.5 * (M + M.T)
 
 
-def _eig_tolerance(M: np.ndarray) -> float:
+def _eig_tolerance(M: np.ndarray, eigenvalues: np.ndarray | None = None) -> float:
     # Eigenvalues of a symmetric matrix are computed to about n eps ||M||; anything inside that
-    # band is indistinguishable from zero.
-    return 10.0 * M.shape[0] * _EPS * max(np.linalg.norm(M, 2), 1.0)
+    # band is indistinguishable from zero. ||M||_2 of a symmetric M is its largest |eigenvalue|.
+    norm = float(np.max(np.abs(eigenvalues))) if eigenvalues is not None and eigenvalues.size else float(np.linalg.norm(M, 2))
+    return 10.0 * M.shape[0] * _EPS * max(norm, 1.0)
+
+
+def _symmetric_eigenvalues(M: np.ndarray) -> np.ndarray:
+    """eig(M) ascending for symmetric M; a diagonal M (a covariance q I of a large sea) is read off."""
+    diagonal = np.diag(M)
+    if np.count_nonzero(M - np.diag(diagonal)) == 0:
+        return np.sort(diagonal)
+    return np.linalg.eigvalsh(M)
 
 
 def check_positive_semidefinite(M: np.ndarray, name: str) -> np.ndarray:
@@ -206,8 +216,8 @@ def check_positive_semidefinite(M: np.ndarray, name: str) -> np.ndarray:
         Naming the most negative eigenvalue.
     """
     M = check_symmetric(M, name)
-    eigenvalues = np.linalg.eigvalsh(M)
-    if eigenvalues[0] < -_eig_tolerance(M):
+    eigenvalues = _symmetric_eigenvalues(M)
+    if eigenvalues[0] < -_eig_tolerance(M, eigenvalues):
         raise SynthesisError(
             f"{name} matrix must be positive semidefinite; found eigenvalue "
             f"{eigenvalues[0]:.6g} < 0 (eigenvalues {_format_list(eigenvalues)})"
@@ -224,8 +234,8 @@ def check_positive_definite(M: np.ndarray, name: str) -> np.ndarray:
         Naming the smallest eigenvalue.
     """
     M = check_symmetric(M, name)
-    eigenvalues = np.linalg.eigvalsh(M)
-    if eigenvalues[0] <= _eig_tolerance(M):
+    eigenvalues = _symmetric_eigenvalues(M)
+    if eigenvalues[0] <= _eig_tolerance(M, eigenvalues):
         raise SynthesisError(
             f"{name} matrix must be positive definite; found eigenvalue {eigenvalues[0]:.6g} <= 0 (eigenvalues {_format_list(eigenvalues)})"
         )
@@ -315,11 +325,32 @@ def check_observable(
 ) -> None:
     """Check that (A, C) is observable, by the staircase on the dual pair (A^T, C^T).
 
+    A block-diagonal A in 2x2 blocks (a sea of wave components) is tested block by block instead
+    (:func:`cosim.control.block_diagonal.unobservable_modes`, the Popov-Belevitch-Hautus test),
+    which finds the unobservable eigenvalues at a cost linear in the blocks.
+
     Raises
     ------
     SynthesisError
         Reporting the rank of the observability matrix and the unobservable eigenvalues.
     """
+    blocks = diagonal_blocks(A)
+    if blocks is not None:
+        # A block-diagonal exosystem: the PBH test block by block, with the staircase's default
+        # tolerance (docs/sea-states.md, designs on large seas). With one output the staircase's
+        # chain of rank-one stages can accumulate rounding above its tolerance and pass two
+        # components of one frequency as observable; the PBH test of each block does not.
+        n = A.shape[0]
+        if tol is None:
+            tol = n * n * _EPS * max(float(np.abs(blocks).sum(axis=1).max()), float(np.linalg.norm(C, 1)) if C.size else 0.0, 1.0)
+        missing = unobservable_modes(blocks, C, tol=tol)
+        if missing.size:
+            a, c = names
+            raise SynthesisError(
+                f"({a}, {c}) must be observable{reason}; the observability matrix has rank {n - missing.size}, "
+                f"expected {n}; unobservable eigenvalue(s) of {a}: {_format_list(missing)}"
+            )
+        return
     # Eigenvalues of A^T are those of A, so the dual's uncontrollable modes are A's unobservable ones.
     _check_full_rank(A.T, C.T, names=names, reason=reason, tol=tol, property_="observable", matrix="observability", modes="unobservable")
 
