@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from cosim.control import linalg
+from cosim.control.block_diagonal import block_columns, block_eigenvalues, structured_blocks
 from cosim.control.checks import (
     as_matrix,
     as_scalar,
@@ -257,18 +258,27 @@ def solve_francis(
             f"exact output regulation needs at least as many inputs as regulated outputs; expected C with at most {m} row(s) but found {p}"
         )
     rosenbrock_rows = n + p
-    for lam in np.unique(np.round(np.linalg.eigvals(G), 12)):
-        rosenbrock = np.block([[A - lam * np.eye(n), B.astype(complex)], [C.astype(complex), np.zeros((p, m))]])
-        s = np.linalg.svd(rosenbrock, compute_uv=False)
-        # Near a transmission zero Pi grows like 1/sigma_min: below 1e-10 sigma_max the
-        # "solution" is a gain nobody can use, so report it as the failure it nearly is.
-        rank = int(np.sum(s > 1e-10 * s[0]))
+    blocks = structured_blocks(G)
+    eigenvalues = np.linalg.eigvals(G) if blocks is None else block_eigenvalues(blocks).ravel()
+    lams = np.unique(np.round(eigenvalues, 12))
+    rosenbrock = np.zeros((lams.size, n + p, n + m), dtype=complex)
+    rosenbrock[:, :n, :n] = A[None, :, :] - lams[:, None, None] * np.eye(n)
+    rosenbrock[:, :n, n:] = B
+    rosenbrock[:, n:, :n] = C
+    singular = np.linalg.svd(rosenbrock, compute_uv=False)
+    # Near a transmission zero Pi grows like 1/sigma_min: below 1e-10 sigma_max the
+    # "solution" is a gain nobody can use, so report it as the failure it nearly is.
+    ranks = np.sum(singular > 1e-10 * singular[:, :1], axis=1)
+    for lam, rank in zip(lams, ranks):
         if rank < rosenbrock_rows:
             raise SynthesisError(
                 f"Francis regulator equations are not solvable: eigenvalue "
                 f"{format_complex(lam)} of G is a transmission zero of (A, B, C); "
-                f"rank [[A - lambda I, B], [C, 0]] is {rank}, expected {rosenbrock_rows}"
+                f"rank [[A - lambda I, B], [C, 0]] is {int(rank)}, expected {rosenbrock_rows}"
             )
+    if blocks is not None:
+        Pi, Gamma = _francis_by_blocks(A, B, C, blocks, H)
+        return Pi, Gamma, _francis_residuals(A, B, C, G, H, Pi, Gamma, residual_tol)
     I_n, I_q = np.eye(n), np.eye(q)
     system = np.block(
         [
@@ -280,18 +290,64 @@ def solve_francis(
     solution, *_ = np.linalg.lstsq(system, rhs, rcond=None)
     Pi = solution[: n * q].reshape((n, q), order="F")
     Gamma = solution[n * q :].reshape((m, q), order="F")
+    return Pi, Gamma, _francis_residuals(A, B, C, G, H, Pi, Gamma, residual_tol)
+
+
+def _francis_residuals(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, G: np.ndarray, H: np.ndarray, Pi: np.ndarray, Gamma: np.ndarray, tol: float
+) -> dict[str, float]:
     residuals = {
         "francis": relative_residual(Pi @ G - A @ Pi - B @ Gamma - H, Pi @ G, A @ Pi, B @ Gamma, H),
         "francis_output": _scaled_norm(C @ Pi, float(np.linalg.norm(C) * np.linalg.norm(Pi))),
     }
-    _check_residual("Francis equation Pi G = A Pi + B Gamma + H", residuals["francis"], residual_tol)
-    _check_residual("Francis equation C Pi = 0", residuals["francis_output"], residual_tol)
-    return Pi, Gamma, residuals
+    _check_residual("Francis equation Pi G = A Pi + B Gamma + H", residuals["francis"], tol)
+    _check_residual("Francis equation C Pi = 0", residuals["francis_output"], tol)
+    return residuals
+
+
+def _francis_by_blocks(A: np.ndarray, B: np.ndarray, C: np.ndarray, blocks: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Francis equations for a block-diagonal G, block column by block column.
+
+    The columns of block k decouple: ``Pi_k G_k = A Pi_k + B Gamma_k + H_k``, ``C Pi_k = 0``, the
+    system of :func:`solve_francis` with G_k (2 x 2) for G; its minimum-norm solution for every
+    block at once (the whole system is block diagonal, so its minimum-norm solution is the
+    blocks' own).
+    """
+    n, m, p, l = A.shape[0], B.shape[1], C.shape[0], blocks.shape[0]
+    eye_n, eye_2 = np.eye(n), np.eye(2)
+    top_left = np.einsum("kji,ab->kiajb", blocks, eye_n).reshape(l, 2 * n, 2 * n) - np.kron(eye_2, A)[None]
+    system = np.zeros((l, 2 * n + 2 * p, 2 * n + 2 * m))
+    system[:, : 2 * n, : 2 * n] = top_left
+    system[:, : 2 * n, 2 * n :] = -np.kron(eye_2, B)
+    system[:, 2 * n :, : 2 * n] = np.kron(eye_2, C)
+    rhs = np.zeros((l, 2 * n + 2 * p))
+    rhs[:, : 2 * n] = block_columns(H).transpose(0, 2, 1).reshape(l, 2 * n)
+    solution = np.einsum("kij,kj->ki", np.linalg.pinv(system), rhs)
+    Pi = solution[:, : 2 * n].reshape(l, 2, n).transpose(2, 0, 1).reshape(n, 2 * l)
+    Gamma = solution[:, 2 * n :].reshape(l, 2, m).transpose(2, 0, 1).reshape(m, 2 * l)
+    return Pi, Gamma
 
 
 def _scaled_norm(residual: np.ndarray, scale: float) -> float:
     norm = float(np.linalg.norm(residual))
     return norm / scale if scale > 0.0 else norm
+
+
+def _sylvester_by_blocks(left: np.ndarray, right_blocks: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """X with ``left X + X blockdiag(right_blocks) = rhs``, block column by block column.
+
+    With the right factor block diagonal, the columns of block k decouple:
+    ``left X_k + X_k R_k = rhs_k`` for X_k (n x 2), which is the (2 n x 2 n) linear system
+    ``(I_2 (x) left + R_k^T (x) I_n) vec(X_k) = vec(rhs_k)`` (column-major vec), solved for all
+    blocks at once. The caller has checked that the spectra are disjoint, so each is regular.
+    """
+    n, m = left.shape[0], right_blocks.shape[0]
+    eye_n = np.eye(n)
+    systems = np.kron(np.eye(2), left)[None, :, :] + np.einsum("kji,ab->kiajb", right_blocks, eye_n).reshape(m, 2 * n, 2 * n)
+    columns = block_columns(rhs)  # (m, n, 2)
+    vectors = columns.transpose(0, 2, 1).reshape(m, 2 * n)  # column-major vec of each n x 2 block
+    solved = np.linalg.solve(systems, vectors[:, :, None])[:, :, 0].reshape(m, 2, n)
+    return solved.transpose(2, 0, 1).reshape(n, 2 * m)
 
 
 # --- designs --------------------------------------------------------------------------------
@@ -419,13 +475,17 @@ def design_odrc(
     S = B @ np.linalg.solve(R, B.T)
     left = (A + alpha * np.eye(n)).T - P @ S
     right = alpha * np.eye(q) + G
+    blocks = structured_blocks(G)
     check_disjoint_spectra(
         np.linalg.eigvals(left),
-        np.linalg.eigvals(-right),
+        np.linalg.eigvals(-right) if blocks is None else -(alpha + block_eigenvalues(blocks).ravel()),
         names=("A_a - S P", "-(alpha I + G)"),
         reason=" for the Sylvester equation to have a unique solution",
     )
-    P_xi = linalg.solve_sylvester(left, right, -P @ H)
+    if blocks is None:
+        P_xi = linalg.solve_sylvester(left, right, -P @ H)
+    else:
+        P_xi = _sylvester_by_blocks(left, alpha * np.eye(2) + blocks, -P @ H)
     sylvester = relative_residual(left @ P_xi + P_xi @ right + P @ H, left @ P_xi, P_xi @ right, P @ H)
     _check_residual(
         "Sylvester equation (A_a^T - P S) P_xi + P_xi (alpha I + G) = -P H",
