@@ -52,6 +52,16 @@ import numpy as np
 
 from cosim.cache import remembered_array
 from cosim.control import linalg
+from cosim.control.block_diagonal import (
+    assemble,
+    block_exponentials,
+    multiply,
+    sandwich,
+    structured_blocks,
+    unobservable_modes,
+    update_eigenvalues,
+)
+from cosim.control.block_riccati import solve_filter_riccati
 from cosim.control.checks import (
     as_matrix,
     as_scalar,
@@ -304,7 +314,15 @@ def _check_noise_excites_marginal_modes(F: np.ndarray, W: np.ndarray, *, discret
     # The Riccati equation has a stabilising solution only if process noise reaches every
     # mode on the stability boundary (imaginary axis / unit circle): a noiseless marginal mode
     # would be "known exactly" and never corrected.
-    _, unexcited = controllable_subspace(F, square_root_factor(W).T)
+    blocks = structured_blocks(F)
+    if blocks is None:
+        _, unexcited = controllable_subspace(F, square_root_factor(W).T)
+    else:
+        # The uncontrollable modes of (F, W^(1/2)) are the unobservable ones of the transposed pair,
+        # tested block by block; the staircase's default tolerance, with ||W^(1/2)||.
+        n = F.shape[0]
+        tol = n * n * np.finfo(float).eps * max(float(np.abs(blocks).sum(axis=1).max()), float(np.sqrt(np.abs(W).sum(axis=0).max())), 1.0)
+        unexcited = unobservable_modes(np.swapaxes(blocks, 1, 2), gram=W, tol=tol)
     if discrete:
         on_boundary = unexcited[np.abs(np.abs(unexcited) - 1.0) <= 1e-8]
         where = "on the unit circle"
@@ -386,8 +404,10 @@ def _check_stable(eigenvalues: np.ndarray, *, discrete: bool) -> None:
 
 
 def _sampled_exosystem(G: np.ndarray, H: np.ndarray, h: float) -> np.ndarray:
+    blocks = structured_blocks(G)
     with np.errstate(all="ignore"):  # an overflow is reported below, by the matrix it spoiled
-        Phi = linalg.expm(G * h)
+        # A large sea block by block: e^{G h} = blockdiag(e^{G_k h}), exactly the same matrix.
+        Phi = linalg.expm(G * h) if blocks is None else assemble(block_exponentials(blocks, h))
     if not np.all(np.isfinite(Phi)):
         growth = float(np.max(np.linalg.eigvals(G).real))
         raise SynthesisError(
@@ -444,7 +464,12 @@ def discrete_observer_from_poles(G: Any, H: Any, poles: Any, *, h: float) -> Dis
 
 def _predictor(kind: str, h: float, Phi: np.ndarray, L: np.ndarray, H: np.ndarray) -> DiscreteObserver:
     Phi_e = Phi - L @ H
-    eigenvalues = np.linalg.eigvals(Phi_e)
+    blocks = structured_blocks(Phi)
+    # A large sea's error dynamics are block diagonal less a rank-r term: their eigenvalues by the
+    # roots of its characteristic polynomial, the dense eigenvalue solver where that fails.
+    eigenvalues = update_eigenvalues(blocks, L, H) if blocks is not None else None
+    if eigenvalues is None:
+        eigenvalues = np.linalg.eigvals(Phi_e)
     _check_stable(eigenvalues, discrete=True)
     return DiscreteObserver(kind=kind, h=h, Phi=Phi, L=L, H=H.copy(), Phi_e=Phi_e, eigenvalues=eigenvalues)
 
@@ -488,14 +513,23 @@ def discrete_kalman_observer(G: Any, H: Any, *, h: float, process_noise: Any, me
     W, V = _noise_covariances(process_noise, measurement_noise, G, H)
     Phi = _sampled_exosystem(G, H, h)
     _check_noise_excites_marginal_modes(Phi, W, discrete=True)
-    try:
-        Sigma = linalg.solve_discrete_are(Phi.T, H.T, W, V)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise SynthesisError(f"discrete Kalman Riccati equation failed: {exc}") from exc
+    blocks = structured_blocks(Phi)
+    # A large sea's Riccati equation by Newton's method on its block structure
+    # (cosim.control.block_riccati); the dense solver where that does not apply.
+    Sigma = solve_filter_riccati(blocks, H, W, V) if blocks is not None else None
+    if Sigma is None:
+        try:
+            Sigma = linalg.solve_discrete_are(Phi.T, H.T, W, V)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise SynthesisError(f"discrete Kalman Riccati equation failed: {exc}") from exc
     Sigma = 0.5 * (Sigma + Sigma.T)
     innovation = H @ Sigma @ H.T + V
-    L = np.linalg.solve(innovation, H @ Sigma @ Phi.T).T
-    propagated = Phi @ Sigma @ Phi.T
+    if blocks is None:
+        L = np.linalg.solve(innovation, H @ Sigma @ Phi.T).T
+        propagated = Phi @ Sigma @ Phi.T
+    else:
+        L = np.linalg.solve(innovation, multiply(blocks, (H @ Sigma).T).T).T  # H Sigma Phi^T
+        propagated = sandwich(blocks, Sigma)
     correction = L @ innovation @ L.T
     residual = relative_residual(propagated - correction + W - Sigma, propagated, correction, W, Sigma)
     _check_residual("discrete Kalman Riccati equation", residual)
