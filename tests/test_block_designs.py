@@ -8,6 +8,8 @@ Kronecker form of the Francis equations, and each equation's residual.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -24,7 +26,7 @@ from cosim.control.block_diagonal import (
 )
 from cosim.control.block_riccati import solve_filter_riccati
 from cosim.control.checks import check_observable
-from cosim.control.observer import discrete_kalman_observer
+from cosim.control.observer import discrete_kalman_observer, observer_to_dict
 from cosim.control.synthesis import design_odrc, design_regulator
 from cosim.errors import SynthesisError
 from cosim.plant.design_models import paper_model, remus_model
@@ -251,6 +253,16 @@ def test_kalman_observer_of_a_large_sea_is_the_dense_one():
     assert np.linalg.norm(observer.L - L) <= 1e-5 * np.linalg.norm(L)
     assert matched(observer.eigenvalues, np.linalg.eigvals(observer.Phi_e)) < 1e-12
     assert np.max(np.abs(observer.eigenvalues)) < 1.0
+
+
+def test_record_of_a_large_observer_gives_phi_by_its_blocks():
+    exo = sea(20)
+    observer = discrete_kalman_observer(exo.G, exo.H, h=0.01, process_noise=1e-6, measurement_noise=1e-10)
+    data = json.loads(json.dumps(observer_to_dict(observer)))
+    assert "Phi" not in data and "Phi_e" not in data
+    np.testing.assert_array_equal(scipy.linalg.block_diag(*data["Phi_blocks"]), observer.Phi)
+    np.testing.assert_array_equal(np.array(data["L"]), observer.L)
+    assert len(data["eigenvalues"]) == exo.n
 
 
 def test_kalman_observer_with_a_growing_component_uses_the_dense_solver():

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 import yaml
 from scipy.integrate import quad
 from scipy.linalg import expm
@@ -412,6 +413,14 @@ def test_to_dict_is_plain_json():
     np.testing.assert_array_equal(np.array(data["H"]), exo.H)
     np.testing.assert_array_equal(np.array(data["xi0"]), exo.xi0)
     np.testing.assert_array_equal(np.array(data["components"]["omega_e"]), exo.omega_e)
+
+
+def test_to_dict_of_a_large_sea_gives_g_by_its_blocks():
+    exo = exosystem_from_spectrum(sea(components=64))
+    data = json.loads(json.dumps(exo.to_dict()))
+    assert "G" not in data and np.array(data["G_blocks"]).shape == (64, 2, 2)
+    np.testing.assert_array_equal(scipy.linalg.block_diag(*data["G_blocks"]), exo.G)
+    np.testing.assert_array_equal(np.array(data["H"]), exo.H)
 
 
 def test_max_states_limits_the_components():

@@ -147,14 +147,21 @@ def observer_update(observer: DiscreteObserver, xi_hat: np.ndarray, F: np.ndarra
 
 
 def observer_to_dict(observer: DiscreteObserver) -> dict[str, Any]:
-    """JSON-ready plain data; eigenvalues as ``[re, im]`` pairs."""
+    """JSON-ready plain data; eigenvalues as ``[re, im]`` pairs.
+
+    The observer of a large sea (a block-diagonal Phi of more than 32 states) is written as
+    ``Phi_blocks`` (its 2x2 diagonal blocks) without ``Phi_e = Phi - L H``, which follows from
+    Phi, L and H: the dense pair would be two million numbers at 512 components.
+    """
+    blocks = structured_blocks(observer.Phi)
+    phi: dict[str, Any] = {"Phi": observer.Phi.tolist()} if blocks is None else {"Phi_blocks": blocks.tolist()}
     return {
         "kind": observer.kind,
         "h": float(observer.h),
-        "Phi": observer.Phi.tolist(),
+        **phi,
         "L": observer.L.tolist(),
         "H": observer.H.tolist(),
-        "Phi_e": observer.Phi_e.tolist(),
+        **({"Phi_e": observer.Phi_e.tolist()} if blocks is None else {}),
         "eigenvalues": [[float(z.real), float(z.imag)] for z in observer.eigenvalues],
     }
 

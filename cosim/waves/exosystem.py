@@ -23,6 +23,7 @@ from cosim.contract import MAX_EXOSYSTEM_STATES
 from cosim.errors import InputError
 from cosim.numbers import is_integer, number_problem
 from cosim.waves.spectra import WaveComponents
+from cosim.waves.wave_fmu import DENSE_STATES
 
 __all__ = [
     "GRAVITY",
@@ -159,11 +160,16 @@ class Exosystem:
     def to_dict(self) -> dict[str, Any]:
         """Plain lists for YAML/JSON: ``n, G, H, xi0`` (the keys of an explicit
         ``disturbance`` block) and ``components`` (omega, d_omega, amplitude, phase, omega_e,
-        phase_e) for the record."""
+        phase_e) for the record. A sea of more than 16 components gives G by its 2x2 diagonal
+        blocks, ``G_blocks`` (l x 2 x 2), as the WaveBlocks FMU takes it: the dense G would be
+        a million numbers at 512 components."""
+        from cosim.control.block_diagonal import diagonal_blocks
+
         c = self.components
+        blocks = diagonal_blocks(self.G) if self.n > DENSE_STATES else None
         return {
             "n": self.n,
-            "G": self.G.tolist(),
+            **({"G": self.G.tolist()} if blocks is None else {"G_blocks": blocks.tolist()}),
             "H": self.H.tolist(),
             "xi0": self.xi0.tolist(),
             "components": {
