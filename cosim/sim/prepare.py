@@ -102,6 +102,12 @@ class Exosystem:
     H: np.ndarray
     xi0: np.ndarray
     record: dict[str, Any] = field(default_factory=dict)  # the sea state's components, for the metadata
+    design: tuple[np.ndarray, np.ndarray] | None = None  # G, H to design on, if not G, H (spectrum.design_components)
+
+    @property
+    def designed_on(self) -> tuple[np.ndarray, np.ndarray]:
+        """The G, H a controller and observer designed for this sea use."""
+        return self.design if self.design is not None else (self.G, self.H)
 
 
 @dataclass
@@ -155,7 +161,7 @@ def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbanc
         assert disturbance.G is not None and disturbance.H is not None
         xi0 = disturbance.xi0 if disturbance.xi0 is not None else np.zeros(disturbance.G.shape[0])  # a design-only sea
         return Exosystem(disturbance.G, disturbance.H, xi0)
-    from cosim.waves.sea_state import exosystem_from_sea_state
+    from cosim.waves.sea_state import design_exosystem, exosystem_from_sea_state
 
     try:
         exo = exosystem_from_sea_state(
@@ -167,7 +173,10 @@ def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbanc
         )
     except InputError as error:
         raise InputError([f"{source}: {p}" for p in error.problems]) from None
-    return Exosystem(exo.G, exo.H, exo.xi0, {"exosystem": exo.to_dict()})
+    design = design_exosystem(disturbance.sea_state, exo)
+    if design is exo:
+        return Exosystem(exo.G, exo.H, exo.xi0, {"exosystem": exo.to_dict()})
+    return Exosystem(exo.G, exo.H, exo.xi0, {"exosystem": exo.to_dict(), "design_exosystem": design.to_dict()}, (design.G, design.H))
 
 
 def _design_model(
@@ -256,7 +265,7 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         other = controller.design_disturbance
         designed_for = _exosystem(other, source, "controller.design_disturbance") if other is not None else None
         wave_info["design_exosystem"] = (
-            designed_for.record.get("exosystem")
+            designed_for.record.get("design_exosystem", designed_for.record.get("exosystem"))
             if designed_for and designed_for.record
             else (None if designed_for is None else {"G": designed_for.G.tolist(), "H": designed_for.H.tolist()})
         )
@@ -270,8 +279,12 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         source=source,
         with_disturbance=exosystem is not None,
     )
-    G = designed_for.G if designed_for is not None else None
-    H = designed_for.H if designed_for is not None else None
+    G, H = designed_for.designed_on if designed_for is not None else (None, None)
+    if designed_for is not None and designed_for.design is not None and controller.feedforward == "ideal":
+        raise InputError(
+            f"{source}: disturbance.spectrum.design_components: the ideal feedforward reads the true state of the whole "
+            "sea, which a design on some of its components cannot use; give the observer poles or kalman"
+        )
     design = observer = None
     model_info: dict[str, Any] = {}
     design_plant = None

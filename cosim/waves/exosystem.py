@@ -28,11 +28,13 @@ from cosim.waves.wave_fmu import DENSE_STATES
 __all__ = [
     "GRAVITY",
     "Exosystem",
+    "component_strengths",
     "depth_attenuation",
     "encounter_frequency",
     "encounter_problems",
     "exosystem_from_components",
     "force_time_series",
+    "strongest_components",
     "wave_number",
 ]
 
@@ -157,6 +159,22 @@ class Exosystem:
         """Number of exosystem states, 2 per component."""
         return int(self.xi0.size)
 
+    def subsystem(self, indices: Any) -> Exosystem:
+        """The exosystem of the components ``indices`` alone (0-based, in increasing order): their
+        2x2 blocks of G, columns of H and entries of xi0, as if the sea had no others."""
+        indices = np.asarray(indices, dtype=int)
+        states = (2 * indices[:, None] + np.arange(2)).ravel()
+        c = self.components
+        chosen = WaveComponents(omega=c.omega[indices], d_omega=c.d_omega[indices], amplitude=c.amplitude[indices], phase=c.phase[indices])
+        return Exosystem(
+            G=self.G[np.ix_(states, states)],
+            H=self.H[:, states],
+            xi0=self.xi0[states],
+            components=chosen,
+            omega_e=self.omega_e[indices],
+            phase_e=self.phase_e[indices],
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """Plain lists for YAML/JSON: ``n, G, H, xi0`` (the keys of an explicit
         ``disturbance`` block) and ``components`` (omega, d_omega, amplitude, phase, omega_e,
@@ -254,6 +272,32 @@ def exosystem_from_components(
     xi0[even] = components.amplitude * np.cos(phase_e)
     xi0[even + 1] = components.amplitude * omega_e * np.sin(phase_e)
     return Exosystem(G=G, H=H, xi0=xi0, components=components, omega_e=omega_e, phase_e=phase_e)
+
+
+def component_strengths(exo: Exosystem) -> np.ndarray:
+    r"""The RMS size of each component's push on the plant, :math:`s_j = \sqrt{\overline{\lVert
+    H_j \xi_j(t) \rVert^2}}` over its period.
+
+    With :math:`\xi_j = L_j [\cos\theta, \omega_{e,j} \sin\theta]`, :math:`\theta = -\omega_{e,j} t
+    + \varphi_j`, and the columns :math:`h_{j,1}, h_{j,2}` of :math:`H_j`,
+
+    .. math::
+
+        s_j^2 = \frac{L_j^2}{2} \left(\lVert h_{j,1} \rVert^2 + \omega_{e,j}^2 \lVert h_{j,2} \rVert^2\right).
+
+    Both force models push every component along one direction of the four channels
+    (:mod:`cosim.waves.forces`), so the channels' different units do not change the order.
+    """
+    first, second = exo.H[:, 0::2], exo.H[:, 1::2]
+    power = 0.5 * exo.components.amplitude**2 * (np.sum(first**2, axis=0) + exo.omega_e**2 * np.sum(second**2, axis=0))
+    return np.sqrt(power)
+
+
+def strongest_components(exo: Exosystem, count: int) -> np.ndarray:
+    """The ``count`` components of largest :func:`component_strengths`, in increasing order of
+    frequency (0-based); equally strong components are taken from the lowest frequency up."""
+    order = np.argsort(-component_strengths(exo), kind="stable")
+    return np.sort(order[:count])
 
 
 def force_time_series(exo: Exosystem, t: Any) -> np.ndarray:

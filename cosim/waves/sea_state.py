@@ -20,7 +20,7 @@ import numpy as np
 from cosim.contract import MAX_EXOSYSTEM_STATES
 from cosim.errors import InputError
 from cosim.numbers import is_integer, is_number, number_problem
-from cosim.waves.exosystem import Exosystem, depth_attenuation, encounter_problems, exosystem_from_components
+from cosim.waves.exosystem import Exosystem, depth_attenuation, encounter_problems, exosystem_from_components, strongest_components
 from cosim.waves.forces import constant_gain_matrix, long_wave_gain_matrix
 from cosim.waves.spectra import (
     DEFAULT_BINS,
@@ -41,6 +41,7 @@ __all__ = [
     "FORCE_MODELS",
     "SPECTRUM_KEYS",
     "SeaState",
+    "design_exosystem",
     "exosystem_from_sea_state",
     "exosystem_from_spectrum",
     "parse_sea_state",
@@ -49,7 +50,7 @@ __all__ = [
 
 FORCE_MODELS = ("long_wave",)
 #: The keys of a ``spectrum`` mapping.
-SPECTRUM_KEYS = ("type", "Hs", "Tp", "gamma", "components", "omega", "bins", "seed", "gains", "force_model")
+SPECTRUM_KEYS = ("type", "Hs", "Tp", "gamma", "components", "omega", "bins", "seed", "gains", "force_model", "design_components")
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,9 @@ class SeaState:
         The paper's constant channel gains [T_w, T_q, T_theta, T_z], or None.
     force_model
         ``long_wave``, or None when ``gains`` are given.
+    design_components
+        Design the controller and observer on this many of the strongest components
+        (:func:`design_exosystem`), or None: on all of them.
     """
 
     type: str
@@ -88,6 +92,7 @@ class SeaState:
     seed: int
     gains: tuple[float, float, float, float] | None
     force_model: str | None
+    design_components: int | None = None
 
     def density(self) -> Callable[[np.ndarray], np.ndarray]:
         """S(omega) of this sea state, vectorised."""
@@ -121,6 +126,14 @@ def sea_state_mapping_problems(spec: Any, *, max_states: int = MAX_EXOSYSTEM_STA
         problems += omega_range_problems(spec["omega"], where=where)
     problems += bins_and_seed_problems(spec.get("bins", DEFAULT_BINS), spec.get("seed", DEFAULT_SEED), where=where)
 
+    if "design_components" in spec:
+        count, components = spec["design_components"], spec.get("components", 0)
+        most = int(components) if is_integer(components) and int(components) >= 1 else None
+        if not (is_integer(count) and count >= 1 and (most is None or count <= most)):
+            bound = f"from 1 to components = {most}" if most is not None else ">= 1"
+            problems.append(
+                f"{where}.design_components: expected an integer {bound} (the strongest components designed on), found {count!r}"
+            )
     has_gains, has_model = "gains" in spec, "force_model" in spec
     if has_gains == has_model:
         problems.append(
@@ -168,6 +181,7 @@ def _sea_state(spec: Mapping[str, Any]) -> SeaState:
         seed=int(spec.get("seed", DEFAULT_SEED)),
         gains=None if gains is None else tuple(float(g) for g in gains),  # type: ignore[arg-type]
         force_model=spec.get("force_model"),
+        design_components=None if spec.get("design_components") is None else int(spec["design_components"]),
     )
 
 
@@ -233,6 +247,15 @@ def exosystem_from_sea_state(
     else:
         gain = long_wave_gain_matrix(components.omega, attenuation, coefficients=coefficients)
     return exosystem_from_components(components, gain, speed=speed, heading=heading, max_states=max_states)
+
+
+def design_exosystem(sea: SeaState, exo: Exosystem) -> Exosystem:
+    """The exosystem the controller and observer are designed on: ``exo`` itself, or with
+    ``design_components: m`` its m strongest components
+    (:func:`cosim.waves.exosystem.strongest_components`, by the RMS of their push on the plant)."""
+    if sea.design_components is None or sea.design_components >= len(exo.components):
+        return exo
+    return exo.subsystem(strongest_components(exo, sea.design_components))
 
 
 # The same keyword arguments as exosystem_from_sea_state, on purpose: this is its front door for
