@@ -14,6 +14,11 @@ One warm-up run first (FMUs, the native library, bytecode caches), then the vari
 and from each run's metadata the engine that ran and the run's own wall time (the loop with its
 CSV written as it goes; the rest of the process is start-up and the metadata).
 
+Each process is `cosim run` as the console script runs it (cosim.cli.main), with
+cosim.waves.spectra.discretise_spectrum wrapped by a timer (TIMED_RUN below): the time the
+equal-energy discretisation of the sea took inside that very run, and its share of the run's
+wall time, are the last columns.
+
 Usage: python benchmarks/long_sea.py [--repeat R]
 """
 
@@ -23,19 +28,41 @@ import argparse
 import copy
 import json
 import statistics
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
-from child_process import COSIM, ChildRun, load_average, run_child
+from child_process import ChildRun, load_average, run_child
 from paper_case import ROOT
 
 from cosim.contract import DISTURBANCES, FIN, STATES
 from cosim.yaml_files import read_yaml
 
 BASE = ROOT / "scenarios" / "sea-states" / "remus-jonswap-odrc.yaml"
+# `cosim run ARGS` in this process, with the sea's discretisation timed; the seconds it took are
+# written to the file named by the first argument.
+TIMED_RUN = """
+import sys, time
+import cosim.waves.spectra as spectra
+original, spent = spectra.discretise_spectrum, [0.0]
+def timed(*args, **keywords):
+    began = time.perf_counter()
+    try:
+        return original(*args, **keywords)
+    finally:
+        spent[0] += time.perf_counter() - began
+spectra.discretise_spectrum = timed
+import cosim.waves.sea_state as sea_state  # it imports the function by name: wrap it there too
+sea_state.discretise_spectrum = timed
+from cosim.cli import main
+code = main(sys.argv[2:])
+with open(sys.argv[1], "w") as out:
+    out.write(repr(spent[0]))
+sys.exit(code)
+"""
 STOP, COMPONENTS = 1800.0, 16
 CONTRACT = [*STATES, FIN, *DISTURBANCES]  # a list: yaml.safe_dump writes no tuples
 TARGETS = {"full": (4.0, 450.0), "contract only": (2.0, None), "full, engine python": (None, None)}
@@ -73,6 +100,12 @@ class Written:
     run_seconds: float
 
 
+def timed_run(scenario: Path, timing: Path) -> tuple[ChildRun, float]:
+    """One `cosim run` in a fresh process, and the seconds its discretisation of the sea took."""
+    run = run_child([sys.executable, "-c", TIMED_RUN, str(timing), "run", str(scenario)])
+    return run, float(timing.read_text())
+
+
 def written(csv: Path) -> Written:
     with csv.open() as opened:
         header = opened.readline()
@@ -88,18 +121,23 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="long-sea-") as folder:
         variants = write_variants(Path(folder))
         load_before = load_average()
-        run_child([str(COSIM), "run", str(variants["full"])])  # warm-up
+        timing = Path(folder) / "discretisation.txt"
+        timed_run(variants["full"], timing)  # warm-up
         runs: dict[str, list[ChildRun]] = {name: [] for name in variants}
         outputs: dict[str, list[Written]] = {name: [] for name in variants}
+        discretisation: dict[str, list[float]] = {name: [] for name in variants}
         for _ in range(args.repeat):
             for name, scenario in variants.items():
-                runs[name].append(run_child([str(COSIM), "run", str(scenario)]))
+                run, seconds = timed_run(scenario, timing)
+                runs[name].append(run)
+                discretisation[name].append(seconds)
                 outputs[name].append(written(Path(read_yaml(scenario)["output"]["csv"])))
         load_after = load_average()
     print(f"cosim run, JONSWAP sea of {COMPONENTS} components, {STOP:g} s at h = 0.01 s ({round(STOP / 0.01)} steps)")
     print(f"median of {args.repeat} fresh processes each, after one warm-up; PYTHONDONTWRITEBYTECODE unset")
     print(
-        f"{'variant':<20} {'engine':>7} {'wall [s]':>9} {'each [s]':>16} {'in run [s]':>11} {'peak [MB]':>10} {'CSV [MB]':>9} {'columns':>8}  target"
+        f"{'variant':<20} {'engine':>7} {'wall [s]':>9} {'each [s]':>16} {'in run [s]':>11} {'peak [MB]':>10} {'CSV [MB]':>9} {'columns':>8}"
+        f" {'discretisation [ms]':>20} {'share':>6}  target"
     )
     for name, found in runs.items():
         wall = statistics.median(r.seconds for r in found)
@@ -108,14 +146,17 @@ def main() -> None:
         in_run = statistics.median(w.run_seconds for w in outputs[name])
         every = " ".join(f"{r.seconds:.2f}" for r in found)
         seconds_target, memory_target = TARGETS[name]
-        verdicts = []
+        # The share in each run (its own discretisation over its own wall time), the largest.
+        share = max(d / r.seconds for d, r in zip(discretisation[name], found))
+        spent = statistics.median(discretisation[name])
+        verdicts = [f"discretisation <= 5 % {'met' if share <= 0.05 else 'MISSED'}"]
         if seconds_target is not None:
             verdicts.append(f"<= {seconds_target:g} s {'met' if wall <= seconds_target else 'MISSED'}")
         if memory_target is not None:
             verdicts.append(f"<= {memory_target:g} MB {'met' if peak <= memory_target else 'MISSED'}")
         print(
-            f"{name:<20} {last.engine:>7} {wall:>9.2f} {every:>16} {in_run:>11.2f} {peak:>10.0f} {last.csv_mb:>9.1f} {last.columns:>8}  "
-            + ", ".join(verdicts)
+            f"{name:<20} {last.engine:>7} {wall:>9.2f} {every:>16} {in_run:>11.2f} {peak:>10.0f} {last.csv_mb:>9.1f} {last.columns:>8}"
+            f" {spent * 1e3:>20.1f} {share:>6.1%}  " + ", ".join(verdicts)
         )
     print(f"load average (1, 5, 15 min) before: {load_before}; after: {load_after}")
 
