@@ -158,15 +158,14 @@ def test_pierson_moskowitz_range_energy_closed_form():
     assert 0.5 * np.sum(exo.components.amplitude**2) == pytest.approx(m0, rel=1e-10)
 
 
-def test_equal_energy_bins_hold_equal_energy_at_their_centroid():
-    density = partial(jonswap_spectrum, hs=2.0, tp=9.0, gamma=3.3)
-    lo, hi, l = 0.3, 2.5, 12
+def _check_equal_energy_bins(density, lo: float, hi: float, l: int, *, peak: float, bins) -> None:
+    """Against quad: every bin of the given ones holds total / l, its amplitude is sqrt(2 m0) and
+    its frequency the energy centroid m1 / m0 inside the bin."""
     comps = discretise_spectrum(density, omega_range=[lo, hi], components=l, bins="equal_energy", seed=1)
     edges = lo + np.concatenate(([0.0], np.cumsum(comps.d_omega)))
-    assert edges[-1] == pytest.approx(hi, abs=1e-12)
-    peak = 2 * np.pi / 9.0
+    assert np.all(np.diff(edges) > 0) and edges[-1] == pytest.approx(hi, abs=1e-12)
     total = integral(density, lo, hi, peak=peak)
-    for j in range(l):
+    for j in bins:
         a, b = edges[j], edges[j + 1]
         m0 = integral(density, a, b, peak=peak)
         m1 = integral(lambda w: w * density(w), a, b, peak=peak)
@@ -176,24 +175,15 @@ def test_equal_energy_bins_hold_equal_energy_at_their_centroid():
         assert a < comps.omega[j] < b
 
 
+def test_equal_energy_bins_hold_equal_energy_at_their_centroid():
+    _check_equal_energy_bins(partial(jonswap_spectrum, hs=2.0, tp=9.0, gamma=3.3), 0.3, 2.5, 12, peak=2 * np.pi / 9.0, bins=range(12))
+
+
 @pytest.mark.parametrize("l", [64, 512])
 def test_equal_energy_bins_of_a_large_sea(l):
-    # The edges of every bin, found all at once, against quad: the same energy in each bin,
-    # amplitudes from it, frequencies at the centroids (a sample of the bins, both tails included).
+    # The edges of every bin are found all at once; a sample of the bins, both tails included.
     density = partial(jonswap_spectrum, hs=2.0, tp=8.0, gamma=3.3)
-    lo, hi = 0.3, 2.5
-    comps = discretise_spectrum(density, omega_range=[lo, hi], components=l)
-    edges = lo + np.concatenate(([0.0], np.cumsum(comps.d_omega)))
-    assert np.all(np.diff(edges) > 0) and edges[-1] == pytest.approx(hi, abs=1e-12)
-    peak = 2 * np.pi / 8.0
-    total = integral(density, lo, hi, peak=peak)
-    for j in sorted({0, 1, l // 3, l // 2, l - 2, l - 1}):
-        a, b = edges[j], edges[j + 1]
-        m0 = integral(density, a, b, peak=peak)
-        m1 = integral(lambda w: w * density(w), a, b, peak=peak)
-        assert m0 == pytest.approx(total / l, rel=1e-9)
-        assert comps.amplitude[j] == pytest.approx(math.sqrt(2 * m0), rel=1e-9)
-        assert comps.omega[j] == pytest.approx(m1 / m0, rel=1e-10)
+    _check_equal_energy_bins(density, 0.3, 2.5, l, peak=2 * np.pi / 8.0, bins=sorted({0, 1, l // 3, l // 2, l - 2, l - 1}))
 
 
 def test_discretisation_needs_no_root_finder_from_scipy():
