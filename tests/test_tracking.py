@@ -175,3 +175,15 @@ def test_law_options_that_make_no_sense_are_refused(tmp_path, changes, message):
     document.update(changes)
     with pytest.raises(InputError, match=message):
         validate(document, source="t.yaml", base_dir=tmp_path)
+
+
+def test_a_design_with_integral_action_is_not_taken_for_one_without(tmp_path):
+    from cosim.sim.prepare import DesignCache
+
+    designs = DesignCache()
+    plain = prepare(validate(_document({"type": "lqr"}, reference=None), source="a.yaml", base_dir=tmp_path), designs=designs)
+    document = _document({"type": "lqr", "integral": {"weight": 0.5}}, reference=None)
+    integral = prepare(validate(document, source="b.yaml", base_dir=tmp_path), designs=designs)
+    alone = prepare(validate(document, source="c.yaml", base_dir=tmp_path))
+    assert plain.design.K.shape == (1, 4) and integral.design.K.shape == (1, 5)
+    assert np.array_equal(integral.design.K, alone.design.K) and integral.law.spec.k_i != 0.0

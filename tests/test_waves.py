@@ -11,11 +11,14 @@ import dataclasses
 import json
 import math
 import re
+import subprocess
+import sys
 from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 import yaml
 from scipy.integrate import quad
 from scipy.linalg import expm
@@ -155,15 +158,14 @@ def test_pierson_moskowitz_range_energy_closed_form():
     assert 0.5 * np.sum(exo.components.amplitude**2) == pytest.approx(m0, rel=1e-10)
 
 
-def test_equal_energy_bins_hold_equal_energy_at_their_centroid():
-    density = partial(jonswap_spectrum, hs=2.0, tp=9.0, gamma=3.3)
-    lo, hi, l = 0.3, 2.5, 12
+def _check_equal_energy_bins(density, lo: float, hi: float, l: int, *, peak: float, bins) -> None:
+    """Against quad: every bin of the given ones holds total / l, its amplitude is sqrt(2 m0) and
+    its frequency the energy centroid m1 / m0 inside the bin."""
     comps = discretise_spectrum(density, omega_range=[lo, hi], components=l, bins="equal_energy", seed=1)
     edges = lo + np.concatenate(([0.0], np.cumsum(comps.d_omega)))
-    assert edges[-1] == pytest.approx(hi, abs=1e-12)
-    peak = 2 * np.pi / 9.0
+    assert np.all(np.diff(edges) > 0) and edges[-1] == pytest.approx(hi, abs=1e-12)
     total = integral(density, lo, hi, peak=peak)
-    for j in range(l):
+    for j in bins:
         a, b = edges[j], edges[j + 1]
         m0 = integral(density, a, b, peak=peak)
         m1 = integral(lambda w: w * density(w), a, b, peak=peak)
@@ -171,6 +173,28 @@ def test_equal_energy_bins_hold_equal_energy_at_their_centroid():
         assert comps.amplitude[j] == pytest.approx(math.sqrt(2 * m0), rel=1e-9)
         assert comps.omega[j] == pytest.approx(m1 / m0, rel=1e-10)
         assert a < comps.omega[j] < b
+
+
+def test_equal_energy_bins_hold_equal_energy_at_their_centroid():
+    _check_equal_energy_bins(partial(jonswap_spectrum, hs=2.0, tp=9.0, gamma=3.3), 0.3, 2.5, 12, peak=2 * np.pi / 9.0, bins=range(12))
+
+
+@pytest.mark.parametrize("l", [64, 512])
+def test_equal_energy_bins_of_a_large_sea(l):
+    # The edges of every bin are found all at once; a sample of the bins, both tails included.
+    density = partial(jonswap_spectrum, hs=2.0, tp=8.0, gamma=3.3)
+    _check_equal_energy_bins(density, 0.3, 2.5, l, peak=2 * np.pi / 8.0, bins=sorted({0, 1, l // 3, l // 2, l - 2, l - 1}))
+
+
+def test_discretisation_needs_no_root_finder_from_scipy():
+    # scipy.optimize alone took a quarter of a second to import, a third of a short sea run.
+    code = (
+        "import sys; from cosim.waves.sea_state import exosystem_from_spectrum; "
+        "exosystem_from_spectrum({'type': 'jonswap', 'Hs': 2.0, 'Tp': 8.0, 'components': 16, 'omega': [0.3, 2.5], "
+        "'force_model': 'long_wave'}, depth=10.0); print(sorted(m for m in sys.modules if m.startswith('scipy')))"
+    )
+    found = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert found.strip() == "[]"
 
 
 def test_equal_width_bins_use_centres_and_paper_amplitudes():
@@ -381,9 +405,18 @@ def test_to_dict_is_plain_json():
     np.testing.assert_array_equal(np.array(data["components"]["omega_e"]), exo.omega_e)
 
 
+def test_to_dict_of_a_large_sea_gives_g_by_its_blocks():
+    exo = exosystem_from_spectrum(sea(components=64))
+    data = json.loads(json.dumps(exo.to_dict()))
+    assert "G" not in data and np.array(data["G_blocks"]).shape == (64, 2, 2)
+    np.testing.assert_array_equal(scipy.linalg.block_diag(*data["G_blocks"]), exo.G)
+    np.testing.assert_array_equal(np.array(data["H"]), exo.H)
+
+
 def test_max_states_limits_the_components():
-    with pytest.raises(InputError, match=r"spectrum\.components: expected an integer from 1 to 16"):
-        exosystem_from_spectrum(sea(components=17))
+    with pytest.raises(InputError, match=r"spectrum\.components: expected an integer from 1 to 512"):
+        exosystem_from_spectrum(sea(components=513))
+    assert exosystem_from_spectrum(sea(components=512)).n == 1024
     assert exosystem_from_spectrum(sea(components=20), max_states=40).n == 40
     with pytest.raises(InputError, match=r"spectrum\.components: .* to 4 "):
         exosystem_from_spectrum(sea(components=5), max_states=8)
@@ -402,7 +435,7 @@ def test_max_states_limits_the_components():
         ({"Tp": -9.0}, "spectrum.Tp:"),
         ({"gamma": 0.5}, "spectrum.gamma: expected a number in [1, 10], found 0.5"),
         ({"gamma": 10.5}, "spectrum.gamma: expected a number in [1, 10], found 10.5"),
-        ({"components": 17}, "spectrum.components: expected an integer from 1 to 16"),
+        ({"components": 513}, "spectrum.components: expected an integer from 1 to 512"),
         ({"components": 0}, "spectrum.components:"),
         ({"components": True}, "spectrum.components:"),
         ({"components": 4.5}, "spectrum.components:"),
@@ -437,7 +470,7 @@ def test_bad_keywords_name_the_argument():
 
 
 def test_all_problems_reported_at_once():
-    spec = sea(type="nope", Hs=-1, Tp=0, components=40, omega=[3, 1], seed=-1)
+    spec = sea(type="nope", Hs=-1, Tp=0, components=600, omega=[3, 1], seed=-1)
     with pytest.raises(InputError) as info:
         exosystem_from_spectrum(spec, where="disturbance.spectrum", depth=-2)
     fields = [line.split(":")[0] for line in info.value.problems]

@@ -37,6 +37,7 @@ from cosim.fmu.ref import FmuRef, locate_fmu
 from cosim.plant.mapping import ControllerMapping, PlantMapping, resolve_controller_map, resolve_plant_map
 from cosim.scenario.model import ControllerSpec, DesignModelSpec, DisturbanceSpec, PlantSpec, Scenario
 from cosim.sim.result_size import size_problem
+from cosim.waves.wave_fmu import wave_fmu_for
 
 if TYPE_CHECKING:
     from cosim.sim.loop import ClosedLoop
@@ -105,6 +106,12 @@ class Exosystem:
     H: np.ndarray
     xi0: np.ndarray
     record: dict[str, Any] = field(default_factory=dict)  # the sea state's components, for the metadata
+    design: tuple[np.ndarray, np.ndarray] | None = None  # G, H to design on, if not G, H (spectrum.design_components)
+
+    @property
+    def designed_on(self) -> tuple[np.ndarray, np.ndarray]:
+        """The G, H a controller and observer designed for this sea use."""
+        return self.design if self.design is not None else (self.G, self.H)
 
 
 @dataclass(frozen=True)
@@ -178,7 +185,7 @@ def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbanc
         assert disturbance.G is not None and disturbance.H is not None
         xi0 = disturbance.xi0 if disturbance.xi0 is not None else np.zeros(disturbance.G.shape[0])  # a design-only sea
         return Exosystem(disturbance.G, disturbance.H, xi0)
-    from cosim.waves.sea_state import exosystem_from_sea_state
+    from cosim.waves.sea_state import design_exosystem, exosystem_from_sea_state
 
     try:
         exo = exosystem_from_sea_state(
@@ -190,7 +197,10 @@ def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbanc
         )
     except InputError as error:
         raise InputError([f"{source}: {p}" for p in error.problems]) from None
-    return Exosystem(exo.G, exo.H, exo.xi0, {"exosystem": exo.to_dict()})
+    design = design_exosystem(disturbance.sea_state, exo)
+    if design is exo:
+        return Exosystem(exo.G, exo.H, exo.xi0, {"exosystem": exo.to_dict()})
+    return Exosystem(exo.G, exo.H, exo.xi0, {"exosystem": exo.to_dict(), "design_exosystem": design.to_dict()}, (design.G, design.H))
 
 
 def _design_model(
@@ -371,15 +381,18 @@ def _python_controller(scenario: Scenario, design_plant: tuple[np.ndarray, np.nd
     controller = scenario.controller
     assert controller.factory is not None
     A, B = design_plant
+    G, H = (None, None) if designed_for is None else designed_for.designed_on
+    # A design on some of the sea's components has no initial state of its own.
+    xi0 = None if designed_for is None or designed_for.design is not None else designed_for.xi0
     context = ControllerContext(
         h=scenario.time.step,
         start=scenario.time.start,
         stop=scenario.time.stop,
         A=A,
         B=B,
-        G=None if designed_for is None else designed_for.G,
-        H=None if designed_for is None else designed_for.H,
-        xi0=None if designed_for is None else designed_for.xi0,
+        G=G,
+        H=H,
+        xi0=xi0,
         fin_limit=controller.fin_limit,
         Q=controller.Q,
         R=controller.R,
@@ -455,7 +468,7 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         other = controller.design_disturbance
         designed_for = _exosystem(other, source, "controller.design_disturbance") if other is not None else None
         wave_info["design_exosystem"] = (
-            designed_for.record.get("exosystem")
+            designed_for.record.get("design_exosystem", designed_for.record.get("exosystem"))
             if designed_for and designed_for.record
             else (None if designed_for is None else {"G": designed_for.G.tolist(), "H": designed_for.H.tolist()})
         )
@@ -469,8 +482,12 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         source=source,
         with_disturbance=exosystem is not None,
     )
-    G = designed_for.G if designed_for is not None else None
-    H = designed_for.H if designed_for is not None else None
+    G, H = designed_for.designed_on if designed_for is not None else (None, None)
+    if designed_for is not None and designed_for.design is not None and controller.feedforward == "ideal":
+        raise InputError(
+            f"{source}: disturbance.spectrum.design_components: the ideal feedforward reads the true state of the whole "
+            "sea, which a design on some of its components cannot use; give the observer poles or kalman"
+        )
     design = observer = law = None
     plugin: PythonController | FmuController | None = None
     model_info: dict[str, Any] = {}
@@ -496,7 +513,9 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         if controller.designed:
             assert design_plant is not None
             A, B = design_plant
-            synthesis = (controller.type, controller.alpha, controller.Q, controller.R)
+            # The integral's weight augments the design model: a design of its own.
+            integral_weight = None if controller.integral is None else controller.integral.weight
+            synthesis = (controller.type, controller.alpha, controller.Q, controller.R, integral_weight)
             design = cache.get(("design", synthesis, A, B, G, H), partial(_synthesise, controller, A, B, G, H))
             if G is not None and H is not None:
                 observer = cache.get(
@@ -517,7 +536,8 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         plugin = _fmu_controller(scenario, locate, exosystem)
     waves = None
     if scenario.disturbance is not None:
-        waves = locate(scenario.disturbance.fmu, what=f"{source}: disturbance.fmu")
+        assert exosystem is not None
+        waves = locate(wave_fmu_for(scenario.disturbance.fmu, exosystem.G.shape[0]), what=f"{source}: disturbance.fmu")
     prepared = Prepared(
         scenario, plant_fmu, waves, plant_map, exosystem, design, model_info, observer, wave_info, design_plant, plugin, law
     )
