@@ -1674,6 +1674,21 @@ CASES: list[Case] = [
             disturbance={**SCENARIO["disturbance"], "G": [[0.1, 1], [-1, 0.1]]},
         ),
     ),
+    Case(
+        "Seas and designs",
+        "`cosim export-controller` of an ODRC designed on a sea of 20 components (40 observer states)",
+        "cosim export-controller s.yaml -o c.fmu",
+        2,
+        "s.yaml: disturbance: the design has 40 exosystem states, and the DepthController FMU holds at most 32; design on the "
+        "strongest 16 components (disturbance.spectrum.design_components",
+        NOTHING,
+        lambda w: w.scenario(
+            disturbance={
+                "spectrum": {"type": "jonswap", "Hs": 2.0, "Tp": 9.0, "components": 20, "omega": [0.3, 2.5], "gains": [1, 1, 1, 1]}
+            },
+            controller={"type": "odrc", "alpha": 0.5, "observer": {"kalman": {"process_noise": 1e-6, "measurement_noise": 1e-10}}},
+        ),
+    ),
 ]
 
 if __name__ == "__main__":

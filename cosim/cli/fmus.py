@@ -14,8 +14,8 @@ __all__ = ["register"]
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
-    """Build the FMUs of fmus/ (AuvLinear, AuvNonlinear, WaveExosystem) from their C sources, as FMI 2.0 or 3.0
-    Co-Simulation FMUs."""
+    """Build the FMUs of fmus/ (the vehicles AuvLinear and AuvNonlinear, the seas WaveExosystem and
+    WaveBlocks, the DepthController) from their C sources, as FMI 2.0 or 3.0 Co-Simulation FMUs."""
     from cosim.fmu.build import build_all
 
     for path in build_all(Path(args.out) if args.out else None, fmi_version=args.fmi_version):

@@ -54,6 +54,8 @@ __all__ = [
 
 #: The model directory of ``fmus/`` that holds the law (``model.c``); its model.yaml is generated.
 CONTROLLER_MODEL = "DepthController"
+#: The most exosystem states the DepthController FMU holds (NXI_MAX of fmus/DepthController/model.c).
+CONTROLLER_EXOSYSTEM_STATES = 32
 #: Where in the FMU the design record lies.
 DESIGN_RESOURCE = "resources/design.json"
 #: The ``format`` field of that record.
@@ -193,6 +195,12 @@ def sampled_law(prepared: Prepared, *, predict: bool = True) -> tuple[SampledLaw
     E_d[:, [i for i, channel in enumerate(DISTURBANCES) if channel not in taken]] = 0.0
     feedforward: Feedforward = "none" if controller.type == "lqr" else ("observer" if prepared.observer is not None else "ideal")
     nxi = 0 if feedforward == "none" else int(design.K_xi.shape[1])
+    if nxi > CONTROLLER_EXOSYSTEM_STATES:
+        raise InputError(
+            f"{scenario.source}: disturbance: the design has {nxi} exosystem states, and the DepthController FMU holds at most "
+            f"{CONTROLLER_EXOSYSTEM_STATES}; design on the strongest {CONTROLLER_EXOSYSTEM_STATES // 2} components "
+            "(disturbance.spectrum.design_components, docs/sea-states.md) to export it"
+        )
     K_xi = np.asarray(design.K_xi, dtype=float).reshape(-1)[:nxi]
     Phi_e = L = Phi = None
     xi_hat0 = np.zeros(nxi)

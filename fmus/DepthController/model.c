@@ -28,7 +28,7 @@
 #include "linear_block.h"
 
 #define NX 4      /* the plant state [w, q, theta, z] */
-#define NXI_MAX 32 /* the most exosystem states a wave model has (cosim/contract.py) */
+#define NXI_MAX 32 /* the most exosystem states it holds (CONTROLLER_EXOSYSTEM_STATES of cosim/ssp/controller_fmu.py) */
 
 /* The law reads the measurements and the forces as vectors: model.yaml lists each group in
  * state order, so their value references are consecutive. */
