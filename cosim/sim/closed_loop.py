@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.contract import FIN, STATES
+from cosim.contract import FIN, REFERENCE, STATES
 from cosim.scenario.model import Scenario
 from cosim.sim.loop import ClosedLoop
 from cosim.sim.master import Master, RunResult
@@ -29,8 +29,8 @@ __all__ = ["KEPT_IN_MEMORY", "Outcome", "Prepared", "prepare", "run_prepared", "
 
 
 #: The columns a streamed run also keeps in memory (those of them it writes): what the
-#: headline metrics read, a few MB however long the run.
-KEPT_IN_MEMORY = (*STATES, FIN)
+#: headline metrics read (the depth command for the manoeuvre metrics), a few MB however long the run.
+KEPT_IN_MEMORY = (*STATES, FIN, REFERENCE)
 
 
 @dataclass
