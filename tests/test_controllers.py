@@ -347,6 +347,52 @@ def test_the_exported_controller_imported_as_an_fmu_is_the_exported_study(tmp_pa
         assert np.max(np.abs(imported.column(ours) - ssp.column(theirs))) <= 1e-9, ours
 
 
+@pytest.mark.parametrize(
+    "law",
+    [
+        {"anti_windup": "scale", "fin_rate_limit": 1.0},
+        {"anti_windup": "back_calculation", "tracking_time": 0.2, "integral": {"weight": 0.5, "anti_windup": "back_calculation"}},
+        {"anti_windup": "priority", "integral": {"weight": 0.5}},
+    ],
+    ids=["scale-rate", "back-calculation-integral", "priority-integral"],
+)
+def test_an_exported_law_with_anti_windup_is_the_workbenchs_own_on_the_design_model(tmp_path, law):
+    # On the exact linear plant the exported FMU's one-step prediction is the measured state, so
+    # in the standard FMI timing it commands what the workbench's own law commands at the same
+    # point: the yielding feedforward, the rate limit and the integral alike (the fin saturates).
+    from cosim.plant.design_models import remus_model
+
+    A, B = remus_model(u=1.54)  # AuvLinear holding REMUS at 1.54 m/s: the design model exactly
+    matrices = {f"A[{i + 1},{j + 1}]": float(A[i, j]) for i in range(4) for j in range(4)}
+    matrices.update({f"B[{i + 1},1]": float(B[i, 0]) for i in range(4)})
+    document = {
+        "name": "own",
+        "time": {"start": 0.0, "stop": 20.0, "step": 0.01},
+        "plant": {"fmu": "AuvLinear", "parameters": {**matrices, "theta0": 0.1}},
+        "disturbance": {"G": [[0, 1], [-1, 0]], "H": [[0.11, 0], [0.08, 0], [0.13, 0], [0.15, 0]], "xi0": [1, 0]},
+        "controller": {
+            "type": "odrc",
+            "design_model": {"model": "remus", "u": 1.54},
+            "alpha": 0.5,
+            "observer": {"poles": [-2, -3]},
+            "fin_limit": 0.1,
+            **law,
+        },
+        "output": {"csv": str(tmp_path / "own.csv")},
+    }
+    own = _write(tmp_path, "own.yaml", yaml.safe_dump(document))
+    assert main(["run", str(own)]) == 0
+    assert main(["export-controller", str(own), "-o", str(tmp_path / "law.fmu")]) == 0
+    document.update(name="imported", output={"csv": str(tmp_path / "imported.csv")})
+    document["controller"] = {"type": "fmu", "fmu": str(tmp_path / "law.fmu")}
+    assert main(["run", str(_write(tmp_path, "imported.yaml", yaml.safe_dump(document)))]) == 0
+    ours, theirs = load_result(tmp_path / "own.csv"), load_result(tmp_path / "imported.csv")
+    fin = ours.column("delta_s")
+    assert np.mean(np.abs(fin) >= 0.1) > 0.05  # the limits matter
+    for name in ("delta_s", "z", "theta"):
+        assert np.max(np.abs(ours.column(name) - theirs.column(name))) <= 1e-9, name
+
+
 # ------------------------------------------------------------------ type: mpc
 
 

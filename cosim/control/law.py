@@ -28,11 +28,11 @@ from cosim.errors import CosimError
 __all__ = ["FEEDFORWARD_MODES", "INTEGRAL_MODES", "DepthLawController", "LawSpec", "law_structures"]
 
 #: ``controller.anti_windup`` modes of the feedforward, and their codes in depth_law.h.
-FEEDFORWARD_MODES = {"none": 0, "drop": 1, "priority": 2, "back_calculation": 3}
+FEEDFORWARD_MODES = {"none": 0, "drop": 1, "priority": 2, "back_calculation": 3, "scale": 4}
 #: ``controller.integral.anti_windup`` modes, and their codes in depth_law.h.
 INTEGRAL_MODES = {"none": 0, "conditional": 1, "back_calculation": 2}
 
-FeedforwardMode = Literal["none", "drop", "priority", "back_calculation"]
+FeedforwardMode = Literal["none", "drop", "priority", "scale", "back_calculation"]
 IntegralMode = Literal["none", "conditional", "back_calculation"]
 
 

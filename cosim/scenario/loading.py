@@ -217,7 +217,7 @@ def _controller(block: dict[str, Any], plant: dict[str, Any]) -> ControllerSpec:
 
 
 #: ``controller.anti_windup: true`` means this variant (the study in docs/results.md).
-DEFAULT_ANTI_WINDUP = "priority"
+DEFAULT_ANTI_WINDUP = "scale"
 
 
 def _law(block: dict[str, Any]) -> dict[str, Any]:

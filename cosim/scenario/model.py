@@ -236,9 +236,9 @@ class ControllerSpec:
     name_map: Mapping[str, Any] = field(default_factory=dict)
     parameters: Mapping[str, Any] = field(default_factory=dict)
     #: The designed types' law: integral action, how the wave feedforward yields to a saturated
-    #: fin (``none``, ``drop``, ``priority``, ``back_calculation``), the constant-force estimate.
+    #: fin (``none``, ``drop``, ``priority``, ``scale``, ``back_calculation``), the constant-force estimate.
     integral: IntegralSpec | None = None
-    anti_windup: Literal["none", "drop", "priority", "back_calculation"] = "none"
+    anti_windup: Literal["none", "drop", "priority", "scale", "back_calculation"] = "none"
     tracking_time: float = 1.0
     bias_estimate: BiasSpec | None = None
 

@@ -178,7 +178,7 @@ SCHEMA: dict[str, Any] = {
                         "tracking_time": {"type": "number", "exclusiveMinimum": 0},
                     },
                 },
-                "anti_windup": {"anyOf": [{"type": "boolean"}, {"enum": ["none", "drop", "priority", "back_calculation"]}]},
+                "anti_windup": {"anyOf": [{"type": "boolean"}, {"enum": ["none", "drop", "priority", "scale", "back_calculation"]}]},
                 "tracking_time": {"type": "number", "exclusiveMinimum": 0},
                 # true: the default variances; a mapping: some of them given.
                 "bias_estimate": {

@@ -36,6 +36,7 @@ import yaml
 
 from cosim.contract import DISTURBANCE_UNITS, DISTURBANCES, INITIAL_STATES, STATE_UNITS, STATES
 from cosim.control import linalg
+from cosim.control.law import FEEDFORWARD_MODES, INTEGRAL_MODES, FeedforwardMode, IntegralMode
 from cosim.errors import BuildError, InputError
 from cosim.sim.prepare import Prepared
 
@@ -94,6 +95,9 @@ class SampledLaw:
         estimate (the exosystem's xi0 for the ideal feedforward).
     predict : bool
         Whether x_hat is the design model's prediction (True) or the last measurement.
+    anti_windup, integral_mode, k_i, fin_rate_limit, tracking_time
+        The law's yielding feedforward, integral action on the depth (gain k_i, 0: none), rate
+        limit [rad/s] (None: none) and back-calculation time [s], as ``cosim.control.law.LawSpec``.
     """
 
     K: np.ndarray
@@ -110,6 +114,11 @@ class SampledLaw:
     x_hat0: np.ndarray
     xi_hat0: np.ndarray
     predict: bool
+    anti_windup: FeedforwardMode = "none"
+    k_i: float = 0.0
+    integral_mode: IntegralMode = "none"
+    fin_rate_limit: float | None = None
+    tracking_time: float = 1.0
 
     @property
     def nxi(self) -> int:
@@ -182,10 +191,13 @@ def sampled_law(prepared: Prepared, *, predict: bool = True) -> tuple[SampledLaw
             "fmu": "fmu is an FMU already: use it as it is",
         }[controller.type]
         raise InputError(f"{scenario.source}: controller.type: {what}; expected lqr, odrc or regulator")
-    if prepared.law is not None:
+    spec = prepared.law.spec if prepared.law is not None else None
+    if prepared.law is not None and (prepared.law.reference is not None or prepared.law.bias is not None):
+        what = "a depth command (reference)" if prepared.law.reference is not None else "controller.bias_estimate"
         raise InputError(
-            f"{scenario.source}: controller: a law with a reference, integral action, anti-windup, a fin rate limit or a bias "
-            "estimate is not in the DepthController FMU (docs/ssp.md); export the plain design"
+            f"{scenario.source}: {'reference' if prepared.law.reference is not None else 'controller.bias_estimate'}: {what} is not "
+            "in the DepthController FMU, which takes the measured state and wave channels only (docs/ssp.md); anti-windup, "
+            "integral action and a fin rate limit are"
         )
     warnings: list[str] = []
     h = scenario.time.step
@@ -225,7 +237,7 @@ def sampled_law(prepared: Prepared, *, predict: bool = True) -> tuple[SampledLaw
         Phi = linalg.expm(exo.G * h)
         xi_hat0 = np.array(exo.xi0, dtype=float)
     law = SampledLaw(
-        K=np.asarray(design.K, dtype=float).reshape(-1),
+        K=np.asarray(design.K, dtype=float).reshape(-1)[:4] if spec is None else spec.K,
         K_xi=K_xi,
         feedforward=feedforward,
         Phi_e=Phi_e,
@@ -239,6 +251,11 @@ def sampled_law(prepared: Prepared, *, predict: bool = True) -> tuple[SampledLaw
         x_hat0=_initial_state(prepared, warnings),
         xi_hat0=xi_hat0,
         predict=predict,
+        anti_windup="none" if spec is None else spec.feedforward_mode,
+        k_i=0.0 if spec is None else spec.k_i,
+        integral_mode="none" if spec is None else spec.integral_mode,
+        fin_rate_limit=None if spec is None else spec.rate,
+        tracking_time=1.0 if spec is None else spec.tracking_time,
     )
     return law, warnings
 
@@ -322,6 +339,36 @@ def controller_model(law: SampledLaw, *, description: str, stop_time: float, sta
             "predict", int(law.predict), "1: x_hat is the design model's one-step prediction; 0: the last measurement", minimum=0, maximum=1
         ),
     ]
+    rate = 0.0 if law.fin_rate_limit is None else float(law.fin_rate_limit)
+    ff_mode, integral_mode = FEEDFORWARD_MODES[law.anti_windup], INTEGRAL_MODES[law.integral_mode]
+    variables += [
+        _entry(
+            "fin_rate_limit",
+            "parameter",
+            "|delta_s'| <= fin_rate_limit; 0: no limit",
+            variability="fixed",
+            unit="rad/s",
+            start=rate,
+            min=0.0,
+        ),
+        _integer("ff_mode", ff_mode, f"how K_xi xi_hat yields to a saturated fin: {_codes(FEEDFORWARD_MODES)}", minimum=0, maximum=4),
+        _entry(
+            "k_i", "parameter", "integral gain on the depth error, delta_s includes -k_i eta; 0: none", variability="fixed", start=law.k_i
+        ),
+        _integer("integral_mode", integral_mode, f"integral anti-windup: {_codes(INTEGRAL_MODES)}", minimum=0, maximum=2),
+        _entry(
+            "tracking_time",
+            "parameter",
+            "time constant of the back-calculations",
+            variability="fixed",
+            unit="s",
+            start=law.tracking_time,
+            min=1e-9,
+        ),
+        _entry("eta", "local", "integral of the depth error", variability="discrete"),
+        _entry("backcalc", "local", "the feedforward a back-calculation holds back", variability="discrete"),
+        _entry("previous", "local", "the last command (the rate limit's start)", variability="discrete", unit="rad"),
+    ]
     return {
         "modelIdentifier": CONTROLLER_MODEL,
         "description": description,
@@ -333,6 +380,10 @@ def controller_model(law: SampledLaw, *, description: str, stop_time: float, sta
         "defaultExperiment": default_experiment(law.h, start_time=start_time, stop_time=stop_time),
         "variables": variables,
     }
+
+
+def _codes(modes: Mapping[str, int]) -> str:
+    return ", ".join(f"{code} {name}" for name, code in modes.items())
 
 
 def _model_text(model: Mapping[str, Any]) -> str:
@@ -414,6 +465,11 @@ def _law_record(law: SampledLaw) -> dict[str, Any]:
         "E_d": plain(law.E_d),
         "x_hat0": plain(law.x_hat0),
         "xi_hat0": plain(law.xi_hat0),
+        "anti_windup": law.anti_windup,
+        "k_i": law.k_i,
+        "integral_mode": law.integral_mode,
+        "fin_rate_limit": law.fin_rate_limit,
+        "tracking_time": law.tracking_time,
     }
 
 

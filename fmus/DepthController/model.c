@@ -5,7 +5,8 @@
  *
  * Sampled-data law, with u_k the control held over [t_k, t_k + h] and y_k, F_k the inputs at t_k:
  *
- *     u_k           = sat(-K x_hat_k - K_xi xi_hat_k)                       (the output delta_s)
+ *     u_k           = law(x_hat_k, xi_hat_k)                                 (the output delta_s)
+ *                   = sat(-K x_hat_k - K_xi xi_hat_k)                       (the plain law)
  *     xi_hat_{k+1}  = [Phi_e, L] [xi_hat_k; F_k]                            (observer, Phi_e = Phi - L H)
  *                   = Phi xi_k  or  xi_k                                    (ideal: predicted or measured)
  *     x_hat_{k+1}   = [A_d, B_d, E_d] [y_k; u_k; F_k]   if predict = 1      (the design model's prediction)
@@ -17,14 +18,18 @@
  * u_{k+1}, one step late; predict = 1 compensates that delay with the design model's one-step
  * prediction, exact when the plant is the design model with the inputs held over the step.
  *
- * Every product goes through cosim_matvec of linear_block.h, the function the workbench's Python
- * controller and observer blocks use, so given the same inputs all of them give the same bits.
+ * The law is cosim_depth_law of depth_law.h, the workbench's own: with anti-windup (the feedforward
+ * K_xi xi_hat yielding to a saturated fin, ff_mode), a fin rate limit and integral action on the
+ * depth x_hat[4] (k_i, integral_mode), its memory (eta, backcalc, previous) advanced once per
+ * step. Every product goes through cosim_matvec of linear_block.h, the function the workbench's
+ * Python controller and observer blocks use, so given the same inputs all of them give the same bits.
  */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "cosim_fmu.h"
+#include "depth_law.h"
 #include "linear_block.h"
 
 #define NX 4      /* the plant state [w, q, theta, z] */
@@ -60,30 +65,58 @@ int model_initialize(Instance *inst) {
         return 1;
     }
     for (int i = 0; i < NX; i++) REAL(VR_x_hat + i) = REAL(VR_x_hat0 + i);
+    REAL(VR_eta) = REAL(VR_backcalc) = REAL(VR_previous) = 0.0; /* the fin starts at 0 */
 #ifdef VR_xi_hat
     for (int i = 0; i < nxi; i++) REAL(VR_xi_hat + i) = REAL(VR_xi_hat0 + i);
 #endif
     return 0;
 }
 
-/* delta_s = sat(-[K, K_xi] [x_hat; xi_hat]), the same product as the Python controller block. */
-void model_outputs(Instance *inst, const double *u) {
-    (void)u;
+/* The law over v = [x_hat; xi_hat] with the gain row g = -[K, K_xi], and its memory. */
+typedef struct {
+    CosimDepthLaw law;
+    CosimDepthLawState state;
+    double gains[NX + NXI_MAX];
+    double v[NX + NXI_MAX];
+} Law;
+
+static void law_of(const Instance *inst, Law *law) {
     int nxi = exosystem_states(inst);
-    double row[NX + NXI_MAX], v[NX + NXI_MAX], control;
     for (int j = 0; j < NX; j++) {
-        row[j] = -REAL(VR_K + j);
-        v[j] = REAL(VR_x_hat + j);
+        law->gains[j] = -REAL(VR_K + j);
+        law->v[j] = REAL(VR_x_hat + j);
     }
 #ifdef VR_xi_hat
     for (int j = 0; j < nxi; j++) {
-        row[NX + j] = -REAL(VR_K_xi + j);
-        v[NX + j] = REAL(VR_xi_hat + j);
+        law->gains[NX + j] = -REAL(VR_K_xi + j);
+        law->v[NX + j] = REAL(VR_xi_hat + j);
     }
 #endif
-    cosim_matvec(row, 1, (size_t)(NX + nxi), v, &control);
-    cosim_saturate(&control, 1, REAL(VR_fin_limit));
-    REAL(VR_delta_s) = control;
+    double limit = REAL(VR_fin_limit), rate = REAL(VR_fin_rate_limit);
+    law->law = (CosimDepthLaw){
+        .n_x = NX,
+        .n_ff = nxi,
+        .n_track = 0,
+        .depth_index = 3, /* z in [w, q, theta, z] */
+        .reference_index = -1,
+        .ff_mode = INTEGER(VR_ff_mode),
+        .integral_mode = INTEGER(VR_integral_mode),
+        .gains = law->gains,
+        .k_i = REAL(VR_k_i),
+        .limit = limit > 0.0 ? limit : NAN,
+        .rate_step = rate > 0.0 ? rate * REAL(VR_h) : NAN,
+        .h = REAL(VR_h),
+        .tracking_time = REAL(VR_tracking_time),
+    };
+    law->state = (CosimDepthLawState){REAL(VR_eta), REAL(VR_backcalc), REAL(VR_previous), 0.0};
+}
+
+/* delta_s from the discrete state; the law's memory moves on only in the step, once. */
+void model_outputs(Instance *inst, const double *u) {
+    (void)u;
+    Law law;
+    law_of(inst, &law);
+    REAL(VR_delta_s) = cosim_depth_law(&law.law, &law.state, law.v);
 }
 
 #ifdef VR_xi_hat
@@ -138,6 +171,13 @@ int model_discrete_step(Instance *inst, double h) {
                  design_h, h);
         return 1;
     }
+    /* The law's memory after u_k: the same call that gave delta_s, on the state it keeps. */
+    Law law;
+    law_of(inst, &law);
+    cosim_depth_law(&law.law, &law.state, law.v);
+    REAL(VR_eta) = law.state.eta;
+    REAL(VR_backcalc) = law.state.c;
+    REAL(VR_previous) = law.state.previous;
     double measured[NX], forces[NX], x_next[NX];
     memcpy(measured, &inst->s.real[VR_w], sizeof measured);
     memcpy(forces, &inst->s.real[VR_F_w], sizeof forces);
