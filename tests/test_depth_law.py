@@ -43,7 +43,7 @@ class ReferenceLaw:
         elif mode == "priority":
             command = fb if abs(fb) >= L else want
         elif mode == "scale":
-            command = _sat(fb, L) + min(max(ff, -room), room)
+            command = fb + min(max(ff, -room), room)
         else:
             command = want - self.b
             self.b += H / s.tracking_time * ((ff if abs(fb) >= L else 0.0) - self.b)
@@ -121,3 +121,24 @@ def test_scale_and_back_calculation_move_the_fin_continuously(mode, continuous):
     # calculation by at most h / T of the feedforward, 0.02), a switching one by the feedforward, 0.4.
     jumps = np.abs(np.diff(_sweep_feedback(mode)))
     assert (jumps.max() < 0.05) == continuous, f"largest step {jumps.max():.3g}"
+
+
+@pytest.mark.parametrize("mode", list(FEEDFORWARD_MODES))
+def test_the_integral_stops_while_the_fin_is_held_whatever_the_feedforward_does(mode):
+    # A depth error that the fin cannot remove (the feedback beyond the limit for 2000 steps): with
+    # conditional integration the integral must not grow in the direction that drives the fin
+    # further into its limit, whichever way the feedforward yields.
+    spec = LawSpec(
+        K=np.array([0.0, 0.0, 0.0, 1.0]),
+        K_ff=np.array([1.0]),
+        k_i=0.5,
+        limit=LIMIT,
+        h=H,
+        feedforward_mode=mode,  # type: ignore[arg-type]
+        integral_mode="conditional",
+        tracking_time=T,
+    )
+    law = CompiledLaw(spec)
+    for _ in range(2000):
+        law.step(np.array([0.0, 0.0, 0.0, 2.0, 0.1]))  # z = 2 m: u_fb = -2 - k_i eta, far below -L
+    assert law.state.eta == 0.0

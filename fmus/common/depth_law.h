@@ -13,7 +13,7 @@
  *           = u_fb       if |u_fb + u_ff| > L, else u_fb + u_ff    (DROP: out when the sum saturates)
  *           = u_fb       if |u_fb| >= L, else u_fb + u_ff          (PRIORITY: out while the feedback
  *                                                                   alone saturates)
- *           = sat(u_fb) + clamp(u_ff, -room, room)                 (SCALE: the feedforward scaled
+ *           = u_fb + clamp(u_ff, -room, room)                      (SCALE: the feedforward scaled
  *                                                                   into the room; continuous)
  *           = u_fb + u_ff - b,                                     (BACK_CALCULATION: PRIORITY
  *             b += h/T ((u_ff if |u_fb| >= L, else 0) - b)          over a time constant T: b
@@ -104,7 +104,9 @@ static inline double cosim_depth_law(const CosimDepthLaw *law, CosimDepthLawStat
             command = (limited && fabs(fb) >= limit) ? fb : want;
             break;
         case DEPTH_LAW_FF_SCALE:
-            command = limited ? fb_held + cosim_depth_law_clamp(ff, -room, room) : want;
+            /* u_fb itself, not sat(u_fb): the same u, and a command that shows the integral's
+             * anti-windup when the feedback is beyond the limit. */
+            command = limited ? fb + cosim_depth_law_clamp(ff, -room, room) : want;
             break;
         default: /* BACK_CALCULATION */
             command = want - s->c;
