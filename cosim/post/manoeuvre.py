@@ -2,8 +2,9 @@ r"""Metrics of a depth manoeuvre: how z follows the commanded depth ``z_ref``.
 
 The manoeuvre is read off the recorded command alone. In the window [t_from, t_to], z_i is
 z_ref at the first sample and z_f at the last, Delta = z_f - z_i the commanded change, t_m the
-first sample where z_ref differs from z_i (the command's start) and t_c the last sample where
-z_ref changes (the end of a ramp; t_m for a step). With e = z - z_ref:
+first sample where z_ref differs from z_i (the command's start) and t_c the first sample from
+which z_ref stays within 2 % of its largest excursion from z_f (the end of a ramp, t_m for a
+step, where a prefiltered command has nearly arrived). With e = z - z_ref:
 
 * ``rise_time_z``: from the first time z has covered 10 % of Delta to the first time it has
   covered 90 % (after t_m; sample times linearly interpolated), as MATLAB's ``stepinfo``.
@@ -16,7 +17,8 @@ z_ref changes (the end of a ramp; t_m for a step). With e = z - z_ref:
   command has stopped moving, averaged over waves. Without a command (z_ref = 0) it is the
   steady depth offset of depth keeping, over the window's last fifth.
 * ``rms_error_z``: the root mean square of e over the window (``rms_z`` without a command).
-* ``max_abs_theta_manoeuvre``: the largest |theta| from t_m to t_m + settling_time_z.
+* ``max_abs_theta_manoeuvre``: the largest |theta| from t_m to the later of t_c and
+  t_m + settling_time_z.
 
 Metrics that need a change (Delta != 0) are nan without one.
 """
@@ -40,9 +42,9 @@ STEADY_FRACTION = 0.2
 MANOEUVRE_METRICS: dict[str, str] = {
     "rise_time_z": "time from 10 % to 90 % of the commanded depth change [s] (nan without a change)",
     "overshoot_z": "largest excursion of z past the final commanded depth, in % of the change (nan without a change)",
-    "steady_error_z": "mean of z - z_ref over the last fifth of the time after the command last changed [m]",
+    "steady_error_z": "mean of z - z_ref over the last fifth of the time after the command has arrived [m]",
     "rms_error_z": "root mean square of z - z_ref [m]",
-    "max_abs_theta_manoeuvre": "max |theta| from the command's start until settling_time_z [rad] (nan without a change)",
+    "max_abs_theta_manoeuvre": "max |theta| from the command's start until it has arrived and z has settled [rad] (nan without a change)",
 }
 
 
@@ -103,8 +105,12 @@ def manoeuvre_metrics(
     out["rms_error_z"] = math.sqrt(float(np.trapezoid(error * error, t)) / duration)
     changes = np.flatnonzero(np.diff(command) != 0.0) + 1  # samples where the command differs from the one before
     start = int(changes[0]) if changes.size else 0
-    settled_from = int(changes[-1]) if changes.size else 0
-    tail = t >= t[-1] - STEADY_FRACTION * (t[-1] - t[settled_from])
+    # The command has stopped moving once it stays within the band of its final value (a
+    # prefiltered command approaches it for ever), the band taken of its largest excursion.
+    excursion = np.abs(command - command[-1])
+    moving = np.flatnonzero(excursion > BAND_FRACTION * float(excursion.max())) if excursion.max() > 0.0 else np.zeros(0, dtype=int)
+    settled_from = int(moving[-1]) + 1 if moving.size else 0
+    tail = t >= t[-1] - STEADY_FRACTION * (t[-1] - t[min(settled_from, len(t) - 1)])
     out["steady_error_z"] = _mean(t[tail], error[tail])
     change = float(command[-1] - command[0])
     if not changes.size or change == 0.0:
@@ -119,6 +125,6 @@ def manoeuvre_metrics(
     settling = _last_exit(t[after], np.abs(error[after]), limit) - t_m
     out["settling_time_z"] = settling
     if theta is not None:
-        during = (t >= t_m) & (t <= t_m + settling)
+        during = (t >= t_m) & (t <= max(t_m + settling, float(t[min(settled_from, len(t) - 1)])))
         out["max_abs_theta_manoeuvre"] = float(np.max(np.abs(np.asarray(theta, dtype=float)[during])))
     return out
