@@ -20,6 +20,11 @@ STATES: tuple[str, ...] = ("w", "q", "theta", "z")
 FIN = "delta_s"
 #: The depth command [m] (``reference``), a column of the result and an input of the controllers.
 REFERENCE = "z_ref"
+#: The fin angle the plant applies (after its own saturation, lag or rate limit), recorded when
+#: the plant reports it: an output of this name, or ``plant.map.delta_s_applied``.
+FIN_APPLIED = "delta_s_applied"
+#: Prefixes of ``output.signals`` entries that record any variable of the plant or wave FMU.
+FMU_SIGNAL_PREFIXES: tuple[str, ...] = ("plant.", "waves.")
 #: Plant disturbance inputs, one per state derivative, in state order.
 DISTURBANCES: tuple[str, ...] = ("F_w", "F_q", "F_theta", "F_z")
 #: Plant parameters that set the initial state, in state order.
@@ -40,7 +45,7 @@ CONTRACT: dict[str, tuple[Causality, str]] = {
 }
 
 #: Unit of every contract signal and of the result file's ``time`` column.
-UNITS: dict[str, str] = {"time": "s", REFERENCE: "m", **{name: unit for name, (_, unit) in CONTRACT.items()}}
+UNITS: dict[str, str] = {"time": "s", REFERENCE: "m", FIN_APPLIED: "rad", **{name: unit for name, (_, unit) in CONTRACT.items()}}
 
 #: States a wave exosystem can have: two per wave component, so at most 512 components. The
 #: dense WaveExosystem FMU holds 32 of them, the block-diagonal WaveBlocks FMU all

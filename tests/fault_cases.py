@@ -14,6 +14,7 @@ writes something. The ``area`` groups the rows of the page; a new area gets its 
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import struct
@@ -1287,6 +1288,61 @@ CASES: list[Case] = [
         _crashing_system(3.0),
         check=_system_rows_before_the_fault,
     ),
+    # --- Depth commands: reference schedules and operating points (cosim/control/reference.py, plant.map offset)
+    Case(
+        "Depth commands",
+        "a reference whose times go back",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: reference.z[1]: times must increase, but t = 0.25 follows t = 0.5",
+        NOTHING,
+        lambda w: w.scenario(reference={"z": [[0.5, 2.0], [0.25, 3.0]]}),
+    ),
+    Case(
+        "Depth commands",
+        "a reference time after the stop time",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: reference.z[1]: t = 5.0 is outside the run's time [0.0, 1.0]",
+        NOTHING,
+        lambda w: w.scenario(reference={"z": [[0.5, 2.0], [5.0, 3.0]]}),
+    ),
+    Case(
+        "Depth commands",
+        "a commanded depth that is not a number (`.nan`)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: reference.z[0][1]: expected a finite number but found nan",
+        NOTHING,
+        lambda w: w.scenario(reference={"z": [[0.5, math.nan]]}),
+    ),
+    Case(
+        "Depth commands",
+        "a reference with no controller to follow it",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: reference: controller type none follows no command",
+        NOTHING,
+        lambda w: w.scenario(reference={"z": [[0.5, 2.0]]}, controller={"type": "none"}, disturbance=None),
+    ),
+    Case(
+        "Depth commands",
+        "an operating point on a wave channel (`plant.map.F_w.offset`)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: plant.map.F_w.offset: an offset is the operating point of the fin or a state (delta_s, w, q, theta, z), not of F_w",
+        NOTHING,
+        lambda w: w.scenario(plant={"fmu": "AuvLinear", "map": {"F_w": {"name": "F_w", "offset": 1.0}}}),
+    ),
+    Case(
+        "Depth commands",
+        "an operating point that is not finite (`offset: .inf`)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: plant.map.z.offset: expected a finite number but found inf",
+        NOTHING,
+        lambda w: w.scenario(plant={"fmu": "AuvLinear", "map": {"z": {"name": "z", "offset": math.inf}}}),
+    ),
     # --- Vehicles: plants from other exporters, as they are (cosim/plant/)
     Case(
         "Vehicles",
@@ -1339,6 +1395,19 @@ CASES: list[Case] = [
         "AuvLinear.fmu: at: 'thta' is not a contract state or input (closest: theta, F_theta)",
         NOTHING,
         lambda w: None,
+    ),
+    Case(
+        "Vehicles",
+        "`output.signals` naming a plant variable the FMU does not have (`plant.delta_mx`)",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: output.signals[1]: 'plant.delta_mx': the plant FMU AuvNonlinear.fmu has no variable 'delta_mx' (closest: delta_max",
+        NOTHING,
+        lambda w: w.scenario(
+            plant={"fmu": "AuvNonlinear"},
+            controller={"type": "lqr", "alpha": 0.5},
+            output={"csv": "out/s.csv", "signals": ["z", "plant.delta_mx"]},
+        ),
     ),
     Case(
         "Vehicles",

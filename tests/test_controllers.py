@@ -305,6 +305,29 @@ def test_a_controller_fmu_of_another_exporter_runs_with_the_standard_timing(tmp_
     assert fmu.metadata["fmus"]["controller"]["sha256"] == fmu.metadata["controller"]["sha256"]
 
 
+def test_a_fin_rate_limit_holds_for_a_controller_of_ones_own_and_a_controller_fmu(tmp_path, zoo):
+    # The same PD law as a Python object and as another exporter's FMU, its command limited to
+    # 5 rad/s: no step moves the fin further than 5 h, the limit binds, and the two agree.
+    calm = {"plant": {"fmu": "AuvLinear", "parameters": {"theta0": 0.1}}, "disturbance": None}
+    gains = {"k_z": 4.3, "k_theta": -19.6, "k_q": -8.2}
+    _write(tmp_path, "controllers/pd.py", DELAYED_PD)
+    rate = 5.0
+    limits = {"parameters": gains, "fin_limit": 1.0, "fin_rate_limit": rate}
+    controllers = {
+        "python": {"type": "python", "factory": "controllers/pd.py:make", **limits},
+        "fmu": {"type": "fmu", "fmu": str(zoo["DepthPd"]), "map": PD_MAP, **limits},
+    }
+    fins = {}
+    for name, controller in controllers.items():
+        outcome = run_scenario(load_scenario(_scenario(tmp_path, controller, name=name, **calm)))
+        fin = outcome.result.column("delta_s")
+        steps = np.abs(np.diff(fin))
+        assert outcome.result.status == "complete", (name, outcome.result.reason)
+        assert steps.max() <= rate * 0.01 * (1 + 1e-12) and np.mean(steps >= rate * 0.01 * (1 - 1e-9)) > 0.02, name
+        fins[name] = fin
+    assert np.max(np.abs(fins["python"] - fins["fmu"])) <= 1e-12
+
+
 def test_an_fmi3_controller_fmu_under_the_contracts_names(tmp_path, zoo):
     outcome = run_scenario(load_scenario(_scenario(tmp_path, {"type": "fmu", "fmu": str(zoo["DepthPd3"])})))
     assert outcome.result.status == "complete" and outcome.metadata["master"]["engine"] == "native"

@@ -31,7 +31,7 @@ from cosim.sim.master import SimulationEnded
 __all__ = ["STATUS_NAMES", "FmuSlave"]
 
 #: Causalities the master may read as outputs.
-READABLE = ("output", "local")
+READABLE = ("output", "local", "parameter", "calculatedParameter")
 
 
 def _article(word: str) -> str:

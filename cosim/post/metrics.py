@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.contract import FIN, REFERENCE, STATES
+from cosim.contract import FIN, FIN_APPLIED, REFERENCE, STATES
 from cosim.errors import ResultError
 from cosim.numbers import real_scalar
 from cosim.post.manoeuvre import MANOEUVRE_METRICS, manoeuvre_metrics
@@ -103,7 +103,7 @@ HEADLINE_METRICS: dict[str, str] = {
     "rms_delta_s_rate": "root mean square fin rate, step differences / step [rad/s]",
     "max_abs_delta_s_rate": "max |delta_s_{k+1} - delta_s_k| / (t_{k+1} - t_k) [rad/s]",
     "total_variation_delta_s": "sum |delta_s_{k+1} - delta_s_k| [rad]",
-    "fraction_saturated_delta_s": "fraction of time with |delta_s| at fin_limit (0 if no limit, nan if unknown)",
+    "fraction_saturated_delta_s": "fraction of time with |delta_s| at fin_limit or the plant's delta_s_applied short of it (0 if neither, nan if unknown)",
     "cost_weighted": "J = 1/2 int e^{2 alpha (t - t_0)} (x'Qx + u'Ru) dt (paper eq. 9)",
     "cost_average": "1/T int (x'Qx + u'Ru) dt",
     "cost_average_state": "1/T int x'Qx dt",
@@ -308,6 +308,16 @@ def _fin_limit(result: Result, fin_limit: float | None) -> float | None:
     return value
 
 
+def _held_by_plant(result: Result, win: slice, u: np.ndarray) -> np.ndarray | None:
+    """Per step k of the window, whether the plant applied less fin than commanded: its
+    ``delta_s_applied`` at t_k+1 (what it applied over the step, as it reports it at the step's
+    end) short of the command u_k in magnitude. None: the run did not record the applied fin."""
+    if not result.has(FIN_APPLIED):
+        return None
+    applied = result.column(FIN_APPLIED)[win]
+    return np.abs(applied[1:]) < np.abs(u[:-1]) * (1.0 - SATURATION_TOLERANCE)
+
+
 def fin_metrics(
     result: Result, *, t_from: float | None = None, t_to: float | None = None, fin_limit: float | None = None, signal: str = FIN_SIGNAL
 ) -> dict[str, float]:
@@ -324,7 +334,9 @@ def fin_metrics(
 
     The rate is the step difference divided by the step, i.e. the slew of a fin that moves to
     each new command over one step; ``np.gradient`` would average two jumps into one and hide
-    chattering. ``fraction_saturated`` = (time with |u_k| >= fin_limit (1 - 1e-9)) / T.
+    chattering. ``fraction_saturated`` = (time with |u_k| >= fin_limit (1 - 1e-9)) / T, and when
+    the run recorded the fin the plant applied (``delta_s_applied``), also the time the plant held
+    it short of the command: |delta_s_applied at t_k+1| < |u_k| (1 - 1e-9).
 
     Parameters
     ----------
@@ -352,13 +364,13 @@ def fin_metrics(
     du = np.diff(u)
     rate = du / dt
     limit = _fin_limit(result, fin_limit)
-    if limit is None:
-        fraction = 0.0
-    elif math.isnan(limit):
-        fraction = math.nan
-    else:
-        saturated = np.abs(u[:-1]) >= limit * (1.0 - SATURATION_TOLERANCE)
-        fraction = float(np.dot(saturated, dt) / duration)
+    held = _held_by_plant(result, win, u) if signal == FIN_SIGNAL else None
+    saturated = np.zeros(len(u) - 1, dtype=bool) if held is None else held
+    if limit is not None and not math.isnan(limit):
+        saturated = saturated | (np.abs(u[:-1]) >= limit * (1.0 - SATURATION_TOLERANCE))
+    # An unknown limit and no applied fin: saturation cannot be judged.
+    unknown = limit is not None and math.isnan(limit) and held is None
+    fraction = math.nan if unknown else float(np.dot(saturated, dt) / duration)
     return {
         "rms_angle": math.sqrt(_integral(t, u * u, held=True) / duration),
         "max_abs_angle": float(np.abs(u).max()),

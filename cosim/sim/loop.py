@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cosim.contract import DISTURBANCES, FIN, REFERENCE, STATES, estimates, exosystem_states
+from cosim.contract import DISTURBANCES, FIN, FIN_APPLIED, REFERENCE, STATES, estimates, exosystem_states
 from cosim.control.bias_observer import BIAS_OUTPUTS
 from cosim.control.law import LawSpec
 from cosim.control.plugins import ControllerContext, FactoryRef
@@ -161,18 +161,29 @@ class StateFeedbackBlock(Block):
 
 @dataclass(frozen=True, eq=False)
 class LimiterBlock(Block):
-    """``y = sat(u)`` at ``|y| <= limit``: a controller FMU's command limited to ``controller.fin_limit``."""
+    """``y = sat(u)`` at ``|y| <= limit``, and with a ``rate`` [rad/s] moving at most ``rate h`` a
+    step: the command of a controller of one's own limited to ``controller.fin_limit`` and
+    ``fin_rate_limit``. The rate limit is the designed controllers' (the depth law of
+    ``depth_law.h`` with the command as its one input), so that both engines give the same bits."""
 
-    limit: float = field(kw_only=True)
+    limit: float | None = field(kw_only=True)
+    rate: float | None = field(kw_only=True, default=None)
+    h: float = field(kw_only=True, default=0.0)
 
     @property
     def feedthrough(self) -> bool:
         return True
 
     def build(self) -> Component:
-        from cosim.sim.gain import MatrixGain
+        if self.rate is None:
+            from cosim.sim.gain import MatrixGain
 
-        return MatrixGain(np.eye(1), inputs=self.inputs, outputs=self.outputs, name=self.name, limit=self.limit)
+            return MatrixGain(np.eye(1), inputs=self.inputs, outputs=self.outputs, name=self.name, limit=self.limit)
+        from cosim.control.law import DepthLawController
+
+        # u = sat(1 * command), the gain row -K = [1]; no integral, so no depth is read.
+        spec = LawSpec(K=np.array([-1.0]), K_ff=np.zeros(0), limit=self.limit, rate=self.rate, h=self.h)
+        return DepthLawController(spec, inputs=self.inputs, name=self.name)
 
 
 @dataclass(frozen=True, eq=False)
@@ -358,11 +369,16 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
     blocks: list[Block] = []
     connections: list[Connection] = []
     recorded = [Column(f"plant.{m.name}", m.contract) for m in mapping.states]
+    # Beyond the contract: the fin the plant applies, and any variable output.signals names.
+    state_names = {m.name for m in mapping.states}
+    applied = prepared.applied_fin
+    plant_extra = [name for name in fmu_signals(scenario.output.signals, "plant") if name not in state_names and name != applied]
+    applied_recorded = [Column(f"plant.{applied}", FIN_APPLIED)] if applied is not None else []
     plant_inputs = (mapping.fin.name, *(m.name for m in mapping.disturbances), *mapping.disturbance_matrix)
     plant = FmuBlock(
         "plant",
         plant_inputs,
-        tuple(m.name for m in mapping.states),
+        (*(m.name for m in mapping.states), *((applied,) if applied is not None else ()), *plant_extra),
         fmu=prepared.plant,
         start_values=scenario.plant.parameters,
         scales=mapping.scales(),
@@ -372,13 +388,15 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
     exo = prepared.exosystem
     xi = exosystem_states(0 if exo is None else exo.G.shape[0])
     waves_recorded: list[Column] = []
+    waves_extra: list[str] = []
     if exo is not None:
         assert prepared.waves is not None and scenario.disturbance is not None
+        waves_extra = [name for name in fmu_signals(scenario.output.signals, "waves") if name not in (*DISTURBANCES, *xi)]
         blocks.append(
             FmuBlock(
                 "waves",
                 (),
-                (*DISTURBANCES, *xi),
+                (*DISTURBANCES, *xi, *waves_extra),
                 fmu=prepared.waves,
                 start_values=wave_start_values(exo.G, exo.H, exo.xi0, blocks=takes_blocks(prepared.waves.description)),
                 tolerance=scenario.disturbance.tolerance,
@@ -424,8 +442,14 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
         connections += [Connection(f"waves.{d}", f"controller.{d}") for d in inputs if d in DISTURBANCES]
         if reference is not None:
             connections.append(Connection(reference_recorded[0].source, f"controller.{REFERENCE}"))
-        connections.append(Connection(f"controller.{FIN}", f"plant.{mapping.fin.name}"))
-        controller_recorded = [Column(f"controller.{FIN}", FIN)]
+        command = f"controller.{FIN}"
+        rate = scenario.controller.fin_rate_limit
+        if rate is not None and scenario.controller.type == "python":  # the MPC plans with its rate limit itself
+            blocks.append(LimiterBlock("limiter", (FIN,), (FIN, f"{FIN}_wanted"), limit=limit, rate=rate, h=scenario.time.step))
+            connections.append(Connection(command, f"limiter.{FIN}"))
+            command = f"limiter.{FIN}"
+        connections.append(Connection(command, f"plant.{mapping.fin.name}"))
+        controller_recorded = [Column(command, FIN)]
         controller_recorded += [Column(f"controller.{name}", column) for name, column in zip(plugin.signals, signals)]
     elif isinstance(plugin, FmuController):
         own = plugin.mapping
@@ -442,8 +466,10 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
         sources = {column.name: column.source for column in recorded + waves_recorded + reference_recorded}
         connections += [Connection(sources[m.contract], f"controller.{m.name}") for m in own.inputs]
         command = f"controller.{own.fin.name}"
-        if scenario.controller.fin_limit is not None:
-            blocks.append(LimiterBlock("limiter", (FIN,), (FIN,), limit=scenario.controller.fin_limit))
+        rate = scenario.controller.fin_rate_limit
+        if scenario.controller.fin_limit is not None or rate is not None:
+            outputs = (FIN,) if rate is None else (FIN, f"{FIN}_wanted")
+            blocks.append(LimiterBlock("limiter", (FIN,), outputs, limit=scenario.controller.fin_limit, rate=rate, h=scenario.time.step))
             connections.append(Connection(command, f"limiter.{FIN}"))
             command = f"limiter.{FIN}"
         connections.append(Connection(command, f"plant.{mapping.fin.name}"))
@@ -494,5 +520,13 @@ def describe_loop(prepared: Prepared) -> ClosedLoop:
             estimates_recorded = [Column(f"observer.{h}", h) for h in hats]
         elif feedforward:  # ideal feedforward: the true exosystem state
             connections += [Connection(f"waves.{x}", f"controller.{x}") for x in xi]
-    columns = recorded + controller_recorded + reference_recorded + waves_recorded + estimates_recorded
+    extra_recorded = [Column(f"plant.{name}", f"plant.{name}") for name in plant_extra]
+    extra_recorded += [Column(f"waves.{name}", f"waves.{name}") for name in waves_extra]
+    columns = recorded + controller_recorded + applied_recorded + reference_recorded + waves_recorded + estimates_recorded + extra_recorded
     return ClosedLoop(tuple(blocks), tuple(connections), tuple(columns))
+
+
+def fmu_signals(signals: Sequence[str] | None, block: str) -> list[str]:
+    """The FMU variables ``output.signals`` names as ``<block>.<variable>`` (``plant`` or ``waves``)."""
+    prefix = f"{block}."
+    return [name[len(prefix) :] for name in signals or () if name.startswith(prefix)]

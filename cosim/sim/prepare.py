@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from cosim.contract import DEPTH_ROW, DISTURBANCES, REFERENCE, STATES, UNITS, exosystem_states
+from cosim.contract import DEPTH_ROW, DISTURBANCES, FIN_APPLIED, REFERENCE, STATES, UNITS, exosystem_states
 from cosim.control.bias_observer import BiasObserver, design_bias_observer
 from cosim.control.law import LawSpec
 from cosim.control.observer import (
@@ -37,6 +37,7 @@ from cosim.fmu.ref import FmuRef, locate_fmu
 from cosim.plant.mapping import ControllerMapping, PlantMapping, resolve_controller_map, resolve_plant_map
 from cosim.scenario.model import ControllerSpec, DesignModelSpec, DisturbanceSpec, PlantSpec, Scenario
 from cosim.sim.result_size import size_problem
+from cosim.spelling import closest_hint
 from cosim.waves.wave_fmu import wave_fmu_for
 
 if TYPE_CHECKING:
@@ -165,6 +166,15 @@ class Prepared:
     def columns(self) -> list[str]:
         """Every signal the run records, in the result's standard order (``time`` not included)."""
         return self.loop.columns
+
+    @functools.cached_property
+    def applied_fin(self) -> str | None:
+        """The plant FMU's output of the fin it applies (:data:`~cosim.contract.FIN_APPLIED`, a
+        Real in rad or without a unit), recorded as ``delta_s_applied``; None: it reports none."""
+        for variable in self.plant.description.modelVariables:
+            if variable.name == FIN_APPLIED and variable.causality == "output" and variable.type in ("Real", "Float64"):
+                return variable.name if (variable.unit or "rad") == "rad" else None
+        return None
 
     @property
     def estimates(self) -> int:
@@ -548,14 +558,60 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
     return prepared
 
 
+#: FMU variable types ``output.signals`` can record (as numbers).
+RECORDABLE_TYPES = ("Real", "Float64", "Integer", "Int32", "Enumeration", "Boolean")
+
+
 def _check_signals(prepared: Prepared) -> None:
-    """Every name in ``output.signals`` must be a column this run records."""
+    """Every name in ``output.signals`` must be a column this run records, or ``plant.<variable>``
+    / ``waves.<variable>`` of a variable the FMU has."""
     wanted = prepared.scenario.output.signals or ()
+    fmus = {"plant": prepared.plant, "waves": prepared.waves}
+    variables = {block: [v.name for v in fmu.description.modelVariables] if fmu is not None else [] for block, fmu in fmus.items()}
+    # FMU variables already recorded under a contract name: the mapped states and the applied fin,
+    # the wave channels and the exosystem state.
+    mapping = prepared.plant_map
+    contract_names = {"plant": {m.name: m.contract for m in mapping.states}}
+    if prepared.applied_fin is not None:
+        contract_names["plant"][prepared.applied_fin] = FIN_APPLIED
+    if prepared.exosystem is not None:
+        contract_names["waves"] = {n: n for n in (*DISTURBANCES, *exosystem_states(prepared.exosystem.G.shape[0]))}
+    problems = []
+    for i, name in enumerate(wanted):
+        block, _, variable = name.partition(".")
+        if block not in fmus or not variable:
+            continue
+        fmu = fmus[block]
+        if fmu is None:
+            problems.append(f"{prepared.source}: output.signals[{i}]: {name!r}: this run has no {block} FMU (no disturbance)")
+        elif variable not in variables[block]:
+            hint = closest_hint(variable, variables[block])
+            problems.append(
+                f"{prepared.source}: output.signals[{i}]: {name!r}: the {block} FMU {fmu.name} has no variable {variable!r}{hint}"
+            )
+        elif variable in contract_names.get(block, {}):
+            column = contract_names[block][variable]
+            problems.append(
+                f"{prepared.source}: output.signals[{i}]: {name!r}: the {block} FMU's {variable} is recorded as the contract's "
+                f"{column} (in contract units, from the operating point); write {column}"
+            )
+        else:
+            found = next(v for v in fmu.description.modelVariables if v.name == variable)
+            if found.causality == "input" or found.type not in RECORDABLE_TYPES:
+                problems.append(
+                    f"{prepared.source}: output.signals[{i}]: {name!r}: {fmu.name}'s {variable} is {found.causality} of type "
+                    f"{found.type}; expected an output, local or parameter of a numeric type ({', '.join(RECORDABLE_TYPES)})"
+                )
+    if problems:
+        raise InputError(problems)
     recorded = prepared.columns
-    problems = [
-        f"{prepared.source}: output.signals[{i}]: {name!r} is not recorded by this run; expected some of {', '.join(recorded)}"
-        for i, name in enumerate(wanted)
-        if name not in recorded
-    ]
+    for i, name in enumerate(wanted):
+        if name in recorded:
+            continue
+        owner = next((block for block in fmus if name in variables[block]), None)
+        advice = f"; to record the {owner} FMU's variable, write {owner}.{name}" if owner is not None else ""
+        problems.append(
+            f"{prepared.source}: output.signals[{i}]: {name!r} is not recorded by this run; expected some of {', '.join(recorded)}{advice}"
+        )
     if problems:
         raise InputError(problems)

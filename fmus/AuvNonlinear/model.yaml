@@ -1,10 +1,11 @@
 # AuvNonlinear: the nonlinear vertical-plane AUV of the seed paper eq. (1), REMUS coefficients
 # (Prestero 2001; the values of cosim/plant/remus_prestero2001.yaml, checked by a test), quadratic
-# crossflow drag, hydrostatics and fin saturation at delta_max. State x = [w, q, theta, z].
+# crossflow drag, hydrostatics and fin saturation at delta_max. State x = [w, q, theta, z], and the
+# fin angle as a fifth state when a servo is set (delta_rate_max or fin_time_constant > 0).
 modelIdentifier: AuvNonlinear
 description: "Nonlinear vertical-plane REMUS AUV (Yang & Gao 2015 eq. 1, Prestero 2001 coefficients) with fin saturation"
 integrator: rk4
-states: 4
+states: 5
 canInterpolateInputs: true
 maxOutputDerivativeOrder: 0
 defaultExperiment: {startTime: 0.0, stopTime: 30.0, stepSize: 0.01}
@@ -40,6 +41,8 @@ variables:
   - {name: Z_uu_delta, causality: parameter, variability: fixed, start: -9.64, description: "fin lift, times u^2 delta_s [kg/(m rad)]"}
   - {name: M_uu_delta, causality: parameter, variability: fixed, start: -6.15, description: "fin moment, times u^2 delta_s [kg/rad]"}
   - {name: delta_max, causality: parameter, variability: fixed, unit: rad, start: 0.2374, min: 0.0, description: "fin limit (13.6 deg)"}
+  - {name: delta_rate_max, causality: parameter, variability: fixed, unit: rad/s, start: 0.0, min: 0.0, description: "fastest fin rate of the servo; 0: the fin follows the command at once"}
+  - {name: fin_time_constant, causality: parameter, variability: fixed, unit: s, start: 0.0, min: 0.0, description: "time constant of the fin servo's first-order lag; 0: none"}
   - {name: w0, causality: parameter, variability: fixed, unit: m/s, start: 0.0, description: "initial heave velocity"}
   - {name: q0, causality: parameter, variability: fixed, unit: rad/s, start: 0.0, description: "initial pitch rate"}
   - {name: theta0, causality: parameter, variability: fixed, unit: rad, start: 0.0, description: "initial pitch angle"}
