@@ -132,6 +132,10 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
             if nxi is not None and "xi0" in observer and len(observer["xi0"]) != nxi:
                 problems.append(f"controller.observer.xi0: expected {nxi} values but found {len(observer['xi0'])}")
     problems += _reference_problems(data.get("reference"), time)
+    if data.get("reference") is not None and ((data.get("controller") or {}).get("type", "none") == "none"):
+        problems.append(
+            "reference: controller type none follows no command; expected a controller (lqr, odrc, regulator, mpc, python or fmu)"
+        )
     problems += _offset_problems((data.get("plant") or {}).get("map"))
     return problems
 
