@@ -1411,6 +1411,26 @@ CASES: list[Case] = [
     ),
     Case(
         "Vehicles",
+        "wave-channel coefficients on a plant input that takes a force in newtons",
+        "cosim validate s.yaml",
+        2,
+        "s.yaml: plant.disturbance_inputs.tau_wave[2]: remus.fmu's tau_wave[2] is a load in N, and the coefficients act on the "
+        "wave channels, which are accelerations; expected {load: heave_force}",
+        NOTHING,
+        lambda w: (
+            (w.root / "remus.fmu").write_bytes(w.fixture("remus100_fmu").read_bytes()),
+            w.scenario(
+                plant={
+                    "fmu": "remus.fmu",
+                    "map": {"delta_s": "u_control[1]", "w": "nu[2]", "q": "nu[4]", "theta": "eta[4]", "z": "eta[2]"},
+                    "disturbance_inputs": {"tau_wave[2]": [31.2, 0, 0, 0]},
+                },
+                controller={"type": "none"},
+            ),
+        ),
+    ),
+    Case(
+        "Vehicles",
         "`design_model: {model: remus}` without a speed, on a plant that has none",
         "cosim run s.yaml",
         2,

@@ -86,7 +86,10 @@ def test_without_the_applied_fin_an_unknown_limit_stays_unknown():
         ),
         ("plant.delta_s", r"'plant\.delta_s': AuvNonlinear\.fmu's delta_s is input of type Real; expected an output, local or parameter"),
         ("delta_max", r"'delta_max' is not recorded by this run; .* to record the plant FMU's variable, write plant\.delta_max"),
-        ("plant.z", r"'plant\.z': the plant FMU's z is recorded as the contract's z \(in contract units, from the operating point\); write z"),
+        (
+            "plant.z",
+            r"'plant\.z': the plant FMU's z is recorded as the contract's z \(in contract units, from the operating point\); write z",
+        ),
         ("waves.F_q", r"'waves\.F_q': the waves FMU's F_q is recorded as the contract's F_q"),
     ],
 )

@@ -57,6 +57,10 @@ UNIT_WORDS = {
     "newton": "N",
 }
 REAL_TYPES = ("Real", "Float64")  # FMI 2.0 and 3.0 names of a double
+#: The wave loads' units, and the FMU units a load may be given in: (load unit, FMU unit) -> the
+#: FMU value per N or N m.
+LOAD_UNITS = {"heave_force": "N", "pitch_moment": "N.m"}
+LOAD_FACTORS = {("N", "N"): 1.0, ("N", "kN"): 1e-3, ("N.m", "N.m"): 1.0, ("N.m", "kN.m"): 1e-3}
 #: One factor of a unit: a symbol and an optional integer exponent (``s``, ``s2``, ``s-1``, ``s^2``).
 _FACTOR = re.compile(r"(?P<symbol>[A-Za-z_%\u00b0\u00b5]+)\^?(?P<exponent>[+-]?\d+)?")
 
@@ -128,6 +132,9 @@ class PlantMapping:
     disturbance_matrix: dict[str, list[float]]  # FMU input -> coefficients on [F_w, F_q, F_theta, F_z]
     initial_states: dict[str, MappedSignal]
     warnings: list[str] = field(default_factory=list)
+    #: FMU input -> (the wave load it takes, FMU value per N or N m): rows of disturbance_matrix
+    #: once the vehicle is known (:mod:`cosim.waves.loads`).
+    loads: dict[str, tuple[str, float]] = field(default_factory=dict)
 
     def scales(self) -> dict[str, float]:
         """FMU variable name -> scale, for the signals that are not 1:1."""
@@ -377,7 +384,8 @@ def resolve_plant_map(
             signal = resolve(channel, "input", required=True)
             if signal is not None:
                 disturbances.append(signal)
-    for name, row in matrix.items():
+    loads: dict[str, tuple[str, float]] = {}
+    for name, row in list(matrix.items()):
         key = f"plant.disturbance_inputs.{name}"
         variable = variables.get(name)
         if variable is None or variable.causality != "input" or variable.type not in REAL_TYPES:
@@ -385,9 +393,33 @@ def resolve_plant_map(
             problems.append(
                 f"{key}: expected a Real input of {fmu_name}{closest_hint(name, available)}; its inputs are {_listing(available)}"
             )
-        if not (isinstance(row, (list, tuple)) and len(row) == 4 and all(is_number(c) for c in row)):
-            problems.append(f"{key}: expected 4 coefficients on [F_w, F_q, F_theta, F_z], found {row!r}")
-    if matrix and not with_disturbance:
+            variable = None
+        unit = variable_unit(variable) if variable is not None else None
+        if isinstance(row, Mapping):
+            # A wave load in newtons: the input's unit must be the load's (or a multiple of it).
+            load = row.get("load")
+            del matrix[name]
+            if set(row) != {"load"} or load not in LOAD_UNITS:
+                problems.append(f"{key}: expected {{load: {' | '.join(LOAD_UNITS)}}}, found {dict(row)!r}")
+                continue
+            factor = LOAD_FACTORS.get((LOAD_UNITS[load], unit or LOAD_UNITS[load]))
+            if factor is None:
+                problems.append(
+                    f"{key}: the {load} is in {LOAD_UNITS[load]}, but {fmu_name}'s {name} is in {unit}; expected an input in "
+                    f"{' or '.join(u for (base, u) in LOAD_FACTORS if base == LOAD_UNITS[load])}"
+                )
+                continue
+            loads[name] = (load, factor)
+        elif not (isinstance(row, (list, tuple)) and len(row) == 4 and all(is_number(c) for c in row)):
+            problems.append(f"{key}: expected 4 coefficients on [F_w, F_q, F_theta, F_z] or {{load: ...}}, found {row!r}")
+        elif unit is not None and any(unit == u for (_, u) in LOAD_FACTORS):
+            # Coefficients on accelerations cannot make a force without the vehicle's masses.
+            load = "heave_force" if unit in ("N", "kN") else "pitch_moment"
+            problems.append(
+                f"{key}: {fmu_name}'s {name} is a load in {unit}, and the coefficients act on the wave channels, which are "
+                f"accelerations; expected {{load: {load}}} (the wave's {load.replace('_', ' ')} on this vehicle, plant.vehicle)"
+            )
+    if (matrix or loads) and not with_disturbance:
         problems.append("plant.disturbance_inputs: given but the scenario has no disturbance")
     initial = {}
     for contract in INITIAL_STATES:
@@ -396,13 +428,12 @@ def resolve_plant_map(
             if signal is not None:
                 initial[contract] = signal
     problems += _start_value_problems(start_values, variables, key=parameters_key, fmu_name=fmu_name)
-    problems += _shared_variables(fin, states, disturbances, matrix, where)
+    problems += _shared_variables(fin, states, disturbances, {**matrix, **loads}, where)
     if problems:
         raise InputError([f"{source}: {p}" for p in problems])
     assert fin is not None and all(s is not None for s in states)
-    return PlantMapping(
-        fin, [s for s in states if s is not None], disturbances, {k: list(map(float, v)) for k, v in matrix.items()}, initial, warnings
-    )
+    rows = {k: list(map(float, v)) for k, v in matrix.items()}
+    return PlantMapping(fin, [s for s in states if s is not None], disturbances, rows, initial, warnings, loads)
 
 
 @dataclass

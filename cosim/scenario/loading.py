@@ -263,6 +263,7 @@ def typed(resolved: dict[str, Any], *, source: str) -> Scenario:
             parameters=plant["parameters"],
             name_map=plant["map"],
             disturbance_inputs=plant.get("disturbance_inputs") or {},
+            vehicle=plant.get("vehicle") or {},
         ),
         disturbance=_disturbance(disturbance, "disturbance") if isinstance(disturbance, dict) else None,
         controller=_controller(resolved["controller"], plant),

@@ -110,20 +110,28 @@ class PlantSpec:
     name_map
         ``plant.map``: contract name -> the FMU's name, ``{name, unit | scale}`` or None.
     disturbance_inputs
-        FMU input -> its 4 coefficients on [F_w, F_q, F_theta, F_z].
+        FMU input -> its 4 coefficients on [F_w, F_q, F_theta, F_z], or ``{load: heave_force |
+        pitch_moment}`` for an input that takes a wave load in newtons.
+    vehicle
+        ``plant.vehicle``: the hull's ``volume``, ``added_mass_heave``, ``added_mass_pitch``, each a
+        number or the name of an FMU parameter holding it (absent: the REMUS coefficients').
     """
 
     fmu: str
     tolerance: float | None = None
     parameters: Mapping[str, Any] = field(default_factory=dict)
     name_map: Mapping[str, Any] = field(default_factory=dict)
-    disturbance_inputs: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
+    disturbance_inputs: Mapping[str, tuple[float, ...] | Mapping[str, str]] = field(default_factory=dict)
+    vehicle: Mapping[str, float | str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "parameters", _own_mapping(self.parameters))
         object.__setattr__(self, "name_map", _own_mapping(self.name_map))
-        rows = {str(k): tuple(float(c) for c in v) for k, v in dict(self.disturbance_inputs).items()}
+        rows = {
+            str(k): (dict(v) if isinstance(v, Mapping) else tuple(float(c) for c in v)) for k, v in dict(self.disturbance_inputs).items()
+        }
         object.__setattr__(self, "disturbance_inputs", rows)
+        object.__setattr__(self, "vehicle", _own_mapping(self.vehicle))
 
 
 @dataclass(frozen=True)

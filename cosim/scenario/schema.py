@@ -92,7 +92,26 @@ SCHEMA: dict[str, Any] = {
                 "map": SIGNAL_MAP,
                 "disturbance_inputs": {
                     "type": "object",
-                    "additionalProperties": {"type": "array", "items": NUMBER, "minItems": 4, "maxItems": 4},
+                    "additionalProperties": {
+                        "anyOf": [
+                            {"type": "array", "items": NUMBER, "minItems": 4, "maxItems": 4},
+                            {
+                                "type": "object",
+                                "additionalProperties": False,
+                                "required": ["load"],
+                                "properties": {"load": {"enum": ["heave_force", "pitch_moment"]}},
+                            },
+                        ]
+                    },
+                },
+                # The hull the wave loads act on: numbers, or names of FMU parameters holding them.
+                "vehicle": {
+                    "type": "object",
+                    "additionalProperties": False,
+                    "properties": {
+                        key: {"anyOf": [NUMBER, {"type": "string", "minLength": 1}]}
+                        for key in ("volume", "added_mass_heave", "added_mass_pitch")
+                    },
                 },
             },
         },

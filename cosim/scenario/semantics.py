@@ -137,6 +137,13 @@ def semantic_problems(data: dict[str, Any]) -> list[str]:
             "reference: controller type none follows no command; expected a controller (lqr, odrc, regulator, mpc, python or fmu)"
         )
     problems += _offset_problems((data.get("plant") or {}).get("map"))
+    plant = data.get("plant") or {}
+    if (
+        isinstance(plant, dict)
+        and plant.get("vehicle")
+        and not any(isinstance(v, dict) for v in (plant.get("disturbance_inputs") or {}).values())
+    ):
+        problems.append("plant.vehicle: the hull the wave loads act on, but no plant.disturbance_inputs entry takes a load ({load: ...})")
     return problems
 
 

@@ -34,10 +34,12 @@ from cosim.control.synthesis import Design, design_lqr, design_odrc, design_regu
 from cosim.control.tracking import Feedforward, bias_feedforward, integral_model, reference_feedforward
 from cosim.errors import InputError
 from cosim.fmu.ref import FmuRef, locate_fmu
+from cosim.numbers import is_number
 from cosim.plant.mapping import ControllerMapping, PlantMapping, resolve_controller_map, resolve_plant_map
 from cosim.scenario.model import ControllerSpec, DesignModelSpec, DisturbanceSpec, PlantSpec, Scenario
 from cosim.sim.result_size import size_problem
 from cosim.spelling import closest_hint
+from cosim.waves.loads import VEHICLE_KEYS, VehicleLoads, load_rows, remus_vehicle
 from cosim.waves.wave_fmu import wave_fmu_for
 
 if TYPE_CHECKING:
@@ -211,6 +213,60 @@ def _exosystem(disturbance: DisturbanceSpec, source: str, key: str = "disturbanc
     if design is exo:
         return Exosystem(exo.G, exo.H, exo.xi0, {"exosystem": exo.to_dict()})
     return Exosystem(exo.G, exo.H, exo.xi0, {"exosystem": exo.to_dict(), "design_exosystem": design.to_dict()}, (design.G, design.H))
+
+
+def _vehicle(scenario: Scenario, plant_fmu: FmuRef) -> tuple[VehicleLoads, dict[str, str]]:
+    """The hull the wave loads act on, and where each value came from: ``plant.vehicle`` (a
+    number, or an FMU parameter's value by name), else the REMUS coefficients'."""
+    source = scenario.source
+    remus = remus_vehicle()
+    starts = {v.name: v for v in plant_fmu.description.modelVariables}
+    values, origins, problems = {}, {}, []
+    for key in VEHICLE_KEYS:
+        given = scenario.plant.vehicle.get(key)
+        if given is None:
+            values[key], origins[key] = getattr(remus, key), "the REMUS coefficients"
+            continue
+        if isinstance(given, str):
+            variable = starts.get(given)
+            value = scenario.plant.parameters.get(given, variable.start if variable is not None else None)
+            try:  # FMPy gives a start value as written in the model description
+                value = float(value) if isinstance(value, str) else value
+            except ValueError:
+                pass
+            if variable is None or variable.causality != "parameter" or not is_number(value):
+                hint = closest_hint(given, [n for n, v in starts.items() if v.causality == "parameter"])
+                problems.append(f"{source}: plant.vehicle.{key}: {plant_fmu.name} has no numeric parameter {given!r}{hint}")
+                continue
+            values[key], origins[key] = float(value), f"{plant_fmu.name}'s parameter {given}"
+        else:
+            values[key], origins[key] = float(given), "plant.vehicle"
+    if "volume" in values and not values["volume"] > 0.0:
+        problems.append(f"{source}: plant.vehicle.volume: expected a displaced volume > 0 m3, found {values['volume']!r}")
+    if problems:
+        raise InputError(problems)
+    return VehicleLoads(**values), origins
+
+
+def _wave_loads(scenario: Scenario, plant_fmu: FmuRef, plant_map: PlantMapping) -> dict[str, Any]:
+    """The rows of the inputs that take a wave load (:mod:`cosim.waves.loads`), added to the
+    plant map's disturbance matrix; their record for the metadata."""
+    disturbance = scenario.disturbance
+    sea = disturbance.sea_state if disturbance is not None else None
+    if sea is None or sea.gains is not None:
+        name = next(iter(plant_map.loads))
+        raise InputError(
+            f"{scenario.source}: plant.disturbance_inputs.{name}: a wave load in newtons comes from the water's motion, which "
+            "only a sea state with force_model: long_wave describes; expected disturbance.spectrum.force_model: long_wave"
+        )
+    vehicle, origins = _vehicle(scenario, plant_fmu)
+    factors = {name: factor for name, (_, factor) in plant_map.loads.items()}
+    rows = load_rows({name: load for name, (load, _) in plant_map.loads.items()}, vehicle, factors=factors)
+    plant_map.disturbance_matrix.update(rows)
+    return {
+        "vehicle": {**vars(vehicle), "from": origins},
+        "inputs": {name: {"load": load, "row": rows[name]} for name, (load, _) in plant_map.loads.items()},
+    }
 
 
 def _design_model(
@@ -492,6 +548,8 @@ def prepare(scenario: Scenario, *, locate: Locator = locate_fmu, designs: Design
         source=source,
         with_disturbance=exosystem is not None,
     )
+    if plant_map.loads:
+        wave_info["loads"] = _wave_loads(scenario, plant_fmu, plant_map)
     G, H = designed_for.designed_on if designed_for is not None else (None, None)
     if designed_for is not None and designed_for.design is not None and controller.feedforward == "ideal":
         raise InputError(
