@@ -147,3 +147,36 @@ def test_cli_trim_bad_input(argv: list[str], pattern: str, capsys: pytest.Captur
     captured = capsys.readouterr()
     assert "Traceback" not in captured.err and captured.out == ""
     assert re.search(pattern, captured.err), captured.err
+
+
+def test_the_printed_operating_point_holds_the_closed_loop_at_the_equilibrium(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """AuvNonlinear at 1.54 m/s trimmed at 10 m needs -0.15 rad of fin against its net buoyancy.
+    With the printed start values and plant.map offsets, an LQR designed about level flight
+    commands 0 at the loop's zero, so the plant gets the trim fin and the run stays there; without
+    the offsets the same LQR starts from the fin's zero and the depth runs off."""
+    from cosim.scenario import load_scenario
+    from cosim.sim.closed_loop import run_scenario
+
+    assert main(["trim", "AuvNonlinear", "--param", "u=1.54", "--at", "z=10"]) == 0
+    out = capsys.readouterr().out
+    parameters = yaml.safe_load(
+        out.split("(plant.parameters: initial-state parameters and inputs by the FMU's names)\n", 1)[1].split("\n\n")[0]
+    )
+    offsets = yaml.safe_load(out.split("z_ref and the CSV then count from it)\n", 1)[1])["map"]
+    assert offsets["delta_s"]["offset"] == pytest.approx(-0.1523, abs=1e-4) and offsets["z"] == {"name": "z", "offset": 10.0}
+
+    def run(name: str, plant_map: dict) -> np.ndarray:
+        document = {
+            "name": name,
+            "time": {"start": 0.0, "stop": 20.0, "step": 0.01},
+            "plant": {"fmu": "AuvNonlinear", "parameters": {**parameters["parameters"], "u": 1.54}, "map": plant_map},
+            "controller": {"type": "lqr", "design_model": {"model": "remus"}, "alpha": 0.1, "fin_limit": 0.2374},
+            "output": {"csv": str(tmp_path / f"{name}.csv")},
+        }
+        (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump(document))
+        return run_scenario(load_scenario(tmp_path / f"{name}.yaml")).result.column("z")
+
+    held = run("held", offsets)
+    assert np.max(np.abs(held)) < 1e-6  # the loop's z is the depth below 10 m
+    plain = run("plain", {"z": {"name": "z", "offset": 10.0}})
+    assert np.max(np.abs(plain)) > 1e-2

@@ -274,6 +274,14 @@ def format_trim(trim: Any, *, full: bool = False, start_values: bool = True) -> 
         at = ", ".join(f"{k}: {float(v)!r}" for k, v in trim.at.items())
         lines += ["", f"A design model there: controller.design_model: {{model: linearize, at: {{{at}}}}} with these parameters"]
         lines.append("  (or cosim linearize PLANT --trim with the same --map, --param and --at)")
+        lines += [
+            "",
+            "The loop about this equilibrium (plant.map: the operating point as offsets; z_ref and the CSV then count from it)",
+            "  map:",
+        ]
+        for contract, entry in trim.operating_point.items():
+            fields = ", ".join(f"{k}: {_yaml_key(v) if k == 'name' else repr(float(v))}" for k, v in entry.items())
+            lines.append(f"    {contract}: {{{fields}}}")
     return "\n".join(lines) + "\n"
 
 

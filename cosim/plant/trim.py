@@ -107,6 +107,23 @@ class Trim:
     unknowns: int = 0
     method: str = ""
     warnings: tuple[str, ...] = field(default=())
+    #: Contract name -> (the FMU's variable, scale: FMU value = scale * contract value), for the
+    #: fin and the states: what an operating point in ``plant.map`` is written with.
+    signals: Mapping[str, tuple[str, float]] = field(default_factory=dict)
+
+    @property
+    def operating_point(self) -> dict[str, dict[str, Any]]:
+        """``plant.map`` entries that put the loop's zero at this equilibrium: the fin's and each
+        state's offset (FMU value = scale * contract value + offset)."""
+        values = {FIN: self.u.get(FIN, 0.0), **self.x}
+        entries = {}
+        for contract, (name, scale) in self.signals.items():
+            entry: dict[str, Any] = {"name": name}
+            if scale != 1.0:
+                entry["scale"] = scale
+            entry["offset"] = scale * float(values[contract])
+            entries[contract] = entry
+        return entries
 
     @property
     def at(self) -> dict[str, float]:
@@ -376,6 +393,7 @@ def trim_fmu(
         unknowns=len(z0),
         method=method,
         warnings=tuple(warnings),
+        signals={FIN: (signals[FIN].name, signals[FIN].scale), **{m.contract: (m.name, m.scale) for m in mapping.states}},
     )
     return result
 
