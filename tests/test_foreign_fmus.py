@@ -189,7 +189,9 @@ def test_parameters_and_outputs_are_not_accepted_as_inputs(auv_linear_fmu):
         FmuSlave(auv_linear_fmu, name="p", inputs=["theta0"])
     with pytest.raises(FMUError, match=r"input 'z' must have causality input, but it is an output"):
         FmuSlave(auv_linear_fmu, name="p", inputs=["z"])
-    with pytest.raises(FMUError, match=r"output 'delta_s' must have causality output or local, but it is an input"):
+    with pytest.raises(
+        FMUError, match=r"output 'delta_s' must have causality output, local, parameter or calculatedParameter, but it is an input"
+    ):
         FmuSlave(auv_linear_fmu, name="p", outputs=["delta_s"])
 
 

@@ -172,7 +172,7 @@ class FmuSlave:
             return f"{where}: no variable named {name!r}"
         wanted = ("input",) if role == "input" else READABLE
         if variable.causality not in wanted:
-            expected = " or ".join(wanted)
+            expected = ", ".join(wanted[:-1]) + " or " + wanted[-1] if len(wanted) > 1 else wanted[0]
             return f"{where}: {role} {name!r} must have causality {expected}, but it is {_article(variable.causality)} {variable.causality}"
         if role == "input" and variable.variability in ("constant", "fixed"):
             return f"{where}: input {name!r} is {variable.variability} and cannot be set during the run"
