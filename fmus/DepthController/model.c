@@ -171,13 +171,16 @@ int model_discrete_step(Instance *inst, double h) {
                  design_h, h);
         return 1;
     }
-    /* The law's memory after u_k: the same call that gave delta_s, on the state it keeps. */
-    Law law;
-    law_of(inst, &law);
-    cosim_depth_law(&law.law, &law.state, law.v);
-    REAL(VR_eta) = law.state.eta;
-    REAL(VR_backcalc) = law.state.c;
-    REAL(VR_previous) = law.state.previous;
+    /* The law's memory after u_k: the same call that gave delta_s, on the state it keeps (a law
+     * without integral, rate limit or back-calculation has none to keep). */
+    if (REAL(VR_k_i) != 0.0 || REAL(VR_fin_rate_limit) > 0.0 || INTEGER(VR_ff_mode) == DEPTH_LAW_FF_BACK_CALCULATION) {
+        Law law;
+        law_of(inst, &law);
+        cosim_depth_law(&law.law, &law.state, law.v);
+        REAL(VR_eta) = law.state.eta;
+        REAL(VR_backcalc) = law.state.c;
+        REAL(VR_previous) = law.state.previous;
+    }
     double measured[NX], forces[NX], x_next[NX];
     memcpy(measured, &inst->s.real[VR_w], sizeof measured);
     memcpy(forces, &inst->s.real[VR_F_w], sizeof forces);
