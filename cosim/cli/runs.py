@@ -8,22 +8,12 @@ import sys
 from typing import Any
 
 from cosim.errors import EXIT_OK, EXIT_RUN_FAILED, Stopped
+from cosim.post.manoeuvre import MANOEUVRE_SUMMARY
 
-__all__ = ["SHOWN_MANOEUVRE_METRICS", "SHOWN_METRICS", "report_run"]
+__all__ = ["SHOWN_METRICS", "report_run"]
 
 #: The headline metrics ``cosim run`` prints after a complete run.
 SHOWN_METRICS = ("iae_z", "rms_z", "max_abs_z", "max_abs_theta", "rms_delta_s", "cost_weighted", "cost_average")
-#: And after a run whose depth command changes: how z followed it.
-SHOWN_MANOEUVRE_METRICS = (
-    "rise_time_z",
-    "overshoot_z",
-    "settling_time_z",
-    "steady_error_z",
-    "rms_error_z",
-    "max_abs_theta_manoeuvre",
-    "rms_delta_s",
-    "fraction_saturated_delta_s",
-)
 
 
 def report_run(name: str, outcome: Any) -> int:
@@ -37,7 +27,7 @@ def report_run(name: str, outcome: Any) -> int:
             print(f"  {outcome.reason}")
         print(f"  wrote {csv_file}\n  and   {json_file}")
         manoeuvre = not math.isnan(outcome.metrics.get("overshoot_z", math.nan))  # the command changed
-        keys = SHOWN_MANOEUVRE_METRICS if manoeuvre else SHOWN_METRICS
+        keys = MANOEUVRE_SUMMARY if manoeuvre else SHOWN_METRICS
         shown = [f"{k} {outcome.metrics[k]:.6g}" for k in keys if not math.isnan(outcome.metrics.get(k, math.nan))]
         if shown:
             print("  " + "  ".join(shown))

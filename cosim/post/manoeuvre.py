@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-__all__ = ["BAND_FRACTION", "MANOEUVRE_METRICS", "STEADY_FRACTION", "manoeuvre_metrics"]
+__all__ = ["BAND_FRACTION", "MANOEUVRE_METRICS", "MANOEUVRE_SUMMARY", "STEADY_FRACTION", "manoeuvre_metrics"]
 
 #: The settling band, as a fraction of the commanded change.
 BAND_FRACTION = 0.02
@@ -38,6 +38,18 @@ RISE_LIMITS = (0.1, 0.9)
 #: The part of the time after the command's last change over which the steady error is averaged.
 STEADY_FRACTION = 0.2
 
+#: What a run or a batch of depth manoeuvres shows first (``cosim run``'s line, ``cosim report``'s
+#: figures): how z followed the command, and the fin's effort and saturation.
+MANOEUVRE_SUMMARY: tuple[str, ...] = (
+    "rise_time_z",
+    "overshoot_z",
+    "settling_time_z",
+    "steady_error_z",
+    "rms_error_z",
+    "max_abs_theta_manoeuvre",
+    "rms_delta_s",
+    "fraction_saturated_delta_s",
+)
 #: Every key of :func:`manoeuvre_metrics`, with its meaning.
 MANOEUVRE_METRICS: dict[str, str] = {
     "rise_time_z": "time from 10 % to 90 % of the commanded depth change [s] (nan without a change)",

@@ -18,12 +18,13 @@ import pandas as pd
 
 from cosim.errors import ResultError
 from cosim.post.batch_summary import cell_statistics, metric_columns, read_summary, swept_parameters
+from cosim.post.manoeuvre import MANOEUVRE_SUMMARY
 from cosim.post.metrics import HEADLINE_METRICS
 from cosim.post.plots import plot_metric_sweeps, plot_results
 from cosim.post.tables import markdown_table
 from cosim.sim.result_files import load_results
 
-__all__ = ["MANOEUVRE_REPORT_METRICS", "REPORT_METRICS", "write_report"]
+__all__ = ["REPORT_METRICS", "write_report"]
 
 #: Metrics plotted against the parameters by default (those the summary has): depth and pitch
 #: error, fin effort, and the two costs that tell the alpha story.
@@ -38,17 +39,6 @@ REPORT_METRICS: tuple[str, ...] = (
     "rms_delta_s_rate",
     "cost_weighted",
     "cost_average",
-)
-#: And for a batch of depth manoeuvres (its runs' commands change): how z follows the command.
-MANOEUVRE_REPORT_METRICS: tuple[str, ...] = (
-    "rise_time_z",
-    "overshoot_z",
-    "settling_time_z",
-    "steady_error_z",
-    "rms_error_z",
-    "max_abs_theta_manoeuvre",
-    "rms_delta_s",
-    "fraction_saturated_delta_s",
 )
 #: Runs above this count get no overlaid time-history figure: the curves would be unreadable.
 MAX_OVERLAY_RUNS = 12
@@ -85,7 +75,7 @@ def write_report(
         Where to write; default ``batch_dir``.
     metrics
         Metric columns to plot; default those of :data:`REPORT_METRICS` the summary has (of
-        :data:`MANOEUVRE_REPORT_METRICS` when its runs' depth commands change), or every metric
+        :data:`~cosim.post.manoeuvre.MANOEUVRE_SUMMARY` when its runs' depth commands change), or every metric
         column if it has none of them.
     parameters
         Swept parameter columns; default by the module's rule (dotted names).
@@ -111,7 +101,7 @@ def write_report(
     parameters = swept_parameters(summary) if parameters is None else list(parameters)
     all_metrics = metric_columns(summary, parameters)
     manoeuvres = "overshoot_z" in summary and pd.to_numeric(summary["overshoot_z"], errors="coerce").notna().any()
-    shown = MANOEUVRE_REPORT_METRICS if manoeuvres else REPORT_METRICS
+    shown = MANOEUVRE_SUMMARY if manoeuvres else REPORT_METRICS
     metrics = [m for m in shown if m in all_metrics] or all_metrics if metrics is None else list(metrics)
     missing = [c for c in (*parameters, *metrics) if c not in summary.columns]
     if missing:
