@@ -416,6 +416,33 @@ def test_an_exported_law_with_anti_windup_is_the_workbenchs_own_on_the_design_mo
         assert np.max(np.abs(ours.column(name) - theirs.column(name))) <= 1e-9, name
 
 
+def test_an_exported_study_keeps_the_plants_operating_point(tmp_path):
+    # A plant that reports absolute depth, held at 10 m through plant.map's offset: the exported
+    # SSP study converts between the plant's and the controller's zero (LinearTransformation
+    # offsets) and, on the design model with the delay predicted, is the scenario's own loop.
+    from cosim.plant.design_models import remus_model
+
+    A, B = remus_model(u=1.54)
+    matrices = {f"A[{i + 1},{j + 1}]": float(A[i, j]) for i in range(4) for j in range(4)}
+    matrices.update({f"B[{i + 1},1]": float(B[i, 0]) for i in range(4)})
+    document = {
+        "name": "held",
+        "time": {"start": 0.0, "stop": 10.0, "step": 0.01},
+        "plant": {"fmu": "AuvLinear", "parameters": {**matrices, "theta0": 0.1, "z0": 10.0}, "map": {"z": {"name": "z", "offset": 10.0}}},
+        "disturbance": {"G": [[0, 1], [-1, 0]], "H": [[0.11, 0], [0.08, 0], [0.13, 0], [0.15, 0]], "xi0": [1, 0]},
+        "controller": {"type": "odrc", "design_model": {"model": "remus", "u": 1.54}, "alpha": 0.5, "observer": {"poles": [-2, -3]}},
+        "output": {"csv": str(tmp_path / "held.csv")},
+    }
+    scenario = _write(tmp_path, "held.yaml", yaml.safe_dump(document))
+    assert main(["run", str(scenario)]) == 0
+    assert main(["export", str(scenario), "-o", str(tmp_path / "held.ssp")]) == 0
+    assert main(["run", str(tmp_path / "held.ssp"), "-o", str(tmp_path / "ssp.csv")]) == 0
+    ours, theirs = load_result(tmp_path / "held.csv"), load_result(tmp_path / "ssp.csv")
+    assert theirs.column("plant.z")[0] == 10.0 and abs(ours.column("z")[0]) == 0.0
+    assert np.max(np.abs(ours.column("z") - (theirs.column("plant.z") - 10.0))) <= 1e-9
+    assert np.max(np.abs(ours.column("delta_s") - theirs.column("controller.delta_s"))) <= 1e-9
+
+
 # ------------------------------------------------------------------ type: mpc
 
 

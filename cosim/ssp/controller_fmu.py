@@ -155,18 +155,20 @@ def one_step_prediction(A: np.ndarray, B: np.ndarray, *, h: float) -> tuple[np.n
 
 
 def _initial_state(prepared: Prepared, warnings: list[str]) -> np.ndarray:
-    """The plant's state at t_0 in contract units: its initial-state parameters, else 0."""
+    """The plant's state at t_0 in contract units, from its operating point: its initial-state
+    parameters (FMU values, less the state's ``plant.map`` offset), else 0."""
     scenario = prepared.scenario
     variables = {v.name: v for v in prepared.plant.description.modelVariables}
+    operating_point = {m.contract: m.offset for m in prepared.plant_map.states}
     values = []
-    for contract in INITIAL_STATES:
+    for contract, state in zip(INITIAL_STATES, STATES):
         signal = prepared.plant_map.initial_states.get(contract)
         if signal is None:
             warnings.append(f"the plant FMU has no parameter for {contract}: the controller assumes {contract} = 0 for its first control")
             values.append(0.0)
             continue
         start = scenario.plant.parameters.get(signal.name, variables[signal.name].start)
-        values.append(float(start if start is not None else 0.0) / signal.scale)
+        values.append((float(start if start is not None else 0.0) - operating_point[state]) / signal.scale)
     return np.array(values)
 
 

@@ -64,18 +64,21 @@ def _parameters(values: dict[str, Any], description: Any) -> tuple[Parameter, ..
 def _connection(loop: ClosedLoop, source: str, target: str, units: Mapping[str, str | None]) -> Connection:
     """The SSP connection of ``source`` to ``target``, converting units where one end is the plant.
 
-    FMU value = scale * contract value, so the factor is the plant's scale into the plant and its
-    inverse out of it; the contract signal is the port at the other end (the controller's and the
-    waves' ports are contract names). SSP would convert differing declared units once more, so
-    wherever the plant's unit is not the contract's the connection suppresses that.
+    FMU value = scale * contract value + offset (the operating point), so into the plant the
+    transformation is ``scale u + offset`` and out of it ``v / scale - offset / scale``; the contract
+    signal is the port at the other end (the controller's and the waves' ports are contract names).
+    SSP would convert differing declared units once more, so wherever the plant's unit is not the
+    contract's the connection suppresses that.
     """
     plant = loop.block("plant")
     assert isinstance(plant, FmuBlock)
     into_plant = target.startswith("plant.")
     plant_port, other_port = (target, source) if into_plant else (source, target)
     variable, contract = plant_port.split(".", 1)[1], other_port.split(".", 1)[1]
-    scale = float(plant.scales.get(variable, 1.0))
-    transformation = None if scale == 1.0 else LinearTransformation(factor=scale if into_plant else 1.0 / scale)
+    scale, offset = float(plant.scales.get(variable, 1.0)), float(plant.offsets.get(variable, 0.0))
+    transformation = None
+    if scale != 1.0 or offset != 0.0:
+        transformation = LinearTransformation(scale, offset) if into_plant else LinearTransformation(1.0 / scale, -offset / scale)
     unit = units.get(variable)
     foreign_unit = unit is not None and normalized_unit(unit) != UNITS[contract]
     return Connection(source, target, transformation, transformation is not None or foreign_unit)
