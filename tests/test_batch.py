@@ -348,6 +348,56 @@ def test_local_pool_and_dask_give_identical_csv_bytes(tmp_path, dask_local):
         assert (dask_local.worker_cache / sha / "AuvLinear.fmu").read_bytes() == run.prepared.plant.path.read_bytes()
 
 
+CONTROLLER_FILE = """
+def make(context, k=(0.5, 1.0, -3.0, 1.0)):
+    class Law:
+        def step(self, t, x, F, ref):
+            return -sum(a * b for a, b in zip(k, x))
+
+    return Law()
+"""
+
+
+def test_controller_files_and_fmus_travel_to_dask_workers_by_content(tmp_path, dask_local, zoo, monkeypatch):
+    # A Python controller's factory file and a controller FMU, both gone from the client's disk
+    # once the client has read them to send: the workers run them from the bytes they received.
+    import shutil
+
+    (tmp_path / "ctl.py").write_text(CONTROLLER_FILE)
+    shutil.copy(zoo["DepthPd"], tmp_path / "pd.fmu")
+    base = copy.deepcopy(BASE)
+    base["disturbance"] = None
+    base["controller"] = {"type": "python", "factory": "ctl.py:make"}
+    pd = {
+        "type": "fmu",
+        "fmu": "pd.fmu",
+        "map": {"delta_s": "stern", "z": "depth", "theta": {"name": "pitch_deg", "unit": "deg"}, "q": "pitch_rate"},
+    }
+    path = write_batch(tmp_path, {"cases": {"python": {}, "fmu": {"controller": pd}}}, base)
+    batch = load_batch(path)
+    with LocalPool(workers=1) as pool:
+        expected = run_batch(_moved(batch, tmp_path / "local"), pool)
+    assert expected.counts == {"complete": 2}
+    read = dask_local._fmu_refs
+
+    def read_then_remove(tasks):
+        sent = read(tasks)
+        (tmp_path / "ctl.py").unlink()
+        (tmp_path / "pd.fmu").unlink()
+        return sent
+
+    monkeypatch.setattr(dask_local, "_fmu_refs", read_then_remove)
+    outcome = run_batch(_moved(batch, tmp_path / "dask"), dask_local)
+    assert outcome.counts == {"complete": 2}
+    for run in batch.runs:
+        local_csv, dask_csv = tmp_path / "local" / run.csv.name, tmp_path / "dask" / run.csv.name
+        assert local_csv.read_bytes() == dask_csv.read_bytes()
+        record = json.loads(dask_csv.with_suffix(".json").read_text())["controller"]
+        client = record.get("file") or record.get("fmu")
+        assert client == str(tmp_path / ("ctl.py" if record["type"] == "python" else "pd.fmu"))  # the client's path, not the worker's
+        assert (dask_local.worker_cache / record["sha256"]).is_dir()
+
+
 def test_an_existing_scheduler_is_used_by_address(tmp_path, dask_local):
     from cosim.batch.executors.dask import DaskExecutor
 

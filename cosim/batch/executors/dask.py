@@ -1,10 +1,12 @@
-"""The Dask executor: runs on a ``dask.distributed`` cluster, FMUs sent by content.
+"""The Dask executor: runs on a ``dask.distributed`` cluster, FMUs and controller files sent by content.
 
-Workers need no shared filesystem: the client reads each distinct FMU file once and sends its
-bytes, keyed by sha256, in a worker plugin (:class:`FmuCache`), so that workers started later get
-them too; a worker writes them into its cache (``<fmu cache>/by-sha256/<sha256>/<file>``) if
-absent and points the prepared run at that copy. Results (CSV text and metadata) come back to the
-client; the metadata names the client's FMU path, so it does not depend on where a run ran.
+Workers need no shared filesystem: the client reads each distinct file a run needs (the plant and
+wave FMUs, a controller FMU, a controller's factory ``.py`` file) once and sends its bytes, keyed
+by sha256, in a worker plugin (:class:`FmuCache`), so that workers started later get them too; a
+worker writes them into its cache (``<fmu cache>/by-sha256/<sha256>/<file>``) if absent and points
+the prepared run at that copy. A factory given as ``module:NAME`` must be importable on the
+workers. Results (CSV text and metadata) come back to the client; the metadata names the client's
+paths, so it does not depend on where a run ran.
 
 On the worker, each run goes to a worker process of the worker's own (a one-process
 :class:`~cosim.batch.executors.local.LocalPool` per worker thread), as on the local pool: an FMU
@@ -129,24 +131,37 @@ def run_on_dask_worker(task: RunTask, fmus: dict[str, tuple[str, str, str]]) -> 
     task
         The task as prepared on the client (its FMU paths are the client's).
     fmus
-        Role (``plant``, ``disturbance``) -> (sha256, file name, client path). The metadata
-        names the client path, so that it does not depend on where the run ran.
+        Role (``plant``, ``disturbance``, ``controller`` for a controller FMU, ``factory`` for a
+        controller's ``.py`` file) -> (sha256, file name, client path). The metadata names the
+        client path, so that it does not depend on where the run ran.
     """
+    from cosim.sim.prepare import FmuController, PythonController
+
     try:
         local = {role: cached_fmu(sha, name) for role, (sha, name, _) in fmus.items()}
     except CosimError as error:
         return RunRecord(task.run_id, "failed", str(error))
-    waves = task.prepared.waves
+    waves, plugin = task.prepared.waves, task.prepared.plugin
+    if isinstance(plugin, FmuController) and "controller" in local:
+        plugin = dataclasses.replace(plugin, fmu=plugin.fmu.relocated(local["controller"]))
+    elif isinstance(plugin, PythonController) and "factory" in local:
+        plugin = dataclasses.replace(plugin, factory=dataclasses.replace(plugin.factory, path=local["factory"]))
     prepared = dataclasses.replace(
         task.prepared,
         plant=task.prepared.plant.relocated(local["plant"]),
         waves=None if waves is None else waves.relocated(local["disturbance"]),
+        plugin=plugin,
     )
     (record,) = _worker_pool().map_unordered([RunTask(task.run_id, prepared, task.timeout)])
     if record.metadata is not None:
         for role, (_, _, client_path) in fmus.items():
             if role in record.metadata.get("fmus", {}):
                 record.metadata["fmus"][role]["path"] = client_path
+        controller = record.metadata.get("controller", {})
+        if "factory" in fmus and controller.get("file") is not None:
+            controller["file"] = fmus["factory"][2]
+        if "controller" in fmus and controller.get("fmu") is not None:
+            controller["fmu"] = fmus["controller"][2]
     return record
 
 
@@ -299,15 +314,24 @@ class DaskExecutor:
 
     def _fmu_refs(self, tasks: Sequence[RunTask]) -> tuple[list[dict[str, tuple[str, str, str]]], dict[str, tuple[str, bytes]]]:
         """Each task's FMUs by (sha256, file name, client path), and the bytes of each distinct one."""
+        from cosim.sim.prepare import FmuController, PythonController
+
         refs, blobs = [], {}
         for task in tasks:
             fmus: dict[str, tuple[str, str, str]] = {}
+            files: list[tuple[str, str, Path]] = []  # role, sha256, path
             for role, ref in (("plant", task.prepared.plant), ("disturbance", task.prepared.waves)):
-                if ref is None:
-                    continue
-                if ref.sha256 not in blobs:  # each distinct FMU is read once
-                    blobs[ref.sha256] = (ref.name, ref.path.read_bytes())
-                fmus[role] = (ref.sha256, ref.name, str(ref.path))
+                if ref is not None:
+                    files.append((role, ref.sha256, ref.path))
+            plugin = task.prepared.plugin
+            if isinstance(plugin, FmuController):
+                files.append(("controller", plugin.fmu.sha256, plugin.fmu.path))
+            elif isinstance(plugin, PythonController) and plugin.factory.path is not None:
+                files.append(("factory", plugin.factory.sha256, plugin.factory.path))
+            for role, sha256, path in files:
+                if sha256 not in blobs:  # each distinct file is read once
+                    blobs[sha256] = (path.name, path.read_bytes())
+                fmus[role] = (sha256, path.name, str(path))
             refs.append(fmus)
         return refs, blobs
 
