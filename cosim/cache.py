@@ -73,9 +73,33 @@ def _machine_key() -> str:
     """What a remembered result depends on besides its inputs: the numpy and scipy versions, the
     machine (read once per process: a design asks several times)."""
     import platform
+
+    return f"{np.__version__} {_scipy_version()} {platform.machine()} {sys.platform}"
+
+
+def _scipy_version() -> str:
+    """scipy's version without importing scipy: a run that finds its design remembered uses no
+    scipy, and importing the package takes 10 ms, asking importlib.metadata 30 to 50 ms.
+
+    It is the ``version`` of the public module ``scipy.version`` (``scipy/version.py``, which
+    imports nothing), run on its own; importlib.metadata's answer where that module is not found.
+    """
+    import importlib.util
+
+    spec = importlib.util.find_spec("scipy")  # a top-level package is found, not imported
+    locations = list(spec.submodule_search_locations or []) if spec else []
+    source = Path(locations[0]) / "version.py" if locations else None
+    if source is not None and source.is_file():
+        module_spec = importlib.util.spec_from_file_location("_cosim_scipy_version", source)
+        if module_spec is not None and module_spec.loader is not None:
+            module = importlib.util.module_from_spec(module_spec)
+            module_spec.loader.exec_module(module)
+            found = getattr(module, "version", None)
+            if isinstance(found, str):
+                return found
     from importlib.metadata import version
 
-    return f"{version('numpy')} {version('scipy')} {platform.machine()} {sys.platform}"
+    return version("scipy")
 
 
 @contextlib.contextmanager

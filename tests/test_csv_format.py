@@ -1,7 +1,8 @@
 """One spelling of every number in a result CSV, whoever writes it (docs/results.md).
 
 The result writer formats with polars, or, in a process where polars cannot run (one forked
-after polars was loaded, the parent that appends a crashed child's last rows), with Python
+after polars was loaded, the parent that appends a crashed child's last rows) and for a result
+short enough that polars would take longer to import, with Python
 (:func:`cosim.sim.result_files.format_rows`). Both must give the same bytes for every float64,
 and every text must read back to the same bits; then the same run gives the same CSV bytes from
 the native and the Python engine, in a fresh ``cosim`` process and in one that loaded polars,
@@ -128,12 +129,17 @@ def _fresh_cosim(*arguments: str) -> None:
 
 @pytest.fixture(scope="module")
 def reference(crash_fmu, tmp_path_factory) -> bytes:
-    """The run's CSV as a fresh ``cosim run`` writes it (native engine, polars in its child)."""
+    """The run's CSV as a fresh ``cosim run`` writes it (native engine; a result this short is
+    formatted by Python in its child), and polars' text of the same rows."""
+    import polars  # noqa: F401 - csv_text below formats with polars
+
     folder = tmp_path_factory.mktemp("reference")
     _fresh_cosim("run", str(_scenario(folder, crash_fmu)))
     data = (folder / "out" / "run.csv").read_bytes()
     # Numbers Python's repr spells otherwise: in the time column, and small states.
     assert b"\n1e-6," in data and b"\n0.000011," in data and b"e-7," in data and b"e-0" not in data
+    rows = read_csv(folder / "out" / "run.csv")
+    assert data == csv_text(list(rows.columns), rows.to_numpy()).encode()
     return data
 
 

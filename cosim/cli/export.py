@@ -104,7 +104,11 @@ def validate_systems(files: list[str]) -> tuple[list[str], list[str]]:
 
     Returns the other files (scenarios, for the caller) and the problems of the bad systems.
     """
-    from cosim.ssp.reading import SSP_SUFFIXES, open_system
+    from cosim.ssp import SSP_SUFFIXES
+
+    if not any(Path(file).suffix.lower() in SSP_SUFFIXES for file in files):
+        return list(files), []  # the SSP reader is not even loaded
+    from cosim.ssp.reading import open_system
     from cosim.ssp.running import time_grid
 
     others, problems = [], []
@@ -130,9 +134,7 @@ def run_systems(args: argparse.Namespace) -> int | None:
 
     Every system is read and checked before any runs, so bad input (exit 2) runs and writes nothing.
     """
-    from cosim.cli.runs import report_run
-    from cosim.sim.isolated import run_isolated
-    from cosim.ssp.reading import SSP_SUFFIXES, open_system
+    from cosim.ssp import SSP_SUFFIXES
 
     files = [Path(f) for f in args.scenarios]
     systems = [f for f in files if f.suffix.lower() in SSP_SUFFIXES]
@@ -150,6 +152,10 @@ def run_systems(args: argparse.Namespace) -> int | None:
         raise InputError(
             f"cosim run: give scenario files or SSP systems (.ssp, .ssd), not both; scenario files here: {', '.join(scenarios)}"
         )
+    from cosim.cli.runs import report_run
+    from cosim.sim.isolated import run_isolated
+    from cosim.ssp.reading import open_system
+
     status = EXIT_OK
     with ExitStack() as stack:
         opened = [stack.enter_context(open_system(f)) for f in files]

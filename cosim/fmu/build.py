@@ -27,12 +27,15 @@ import uuid
 import zipfile
 from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cosim.cache import cache_dir
 from cosim.errors import BuildError
 from cosim.files import atomic_write
-from cosim.fmu.model_table import ModelSpec, load_model
 from cosim.toolchain import COMMON_DIR, cmake_executable, compiler_options, run_cmake, sources_root
+
+if TYPE_CHECKING:
+    from cosim.fmu.model_table import ModelSpec
 
 __all__ = [
     "ARCHIVE_TIME",
@@ -148,6 +151,8 @@ def build_fmu(name: str, out_dir: Path, *, root: Path | None = None, fmi_version
     directory = root / name
     if not (directory / "model.yaml").is_file():
         raise BuildError(f"unknown FMU {name!r}: expected one of {model_names(root)}")
+    from cosim.fmu.model_table import load_model
+
     spec = load_model(directory)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"cosim-{name}-") as temp:
@@ -184,18 +189,43 @@ def write_archive(path: Path, members: Iterable[tuple[str, bytes | Path]]) -> No
 _build_keys: dict[tuple, str] = {}
 
 
-def _build_key(name: str, root: Path, version: str) -> str:
-    """The cache key of a model, remembered per process while its files keep their stat.
-
-    Parsing model.yaml and hashing costs about 80 ms; a batch asks for the same FMUs thousands of
-    times, so the key is recomputed only when a source file's mtime or size changes.
-    """
+def _key_inputs(name: str, root: Path) -> list[Path]:
+    """Every file the key of a model depends on: its sources and what generates and builds them."""
     directory = root / name
-    files = sorted((root / COMMON_DIR).glob("*.[ch]")) + sorted(directory.glob("*.c")) + [directory / "model.yaml"]
-    signature = (name, str(root), version, tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in files))
-    if signature not in _build_keys:
-        _build_keys[signature] = source_hash(load_model(directory), root, version)[:16]
-    return _build_keys[signature]
+    sources = sorted((root / COMMON_DIR).glob("*.[ch]")) + sorted(directory.glob("*.c")) + [directory / "model.yaml"]
+    here = Path(__file__)
+    return [*sources, here, here.with_name("generate.py"), here.parents[1] / "toolchain.py"]
+
+
+def _build_key(name: str, root: Path, version: str) -> str:
+    """The cache key of a model (the head of :func:`source_hash`), remembered while its files keep
+    their stat.
+
+    Parsing model.yaml and hashing costs about 50 ms a model, at every ``cosim run`` and in every
+    batch worker. The key is remembered in this process and in the cache directory, under the
+    path, mtime and size of every file it depends on (as Python's own bytecode cache does): it is
+    recomputed only when one of them changes. A remembered key that cannot be read is computed
+    again; one that cannot be written is not remembered.
+    """
+    stats = tuple((str(p), st.st_mtime_ns, st.st_size) for p, st in ((p, p.stat()) for p in _key_inputs(name, root)))
+    signature = (name, str(root), version, sys.platform, GENERATOR_VERSION, stats)
+    if signature in _build_keys:
+        return _build_keys[signature]
+    stored = cache_dir() / "keys" / f"{name}-{hashlib.sha256(repr(signature).encode()).hexdigest()[:32]}"
+    try:
+        key = stored.read_text()
+    except OSError:
+        key = ""
+    if len(key) != 16 or any(c not in "0123456789abcdef" for c in key):
+        from cosim.fmu.model_table import load_model  # only here: a remembered key needs no model table
+
+        key = source_hash(load_model(root / name), root, version)[:16]
+        try:
+            atomic_write(stored, key, durable=False)  # found again or computed again: no fsync
+        except OSError:
+            pass
+    _build_keys[signature] = key
+    return key
 
 
 def ensure_fmu(name: str, *, root: Path | None = None, fmi_version: str = "2.0") -> Path:

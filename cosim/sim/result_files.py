@@ -239,12 +239,20 @@ def header_line(columns: list[str]) -> bytes:
     return (",".join(map(field, columns)) + "\n").encode()
 
 
-def _write_rows(handle: BinaryIO, columns: list[str], rows: np.ndarray, *, header: bool = False) -> None:
+#: A result of at most this many values is formatted by :func:`format_rows` unless polars is
+#: loaded already: importing polars takes 0.1 to 0.2 s, more than Python takes to format them
+#: (about 1 us a value), and a short run (the paper case: 3001 rows of 14) need not pay it.
+SMALL_RESULT = 100_000
+
+
+def _write_rows(handle: BinaryIO, columns: list[str], rows: np.ndarray, *, header: bool = False, written: int = 0) -> None:
+    """Write ``rows`` (and the header line first) to ``handle``; ``written`` is the number of
+    values already in the file."""
     if header:
         handle.write(header_line(columns))
     if not len(rows):
         return
-    if _polars_forked:
+    if _polars_forked or ("polars" not in sys.modules and written + rows.size <= SMALL_RESULT):
         handle.write(format_rows(rows))
         return
     # Imported here, not at module level: a process that forks must not have started polars'
@@ -318,7 +326,7 @@ class ResultWriter:
             if found != self._size:
                 raise _Tampered(f"the partial file holds {found} bytes where this run wrote {self._size}")
             try:
-                _write_rows(handle, self.columns, rows, header=header)
+                _write_rows(handle, self.columns, rows, header=header, written=self.rows * len(self.columns))
                 handle.flush()
             except OSError:
                 self._keep_whole_lines(handle)

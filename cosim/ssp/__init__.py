@@ -12,3 +12,10 @@ schemas), :mod:`~cosim.ssp.model` (a system structure in typed form), :mod:`~cos
 scenario into an archive: plant, waves and the controller FMU) and :mod:`~cosim.ssp.running` (a
 system through :class:`cosim.sim.master.Master`).
 """
+
+__all__ = ["SSP_SUFFIXES"]
+
+#: The files that are SSP systems rather than scenarios: an archive and a bare System Structure
+#: Description. Here, not in :mod:`~cosim.ssp.reading`, so that a command can tell without
+#: loading the SSP reader.
+SSP_SUFFIXES = (".ssp", ".ssd")

@@ -35,14 +35,13 @@ from cosim.fmu.archive import archive_problem
 from cosim.fmu.ref import FmuRef, load_model_description, sha256_file
 from cosim.plant.mapping import normalized_unit
 from cosim.spelling import closest_hint
+from cosim.ssp import SSP_SUFFIXES
 from cosim.ssp.model import Component, Connection, Connector, Experiment, LinearTransformation, Parameter, SystemStructure
 from cosim.ssp.schema import NAMESPACES, OSP, parse_xml, qualified, schema_problems
 from cosim.ssp.writing import SSD_NAME
 
 __all__ = ["SSP_SUFFIXES", "open_system", "read_ssd"]
 
-#: The files ``cosim run`` reads as SSP systems.
-SSP_SUFFIXES = (".ssp", ".ssd")
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 OSP_ANNOTATION = "com.opensimulationplatform"
