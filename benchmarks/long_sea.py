@@ -2,10 +2,12 @@
 
 The issue's case: scenarios/sea-states/remus-jonswap-odrc.yaml with time.stop = 1800 and
 disturbance.spectrum.components = 16 (180 000 steps), its copy written to a temporary folder with
-its CSV there too. Three variants, each a fresh `cosim run` process (wall time and peak memory of
-that process, see child_process.py):
+its CSV there too. Four variants, each a fresh `cosim run` process (wall time and peak memory of
+that process and the run's child, see child_process.py):
 
   full           every column recorded (states, fin, wave channels, exosystem and observer states);
+  full, 120 min  the same sea four times as long (720 000 steps, a CSV of about 1 GB): memory
+                 must not grow with the run (target: peak within 1.1x of the 30-min one);
   contract only  output.signals = the contract's columns (time, w, q, theta, z, delta_s, F_*);
   full, python   every column, with master.engine = python: what the compiled loop saves.
 
@@ -37,8 +39,11 @@ from cosim.yaml_files import read_yaml
 
 BASE = ROOT / "scenarios" / "sea-states" / "remus-jonswap-odrc.yaml"
 STOP, COMPONENTS = 1800.0, 16
+LONG = "full, 120 min"
 CONTRACT = [*STATES, FIN, *DISTURBANCES]  # a list: yaml.safe_dump writes no tuples
-TARGETS = {"full": (4.0, 450.0), "contract only": (2.0, None), "full, engine python": (None, None)}
+#: Wall time [s] and peak memory [MB] targets; the 120-min run's is a ratio to the 30-min one's.
+TARGETS = {"full": (3.0, 450.0), LONG: (None, None), "contract only": (2.0, None), "full, engine python": (None, None)}
+LONG_MEMORY_RATIO = 1.1
 
 
 def write_variants(folder: Path) -> dict[str, Path]:
@@ -48,6 +53,7 @@ def write_variants(folder: Path) -> dict[str, Path]:
     base["disturbance"]["spectrum"]["components"] = COMPONENTS
     changes: dict[str, dict[str, Any]] = {
         "full": {},
+        LONG: {"time": {"stop": 4 * STOP}},
         "contract only": {"output": {"signals": CONTRACT}},
         "full, engine python": {"master": {"engine": "python"}},
     }
@@ -113,6 +119,9 @@ def main() -> None:
             verdicts.append(f"<= {seconds_target:g} s {'met' if wall <= seconds_target else 'MISSED'}")
         if memory_target is not None:
             verdicts.append(f"<= {memory_target:g} MB {'met' if peak <= memory_target else 'MISSED'}")
+        if name == LONG:
+            ratio = peak / max(r.peak_mb for r in runs["full"])
+            verdicts.append(f"{ratio:.3f}x the 30-min peak, <= {LONG_MEMORY_RATIO:g}x {'met' if ratio <= LONG_MEMORY_RATIO else 'MISSED'}")
         print(
             f"{name:<20} {last.engine:>7} {wall:>9.2f} {every:>16} {in_run:>11.2f} {peak:>10.0f} {last.csv_mb:>9.1f} {last.columns:>8}  "
             + ", ".join(verdicts)

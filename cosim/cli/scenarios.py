@@ -87,7 +87,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     that crashes or hangs ends only its run, which keeps its rows."""
     from cosim.cli.export import run_systems
     from cosim.cli.runs import report_run
-    from cosim.post.metrics import headline_metrics
     from cosim.sim.isolated import ScenarioJob, run_isolated
 
     if (systems_status := run_systems(args)) is not None:  # .ssp and .ssd files: docs/ssp.md
@@ -97,7 +96,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise InputError(problems)
     status = EXIT_OK
     for _, ready in prepared:
-        outcome = run_isolated(ScenarioJob(ready, summarize=headline_metrics), timeout=args.timeout)
+        outcome = run_isolated(ScenarioJob(ready, headline=True), timeout=args.timeout)
         status = max(status, report_run(ready.scenario.name, outcome))
     return status
 

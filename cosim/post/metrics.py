@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -32,11 +33,14 @@ import numpy as np
 from cosim.contract import FIN, REFERENCE, STATES
 from cosim.errors import ResultError
 from cosim.numbers import real_scalar
+from cosim.post.headline import HEADLINE_COLUMNS
 from cosim.post.manoeuvre import MANOEUVRE_METRICS, manoeuvre_metrics
 from cosim.sim.result_files import Result, metadata_path
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from cosim.post.headline import HeadlineSums
 
 # numpy's trapezoid is scipy.integrate.trapezoid (the same formula, the same bits) without the
 # third of a second scipy.integrate takes to import.
@@ -52,6 +56,7 @@ __all__ = [
     "depth_command_metrics",
     "fin_metrics",
     "headline_metrics",
+    "headline_sums",
     "signal_metrics",
 ]
 
@@ -507,6 +512,49 @@ def _alpha(result: Result, value: Any) -> float:
     return alpha
 
 
+def headline_sums(
+    columns: Sequence[str],
+    metadata: Mapping[str, Any],
+    *,
+    path: Path | None = None,
+    Q: Any = None,
+    R: Any = None,
+    alpha: float | None = None,
+    fin_limit: float | None = None,
+    start: float | None = None,
+) -> HeadlineSums:
+    """The sink that makes :func:`headline_metrics` of rows given block by block (a run's, as it
+    goes: :class:`cosim.post.headline.HeadlineSums`).
+
+    Parameters
+    ----------
+    columns
+        The blocks' columns, ``time`` first.
+    metadata
+        Where Q, R, alpha and the fin limit come from when not given (``design`` and ``fin_limit``,
+        as in a result's metadata); ``path`` is the file the messages name.
+    Q, R, alpha, fin_limit
+        As for :func:`cost_metrics` and :func:`fin_metrics`.
+    start
+        The run's initial time (the discounted cost's t_0); default the first row's time.
+    """
+    from cosim.post.headline import HeadlineSums
+
+    source = Result(None, dict(metadata), path)  # what the checks read: the metadata, the path they name
+    has = set(columns)
+    q_value, r_value = _design_value(source, "Q", Q), _design_value(source, "R", R)
+    weights: dict[str, Any] = {}
+    if q_value is not None and r_value is not None and all(s in has for s in STATE_SIGNALS):
+        alpha_value = _design_value(source, "alpha", alpha)
+        weights = {
+            "Q": _matrix(source, "Q", q_value, (4, 4)),
+            "R": _matrix(source, "R", r_value, (1, 1)),
+            "alpha": None if alpha_value is None else _alpha(source, alpha_value),
+        }
+    limit = _fin_limit(source, fin_limit) if FIN_SIGNAL in has else math.nan
+    return HeadlineSums(columns, fin_limit=limit, start=start, **weights)
+
+
 def headline_metrics(
     result: Result,
     *,
@@ -522,7 +570,9 @@ def headline_metrics(
     Always returns every key of :data:`HEADLINE_METRICS`, in that order, so that all rows of a
     summary have the same columns: a metric whose inputs the run lacks (no fin column, no
     design for the cost) is nan rather than an error. ``cost_weighted`` needs Q, R and alpha,
-    the ``cost_average*`` keys only Q and R (given or from metadata ``design``).
+    the ``cost_average*`` keys only Q and R (given or from metadata ``design``). They are the
+    metrics of :func:`signal_metrics`, :func:`fin_metrics` and :func:`cost_metrics`, taken by
+    :func:`headline_sums` as a run takes them while it runs.
 
     Parameters
     ----------
@@ -533,36 +583,9 @@ def headline_metrics(
     Q, R, alpha, fin_limit
         As for :func:`cost_metrics` and :func:`fin_metrics`.
     """
-    out = dict.fromkeys(HEADLINE_METRICS, math.nan)
-    recorded = [s for s in ("z", "theta", "w", "q") if result.has(s)]
-    for signal, row in _signal_rows(result, recorded, _window(result, t_from, t_to), None).items():
-        for metric in SIGNAL_METRICS:
-            key = f"{metric}_{signal}"
-            if key in out:
-                out[key] = float(row[metric])
-    if result.has("z"):
-        out.update(_manoeuvre(result, _window(result, t_from, t_to)))
-    if FIN_SIGNAL in result.signals:
-        fin = fin_metrics(result, t_from=t_from, t_to=t_to, fin_limit=fin_limit)
-        out.update(
-            rms_delta_s=fin["rms_angle"],
-            max_abs_delta_s=fin["max_abs_angle"],
-            rms_delta_s_rate=fin["rms_rate"],
-            max_abs_delta_s_rate=fin["max_abs_rate"],
-            total_variation_delta_s=fin["total_variation"],
-            fraction_saturated_delta_s=fin["fraction_saturated"],
-        )
-    q_value = _design_value(result, "Q", Q)
-    r_value = _design_value(result, "R", R)
-    states_present = all(s in result.signals for s in STATE_SIGNALS)
-    if q_value is not None and r_value is not None and states_present:
-        alpha_value = _design_value(result, "alpha", alpha)
-        costs = _quadratic_costs(
-            result,
-            _window(result, t_from, t_to),
-            _matrix(result, "Q", q_value, (4, 4)),
-            _matrix(result, "R", r_value, (1, 1)),
-            None if alpha_value is None else _alpha(result, alpha_value),
-        )
-        out.update({k: v for k, v in costs.items() if k in out})
-    return out
+    win = _window(result, t_from, t_to)
+    columns = ["time", *(s for s in HEADLINE_COLUMNS[1:] if result.has(s))]
+    start = float(result.time[0])  # the paper's t runs from the initial time of the run, whatever the window
+    sums = headline_sums(columns, result.metadata, path=result.path, Q=Q, R=R, alpha=alpha, fin_limit=fin_limit, start=start)
+    sums.write(np.column_stack([result.column(c)[win] for c in columns]))
+    return sums.metrics()

@@ -10,40 +10,36 @@ from __future__ import annotations
 
 import time as wallclock
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from cosim.contract import FIN, STATES
 from cosim.scenario.model import Scenario
 from cosim.sim.loop import ClosedLoop
 from cosim.sim.master import Master, RunResult
-from cosim.sim.metadata import run_metadata
+from cosim.sim.metadata import design_metadata, run_metadata
 from cosim.sim.prepare import Prepared, prepare
 from cosim.sim.recording import MemoryRows, SelectedColumns
 from cosim.sim.result_files import ResultWriter
 
-__all__ = ["KEPT_IN_MEMORY", "Outcome", "Prepared", "prepare", "run_prepared", "run_scenario", "run_to_files", "written_selection"]
-
-
-#: The columns a streamed run also keeps in memory (those of them it writes): what the
-#: headline metrics read, a few MB however long the run.
-KEPT_IN_MEMORY = (*STATES, FIN)
+__all__ = ["Outcome", "Prepared", "prepare", "run_prepared", "run_scenario", "run_to_files", "written_selection"]
 
 
 @dataclass
 class Outcome:
     """A finished run: its rows under the result's column names (``time`` first) and the metadata.
 
-    A run written as it went (:func:`run_to_files`) keeps only the :data:`KEPT_IN_MEMORY`
-    columns in ``result``; ``files`` are the CSV and JSON it wrote.
+    A run written as it went (:func:`run_to_files`) keeps no rows in ``result``; ``headline`` are
+    its headline metrics, summed as the rows came (none for fewer than two rows); ``files`` are
+    the CSV and JSON it wrote.
     """
 
     result: RunResult
     metadata: dict[str, Any]
     files: tuple[Path, Path] | None = None
+    headline: dict[str, float] = field(default_factory=dict)
 
     @property
     def columns(self) -> list[str]:
@@ -102,7 +98,7 @@ def run_to_files(
     prepared: Prepared,
     *,
     csv: Path | None = None,
-    annotate: Callable[[dict[str, Any], RunResult], None] | None = None,
+    annotate: Callable[[dict[str, Any], RunResult, dict[str, float]], None] | None = None,
     progress: np.ndarray | None = None,
     block: Callable[[int, int], np.ndarray] | None = None,
     timeout: float | None = None,
@@ -110,30 +106,36 @@ def run_to_files(
     """Run a prepared scenario, writing its result CSV as the rows come (to ``csv``, default
     the scenario's ``output.csv``).
 
-    Memory stays bounded however long the run: the CSV is written block by block and only the
-    :data:`KEPT_IN_MEMORY` columns stay in memory (for the headline metrics). A run that stops
-    early still writes its rows, as the incomplete result; an exception leaves the result paths
-    as they were. ``annotate(metadata, result)`` may add to the metadata before the JSON is
-    written (a batch adds its run's place in the batch and the headline metrics). ``progress``
+    Memory stays flat however long the run: the CSV is written block by block and the headline
+    metrics are summed as the rows come (:func:`cosim.post.metrics.headline_sums`). A run that
+    stops early still writes its rows, as the incomplete result; an exception leaves the result
+    paths as they were. ``annotate(metadata, result, headline)`` may add to the metadata before
+    the JSON is written (a batch adds its run's place in the batch and the headline metrics). ``progress``
     and ``block`` go to the :class:`~cosim.sim.master.Master` (a watching process's record).
     ``timeout`` [s] limits the run itself (set-up, steps, termination), not the writing of its
     files: past it the run stops between two steps and is written as incomplete.
     """
+    from cosim.post.headline import HEADLINE_COLUMNS
+    from cosim.post.metrics import headline_sums
+
     master, loop = _master(prepared, progress, block)
     columns = prepared.written_columns
-    kept = ["time", *(c for c in columns if c in KEPT_IN_MEMORY)]
-    memory = MemoryRows()
-    with ResultWriter(csv or prepared.scenario.output.csv, columns) as writer:
-        sink = SelectedColumns([(loop.row_positions(columns), writer), (loop.row_positions(kept), memory)])
+    path = csv or prepared.scenario.output.csv
+    summed = ["time", *(c for c in columns if c in HEADLINE_COLUMNS[1:])]
+    # What the metadata will say of the design and the fin limit: the sums weigh by them.
+    sums = headline_sums(summed, {"design": design_metadata(prepared), "fin_limit": prepared.scenario.controller.fin_limit}, path=path)
+    with ResultWriter(path, columns) as writer:
+        sink = SelectedColumns([(loop.row_positions(columns), writer), (loop.row_positions(summed), sums)])
         began = wallclock.perf_counter()
         result = master.run(sink, timeout=timeout)
         elapsed = wallclock.perf_counter() - began
-        result.columns, result.data = kept, memory.array(len(kept))
+        result.columns, result.data = columns, np.empty((0, len(columns)))
         metadata = run_metadata(prepared, result, elapsed, columns=columns)
+        headline = sums.metrics() if sums.rows >= 2 else {}
         if annotate is not None:
-            annotate(metadata, result)
+            annotate(metadata, result, headline)
         files = writer.finish(metadata)
-    return Outcome(result, metadata, files)
+    return Outcome(result, metadata, files, headline)
 
 
 def run_scenario(scenario: Scenario) -> Outcome:

@@ -59,7 +59,7 @@ from cosim.files import atomic_write
 from cosim.native.codes import Phase
 from cosim.sim.master import PROGRESS_FIELDS, RunResult
 from cosim.sim.prepare import Prepared
-from cosim.sim.result_files import Result, header_line, metadata_text, partial_files, result_paths
+from cosim.sim.result_files import header_line, metadata_text, partial_files, result_paths
 from cosim.sim.time_limits import kill_deadline, killed_reason, signal_name
 
 __all__ = ["INTERRUPT_GRACE", "IsolatedJob", "IsolatedOutcome", "ScenarioJob", "run_isolated", "where_in"]
@@ -97,11 +97,6 @@ class IsolatedOutcome:
     stopped_by: int | None = None
 
 
-#: What a complete run's headline is made of: a function of its in-memory result (the columns the
-#: run kept, :data:`cosim.sim.closed_loop.KEPT_IN_MEMORY`), e.g. the headline metrics.
-Summary = Callable[[Result], dict[str, float]]
-
-
 class IsolatedJob(Protocol):
     """A run that can go to a child process: a scenario (:class:`ScenarioJob`) or an SSP system
     (:class:`cosim.ssp.running.SystemJob`).
@@ -136,14 +131,14 @@ class IsolatedJob(Protocol):
 
 
 class ScenarioJob:
-    """A prepared scenario as an :class:`IsolatedJob`; ``summarize`` makes the headline metrics of
-    a complete run, in the child."""
+    """A prepared scenario as an :class:`IsolatedJob`; with ``headline``, a complete run's headline
+    metrics come back too (summed in the child as the rows came)."""
 
-    def __init__(self, prepared: Prepared, *, summarize: Summary | None = None) -> None:
+    def __init__(self, prepared: Prepared, *, headline: bool = False) -> None:
         from cosim.sim.closed_loop import written_selection
 
         self.prepared = prepared
-        self.summarize = summarize
+        self.headline = headline
         self.csv = prepared.scenario.output.csv
         self.columns = prepared.written_columns
         self.block_shape, self._selection = written_selection(prepared)
@@ -160,10 +155,10 @@ class ScenarioJob:
 
         found: dict[str, float] = {}
 
-        def annotate(metadata: dict[str, Any], result: RunResult) -> None:
+        def annotate(metadata: dict[str, Any], result: RunResult, headline: dict[str, float]) -> None:
             loop_over()
-            if self.summarize is not None and result.status == "complete" and len(result.data) >= 2:
-                found.update(self.summarize(Result.from_arrays(result.columns, result.data, metadata, self.csv)))
+            if self.headline and result.status == "complete":
+                found.update(headline)
 
         outcome = run_to_files(self.prepared, annotate=annotate, progress=progress, block=block, timeout=timeout)
         return outcome, found

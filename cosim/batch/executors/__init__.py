@@ -121,9 +121,9 @@ def run_task(task: RunTask) -> RunRecord:
     began = time.perf_counter()
     found: dict[str, Any] = {}
 
-    def annotate(metadata: dict[str, Any], result: RunResult) -> None:
-        # The worker writes the files: the metrics come from the columns kept in memory.
-        found["metrics"] = _metrics(result.columns, result.data, metadata)
+    def annotate(metadata: dict[str, Any], result: RunResult, headline: dict[str, float]) -> None:
+        # The worker writes the files: the metrics were summed as the rows went to them.
+        found["metrics"] = headline
         found["wall_time_s"] = time.perf_counter() - began  # what the metadata and the summary say
         metadata["batch"] = {**(task.batch_info or {}), "wall_time_s": found["wall_time_s"], "metrics": found["metrics"]}
 
