@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cosim.errors import InputError
-from cosim.post.metrics import fin_metrics
+from cosim.post.metrics import fin_metrics, headline_metrics
 from cosim.scenario import validate
 from cosim.sim.closed_loop import run_prepared
 from cosim.sim.master import Master
@@ -66,9 +66,11 @@ def test_the_applied_fin_is_the_plants_clip_of_the_command_held_over_the_step(tm
     assert np.array_equal(applied[1:], np.clip(command[:-1], -0.2374, 0.2374))
     clipped = np.abs(command[:-1]) > 0.2374
     assert 0.02 < clipped.mean() < 0.9  # the plant's limit matters
-    metrics = fin_metrics(Result.from_arrays(result.columns, result.data, outcome.metadata))
+    recorded = Result.from_arrays(result.columns, result.data, outcome.metadata)
     assert outcome.metadata["fin_limit"] is None  # the controller has none: before, the fraction was 0
-    assert metrics["fraction_saturated"] == pytest.approx(clipped.mean(), abs=1e-12)
+    assert fin_metrics(recorded)["fraction_saturated"] == pytest.approx(clipped.mean(), abs=1e-12)
+    # The same in the headline metrics (a batch's summary, summed as the rows come).
+    assert headline_metrics(recorded)["fraction_saturated_delta_s"] == pytest.approx(clipped.mean(), abs=1e-12)
 
 
 def test_without_the_applied_fin_an_unknown_limit_stays_unknown():
